@@ -1,0 +1,90 @@
+//! The one error type of the core crate.
+
+/// Everything that can go wrong in the core: bad genomes, bad parameters, unknown scenarios,
+/// bad actions. Every variant carries the offending value and what was expected, so that the
+/// message alone tells the user what to fix.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum EnvError {
+    /// A genome (raw or normalized) of the wrong length.
+    #[error("genome has {got} genes, expected {expected}")]
+    GenomeLength {
+        /// Length received.
+        got: usize,
+        /// Length expected (62).
+        expected: usize,
+    },
+    /// A gene outside its range, not finite, or (integer genes) not an integer.
+    #[error("gene σ{sigma} ({name}) = {value} is invalid: expected {expected}")]
+    InvalidGene {
+        /// Paper numbering, 1-based (σ1…σ62).
+        sigma: usize,
+        /// What the gene means, e.g. "FIS1 e vertex a".
+        name: String,
+        /// The offending value.
+        value: f64,
+        /// What was expected, e.g. "a finite number in [0, 0.5]".
+        expected: String,
+    },
+    /// A genome JSON document that does not parse or does not describe a valid genome.
+    #[error("malformed genome JSON: {0}")]
+    GenomeJson(String),
+    /// A configuration or scenario parameter with a bad value.
+    #[error("invalid parameter `{name}` = {value}: expected {expected}")]
+    InvalidParameter {
+        /// Dotted path of the parameter, e.g. `controller.kp0`.
+        name: String,
+        /// The offending value, formatted.
+        value: String,
+        /// What was expected.
+        expected: String,
+    },
+    /// A scenario name that is not known.
+    #[error("unknown scenario `{name}`: expected {expected}")]
+    UnknownScenario {
+        /// The name given.
+        name: String,
+        /// The accepted forms.
+        expected: String,
+    },
+    /// An action handed to a gym-style environment that does not fit its action space.
+    #[error("invalid action: {problem}; expected {expected}")]
+    InvalidAction {
+        /// What is wrong with it.
+        problem: String,
+        /// What the action space accepts.
+        expected: String,
+    },
+    /// `step` called before `reset`, or after the episode ended.
+    #[error("environment needs reset: {0}")]
+    NeedsReset(String),
+}
+
+/// Shorthand used across the crate.
+pub type Result<T, E = EnvError> = std::result::Result<T, E>;
+
+/// Checks that `value` is finite and within `[lo, hi]`, naming the parameter on failure.
+pub(crate) fn check_range(name: &str, value: f64, lo: f64, hi: f64) -> Result<f64> {
+    if value.is_finite() && value >= lo && value <= hi {
+        Ok(value)
+    } else {
+        Err(EnvError::InvalidParameter {
+            name: name.to_string(),
+            value: format!("{value}"),
+            expected: format!("a finite number in [{lo}, {hi}]"),
+        })
+    }
+}
+
+/// Checks that `value` is finite and strictly positive, naming the parameter on failure.
+pub(crate) fn check_positive(name: &str, value: f64) -> Result<f64> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(EnvError::InvalidParameter {
+            name: name.to_string(),
+            value: format!("{value}"),
+            expected: "a finite number > 0".to_string(),
+        })
+    }
+}
