@@ -1,0 +1,479 @@
+//! The closed-loop episode: scenario → per-step CLIK + scheduler + RK4 plant → [`EpisodeResult`].
+//!
+//! Per control step k (t_k = k·dt): the controller observes the plant state, the scheduler picks
+//! the gain multipliers from the FIS inputs, CLIK gives the computed torque, which is held over
+//! [t_k, t_k + dt] while RK4 advances the plant. Effort accumulates τᵀτ·dt (exact for the held
+//! torque); errors and limits are checked at every t_k and at the final state.
+
+use crate::arm::ArmParams;
+use crate::config::Config;
+use crate::control::{Clik, GainScheduler, Gains, ScheduleInput, SchedulerConfig};
+use crate::error::Result;
+use crate::fitness::{fitness, FitnessConfig, Penalties};
+use crate::plant::{rk4_step, PlantState};
+use crate::scenario::Scenario;
+use crate::trajectory::RefPoint;
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// A scenario made ready to simulate many times: reference sampled at every control step,
+/// plant parameters resolved, controller built.
+/// Cheap to clone: the data is shared.
+#[derive(Debug, Clone)]
+pub struct PreparedScenario(Arc<Prepared>);
+
+#[derive(Debug)]
+struct Prepared {
+    scenario: Scenario,
+    reference: Vec<RefPoint>,
+    plant: ArmParams,
+    clik: Clik,
+    scheduler_cfg: SchedulerConfig,
+    fitness_cfg: FitnessConfig,
+    dt_s: f64,
+}
+
+impl PreparedScenario {
+    /// Validates `cfg` and `scenario` and samples the reference.
+    pub fn new(cfg: &Config, scenario: &Scenario) -> Result<Self> {
+        cfg.validate()?;
+        scenario.validate(&cfg.arm)?;
+        let dt_s = cfg.simulation.dt_s;
+        let steps = (scenario.trajectory.duration_s / dt_s).round().max(1.0) as usize;
+        let reference = (0..=steps)
+            .map(|k| scenario.trajectory.sample(k as f64 * dt_s))
+            .collect();
+        Ok(Self(Arc::new(Prepared {
+            scenario: scenario.clone(),
+            reference,
+            plant: scenario.plant.apply(&cfg.arm),
+            clik: Clik::new(cfg.arm.clone(), cfg.controller.clone()),
+            scheduler_cfg: cfg.scheduler.clone(),
+            fitness_cfg: cfg.fitness.clone(),
+            dt_s,
+        })))
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &Scenario {
+        &self.0.scenario
+    }
+
+    /// Number of control steps in an episode.
+    pub fn steps(&self) -> usize {
+        self.0.reference.len() - 1
+    }
+
+    /// Control period (s).
+    pub fn dt_s(&self) -> f64 {
+        self.0.dt_s
+    }
+
+    /// The reference at control step k (k ≤ steps).
+    pub fn reference(&self, k: usize) -> &RefPoint {
+        &self.0.reference[k]
+    }
+
+    /// The scheduler settings (input normalisation, gain scale).
+    pub fn scheduler_config(&self) -> &SchedulerConfig {
+        &self.0.scheduler_cfg
+    }
+
+    /// The fitness settings.
+    pub fn fitness_config(&self) -> &FitnessConfig {
+        &self.0.fitness_cfg
+    }
+
+    /// The plant's true parameters.
+    pub fn plant(&self) -> &ArmParams {
+        &self.0.plant
+    }
+}
+
+/// The first time a joint left its limits.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct JointLimitViolation {
+    /// Joint number, 1-based (θ1, θ2, θ3).
+    pub joint: usize,
+    /// Time of the first violation (s).
+    pub time_s: f64,
+    /// Angle at that time (rad).
+    pub angle_rad: f64,
+    /// The joint's limits (rad).
+    pub limits_rad: [f64; 2],
+}
+
+/// One row of the trace: the state at t, the torque applied over [t, t + dt], the reference,
+/// the end effector and the effective gain multipliers.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TraceRow {
+    /// Time (s).
+    pub t: f64,
+    /// Joint angles (rad).
+    pub q: [f64; 3],
+    /// Joint velocities (rad/s).
+    pub dq: [f64; 3],
+    /// Applied torque (N·m).
+    pub tau: [f64; 3],
+    /// Desired end-effector position (m).
+    pub xd: [f64; 2],
+    /// Actual end-effector position (m).
+    pub x: [f64; 2],
+    /// K_p / K_p⁰ applied.
+    pub kp: f64,
+    /// K_d / K_d⁰ applied.
+    pub kd: f64,
+}
+
+/// Header of the trace CSV, one name per [`TraceRow`] column.
+pub const TRACE_HEADER: &str = "t,q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3,xd,yd,x,y,kp,kd";
+
+impl TraceRow {
+    /// The row as the 16 values of [`TRACE_HEADER`].
+    pub fn values(&self) -> [f64; 16] {
+        let [q1, q2, q3] = self.q;
+        let [d1, d2, d3] = self.dq;
+        let [t1, t2, t3] = self.tau;
+        [
+            self.t, q1, q2, q3, d1, d2, d3, t1, t2, t3, self.xd[0], self.xd[1], self.x[0],
+            self.x[1], self.kp, self.kd,
+        ]
+    }
+}
+
+/// Everything an episode measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeResult {
+    /// Scenario identifier.
+    pub scenario: String,
+    /// Control effort ∫ τᵀτ dt (N²·m²·s).
+    pub effort: f64,
+    /// Root-mean-square end-effector position error over the control steps (m).
+    pub rmse: f64,
+    /// Largest ‖x_d − r₃‖ (m).
+    pub max_position_error: f64,
+    /// Largest ‖ẋ_d − v₃‖ (m/s).
+    pub max_velocity_error: f64,
+    /// Whether any joint left its limits.
+    pub joint_limit_violated: bool,
+    /// The first joint-limit violation, if any.
+    pub joint_limit: Option<JointLimitViolation>,
+    /// First time the position error exceeded its limit (s).
+    pub position_violation_time_s: Option<f64>,
+    /// First time the velocity error exceeded its limit (s).
+    pub velocity_violation_time_s: Option<f64>,
+    /// Time and cause of a divergence (non-finite state or torque, singularity, runaway speed).
+    pub divergence: Option<Divergence>,
+    /// Penalties incurred.
+    pub penalties: Penalties,
+    /// J of eq. 15 (always finite).
+    pub fitness: f64,
+    /// Control steps simulated.
+    pub steps: usize,
+    /// Simulated time (s).
+    pub duration_s: f64,
+    /// Per-step trace, when requested.
+    #[serde(skip)]
+    pub trace: Option<Vec<TraceRow>>,
+}
+
+/// Why and when a simulation was stopped as diverged.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Divergence {
+    /// Time (s).
+    pub time_s: f64,
+    /// Cause.
+    pub reason: String,
+}
+
+/// What one control step produced.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutcome {
+    /// τᵀτ·dt of this step.
+    pub effort: f64,
+    /// Gains applied.
+    pub gains: Gains,
+    /// Whether the episode is over (trajectory finished or diverged).
+    pub done: bool,
+    /// Penalties first incurred at this step (each penalty is incurred at most once).
+    pub new_penalty: f64,
+}
+
+/// A running episode. Drive it with [`Episode::step`] or run it whole with [`run`].
+#[derive(Debug, Clone)]
+pub struct Episode {
+    prepared: PreparedScenario,
+    state: PlantState,
+    k: usize,
+    effort: f64,
+    sq_err_sum: f64,
+    samples: usize,
+    max_e: f64,
+    max_edot: f64,
+    joint_limit: Option<JointLimitViolation>,
+    pos_time: Option<f64>,
+    vel_time: Option<f64>,
+    divergence: Option<Divergence>,
+    last_e: f64,
+    last_edot: f64,
+    trace: Option<Vec<TraceRow>>,
+}
+
+impl Episode {
+    /// A new episode at the scenario's start pose, at rest.
+    pub fn new(prepared: &PreparedScenario, record_trace: bool) -> Self {
+        let mut ep = Self {
+            prepared: prepared.clone(),
+            state: PlantState::at_rest(prepared.0.scenario.q0_rad),
+            k: 0,
+            effort: 0.0,
+            sq_err_sum: 0.0,
+            samples: 0,
+            max_e: 0.0,
+            max_edot: 0.0,
+            joint_limit: None,
+            pos_time: None,
+            vel_time: None,
+            divergence: None,
+            last_e: 0.0,
+            last_edot: 0.0,
+            trace: record_trace.then(|| Vec::with_capacity(prepared.steps() + 1)),
+        };
+        ep.check_state(0.0);
+        let obs = ep
+            .prepared
+            .0
+            .clik
+            .observe(&ep.state.q, &ep.state.dq, ep.prepared.reference(0));
+        (ep.last_e, ep.last_edot) = (obs.e.norm(), obs.edot.norm());
+        ep
+    }
+
+    /// The plant state now.
+    pub fn state(&self) -> &PlantState {
+        &self.state
+    }
+
+    /// Control steps done.
+    pub fn step_index(&self) -> usize {
+        self.k
+    }
+
+    /// Simulated time (s).
+    pub fn time_s(&self) -> f64 {
+        self.k as f64 * self.prepared.0.dt_s
+    }
+
+    /// Whether the episode is over.
+    pub fn is_done(&self) -> bool {
+        self.k >= self.prepared.steps() || self.divergence.is_some()
+    }
+
+    /// The prepared scenario this episode runs.
+    pub fn prepared(&self) -> &PreparedScenario {
+        &self.prepared
+    }
+
+    /// The current task-space error and its rate, from the controller's model.
+    pub fn tracking_error(&self) -> (nalgebra::Vector2<f64>, nalgebra::Vector2<f64>) {
+        let r = self.prepared.reference(self.k.min(self.prepared.steps()));
+        let obs = self
+            .prepared
+            .0
+            .clik
+            .observe(&self.state.q, &self.state.dq, r);
+        (obs.e, obs.edot)
+    }
+
+    fn penalties_so_far(&self) -> f64 {
+        let diverged = self.divergence.is_some();
+        fitness(
+            &self.prepared.0.fitness_cfg,
+            0.0,
+            self.joint_limit.is_some(),
+            self.pos_time.is_some() || diverged,
+            self.vel_time.is_some() || diverged,
+        )
+        .0
+    }
+
+    fn diverge(&mut self, t: f64, reason: &str) {
+        if self.divergence.is_none() {
+            self.divergence = Some(Divergence {
+                time_s: t,
+                reason: reason.to_string(),
+            });
+        }
+    }
+
+    /// Joint-limit and divergence checks on the current plant state.
+    fn check_state(&mut self, t: f64) {
+        if !self.state.is_finite() {
+            self.diverge(t, "non-finite plant state");
+            return;
+        }
+        let limit = self.prepared.0.fitness_cfg.divergence_joint_speed_radps;
+        if self.state.dq.amax() > limit {
+            self.diverge(t, &format!("joint speed above {limit} rad/s"));
+        }
+        if self.joint_limit.is_none() {
+            let q: [f64; 3] = self.state.q.into();
+            if let Some(j) = self.prepared.0.plant.joint_outside_limits(&q) {
+                self.joint_limit = Some(JointLimitViolation {
+                    joint: j + 1,
+                    time_s: t,
+                    angle_rad: q[j],
+                    limits_rad: self.prepared.0.plant.joint_limits_rad[j],
+                });
+            }
+        }
+    }
+
+    /// One control step with the gains chosen by `scheduler`.
+    pub fn step<S: GainScheduler + ?Sized>(&mut self, scheduler: &mut S) -> StepOutcome {
+        let before = self.penalties_so_far();
+        if self.is_done() {
+            return StepOutcome {
+                effort: 0.0,
+                gains: Gains::UNIT,
+                done: true,
+                new_penalty: 0.0,
+            };
+        }
+        let prepared = Arc::clone(&self.prepared.0);
+        let p = &*prepared;
+        let dt = p.dt_s;
+        let t = self.k as f64 * dt;
+        let reference = &p.reference[self.k];
+        let (q, dq) = (self.state.q, self.state.dq);
+        let obs = p.clik.observe(&q, &dq, reference);
+        let (e_norm, edot_norm) = (obs.e.norm(), obs.edot.norm());
+        self.record_errors(t, e_norm, edot_norm);
+        let (e_in, edot_in) = p.scheduler_cfg.fis_inputs(&obs.e, &obs.edot);
+        let gains = scheduler.gains(&ScheduleInput {
+            t_s: t,
+            e: e_in,
+            edot: edot_in,
+        });
+        let tau = match p.clik.joint_acceleration(
+            &obs,
+            &q,
+            &dq,
+            reference,
+            gains.kp_scale,
+            gains.kd_scale,
+        ) {
+            Some(ddq) => p.clik.torque(&obs, &ddq),
+            None => Vector3::repeat(f64::NAN),
+        };
+        if !tau.iter().all(|v| v.is_finite()) {
+            self.diverge(t, "singular Jacobian or non-finite torque");
+            return StepOutcome {
+                effort: 0.0,
+                gains,
+                done: true,
+                new_penalty: self.penalties_so_far() - before,
+            };
+        }
+        let step_effort = tau.norm_squared() * dt;
+        self.effort += step_effort;
+        if let Some(trace) = self.trace.as_mut() {
+            trace.push(TraceRow {
+                t,
+                q: q.into(),
+                dq: dq.into(),
+                tau: tau.into(),
+                xd: reference.x.into(),
+                x: obs.kin.x.into(),
+                kp: gains.kp_scale,
+                kd: gains.kd_scale,
+            });
+        }
+        self.state = rk4_step(&p.plant, &self.state, &tau, dt);
+        self.k += 1;
+        let t_next = self.k as f64 * dt;
+        self.check_state(t_next);
+        if self.k + 1 == p.reference.len() && self.divergence.is_none() {
+            let (e, edot) = self.tracking_error();
+            self.last_e = e.norm();
+            self.last_edot = edot.norm();
+            self.check_error_limits(t_next, self.last_e, self.last_edot);
+        }
+        StepOutcome {
+            effort: step_effort,
+            gains,
+            done: self.is_done(),
+            new_penalty: self.penalties_so_far() - before,
+        }
+    }
+
+    fn record_errors(&mut self, t: f64, e: f64, edot: f64) {
+        self.sq_err_sum += e * e;
+        self.samples += 1;
+        self.check_error_limits(t, e, edot);
+    }
+
+    fn check_error_limits(&mut self, t: f64, e: f64, edot: f64) {
+        self.max_e = self.max_e.max(e);
+        self.max_edot = self.max_edot.max(edot);
+        let cfg = &self.prepared.0.fitness_cfg;
+        if self.pos_time.is_none() && !(e <= cfg.position_error_limit_m) {
+            self.pos_time = Some(t);
+        }
+        if self.vel_time.is_none() && !(edot <= cfg.velocity_error_limit_mps) {
+            self.vel_time = Some(t);
+        }
+    }
+
+    /// Effort accumulated so far.
+    pub fn effort(&self) -> f64 {
+        self.effort
+    }
+
+    /// The result of the episode so far (complete once [`Episode::is_done`]).
+    pub fn result(&mut self) -> EpisodeResult {
+        let diverged = self.divergence.is_some();
+        let (j, penalties) = fitness(
+            &self.prepared.0.fitness_cfg,
+            self.effort,
+            self.joint_limit.is_some(),
+            self.pos_time.is_some() || diverged,
+            self.vel_time.is_some() || diverged,
+        );
+        EpisodeResult {
+            scenario: self.prepared.0.scenario.name.clone(),
+            effort: self.effort,
+            rmse: if self.samples > 0 {
+                (self.sq_err_sum / self.samples as f64).sqrt()
+            } else {
+                0.0
+            },
+            max_position_error: self.max_e,
+            max_velocity_error: self.max_edot,
+            joint_limit_violated: self.joint_limit.is_some(),
+            joint_limit: self.joint_limit,
+            position_violation_time_s: self.pos_time,
+            velocity_violation_time_s: self.vel_time,
+            divergence: self.divergence.clone(),
+            penalties,
+            fitness: j,
+            steps: self.k,
+            duration_s: self.time_s(),
+            trace: self.trace.take(),
+        }
+    }
+}
+
+/// Runs a whole episode.
+pub fn run<S: GainScheduler + ?Sized>(
+    prepared: &PreparedScenario,
+    scheduler: &mut S,
+    record_trace: bool,
+) -> EpisodeResult {
+    let mut ep = Episode::new(prepared, record_trace);
+    while !ep.is_done() {
+        ep.step(scheduler);
+    }
+    ep.result()
+}

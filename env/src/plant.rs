@@ -1,0 +1,60 @@
+//! The simulated plant: the arm's true dynamics integrated with classical RK4 under a torque held
+//! constant over the control period (zero-order hold).
+
+use crate::arm::{ArmParams, Dynamics, Pose};
+use nalgebra::Vector3;
+
+/// Joint state of the plant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantState {
+    /// Joint angles q (rad).
+    pub q: Vector3<f64>,
+    /// Joint velocities q̇ (rad/s).
+    pub dq: Vector3<f64>,
+}
+
+impl PlantState {
+    /// A state at rest at `q`.
+    pub fn at_rest(q: [f64; 3]) -> Self {
+        Self {
+            q: Vector3::from(q),
+            dq: Vector3::zeros(),
+        }
+    }
+
+    /// Whether every component is finite.
+    pub fn is_finite(&self) -> bool {
+        self.q.iter().chain(self.dq.iter()).all(|v| v.is_finite())
+    }
+}
+
+#[inline]
+fn derivative(
+    params: &ArmParams,
+    q: &Vector3<f64>,
+    dq: &Vector3<f64>,
+    tau: &Vector3<f64>,
+) -> Vector3<f64> {
+    Dynamics::new(params, &Pose::new(params, q), dq).forward(tau)
+}
+
+/// One classical 4th-order Runge–Kutta step of length `dt_s` with constant torque `tau`.
+#[inline]
+pub fn rk4_step(params: &ArmParams, s: &PlantState, tau: &Vector3<f64>, dt_s: f64) -> PlantState {
+    let h = dt_s;
+    let k1q = s.dq;
+    let k1v = derivative(params, &s.q, &s.dq, tau);
+    let q2 = s.q + k1q * (0.5 * h);
+    let v2 = s.dq + k1v * (0.5 * h);
+    let k2v = derivative(params, &q2, &v2, tau);
+    let q3 = s.q + v2 * (0.5 * h);
+    let v3 = s.dq + k2v * (0.5 * h);
+    let k3v = derivative(params, &q3, &v3, tau);
+    let q4 = s.q + v3 * h;
+    let v4 = s.dq + k3v * h;
+    let k4v = derivative(params, &q4, &v4, tau);
+    PlantState {
+        q: s.q + (k1q + v2 * 2.0 + v3 * 2.0 + v4) * (h / 6.0),
+        dq: s.dq + (k1v + k2v * 2.0 + k3v * 2.0 + k4v) * (h / 6.0),
+    }
+}

@@ -1,0 +1,434 @@
+//! Scenarios: start pose, reference trajectory and plant mismatch. The paper's training and
+//! testing scenarios, and a seeded Monte Carlo generator of reachable pick-and-place motions.
+
+use crate::arm::ArmParams;
+use crate::error::{check_range, EnvError, Result};
+use crate::trajectory::Trajectory;
+use nalgebra::{Vector2, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::PI;
+use std::fmt;
+use std::str::FromStr;
+
+/// Differences between the real plant and the controller's model (none by default).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantMismatch {
+    /// Payload at the end effector that the controller does not know about (kg).
+    pub payload_kg: f64,
+    /// Factor on each true link mass relative to the model (1 = exact).
+    pub mass_scale: [f64; 3],
+}
+
+impl Default for PlantMismatch {
+    fn default() -> Self {
+        Self {
+            payload_kg: 0.0,
+            mass_scale: [1.0; 3],
+        }
+    }
+}
+
+impl PlantMismatch {
+    /// The plant's parameters given the controller's model.
+    pub fn apply(&self, model: &ArmParams) -> ArmParams {
+        let mut p = model.clone();
+        for (m, s) in p.masses_kg.iter_mut().zip(self.mass_scale) {
+            *m *= s;
+        }
+        p.with_payload(self.payload_kg)
+    }
+
+    fn validate(&self) -> Result<()> {
+        check_range("scenario.plant.payload_kg", self.payload_kg, 0.0, 100.0)?;
+        for (i, s) in self.mass_scale.iter().enumerate() {
+            check_range(&format!("scenario.plant.mass_scale[{i}]"), *s, 1e-3, 1e3)?;
+        }
+        Ok(())
+    }
+}
+
+/// One closed-loop task: where the arm starts, what it must track, and the plant it drives.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Identifier, e.g. `train`, `test`, `mc:17`.
+    pub name: String,
+    /// Start pose q(0) (rad); the arm starts at rest.
+    pub q0_rad: [f64; 3],
+    /// Reference trajectory of the end effector.
+    pub trajectory: Trajectory,
+    /// Plant mismatch.
+    #[serde(default)]
+    pub plant: PlantMismatch,
+}
+
+impl Scenario {
+    /// Checks the scenario against the arm; the error names the offending field.
+    pub fn validate(&self, arm: &ArmParams) -> Result<()> {
+        for (i, q) in self.q0_rad.iter().enumerate() {
+            if !q.is_finite() {
+                return Err(EnvError::InvalidParameter {
+                    name: format!("scenario.q0_rad[{i}]"),
+                    value: format!("{q}"),
+                    expected: "a finite angle in rad".into(),
+                });
+            }
+        }
+        self.trajectory.validate("scenario.trajectory")?;
+        self.plant.validate()?;
+        let _ = arm;
+        Ok(())
+    }
+
+    /// End-effector position of the start pose (m).
+    pub fn start_end_effector(&self, arm: &ArmParams) -> Vector2<f64> {
+        arm.forward_kinematics(&Vector3::from(self.q0_rad))[2]
+    }
+}
+
+/// Names a scenario: `train`, `test` or `mc:<index>`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ScenarioId {
+    /// The paper's training scenario.
+    Train,
+    /// The paper's testing scenario.
+    Test,
+    /// Monte Carlo trajectory number `index` (0-based).
+    MonteCarlo(usize),
+}
+
+const SCENARIO_FORMS: &str = "`train`, `test` or `mc:<index>` with index in 0..count (default 200)";
+
+impl FromStr for ScenarioId {
+    type Err = EnvError;
+    fn from_str(s: &str) -> Result<Self> {
+        let unknown = || EnvError::UnknownScenario {
+            name: s.to_string(),
+            expected: SCENARIO_FORMS.into(),
+        };
+        match s {
+            "train" => Ok(Self::Train),
+            "test" => Ok(Self::Test),
+            _ => {
+                let idx = s.strip_prefix("mc:").ok_or_else(unknown)?;
+                idx.parse::<usize>()
+                    .map(Self::MonteCarlo)
+                    .map_err(|_| unknown())
+            }
+        }
+    }
+}
+
+impl fmt::Display for ScenarioId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Train => write!(f, "train"),
+            Self::Test => write!(f, "test"),
+            Self::MonteCarlo(i) => write!(f, "mc:{i}"),
+        }
+    }
+}
+
+impl ScenarioId {
+    /// Builds the scenario under `mc` (Monte Carlo indices must be below `mc.count`).
+    pub fn build(&self, arm: &ArmParams, mc: &MonteCarloConfig) -> Result<Scenario> {
+        match self {
+            Self::Train => Ok(training()),
+            Self::Test => Ok(testing()),
+            Self::MonteCarlo(i) => monte_carlo(arm, mc, *i),
+        }
+    }
+}
+
+/// The paper's training scenario: start pose [0.1311, −0.5174, 1.5273]ᵀ and a near-linear path
+/// with slight curvature. The path and its timing are ours (the paper does not publish them),
+/// calibrated so that plain CLIK lands near the paper's baseline: docs/REPRODUCTION.md.
+pub fn training() -> Scenario {
+    Scenario {
+        name: "train".into(),
+        q0_rad: [0.1311, -0.5174, 1.5273],
+        trajectory: Trajectory {
+            control_points_m: vec![[0.66, 0.23], [0.55, 0.45], [0.35, 0.55], [0.15, 0.60]],
+            duration_s: 4.0,
+        },
+        plant: PlantMismatch::default(),
+    }
+}
+
+/// The paper's testing scenario: start pose [0.4951, 0.36862, 0.7772]ᵀ and a path with sharper
+/// turns. Path and timing are ours, calibrated against the paper's plain-CLIK baseline.
+pub fn testing() -> Scenario {
+    Scenario {
+        name: "test".into(),
+        q0_rad: [0.4951, 0.36862, 0.7772],
+        trajectory: Trajectory {
+            control_points_m: vec![
+                [0.40, 0.60],
+                [0.0, 0.9],
+                [0.1, 0.2],
+                [-0.3, 0.6],
+                [-0.55, 0.15],
+            ],
+            duration_s: 5.0,
+        },
+        plant: PlantMismatch::default(),
+    }
+}
+
+/// The Monte Carlo generator: every trajectory is drawn from its own stream of a ChaCha8 RNG
+/// seeded with `seed`, so `mc:i` does not depend on how many others were drawn, nor in what order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MonteCarloConfig {
+    /// Number of trajectories (paper: 200).
+    pub count: usize,
+    /// Seed of the generator.
+    pub seed: u64,
+    /// Pick and place points are drawn at a distance from the base in this range (m).
+    pub radius_m: [f64; 2],
+    /// Every point of the path must stay within this distance range from the base (m).
+    pub path_radius_m: [f64; 2],
+    /// Minimum pick-to-place distance (m).
+    pub min_chord_m: f64,
+    /// The inner Bézier control points deviate sideways by up to this fraction of the chord.
+    pub curvature: f64,
+    /// Distance between the start pose's end effector and the pick point, range (m).
+    pub start_offset_m: [f64; 2],
+    /// Duration range (s).
+    pub duration_s: [f64; 2],
+    /// The start pose keeps at least this margin from every joint limit (rad).
+    pub joint_margin_rad: f64,
+}
+
+impl Default for MonteCarloConfig {
+    fn default() -> Self {
+        Self {
+            count: 200,
+            seed: 2024,
+            radius_m: [0.3, 0.8],
+            path_radius_m: [0.15, 0.85],
+            min_chord_m: 0.2,
+            curvature: 0.35,
+            start_offset_m: [0.0, 0.05],
+            duration_s: [3.0, 5.0],
+            joint_margin_rad: 0.2,
+        }
+    }
+}
+
+fn check_interval(name: &str, v: [f64; 2], lo: f64, hi: f64) -> Result<()> {
+    if v[0].is_finite() && v[1].is_finite() && lo <= v[0] && v[0] <= v[1] && v[1] <= hi {
+        Ok(())
+    } else {
+        Err(EnvError::InvalidParameter {
+            name: name.into(),
+            value: format!("{v:?}"),
+            expected: format!("[min, max] with {lo} ≤ min ≤ max ≤ {hi}"),
+        })
+    }
+}
+
+impl MonteCarloConfig {
+    /// Checks every field; the error names the offending one.
+    pub fn validate(&self) -> Result<()> {
+        if self.count == 0 || self.count > 1_000_000 {
+            return Err(EnvError::InvalidParameter {
+                name: "monte_carlo.count".into(),
+                value: self.count.to_string(),
+                expected: "1 to 1000000".into(),
+            });
+        }
+        check_interval("monte_carlo.radius_m", self.radius_m, 0.0, 10.0)?;
+        check_interval("monte_carlo.path_radius_m", self.path_radius_m, 0.0, 10.0)?;
+        check_range("monte_carlo.min_chord_m", self.min_chord_m, 0.0, 10.0)?;
+        check_range("monte_carlo.curvature", self.curvature, 0.0, 2.0)?;
+        check_interval("monte_carlo.start_offset_m", self.start_offset_m, 0.0, 1.0)?;
+        check_interval("monte_carlo.duration_s", self.duration_s, 0.1, 100.0)?;
+        check_range(
+            "monte_carlo.joint_margin_rad",
+            self.joint_margin_rad,
+            0.0,
+            1.0,
+        )?;
+        Ok(())
+    }
+}
+
+/// Wraps an angle to (−π, π].
+fn wrap(a: f64) -> f64 {
+    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
+    if w <= -PI {
+        w + 2.0 * PI
+    } else {
+        w
+    }
+}
+
+/// Inverse kinematics for end-effector position `p` with absolute end-link angle `phi` and the
+/// elbow on side `elbow` (±1); `None` when unreachable.
+pub fn inverse_kinematics(
+    arm: &ArmParams,
+    p: Vector2<f64>,
+    phi: f64,
+    elbow: f64,
+) -> Option<[f64; 3]> {
+    let [l1, l2, l3] = arm.link_lengths_m;
+    let w = p - Vector2::new(phi.cos(), phi.sin()) * l3;
+    let c2 = (w.norm_squared() - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+    if !(-1.0..=1.0).contains(&c2) {
+        return None;
+    }
+    let t2 = elbow.signum() * c2.acos();
+    let t1 = w.y.atan2(w.x) - (l2 * t2.sin()).atan2(l1 + l2 * t2.cos());
+    let (t1, t2) = (wrap(t1), wrap(t2));
+    Some([t1, t2, wrap(phi - t1 - t2)])
+}
+
+fn within_margin(arm: &ArmParams, q: &[f64; 3], margin: f64) -> bool {
+    (0..3).all(|i| {
+        let [lo, hi] = arm.joint_limits_rad[i];
+        q[i] >= lo + margin && q[i] <= hi - margin
+    })
+}
+
+/// Monte Carlo scenario number `index` (0-based, below `cfg.count`): a cubic Bézier path between
+/// random pick and place points in the reachable workspace, whose every point stays within
+/// `path_radius_m` of the base, and a start pose at rest near the pick point, within the joint
+/// limits by `joint_margin_rad`.
+pub fn monte_carlo(arm: &ArmParams, cfg: &MonteCarloConfig, index: usize) -> Result<Scenario> {
+    if index >= cfg.count {
+        return Err(EnvError::UnknownScenario {
+            name: format!("mc:{index}"),
+            expected: format!("a Monte Carlo index in 0..{}", cfg.count),
+        });
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    rng.set_stream(index as u64);
+    let point = |rng: &mut ChaCha8Rng| {
+        let r = rng.gen_range(cfg.radius_m[0]..=cfg.radius_m[1]);
+        let a = rng.gen_range(0.15..=PI - 0.15);
+        Vector2::new(r * f64::cos(a), r * f64::sin(a))
+    };
+    for _attempt in 0..10_000 {
+        let pick = point(&mut rng);
+        let place = point(&mut rng);
+        let chord = place - pick;
+        if chord.norm() < cfg.min_chord_m {
+            continue;
+        }
+        let normal = Vector2::new(-chord.y, chord.x);
+        let c1 = pick + chord / 3.0 + normal * rng.gen_range(-cfg.curvature..=cfg.curvature);
+        let c2 =
+            pick + chord * (2.0 / 3.0) + normal * rng.gen_range(-cfg.curvature..=cfg.curvature);
+        let trajectory = Trajectory {
+            control_points_m: vec![
+                [pick.x, pick.y],
+                [c1.x, c1.y],
+                [c2.x, c2.y],
+                [place.x, place.y],
+            ],
+            duration_s: rng.gen_range(cfg.duration_s[0]..=cfg.duration_s[1]),
+        };
+        let reachable = (0..=64).all(|k| {
+            let r = trajectory.path(k as f64 / 64.0)[0].norm();
+            r >= cfg.path_radius_m[0] && r <= cfg.path_radius_m[1]
+        });
+        if !reachable {
+            continue;
+        }
+        let offset_len = rng.gen_range(cfg.start_offset_m[0]..=cfg.start_offset_m[1]);
+        let offset_dir = rng.gen_range(-PI..PI);
+        let start = pick + Vector2::new(offset_dir.cos(), offset_dir.sin()) * offset_len;
+        for _ in 0..64 {
+            let phi = rng.gen_range(-PI..PI);
+            let elbow = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+            if let Some(q0) = inverse_kinematics(arm, start, phi, elbow) {
+                if within_margin(arm, &q0, cfg.joint_margin_rad) {
+                    return Ok(Scenario {
+                        name: format!("mc:{index}"),
+                        q0_rad: q0,
+                        trajectory,
+                        plant: PlantMismatch::default(),
+                    });
+                }
+            }
+        }
+    }
+    Err(EnvError::InvalidParameter {
+        name: "monte_carlo".into(),
+        value: format!("{cfg:?}"),
+        expected: "settings under which reachable trajectories exist (none found in 10000 draws)"
+            .into(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scenario_ids_parse_and_print() {
+        for s in ["train", "test", "mc:0", "mc:199"] {
+            assert_eq!(s.parse::<ScenarioId>().unwrap().to_string(), s);
+        }
+        for bad in ["", "training", "mc:", "mc:-1", "mc:x", "MC:1"] {
+            let err = bad.parse::<ScenarioId>().unwrap_err().to_string();
+            assert!(
+                err.contains(&format!("`{bad}`")) && err.contains("mc:<index>"),
+                "{err}"
+            );
+        }
+    }
+
+    #[test]
+    fn monte_carlo_index_out_of_range_is_an_error() {
+        let cfg = MonteCarloConfig::default();
+        let err = monte_carlo(&ArmParams::default(), &cfg, 200)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("mc:200") && err.contains("0..200"), "{err}");
+    }
+
+    #[test]
+    fn monte_carlo_is_deterministic_and_reachable() {
+        let arm = ArmParams::default();
+        let cfg = MonteCarloConfig::default();
+        for i in 0..cfg.count {
+            let a = monte_carlo(&arm, &cfg, i).unwrap();
+            let b = monte_carlo(&arm, &cfg, i).unwrap();
+            assert_eq!(a, b);
+            assert!(within_margin(&arm, &a.q0_rad, cfg.joint_margin_rad));
+            for k in 0..=200 {
+                let r = a.trajectory.path(k as f64 / 200.0)[0].norm();
+                assert!(r >= 0.15 && r <= 0.85, "mc:{i} leaves the workspace");
+            }
+            let d = (a.start_end_effector(&arm) - a.trajectory.start()).norm();
+            assert!(d <= cfg.start_offset_m[1] + 1e-9);
+        }
+        let other = MonteCarloConfig {
+            seed: 7,
+            ..cfg.clone()
+        };
+        assert_ne!(
+            monte_carlo(&arm, &cfg, 3).unwrap(),
+            monte_carlo(&arm, &other, 3).unwrap()
+        );
+    }
+
+    #[test]
+    fn inverse_kinematics_inverts_forward_kinematics() {
+        let arm = ArmParams::default();
+        let p = Vector2::new(0.4, 0.5);
+        for phi in [-2.0, -0.5, 0.3, 1.2, 2.8] {
+            for elbow in [-1.0, 1.0] {
+                if let Some(q) = inverse_kinematics(&arm, p, phi, elbow) {
+                    let x = arm.forward_kinematics(&Vector3::from(q))[2];
+                    assert!((x - p).norm() < 1e-12);
+                }
+            }
+        }
+    }
+}
