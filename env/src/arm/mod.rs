@@ -11,7 +11,9 @@
 mod dynamics;
 mod kinematics;
 
-pub use dynamics::Dynamics;
+pub use dynamics::{
+    coriolis_matrix, mass_matrix_partials as dynamics_partials, solve_spd3, Dynamics,
+};
 pub use kinematics::{Kinematics, Pose};
 
 use crate::error::{check_positive, check_range, EnvError, Result};
