@@ -7,9 +7,9 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FitnessConfig {
-    /// Position tracking limit: Δ_P applies when ‖x_d − r₃‖ exceeds it at any step (m, default 0.2).
+    /// Position tracking limit: Δ_P applies when ‖x_d − r₃‖ exceeds it at any step (m, default 0.25).
     pub position_error_limit_m: f64,
-    /// Velocity tracking limit: Δ_V applies when ‖ẋ_d − v₃‖ exceeds it at any step (m/s, default 1).
+    /// Velocity tracking limit: Δ_V applies when ‖ẋ_d − v₃‖ exceeds it at any step (m/s, default 2).
     pub velocity_error_limit_mps: f64,
     /// Δ_JL, added once when any joint leaves its limits (Table 2: 10¹⁰).
     pub joint_limit_penalty: f64,
@@ -24,8 +24,8 @@ pub struct FitnessConfig {
 impl Default for FitnessConfig {
     fn default() -> Self {
         Self {
-            position_error_limit_m: 0.2,
-            velocity_error_limit_mps: 1.0,
+            position_error_limit_m: 0.25,
+            velocity_error_limit_mps: 2.0,
             joint_limit_penalty: 1e10,
             position_penalty: 1e15,
             velocity_penalty: 1e15,

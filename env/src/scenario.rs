@@ -151,8 +151,8 @@ pub fn training() -> Scenario {
         name: "train".into(),
         q0_rad: [0.1311, -0.5174, 1.5273],
         trajectory: Trajectory {
-            control_points_m: vec![[0.66, 0.23], [0.55, 0.45], [0.35, 0.55], [0.15, 0.60]],
-            duration_s: 4.0,
+            control_points_m: vec![[0.665, 0.242], [0.513, 0.272], [0.381, 0.341], [0.27, 0.45]],
+            duration_s: 6.0,
         },
         plant: PlantMismatch::default(),
     }
@@ -166,13 +166,14 @@ pub fn testing() -> Scenario {
         q0_rad: [0.4951, 0.36862, 0.7772],
         trajectory: Trajectory {
             control_points_m: vec![
-                [0.40, 0.60],
-                [0.0, 0.9],
-                [0.1, 0.2],
-                [-0.3, 0.6],
-                [-0.55, 0.15],
+                [0.602, 0.578],
+                [0.33, 0.77],
+                [0.5, 0.37],
+                [-0.38, 1.03],
+                [-0.65, 0.23],
+                [-0.8, 0.23],
             ],
-            duration_s: 5.0,
+            duration_s: 5.7,
         },
         plant: PlantMismatch::default(),
     }
@@ -212,8 +213,8 @@ impl Default for MonteCarloConfig {
             path_radius_m: [0.15, 0.85],
             min_chord_m: 0.2,
             curvature: 0.35,
-            start_offset_m: [0.0, 0.05],
-            duration_s: [3.0, 5.0],
+            start_offset_m: [0.02, 0.12],
+            duration_s: [4.0, 6.0],
             joint_margin_rad: 0.2,
         }
     }

@@ -35,7 +35,7 @@ impl Default for ClikConfig {
         // Calibrated against the paper's plain-CLIK baseline: docs/REPRODUCTION.md.
         Self {
             kp0: 100.0,
-            kd0: 20.0,
+            kd0: 10.0,
             k_n: 10.0,
             k_phi: 1.0,
         }

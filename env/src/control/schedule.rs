@@ -41,9 +41,11 @@ pub struct ScheduleInput {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SchedulerConfig {
-    /// e_norm (m): the task-space error mapped to FIS input e = 1 (default 0.05 m).
+    /// e_norm (m): the task-space error mapped to FIS input e = 1 (default 0.2 m, about the
+    /// largest start error of the paper's scenarios).
     pub e_norm_m: f64,
-    /// ė_norm (m/s): the error rate mapped to FIS input ė = ±1 (default 0.25 m/s).
+    /// ė_norm (m/s): the error rate mapped to FIS input ė = ±1 (default 1 m/s, about the
+    /// largest error rate plain CLIK shows on them).
     pub edot_norm_mps: f64,
     /// Scaling factor from FIS output u ∈ [0, 1] to gain multiplier (paper: 2).
     pub gain_scale: f64,
@@ -52,8 +54,8 @@ pub struct SchedulerConfig {
 impl Default for SchedulerConfig {
     fn default() -> Self {
         Self {
-            e_norm_m: 0.05,
-            edot_norm_mps: 0.25,
+            e_norm_m: 0.2,
+            edot_norm_mps: 1.0,
             gain_scale: 2.0,
         }
     }
