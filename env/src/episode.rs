@@ -418,10 +418,12 @@ impl Episode {
         self.max_e = self.max_e.max(e);
         self.max_edot = self.max_edot.max(edot);
         let cfg = &self.prepared.0.fitness_cfg;
-        if self.pos_time.is_none() && !(e <= cfg.position_error_limit_m) {
+        // A NaN error counts as exceeding the limit.
+        let exceeds = |v: f64, limit: f64| v.is_nan() || v > limit;
+        if self.pos_time.is_none() && exceeds(e, cfg.position_error_limit_m) {
             self.pos_time = Some(t);
         }
-        if self.vel_time.is_none() && !(edot <= cfg.velocity_error_limit_mps) {
+        if self.vel_time.is_none() && exceeds(edot, cfg.velocity_error_limit_mps) {
             self.vel_time = Some(t);
         }
     }

@@ -404,7 +404,7 @@ mod tests {
             assert!(within_margin(&arm, &a.q0_rad, cfg.joint_margin_rad));
             for k in 0..=200 {
                 let r = a.trajectory.path(k as f64 / 200.0)[0].norm();
-                assert!(r >= 0.15 && r <= 0.85, "mc:{i} leaves the workspace");
+                assert!((0.15..=0.85).contains(&r), "mc:{i} leaves the workspace");
             }
             let d = (a.start_end_effector(&arm) - a.trajectory.start()).norm();
             assert!(d <= cfg.start_offset_m[1] + 1e-9);

@@ -1,4 +1,5 @@
 //! Physics identities of the arm model and the RK4 plant.
+#![allow(clippy::unwrap_used)]
 
 use gfsclik_env::arm::{dynamics_partials, ArmParams, Dynamics, Kinematics, Pose};
 use gfsclik_env::plant::{rk4_step, PlantState};

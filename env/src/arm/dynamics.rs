@@ -107,10 +107,10 @@ pub fn mass_matrix_partials(params: &ArmParams, pose: &Pose) -> [Matrix3<f64>; 3
         for j in 0..3 {
             for k in 0..3 {
                 let mut s = 0.0;
-                for i in j.max(k)..3 {
+                for (i, mi) in m.iter().enumerate().skip(j.max(k)) {
                     let a = pose.lever(i, j.max(gamma));
                     let b = pose.lever(i, k.max(gamma));
-                    s += m[i] * (cross(&a, &pose.lever(i, k)) + cross(&b, &pose.lever(i, j)));
+                    s += mi * (cross(&a, &pose.lever(i, k)) + cross(&b, &pose.lever(i, j)));
                 }
                 dm[(j, k)] = s;
             }

@@ -130,7 +130,8 @@ impl Clik {
         let jac_dot = &obs.kin.jac_dot;
         let a = jac * jac.transpose();
         let det = a[(0, 0)] * a[(1, 1)] - a[(0, 1)] * a[(1, 0)];
-        if !(det > 1e-12) {
+        // Also refuses a NaN determinant.
+        if det.partial_cmp(&1e-12) != Some(std::cmp::Ordering::Greater) {
             return None;
         }
         let a_inv = Matrix2::new(a[(1, 1)], -a[(0, 1)], -a[(1, 0)], a[(0, 0)]) / det;

@@ -1,0 +1,188 @@
+//! Command-line interface: every subcommand, flag and help text (clap derive).
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use gfsclik_env::scenario::ScenarioId;
+use std::path::PathBuf;
+
+const ABOUT: &str =
+    "Learned gain scheduling (genetic fuzzy systems) for a redundant 3-DOF arm under CLIK";
+
+const LONG_ABOUT: &str = "\
+Learned gain scheduling (genetic fuzzy systems) for a redundant 3-DOF arm under closed-loop \
+inverse kinematics (CLIK), reproducing \"Improving Redundant Manipulator Control with Genetic \
+Fuzzy Systems\".
+
+A planar 3-DOF arm tracks a pick-and-place path under CLIK with computed torque. Its PD gains are \
+either the hand-tuned ones (plain CLIK) or scheduled at every control step by two fuzzy inference \
+systems described by a 62-gene genome (GFS). Each run reports the control effort, the tracking \
+errors, the constraint violations and the fitness J of the paper's eq. 15.
+
+Examples:
+  gfsclik simulate --scenario train --controller clik
+  gfsclik simulate --scenario test --controller gfs --genome best.json --plot test.png
+  gfsclik scenarios --all --json
+  gfsclik config > my.toml        # edit, then: gfsclik simulate ... --config my.toml";
+
+/// The `gfsclik` command line.
+#[derive(Debug, Parser)]
+#[command(name = "gfsclik", version, about = ABOUT, long_about = LONG_ABOUT)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Simulate one scenario with plain CLIK or a GFS and print its metrics.
+    #[command(long_about = SIMULATE_LONG_ABOUT)]
+    Simulate(SimulateArgs),
+    /// List the training, testing and Monte Carlo scenarios.
+    #[command(long_about = SCENARIOS_LONG_ABOUT)]
+    Scenarios(ScenariosArgs),
+    /// Print the full configuration (defaults, or a config file merged over them) as TOML or JSON.
+    #[command(long_about = CONFIG_LONG_ABOUT)]
+    Config(ConfigArgs),
+}
+
+const SIMULATE_LONG_ABOUT: &str = "\
+Simulate one scenario and print its metrics: control effort ∫τᵀτ dt, RMSE of the end-effector \
+position, the largest position and velocity errors, the first joint-limit violation, the \
+penalties and the fitness J = effort + Δ_JL + Δ_P + Δ_V (eq. 15).
+
+Optionally writes the per-step trace as CSV (--trace) and a figure like the paper's Fig. 3-6 \
+(--plot). Output files are written atomically: on any error nothing is created and an existing \
+file is left untouched.
+
+Examples:
+  gfsclik simulate --scenario train --controller clik
+  gfsclik simulate --scenario test --controller gfs --genome best.json --json
+  gfsclik simulate --scenario mc:17 --controller gfs --trace mc17.csv --plot mc17.svg";
+
+const SCENARIOS_LONG_ABOUT: &str = "\
+List the scenarios that `simulate --scenario` accepts: `train` and `test` (the paper's start \
+poses, with our pick-and-place paths) and the seeded Monte Carlo scenarios `mc:0` … \
+`mc:<count-1>` (count and seed from the configuration, default 200 and 2024). For each: start \
+pose q0, the end-effector position it puts the arm at, pick and place points, path length and \
+duration.
+
+Examples:
+  gfsclik scenarios
+  gfsclik scenarios --all --json";
+
+const CONFIG_LONG_ABOUT: &str = "\
+Print the full configuration as TOML (or JSON with --json): every key with its default value, \
+or with the values of --config FILE merged over the defaults. Every key is optional in a config \
+file; unknown keys are errors.
+
+Examples:
+  gfsclik config > my.toml
+  gfsclik simulate --scenario train --controller clik --config my.toml";
+
+/// Which gain scheduler drives CLIK.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Controller {
+    /// Plain CLIK: the hand-tuned gains K_p⁰, K_d⁰ at every step.
+    Clik,
+    /// The genetic fuzzy system: K_p = s·u₁·K_p⁰, K_d = s·u₂·K_d⁰ from two FIS (genome), s =
+    /// `scheduler.gain_scale` (default 2).
+    Gfs,
+}
+
+impl Controller {
+    /// The name used on the command line and in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Clik => "clik",
+            Self::Gfs => "gfs",
+        }
+    }
+}
+
+/// Arguments of `gfsclik simulate`.
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Scenario: `train`, `test` or `mc:<index>` (Monte Carlo, index in 0..count; count is
+    /// `monte_carlo.count` in the configuration, default 200). See `gfsclik scenarios`.
+    #[arg(long, value_name = "ID", value_parser = parse_scenario)]
+    pub scenario: ScenarioId,
+
+    /// Gain scheduler: `clik` (hand-tuned gains) or `gfs` (fuzzy gain scheduling from a genome).
+    #[arg(long, value_enum, value_name = "NAME")]
+    pub controller: Controller,
+
+    /// Genome JSON file for `--controller gfs`. Without it, gfs uses the neutral genome (all
+    /// membership functions symmetric, every rule "M"), which gives exactly the hand-tuned gains.
+    /// Not allowed with `--controller clik`.
+    #[arg(long, value_name = "FILE")]
+    pub genome: Option<PathBuf>,
+
+    /// Configuration file (.toml or .json); keys not given keep their defaults, unknown keys are
+    /// errors. See `gfsclik config` for every key and its default.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+
+    /// Write the per-step trace as CSV: header
+    /// `t,q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3,xd,yd,x,y,kp,kd`, one row per control step
+    /// (t in s, q in rad, dq in rad/s, tau in N·m, positions in m, kp and kd the gain
+    /// multipliers K_p/K_p⁰ and K_d/K_d⁰).
+    #[arg(long, value_name = "FILE.csv")]
+    pub trace: Option<PathBuf>,
+
+    /// Draw the workspace path with arm poses, joint angles, torques, position error and gain
+    /// multipliers over time. The format follows the extension: `.svg` or `.png`.
+    #[arg(long, value_name = "FILE.svg|FILE.png")]
+    pub plot: Option<PathBuf>,
+
+    /// Print the metrics as one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `gfsclik scenarios`.
+#[derive(Debug, Args)]
+pub struct ScenariosArgs {
+    /// Configuration file (.toml or .json): the arm and the Monte Carlo generator (count, seed).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+
+    /// List every Monte Carlo scenario instead of the first few.
+    #[arg(long)]
+    pub all: bool,
+
+    /// How many Monte Carlo scenarios to list without --all.
+    #[arg(long, value_name = "N", default_value_t = 5)]
+    pub limit: usize,
+
+    /// Print the list as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `gfsclik config`.
+#[derive(Debug, Args)]
+pub struct ConfigArgs {
+    /// Configuration file (.toml or .json) to merge over the defaults and check before printing.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+
+    /// Print JSON instead of TOML.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_scenario(s: &str) -> Result<ScenarioId, gfsclik_env::EnvError> {
+    s.parse()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::CommandFactory;
+
+    #[test]
+    fn cli_definition_is_consistent() {
+        Cli::command().debug_assert();
+    }
+}

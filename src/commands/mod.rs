@@ -1,0 +1,5 @@
+//! One module per subcommand; each returns the text for stdout.
+
+pub mod config;
+pub mod scenarios;
+pub mod simulate;

@@ -1,0 +1,658 @@
+//! The `--plot` figure, like the paper's Fig. 3–6: the workspace (reference and actual paths,
+//! arm poses, start/pick/place), then joint angles, torques, position error and gain
+//! multipliers over time. Rendered in memory as SVG or PNG.
+
+use anyhow::{anyhow, bail, Context, Result};
+use gfsclik_env::arm::ArmParams;
+use gfsclik_env::episode::{EpisodeResult, TraceRow};
+use gfsclik_env::scenario::Scenario;
+use nalgebra::Vector3;
+use plotters::coord::Shift;
+use plotters::element::DashedPathElement;
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
+use std::ops::Range;
+use std::path::Path;
+use std::sync::OnceLock;
+
+use crate::report::num;
+
+/// DejaVu Sans (see assets/fonts/DejaVu-LICENSE.txt), embedded so the figure needs no system font.
+static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+const FAMILY: &str = "sans-serif";
+const SIZE: (u32, u32) = (2000, 1150);
+
+/// Output format of the figure, from the file extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PlotFormat {
+    /// Scalable vector graphics.
+    Svg,
+    /// Portable network graphics.
+    Png,
+}
+
+impl PlotFormat {
+    /// The format named by the extension of `path` (`.svg` or `.png`, any case).
+    pub fn from_path(path: &Path) -> Result<Self> {
+        match crate::files::extension(path).as_deref() {
+            Some("svg") => Ok(Self::Svg),
+            Some("png") => Ok(Self::Png),
+            other => bail!(
+                "plot file `{}` has {}: expected `.svg` or `.png`",
+                path.display(),
+                match other {
+                    Some(e) => format!("the unsupported extension `.{e}`"),
+                    None => "no extension".to_string(),
+                }
+            ),
+        }
+    }
+}
+
+/// What the figure shows.
+#[derive(Debug)]
+pub struct PlotInput<'a> {
+    /// The scenario simulated.
+    pub scenario: &'a Scenario,
+    /// The plant's arm (for drawing poses and joint limits).
+    pub arm: &'a ArmParams,
+    /// The trace, one row per control step.
+    pub rows: &'a [TraceRow],
+    /// The episode's metrics (for the title).
+    pub result: &'a EpisodeResult,
+    /// Genome label for gfs (`neutral` or a file name); `None` for plain CLIK.
+    pub genome: Option<&'a str>,
+    /// Position error limit of the fitness (m), drawn when the error comes near it.
+    pub position_error_limit_m: f64,
+}
+
+/// Renders the figure in `format`.
+pub fn render(format: PlotFormat, input: &PlotInput<'_>) -> Result<Vec<u8>> {
+    register_embedded_font()?;
+    match format {
+        PlotFormat::Svg => {
+            let mut text = String::new();
+            {
+                let root = SVGBackend::with_string(&mut text, SIZE).into_drawing_area();
+                draw(&root, input)?;
+                root.present().context("cannot finish the SVG")?;
+            }
+            Ok(text.into_bytes())
+        }
+        PlotFormat::Png => {
+            let (w, h) = SIZE;
+            let mut pixels = vec![0u8; w as usize * h as usize * 3];
+            {
+                let backend = BitMapBackend::<plotters::backend::RGBPixel>::with_buffer_and_format(
+                    &mut pixels,
+                    SIZE,
+                )
+                .map_err(|e| anyhow!("cannot create the bitmap: {e}"))?;
+                let root = backend.into_drawing_area();
+                draw(&root, input)?;
+                root.present().context("cannot finish the bitmap")?;
+            }
+            let mut png = Vec::new();
+            image::ImageEncoder::write_image(
+                image::codecs::png::PngEncoder::new(&mut png),
+                &pixels,
+                w,
+                h,
+                image::ColorType::Rgb8,
+            )
+            .context("cannot encode the PNG")?;
+            Ok(png)
+        }
+    }
+}
+
+fn register_embedded_font() -> Result<()> {
+    static REGISTERED: OnceLock<bool> = OnceLock::new();
+    let ok = *REGISTERED.get_or_init(|| register_font(FAMILY, FontStyle::Normal, FONT).is_ok());
+    if ok {
+        Ok(())
+    } else {
+        bail!("the embedded font DejaVuSans.ttf could not be loaded")
+    }
+}
+
+// Tableau-like colours that stay distinct on white.
+const C_BLUE: RGBColor = RGBColor(31, 119, 180);
+const C_ORANGE: RGBColor = RGBColor(255, 127, 14);
+const C_GREEN: RGBColor = RGBColor(44, 160, 44);
+const C_RED: RGBColor = RGBColor(214, 39, 40);
+const C_PURPLE: RGBColor = RGBColor(148, 103, 189);
+const C_GREY: RGBColor = RGBColor(120, 120, 120);
+const C_GRID: RGBColor = RGBColor(232, 232, 232);
+const C_GRID_BOLD: RGBColor = RGBColor(200, 200, 200);
+const JOINT_COLOURS: [RGBColor; 3] = [C_BLUE, C_ORANGE, C_GREEN];
+
+/// At most this many points per time series (every k-th step, plus the last).
+const MAX_POINTS: usize = 2500;
+
+fn draw<DB>(root: &DrawingArea<DB, Shift>, input: &PlotInput<'_>) -> Result<()>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let r = input.result;
+    let controller = match input.genome {
+        None => "plain CLIK (hand-tuned gains)".to_string(),
+        Some("neutral") => "GFS (neutral genome)".to_string(),
+        Some(g) => format!("GFS (genome {g})"),
+    };
+    let mut title = format!(
+        "scenario {} · {} · effort {} N²·m²·s · RMSE {} m · J = {}",
+        r.scenario,
+        controller,
+        num(r.effort),
+        num(r.rmse),
+        num(r.fitness)
+    );
+    if let Some(v) = &r.joint_limit {
+        title.push_str(&format!(
+            " · joint {} limit at {} s",
+            v.joint,
+            num(v.time_s)
+        ));
+    }
+    if let Some(d) = &r.divergence {
+        title.push_str(&format!(" · diverged at {} s", num(d.time_s)));
+    }
+    // Shrink the title font for long titles (long genome paths) so that it fits the width.
+    let title_size = (30.0 * 120.0 / title.chars().count().max(1) as f64).clamp(16.0, 30.0);
+    let body = root
+        .margin(14, 0, 0, 0)
+        .titled(&title, (FAMILY, title_size).into_font().color(&BLACK))?;
+    let (w, _) = body.dim_in_pixel();
+    let (left, right) = body.split_horizontally(w * 55 / 100);
+    draw_workspace(&left, input)?;
+
+    let panels = right.split_evenly((4, 1));
+    let rows = decimate(input.rows);
+    let t_end = input
+        .scenario
+        .trajectory
+        .duration_s
+        .max(r.duration_s)
+        .max(rows.last().map_or(0.0, |row| row.t));
+    let t_range = 0.0..t_end;
+
+    // Joint angles with their limits.
+    let limits = input.arm.joint_limits_rad;
+    let q_series: Vec<Series> = (0..3)
+        .map(|j| Series {
+            label: format!("q{}", j + 1),
+            colour: JOINT_COLOURS[j],
+            points: rows.iter().map(|row| (row.t, row.q[j])).collect(),
+        })
+        .collect();
+    let mut limit_values: Vec<f64> = Vec::new();
+    for &y in limits.iter().flatten() {
+        if !limit_values.iter().any(|v| (v - y).abs() < 1e-12) {
+            limit_values.push(y);
+        }
+    }
+    let hlines: Vec<HLine> = limit_values
+        .iter()
+        .enumerate()
+        .map(|(i, &y)| HLine {
+            y,
+            colour: C_GREY,
+            label: (i == 0).then(|| "joint limits".to_string()),
+        })
+        .collect();
+    let q_extra: Vec<f64> = limits.iter().flatten().copied().collect();
+    time_panel(
+        &panels[0],
+        "joint angles",
+        "q (rad)",
+        t_range.clone(),
+        &q_series,
+        &hlines,
+        &q_extra,
+    )?;
+
+    let tau_series: Vec<Series> = (0..3)
+        .map(|j| Series {
+            label: format!("τ{}", j + 1),
+            colour: JOINT_COLOURS[j],
+            points: rows.iter().map(|row| (row.t, row.tau[j])).collect(),
+        })
+        .collect();
+    time_panel(
+        &panels[1],
+        "joint torques",
+        "τ (N·m)",
+        t_range.clone(),
+        &tau_series,
+        &[],
+        &[0.0],
+    )?;
+
+    let err_mm: Vec<(f64, f64)> = rows
+        .iter()
+        .map(|row| {
+            let dx = row.xd[0] - row.x[0];
+            let dy = row.xd[1] - row.x[1];
+            (row.t, 1e3 * dx.hypot(dy))
+        })
+        .collect();
+    let max_err = err_mm.iter().map(|p| p.1).fold(0.0, f64::max);
+    let limit_mm = 1e3 * input.position_error_limit_m;
+    let err_lines = if max_err > 0.5 * limit_mm {
+        vec![HLine {
+            y: limit_mm,
+            colour: C_RED,
+            label: Some("position limit".into()),
+        }]
+    } else {
+        Vec::new()
+    };
+    time_panel(
+        &panels[2],
+        "end-effector position error",
+        "‖x_d − x‖ (mm)",
+        t_range.clone(),
+        &[Series {
+            label: "‖x_d − x‖".into(),
+            colour: C_RED,
+            points: err_mm,
+        }],
+        &err_lines,
+        &[0.0],
+    )?;
+
+    let gain_series = vec![
+        Series {
+            label: "K_p / K_p⁰".into(),
+            colour: C_BLUE,
+            points: rows.iter().map(|row| (row.t, row.kp)).collect(),
+        },
+        Series {
+            label: "K_d / K_d⁰".into(),
+            colour: C_PURPLE,
+            points: rows.iter().map(|row| (row.t, row.kd)).collect(),
+        },
+    ];
+    time_panel(
+        &panels[3],
+        "gain multipliers",
+        "multiplier",
+        t_range,
+        &gain_series,
+        &[],
+        &[0.0, 2.0],
+    )?;
+    Ok(())
+}
+
+/// A line in a time panel.
+struct Series {
+    label: String,
+    colour: RGBColor,
+    points: Vec<(f64, f64)>,
+}
+
+/// A dashed horizontal line in a time panel.
+struct HLine {
+    y: f64,
+    colour: RGBColor,
+    label: Option<String>,
+}
+
+/// Every k-th row so that at most [`MAX_POINTS`] remain, always keeping the last.
+fn decimate(rows: &[TraceRow]) -> Vec<TraceRow> {
+    let stride = rows.len().div_ceil(MAX_POINTS).max(1);
+    let mut out: Vec<TraceRow> = rows.iter().step_by(stride).copied().collect();
+    if let Some(last) = rows.last() {
+        if out.last().map(|r| r.t) != Some(last.t) {
+            out.push(*last);
+        }
+    }
+    out
+}
+
+/// The corner of the plot whose box of `(width, height)` (fractions of the ranges) covers the
+/// fewest points, for the legend.
+fn quiet_corner(
+    points: impl Iterator<Item = (f64, f64)>,
+    xr: &Range<f64>,
+    yr: &Range<f64>,
+    (fw, fh): (f64, f64),
+) -> SeriesLabelPosition {
+    let (dx, dy) = (xr.end - xr.start, yr.end - yr.start);
+    let corners = [
+        (SeriesLabelPosition::UpperRight, true, true),
+        (SeriesLabelPosition::UpperLeft, false, true),
+        (SeriesLabelPosition::LowerRight, true, false),
+        (SeriesLabelPosition::LowerLeft, false, false),
+    ];
+    let mut counts = [0usize; 4];
+    for (x, y) in points {
+        let u = (x - xr.start) / dx;
+        let v = (y - yr.start) / dy;
+        for (count, (_, right, top)) in counts.iter_mut().zip(&corners) {
+            let in_x = if *right { u >= 1.0 - fw } else { u <= fw };
+            let in_y = if *top { v >= 1.0 - fh } else { v <= fh };
+            if in_x && in_y {
+                *count += 1;
+            }
+        }
+    }
+    let best = (0..4).min_by_key(|&i| counts[i]).unwrap_or(0);
+    corners[best].0.clone()
+}
+
+/// An axis tick label: at most 3 decimals, no trailing zeros, no "-0".
+fn tick(v: f64) -> String {
+    if v.abs() < 5e-4 {
+        return "0".into();
+    }
+    let s = format!("{v:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
+}
+
+/// The min and max of `values`, if any, ignoring non-finite and absurd (> 10¹²) values so that
+/// a diverging run still gets usable axes.
+fn bounds(values: impl IntoIterator<Item = f64>) -> Option<(f64, f64)> {
+    values
+        .into_iter()
+        .filter(|v| v.is_finite() && v.abs() <= 1e12)
+        .fold(None, |acc, v| match acc {
+            None => Some((v, v)),
+            Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+        })
+}
+
+/// `[lo, hi]` widened by `frac` of its span on each side (and made non-empty).
+fn padded(lo: f64, hi: f64, frac: f64) -> Range<f64> {
+    let span = hi - lo;
+    if span.abs() < 1e-12 {
+        let d = (lo.abs() * 0.1).max(1e-3);
+        return (lo - d)..(hi + d);
+    }
+    (lo - frac * span)..(hi + frac * span)
+}
+
+fn time_panel<DB>(
+    area: &DrawingArea<DB, Shift>,
+    caption: &str,
+    y_desc: &str,
+    t_range: Range<f64>,
+    series: &[Series],
+    hlines: &[HLine],
+    include: &[f64],
+) -> Result<()>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
+    let (lo, hi) = bounds(
+        series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.1))
+            .chain(hlines.iter().map(|h| h.y))
+            .chain(include.iter().copied()),
+    )
+    .unwrap_or((0.0, 1.0));
+    let t_range = if t_range.end > t_range.start {
+        t_range
+    } else {
+        0.0..1.0
+    };
+    let y_range = padded(lo, hi, 0.06);
+    let corner = quiet_corner(
+        series.iter().flat_map(|s| s.points.iter().copied()),
+        &t_range,
+        &y_range,
+        (0.2, 0.12 * (series.len() + hlines.len()) as f64 + 0.04),
+    );
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, (FAMILY, 20))
+        .margin_left(10)
+        .margin_right(20)
+        .margin_top(4)
+        .margin_bottom(4)
+        .x_label_area_size(42)
+        .y_label_area_size(78)
+        .build_cartesian_2d(t_range.clone(), y_range)?;
+    chart
+        .configure_mesh()
+        .x_desc("t (s)")
+        .y_desc(y_desc)
+        .label_style((FAMILY, 14))
+        .axis_desc_style((FAMILY, 16))
+        .bold_line_style(C_GRID_BOLD)
+        .light_line_style(C_GRID)
+        .x_labels(12)
+        .y_labels(6)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .draw()?;
+    for h in hlines {
+        let anno = chart.draw_series(DashedLineSeries::new(
+            [(t_range.start, h.y), (t_range.end, h.y)],
+            8,
+            5,
+            h.colour.stroke_width(1),
+        ))?;
+        if let Some(label) = &h.label {
+            let colour = h.colour;
+            anno.label(label.as_str()).legend(move |(x, y)| {
+                DashedPathElement::new(vec![(x, y), (x + 20, y)], 6, 4, colour.stroke_width(1))
+            });
+        }
+    }
+    for s in series {
+        let colour = s.colour;
+        chart
+            .draw_series(LineSeries::new(
+                s.points.iter().copied(),
+                colour.stroke_width(2),
+            ))?
+            .label(s.label.as_str())
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .position(corner)
+        .background_style(WHITE.mix(0.85))
+        .border_style(C_GRID_BOLD)
+        .label_font((FAMILY, 14))
+        .draw()?;
+    Ok(())
+}
+
+fn draw_workspace<DB>(area: &DrawingArea<DB, Shift>, input: &PlotInput<'_>) -> Result<()>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
+    let traj = &input.scenario.trajectory;
+    let reference: Vec<(f64, f64)> = (0..=400)
+        .map(|k| {
+            let p = traj.path(f64::from(k) / 400.0)[0];
+            (p.x, p.y)
+        })
+        .collect();
+    let rows = decimate(input.rows);
+    let actual: Vec<(f64, f64)> = rows.iter().map(|r| (r.x[0], r.x[1])).collect();
+    let n = input.rows.len();
+    let pose_rows: Vec<&TraceRow> = if n == 0 {
+        Vec::new()
+    } else {
+        let mut idx: Vec<usize> = (0..5).map(|i| i * (n - 1) / 4).collect();
+        idx.dedup();
+        idx.into_iter().map(|i| &input.rows[i]).collect()
+    };
+    let poses: Vec<(f64, Vec<(f64, f64)>)> = pose_rows
+        .iter()
+        .map(|row| {
+            let r = input.arm.forward_kinematics(&Vector3::from(row.q));
+            let mut pts = vec![(0.0, 0.0)];
+            pts.extend(r.iter().map(|p| (p.x, p.y)));
+            (row.t, pts)
+        })
+        .collect();
+    let start = input.scenario.start_end_effector(input.arm);
+    let (pick, place) = (traj.start(), traj.end());
+
+    let xs = reference
+        .iter()
+        .chain(&actual)
+        .chain(poses.iter().flat_map(|p| p.1.iter()))
+        .map(|p| p.0)
+        .chain([0.0, start.x]);
+    let ys = reference
+        .iter()
+        .chain(&actual)
+        .chain(poses.iter().flat_map(|p| p.1.iter()))
+        .map(|p| p.1)
+        .chain([0.0, start.y]);
+    let (x0, x1) = bounds(xs).unwrap_or((-1.0, 1.0));
+    let (y0, y1) = bounds(ys).unwrap_or((-1.0, 1.0));
+
+    let area = area.titled(
+        "workspace: reference and actual end-effector paths, arm poses",
+        (FAMILY, 20),
+    )?;
+    // Equal aspect ratio: widen the range whose metres-per-pixel is smaller.
+    let (margin, x_label, y_label) = (12u32, 48u32, 68u32);
+    let (w, h) = area.dim_in_pixel();
+    let pw = f64::from(w.saturating_sub(2 * margin + y_label).max(1));
+    let ph = f64::from(h.saturating_sub(2 * margin + x_label).max(1));
+    let xr = padded(x0, x1, 0.06);
+    let yr = padded(y0, y1, 0.06);
+    let (dx, dy) = (xr.end - xr.start, yr.end - yr.start);
+    let scale = (dx / pw).max(dy / ph);
+    let (cx, cy) = (0.5 * (xr.start + xr.end), 0.5 * (yr.start + yr.end));
+    let xr = (cx - 0.5 * scale * pw)..(cx + 0.5 * scale * pw);
+    let yr = (cy - 0.5 * scale * ph)..(cy + 0.5 * scale * ph);
+
+    let corner = quiet_corner(
+        reference
+            .iter()
+            .chain(&actual)
+            .chain(poses.iter().flat_map(|p| p.1.iter()))
+            .copied(),
+        &xr,
+        &yr,
+        (0.3, 0.25),
+    );
+    let mut chart = ChartBuilder::on(&area)
+        .margin(margin)
+        .x_label_area_size(x_label)
+        .y_label_area_size(y_label)
+        .build_cartesian_2d(xr, yr)?;
+    chart
+        .configure_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .label_style((FAMILY, 15))
+        .axis_desc_style((FAMILY, 17))
+        .bold_line_style(C_GRID_BOLD)
+        .light_line_style(C_GRID)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .draw()?;
+
+    // Arm poses, lighter for earlier times.
+    let count = poses.len();
+    for (i, (t, pts)) in poses.iter().enumerate() {
+        let shade = if count > 1 {
+            0.35 + 0.65 * i as f64 / (count - 1) as f64
+        } else {
+            1.0
+        };
+        let grey = (200.0 - 160.0 * shade) as u8;
+        let colour = RGBColor(grey, grey, grey);
+        let anno = chart.draw_series(std::iter::once(PathElement::new(
+            pts.clone(),
+            colour.stroke_width(3),
+        )))?;
+        if i + 1 == count {
+            anno.label("arm poses (darker = later)")
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(3))
+                });
+        }
+        chart.draw_series(
+            pts.iter()
+                .skip(1)
+                .take(2)
+                .map(|&p| Circle::new(p, 5, colour.filled())),
+        )?;
+        if let Some(&ee) = pts.last() {
+            chart.draw_series(std::iter::once(Circle::new(ee, 4, colour.stroke_width(2))))?;
+            chart.draw_series(std::iter::once(
+                EmptyElement::at(ee)
+                    + Text::new(
+                        format!("t = {t:.1} s"),
+                        (8, 6),
+                        (FAMILY, 14).into_font().color(&C_GREY),
+                    ),
+            ))?;
+        }
+    }
+    chart
+        .draw_series(std::iter::once(
+            EmptyElement::at((0.0, 0.0)) + Rectangle::new([(-7, -7), (7, 7)], BLACK.filled()),
+        ))?
+        .label("base")
+        .legend(|(x, y)| Rectangle::new([(x + 5, y - 5), (x + 15, y + 5)], BLACK.filled()));
+
+    // The actual path first, so that the dashed reference stays visible on top of it.
+    chart
+        .draw_series(LineSeries::new(actual, C_RED.stroke_width(3)))?
+        .label("actual end-effector path x")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], C_RED.stroke_width(3)));
+    chart
+        .draw_series(DashedLineSeries::new(
+            reference.iter().copied(),
+            10,
+            6,
+            BLACK.stroke_width(2),
+        ))?
+        .label("reference path x_d")
+        .legend(|(x, y)| {
+            DashedPathElement::new(vec![(x, y), (x + 20, y)], 6, 4, BLACK.stroke_width(2))
+        });
+
+    chart
+        .draw_series(std::iter::once(Circle::new(
+            (start.x, start.y),
+            8,
+            C_GREEN.filled(),
+        )))?
+        .label("start (end effector at q0)")
+        .legend(|(x, y)| Circle::new((x + 10, y), 6, C_GREEN.filled()));
+    chart
+        .draw_series(std::iter::once(TriangleMarker::new(
+            (pick.x, pick.y),
+            10,
+            C_BLUE.filled(),
+        )))?
+        .label("pick point")
+        .legend(|(x, y)| TriangleMarker::new((x + 10, y), 7, C_BLUE.filled()));
+    chart
+        .draw_series(std::iter::once(Cross::new(
+            (place.x, place.y),
+            9,
+            C_PURPLE.stroke_width(4),
+        )))?
+        .label("place point")
+        .legend(|(x, y)| Cross::new((x + 10, y), 6, C_PURPLE.stroke_width(3)));
+
+    chart
+        .configure_series_labels()
+        .position(corner)
+        .background_style(WHITE.mix(0.85))
+        .border_style(C_GRID_BOLD)
+        .label_font((FAMILY, 15))
+        .draw()?;
+    Ok(())
+}
