@@ -41,9 +41,7 @@ impl PreparedScenario {
         scenario.validate(&cfg.arm)?;
         let dt_s = cfg.simulation.dt_s;
         let steps = (scenario.trajectory.duration_s / dt_s).round().max(1.0) as usize;
-        let reference = (0..=steps)
-            .map(|k| scenario.trajectory.sample(k as f64 * dt_s))
-            .collect();
+        let reference = scenario.trajectory.sample_steps(dt_s, steps);
         Ok(Self(Arc::new(Prepared {
             scenario: scenario.clone(),
             reference,

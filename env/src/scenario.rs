@@ -151,7 +151,7 @@ pub fn training() -> Scenario {
         name: "train".into(),
         q0_rad: [0.1311, -0.5174, 1.5273],
         trajectory: Trajectory {
-            control_points_m: vec![[0.665, 0.242], [0.513, 0.272], [0.381, 0.341], [0.27, 0.45]],
+            waypoints_m: vec![[0.665, 0.242], [0.461, 0.333], [0.27, 0.45]],
             duration_s: 6.0,
         },
         plant: PlantMismatch::default(),
@@ -159,21 +159,22 @@ pub fn training() -> Scenario {
 }
 
 /// The paper's testing scenario: start pose [0.4951, 0.36862, 0.7772]ᵀ and a path with sharper
-/// turns. Path and timing are ours, calibrated against the paper's plain-CLIK baseline.
+/// turns (a wave through five waypoints). Path and timing are ours, calibrated against the
+/// paper's plain-CLIK baseline.
 pub fn testing() -> Scenario {
     Scenario {
         name: "test".into(),
         q0_rad: [0.4951, 0.36862, 0.7772],
         trajectory: Trajectory {
-            control_points_m: vec![
-                [0.602, 0.578],
-                [0.33, 0.77],
-                [0.5, 0.37],
-                [-0.38, 1.03],
-                [-0.65, 0.23],
-                [-0.8, 0.23],
+            waypoints_m: vec![
+                [0.584, 0.535],
+                [0.44, 0.65],
+                [0.17, 0.48],
+                [-0.12, 0.67],
+                [-0.47, 0.4],
+                [-0.78, 0.31],
             ],
-            duration_s: 5.7,
+            duration_s: 6.5,
         },
         plant: PlantMismatch::default(),
     }
@@ -194,7 +195,7 @@ pub struct MonteCarloConfig {
     pub path_radius_m: [f64; 2],
     /// Minimum pick-to-place distance (m).
     pub min_chord_m: f64,
-    /// The inner Bézier control points deviate sideways by up to this fraction of the chord.
+    /// The two inner waypoints deviate sideways by up to this fraction of the chord.
     pub curvature: f64,
     /// Distance between the start pose's end effector and the pick point, range (m).
     pub start_offset_m: [f64; 2],
@@ -212,7 +213,7 @@ impl Default for MonteCarloConfig {
             radius_m: [0.3, 0.8],
             path_radius_m: [0.15, 0.85],
             min_chord_m: 0.2,
-            curvature: 0.35,
+            curvature: 0.2,
             start_offset_m: [0.02, 0.12],
             duration_s: [4.0, 6.0],
             joint_margin_rad: 0.2,
@@ -295,7 +296,8 @@ fn within_margin(arm: &ArmParams, q: &[f64; 3], margin: f64) -> bool {
     })
 }
 
-/// Monte Carlo scenario number `index` (0-based, below `cfg.count`): a cubic Bézier path between
+/// Monte Carlo scenario number `index` (0-based, below `cfg.count`): a spline through four waypoints
+/// between
 /// random pick and place points in the reachable workspace, whose every point stays within
 /// `path_radius_m` of the base, and a start pose at rest near the pick point, within the joint
 /// limits by `joint_margin_rad`.
@@ -325,7 +327,7 @@ pub fn monte_carlo(arm: &ArmParams, cfg: &MonteCarloConfig, index: usize) -> Res
         let c2 =
             pick + chord * (2.0 / 3.0) + normal * rng.gen_range(-cfg.curvature..=cfg.curvature);
         let trajectory = Trajectory {
-            control_points_m: vec![
+            waypoints_m: vec![
                 [pick.x, pick.y],
                 [c1.x, c1.y],
                 [c2.x, c2.y],

@@ -127,7 +127,7 @@ fn describe(s: &Scenario, arm: &ArmParams) -> Value {
         "place_m": [place.x, place.y],
         "duration_s": s.trajectory.duration_s,
         "path_length_m": s.trajectory.length_m(),
-        "control_points_m": s.trajectory.control_points_m,
+        "waypoints_m": s.trajectory.waypoints_m,
         "plant": s.plant,
     })
 }
