@@ -34,6 +34,9 @@ fn benches(c: &mut Criterion) {
     let prepared = PreparedScenario::new(&cfg, &scenario).expect("prepared");
     let genome = random_genome(1);
 
+    c.bench_function("pose_three_sin_cos", |b| {
+        b.iter(|| Pose::new(&arm, black_box(&q)))
+    });
     c.bench_function("dynamics_evaluation", |b| {
         b.iter(|| {
             let pose = Pose::new(&arm, black_box(&q));

@@ -10,10 +10,9 @@ use crate::config::Config;
 use crate::control::{Clik, GainScheduler, Gains, ScheduleInput, SchedulerConfig};
 use crate::error::Result;
 use crate::fitness::{fitness, FitnessConfig, Penalties};
-use crate::plant::{rk4_step, PlantState};
+use crate::plant::{rk4_step_from, PlantState};
 use crate::scenario::Scenario;
 use crate::trajectory::RefPoint;
-use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
@@ -32,6 +31,8 @@ struct Prepared {
     scheduler_cfg: SchedulerConfig,
     fitness_cfg: FitnessConfig,
     dt_s: f64,
+    /// Whether the plant's parameters equal the controller's model (no mismatch).
+    plant_is_model: bool,
 }
 
 impl PreparedScenario {
@@ -45,6 +46,7 @@ impl PreparedScenario {
         Ok(Self(Arc::new(Prepared {
             scenario: scenario.clone(),
             reference,
+            plant_is_model: scenario.plant.apply(&cfg.arm) == cfg.arm,
             plant: scenario.plant.apply(&cfg.arm),
             clik: Clik::new(cfg.arm.clone(), cfg.controller.clone()),
             scheduler_cfg: cfg.scheduler.clone(),
@@ -198,12 +200,9 @@ pub struct StepOutcome {
     pub new_penalty: f64,
 }
 
-/// A running episode. Drive it with [`Episode::step`] or run it whole with [`run`].
-#[derive(Debug, Clone)]
-pub struct Episode {
-    prepared: PreparedScenario,
-    state: PlantState,
-    k: usize,
+/// What an episode has measured so far.
+#[derive(Debug, Clone, Default)]
+struct Tally {
     effort: f64,
     sq_err_sum: f64,
     samples: usize,
@@ -213,39 +212,94 @@ pub struct Episode {
     pos_time: Option<f64>,
     vel_time: Option<f64>,
     divergence: Option<Divergence>,
-    last_e: f64,
-    last_edot: f64,
+}
+
+impl Tally {
+    fn diverged(&self) -> bool {
+        self.divergence.is_some()
+    }
+
+    /// J and the penalties for the effort and violations so far.
+    fn fitness(&self, cfg: &FitnessConfig) -> (f64, Penalties) {
+        let diverged = self.diverged();
+        fitness(
+            cfg,
+            self.effort,
+            self.joint_limit.is_some(),
+            self.pos_time.is_some() || diverged,
+            self.vel_time.is_some() || diverged,
+        )
+    }
+
+    fn diverge(&mut self, t: f64, reason: &str) {
+        if self.divergence.is_none() {
+            self.divergence = Some(Divergence {
+                time_s: t,
+                reason: reason.to_string(),
+            });
+        }
+    }
+
+    /// Joint-limit and divergence checks on a plant state at time t.
+    fn check_state(&mut self, p: &Prepared, state: &PlantState, t: f64) {
+        if !state.is_finite() {
+            self.diverge(t, "non-finite plant state");
+            return;
+        }
+        let limit = p.fitness_cfg.divergence_joint_speed_radps;
+        if state.dq.amax() > limit {
+            self.diverge(t, &format!("joint speed above {limit} rad/s"));
+        }
+        if self.joint_limit.is_none() {
+            let q: [f64; 3] = state.q.into();
+            if let Some(j) = p.plant.joint_outside_limits(&q) {
+                self.joint_limit = Some(JointLimitViolation {
+                    joint: j + 1,
+                    time_s: t,
+                    angle_rad: q[j],
+                    limits_rad: p.plant.joint_limits_rad[j],
+                });
+            }
+        }
+    }
+
+    /// Tracking-limit checks (a NaN error counts as exceeding the limit).
+    fn check_errors(&mut self, cfg: &FitnessConfig, t: f64, e: f64, edot: f64) {
+        self.max_e = self.max_e.max(e);
+        self.max_edot = self.max_edot.max(edot);
+        let exceeds = |v: f64, limit: f64| v.is_nan() || v > limit;
+        if self.pos_time.is_none() && exceeds(e, cfg.position_error_limit_m) {
+            self.pos_time = Some(t);
+        }
+        if self.vel_time.is_none() && exceeds(edot, cfg.velocity_error_limit_mps) {
+            self.vel_time = Some(t);
+        }
+    }
+}
+
+/// A running episode. Drive it with [`Episode::step`] or run it whole with [`run`].
+#[derive(Debug, Clone)]
+pub struct Episode {
+    prepared: PreparedScenario,
+    state: PlantState,
+    k: usize,
+    tally: Tally,
     trace: Option<Vec<TraceRow>>,
 }
 
 impl Episode {
     /// A new episode at the scenario's start pose, at rest.
     pub fn new(prepared: &PreparedScenario, record_trace: bool) -> Self {
-        let mut ep = Self {
+        let state = PlantState::at_rest(prepared.0.scenario.q0_rad);
+        let mut tally = Tally::default();
+        tally.check_state(&prepared.0, &state, 0.0);
+        Self {
             prepared: prepared.clone(),
-            state: PlantState::at_rest(prepared.0.scenario.q0_rad),
+            state,
             k: 0,
-            effort: 0.0,
-            sq_err_sum: 0.0,
-            samples: 0,
-            max_e: 0.0,
-            max_edot: 0.0,
-            joint_limit: None,
-            pos_time: None,
-            vel_time: None,
-            divergence: None,
-            last_e: 0.0,
-            last_edot: 0.0,
-            trace: record_trace.then(|| Vec::with_capacity(prepared.steps() + 1)),
-        };
-        ep.check_state(0.0);
-        let obs = ep
-            .prepared
-            .0
-            .clik
-            .observe(&ep.state.q, &ep.state.dq, ep.prepared.reference(0));
-        (ep.last_e, ep.last_edot) = (obs.e.norm(), obs.edot.norm());
-        ep
+            tally,
+            trace: record_trace.then(|| Vec::with_capacity(prepared.steps())),
+        }
     }
 
     /// The plant state now.
@@ -263,9 +317,9 @@ impl Episode {
         self.k as f64 * self.prepared.0.dt_s
     }
 
-    /// Whether the episode is over.
+    /// Whether the episode is over (trajectory finished or simulation diverged).
     pub fn is_done(&self) -> bool {
-        self.k >= self.prepared.steps() || self.divergence.is_some()
+        self.k >= self.prepared.steps() || self.tally.diverged()
     }
 
     /// The prepared scenario this episode runs.
@@ -273,7 +327,7 @@ impl Episode {
         &self.prepared
     }
 
-    /// The current task-space error and its rate, from the controller's model.
+    /// The current task-space error x_d − r₃ and its rate, from the controller's model.
     pub fn tracking_error(&self) -> (nalgebra::Vector2<f64>, nalgebra::Vector2<f64>) {
         let r = self.prepared.reference(self.k.min(self.prepared.steps()));
         let obs = self
@@ -284,54 +338,15 @@ impl Episode {
         (obs.e, obs.edot)
     }
 
-    fn penalties_so_far(&self) -> f64 {
-        let diverged = self.divergence.is_some();
-        fitness(
-            &self.prepared.0.fitness_cfg,
-            0.0,
-            self.joint_limit.is_some(),
-            self.pos_time.is_some() || diverged,
-            self.vel_time.is_some() || diverged,
-        )
-        .0
-    }
-
-    fn diverge(&mut self, t: f64, reason: &str) {
-        if self.divergence.is_none() {
-            self.divergence = Some(Divergence {
-                time_s: t,
-                reason: reason.to_string(),
-            });
-        }
-    }
-
-    /// Joint-limit and divergence checks on the current plant state.
-    fn check_state(&mut self, t: f64) {
-        if !self.state.is_finite() {
-            self.diverge(t, "non-finite plant state");
-            return;
-        }
-        let limit = self.prepared.0.fitness_cfg.divergence_joint_speed_radps;
-        if self.state.dq.amax() > limit {
-            self.diverge(t, &format!("joint speed above {limit} rad/s"));
-        }
-        if self.joint_limit.is_none() {
-            let q: [f64; 3] = self.state.q.into();
-            if let Some(j) = self.prepared.0.plant.joint_outside_limits(&q) {
-                self.joint_limit = Some(JointLimitViolation {
-                    joint: j + 1,
-                    time_s: t,
-                    angle_rad: q[j],
-                    limits_rad: self.prepared.0.plant.joint_limits_rad[j],
-                });
-            }
-        }
+    /// Effort accumulated so far.
+    pub fn effort(&self) -> f64 {
+        self.tally.effort
     }
 
     /// One control step with the gains chosen by `scheduler`.
     pub fn step<S: GainScheduler + ?Sized>(&mut self, scheduler: &mut S) -> StepOutcome {
-        let before = self.penalties_so_far();
-        if self.is_done() {
+        let p = &*self.prepared.0;
+        if self.k >= p.reference.len() - 1 || self.tally.diverged() {
             return StepOutcome {
                 effort: 0.0,
                 gains: Gains::UNIT,
@@ -339,43 +354,41 @@ impl Episode {
                 new_penalty: 0.0,
             };
         }
-        let prepared = Arc::clone(&self.prepared.0);
-        let p = &*prepared;
+        let tally = &mut self.tally;
+        let before = tally.fitness(&p.fitness_cfg).1.total();
         let dt = p.dt_s;
         let t = self.k as f64 * dt;
         let reference = &p.reference[self.k];
         let (q, dq) = (self.state.q, self.state.dq);
         let obs = p.clik.observe(&q, &dq, reference);
         let (e_norm, edot_norm) = (obs.e.norm(), obs.edot.norm());
-        self.record_errors(t, e_norm, edot_norm);
+        tally.sq_err_sum += e_norm * e_norm;
+        tally.samples += 1;
+        tally.check_errors(&p.fitness_cfg, t, e_norm, edot_norm);
         let (e_in, edot_in) = p.scheduler_cfg.fis_inputs(&obs.e, &obs.edot);
         let gains = scheduler.gains(&ScheduleInput {
             t_s: t,
             e: e_in,
             edot: edot_in,
         });
-        let tau = match p.clik.joint_acceleration(
-            &obs,
-            &q,
-            &dq,
-            reference,
-            gains.kp_scale,
-            gains.kd_scale,
-        ) {
-            Some(ddq) => p.clik.torque(&obs, &ddq),
-            None => Vector3::repeat(f64::NAN),
-        };
-        if !tau.iter().all(|v| v.is_finite()) {
-            self.diverge(t, "singular Jacobian or non-finite torque");
+        let ddq =
+            p.clik
+                .joint_acceleration(&obs, &q, &dq, reference, gains.kp_scale, gains.kd_scale);
+        let tau = ddq
+            .map(|ddq| p.clik.torque(&obs, &ddq))
+            .filter(|tau| tau.iter().all(|v| v.is_finite()));
+        let Some(tau) = tau else {
+            tally.diverge(t, "singular Jacobian or non-finite torque");
+            let new_penalty = tally.fitness(&p.fitness_cfg).1.total() - before;
             return StepOutcome {
                 effort: 0.0,
                 gains,
                 done: true,
-                new_penalty: self.penalties_so_far() - before,
+                new_penalty,
             };
-        }
+        };
         let step_effort = tau.norm_squared() * dt;
-        self.effort += step_effort;
+        tally.effort += step_effort;
         if let Some(trace) = self.trace.as_mut() {
             trace.push(TraceRow {
                 t,
@@ -388,74 +401,49 @@ impl Episode {
                 kd: gains.kd_scale,
             });
         }
-        self.state = rk4_step(&p.plant, &self.state, &tau, dt);
+        // Without model mismatch the controller's dynamics at this state are the plant's, and
+        // give RK4's first stage for free.
+        let k1 = p.plant_is_model.then(|| obs.dynamics.forward(&tau));
+        self.state = rk4_step_from(&p.plant, &self.state, &tau, dt, k1);
         self.k += 1;
         let t_next = self.k as f64 * dt;
-        self.check_state(t_next);
-        if self.k + 1 == p.reference.len() && self.divergence.is_none() {
-            let (e, edot) = self.tracking_error();
-            self.last_e = e.norm();
-            self.last_edot = edot.norm();
-            self.check_error_limits(t_next, self.last_e, self.last_edot);
+        tally.check_state(p, &self.state, t_next);
+        if self.k + 1 == p.reference.len() && !tally.diverged() {
+            // The final state is checked against the final reference too.
+            let last = p
+                .clik
+                .observe(&self.state.q, &self.state.dq, &p.reference[self.k]);
+            tally.check_errors(&p.fitness_cfg, t_next, last.e.norm(), last.edot.norm());
         }
+        let new_penalty = tally.fitness(&p.fitness_cfg).1.total() - before;
+        let done = self.k + 1 >= p.reference.len() || tally.diverged();
         StepOutcome {
             effort: step_effort,
             gains,
-            done: self.is_done(),
-            new_penalty: self.penalties_so_far() - before,
+            done,
+            new_penalty,
         }
-    }
-
-    fn record_errors(&mut self, t: f64, e: f64, edot: f64) {
-        self.sq_err_sum += e * e;
-        self.samples += 1;
-        self.check_error_limits(t, e, edot);
-    }
-
-    fn check_error_limits(&mut self, t: f64, e: f64, edot: f64) {
-        self.max_e = self.max_e.max(e);
-        self.max_edot = self.max_edot.max(edot);
-        let cfg = &self.prepared.0.fitness_cfg;
-        // A NaN error counts as exceeding the limit.
-        let exceeds = |v: f64, limit: f64| v.is_nan() || v > limit;
-        if self.pos_time.is_none() && exceeds(e, cfg.position_error_limit_m) {
-            self.pos_time = Some(t);
-        }
-        if self.vel_time.is_none() && exceeds(edot, cfg.velocity_error_limit_mps) {
-            self.vel_time = Some(t);
-        }
-    }
-
-    /// Effort accumulated so far.
-    pub fn effort(&self) -> f64 {
-        self.effort
     }
 
     /// The result of the episode so far (complete once [`Episode::is_done`]).
     pub fn result(&mut self) -> EpisodeResult {
-        let diverged = self.divergence.is_some();
-        let (j, penalties) = fitness(
-            &self.prepared.0.fitness_cfg,
-            self.effort,
-            self.joint_limit.is_some(),
-            self.pos_time.is_some() || diverged,
-            self.vel_time.is_some() || diverged,
-        );
+        let t = &self.tally;
+        let (j, penalties) = t.fitness(&self.prepared.0.fitness_cfg);
         EpisodeResult {
             scenario: self.prepared.0.scenario.name.clone(),
-            effort: self.effort,
-            rmse: if self.samples > 0 {
-                (self.sq_err_sum / self.samples as f64).sqrt()
+            effort: t.effort,
+            rmse: if t.samples > 0 {
+                (t.sq_err_sum / t.samples as f64).sqrt()
             } else {
                 0.0
             },
-            max_position_error: self.max_e,
-            max_velocity_error: self.max_edot,
-            joint_limit_violated: self.joint_limit.is_some(),
-            joint_limit: self.joint_limit,
-            position_violation_time_s: self.pos_time,
-            velocity_violation_time_s: self.vel_time,
-            divergence: self.divergence.clone(),
+            max_position_error: t.max_e,
+            max_velocity_error: t.max_edot,
+            joint_limit_violated: t.joint_limit.is_some(),
+            joint_limit: t.joint_limit,
+            position_violation_time_s: t.pos_time,
+            velocity_violation_time_s: t.vel_time,
+            divergence: t.divergence.clone(),
             penalties,
             fitness: j,
             steps: self.k,

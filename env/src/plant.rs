@@ -41,9 +41,21 @@ fn derivative(
 /// One classical 4th-order Runge–Kutta step of length `dt_s` with constant torque `tau`.
 #[inline]
 pub fn rk4_step(params: &ArmParams, s: &PlantState, tau: &Vector3<f64>, dt_s: f64) -> PlantState {
+    rk4_step_from(params, s, tau, dt_s, None)
+}
+
+/// [`rk4_step`] with the first stage's accelerations q̈(s, τ) supplied when already known.
+#[inline]
+pub fn rk4_step_from(
+    params: &ArmParams,
+    s: &PlantState,
+    tau: &Vector3<f64>,
+    dt_s: f64,
+    k1: Option<Vector3<f64>>,
+) -> PlantState {
     let h = dt_s;
     let k1q = s.dq;
-    let k1v = derivative(params, &s.q, &s.dq, tau);
+    let k1v = k1.unwrap_or_else(|| derivative(params, &s.q, &s.dq, tau));
     let q2 = s.q + k1q * (0.5 * h);
     let v2 = s.dq + k1v * (0.5 * h);
     let k2v = derivative(params, &q2, &v2, tau);

@@ -31,42 +31,46 @@ pub struct Dynamics {
 
 impl Dynamics {
     /// Evaluates M, C q̇ and G at (q, q̇) from the pose of q.
+    ///
+    /// Written out for three links (the sums above, unrolled): this runs five times per
+    /// control step.
     #[inline]
     pub fn new(params: &ArmParams, pose: &Pose, dq: &Vector3<f64>) -> Self {
-        let m = &params.masses_kg;
+        let [m1, m2, m3] = params.masses_kg;
         let g = params.gravity_mps2;
-        let omega = [dq[0], dq[0] + dq[1], dq[0] + dq[1] + dq[2]];
-        // Lever arms d(i, j) for j ≤ i, computed once.
-        let d = levers(pose);
-        let mut mass = Matrix3::zeros();
-        for j in 0..3 {
-            for k in j..3 {
-                let mut s = 0.0;
-                for i in k..3 {
-                    s += m[i] * d[i][j].dot(&d[i][k]);
-                }
-                mass[(j, k)] = s;
-                mass[(k, j)] = s;
-            }
-        }
-        // Centripetal accelerations of the three points.
-        let mut acc = [Vector2::zeros(); 3];
-        let mut sum = Vector2::zeros();
-        for i in 0..3 {
-            sum -= pose.link[i] * (omega[i] * omega[i]);
-            acc[i] = sum;
-        }
-        let mut coriolis = Vector3::zeros();
-        let mut gravity = Vector3::zeros();
-        for j in 0..3 {
-            let (mut c, mut gj) = (0.0, 0.0);
-            for i in j..3 {
-                c += m[i] * cross(&d[i][j], &acc[i]);
-                gj += m[i] * g * d[i][j].x;
-            }
-            coriolis[j] = c;
-            gravity[j] = gj;
-        }
+        let [l1, l2, l3] = pose.link;
+        // Lever arms d(i, j) = r_i − r_{j−1}.
+        let (d00, d10, d20) = (l1, l1 + l2, pose.r[2]);
+        let (d11, d21, d22) = (l2, l2 + l3, l3);
+        let m00 = m1 * d00.dot(&d00) + m2 * d10.dot(&d10) + m3 * d20.dot(&d20);
+        let m01 = m2 * d10.dot(&d11) + m3 * d20.dot(&d21);
+        let m02 = m3 * d20.dot(&d22);
+        let m11 = m2 * d11.dot(&d11) + m3 * d21.dot(&d21);
+        let m12 = m3 * d21.dot(&d22);
+        let m22 = m3 * d22.dot(&d22);
+        #[rustfmt::skip]
+        let mass = Matrix3::new(
+            m00, m01, m02,
+            m01, m11, m12,
+            m02, m12, m22,
+        );
+        // Centripetal accelerations of the three points, ω_l the absolute link rates.
+        let w1 = dq[0];
+        let w2 = w1 + dq[1];
+        let w3 = w2 + dq[2];
+        let a1 = l1 * (-w1 * w1);
+        let a2 = a1 - l2 * (w2 * w2);
+        let a3 = a2 - l3 * (w3 * w3);
+        let coriolis = Vector3::new(
+            m1 * cross(&d00, &a1) + m2 * cross(&d10, &a2) + m3 * cross(&d20, &a3),
+            m2 * cross(&d11, &a2) + m3 * cross(&d21, &a3),
+            m3 * cross(&d22, &a3),
+        );
+        let gravity = Vector3::new(
+            g * (m1 * d00.x + m2 * d10.x + m3 * d20.x),
+            g * (m2 * d11.x + m3 * d21.x),
+            g * m3 * d22.x,
+        );
         Self {
             mass,
             coriolis,
@@ -85,18 +89,6 @@ impl Dynamics {
     pub fn inverse(&self, ddq: &Vector3<f64>) -> Vector3<f64> {
         self.mass * ddq + self.coriolis + self.gravity
     }
-}
-
-/// `d[i][j]` = r_i − r_{j−1} for j ≤ i (zero above the diagonal).
-#[inline]
-fn levers(pose: &Pose) -> [[Vector2<f64>; 3]; 3] {
-    let mut d = [[Vector2::zeros(); 3]; 3];
-    for (i, row) in d.iter_mut().enumerate() {
-        for (j, dij) in row.iter_mut().enumerate().take(i + 1) {
-            *dij = pose.lever(i, j);
-        }
-    }
-    d
 }
 
 /// ∂M/∂q_γ for γ = 0, 1, 2 (each symmetric).
@@ -135,23 +127,27 @@ pub fn coriolis_matrix(params: &ArmParams, pose: &Pose, dq: &Vector3<f64>) -> Ma
     c
 }
 
-/// Solves M x = b for a 3×3 symmetric positive definite M by an unrolled Cholesky factorisation.
-/// A non-positive pivot (never for a physical arm) yields non-finite values, which the episode
-/// loop turns into a divergence violation.
+/// Solves M x = b for a 3×3 symmetric positive definite M by an unrolled LDLᵀ factorisation
+/// (no square roots). A non-positive pivot (never for a physical arm) yields non-finite or
+/// meaningless values, which the episode loop turns into a divergence violation.
 #[inline]
 pub fn solve_spd3(m: &Matrix3<f64>, b: &Vector3<f64>) -> Vector3<f64> {
-    let l00 = m[(0, 0)].sqrt();
-    let l10 = m[(1, 0)] / l00;
-    let l20 = m[(2, 0)] / l00;
-    let l11 = (m[(1, 1)] - l10 * l10).sqrt();
-    let l21 = (m[(2, 1)] - l20 * l10) / l11;
-    let l22 = (m[(2, 2)] - l20 * l20 - l21 * l21).sqrt();
-    let y0 = b[0] / l00;
-    let y1 = (b[1] - l10 * y0) / l11;
-    let y2 = (b[2] - l20 * y0 - l21 * y1) / l22;
-    let x2 = y2 / l22;
-    let x1 = (y1 - l21 * x2) / l11;
-    let x0 = (y0 - l10 * x1 - l20 * x2) / l00;
+    let d0 = m[(0, 0)];
+    let inv0 = 1.0 / d0;
+    let l10 = m[(1, 0)] * inv0;
+    let l20 = m[(2, 0)] * inv0;
+    let d1 = m[(1, 1)] - l10 * m[(1, 0)];
+    let inv1 = 1.0 / d1;
+    let l21 = (m[(2, 1)] - l20 * m[(1, 0)]) * inv1;
+    let d2 = m[(2, 2)] - l20 * m[(2, 0)] - l21 * l21 * d1;
+    let inv2 = 1.0 / d2;
+    // L y = b, D z = y, Lᵀ x = z.
+    let y0 = b[0];
+    let y1 = b[1] - l10 * y0;
+    let y2 = b[2] - l20 * y0 - l21 * y1;
+    let x2 = y2 * inv2;
+    let x1 = y1 * inv1 - l21 * x2;
+    let x0 = y0 * inv0 - l10 * x1 - l20 * x2;
     Vector3::new(x0, x1, x2)
 }
 

@@ -25,7 +25,7 @@ impl Pose {
         let mut r = [Vector2::zeros(); 3];
         let mut acc = Vector2::zeros();
         for l in 0..3 {
-            let (s, c) = th[l].sin_cos();
+            let (s, c) = super::trig::sin_cos(th[l]);
             unit[l] = Vector2::new(c, s);
             link[l] = unit[l] * params.link_lengths_m[l];
             acc += link[l];

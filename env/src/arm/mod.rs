@@ -10,6 +10,7 @@
 
 mod dynamics;
 mod kinematics;
+pub mod trig;
 
 pub use dynamics::{
     coriolis_matrix, mass_matrix_partials as dynamics_partials, solve_spd3, Dynamics,
