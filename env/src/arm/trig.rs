@@ -7,6 +7,9 @@
 //! `k_sin.c`/`k_cos.c`, error < 1 ulp on [−π/4, π/4]). Angles beyond ±2²⁰·π/2 and non-finite
 //! values fall back to the standard library, so results stay correct everywhere.
 
+// The constants are written as fdlibm prints them, to be checkable against its source.
+#![allow(clippy::excessive_precision)]
+
 /// π/2 split into three parts for the reduction (fdlibm `pio2_1`, `pio2_2`, `pio2_3`): the first
 /// two have 33 significant bits, so k·part is exact for |k| < 2²⁰.
 const PIO2_1: f64 = 1.570_796_326_734_125_614_17e+00;
@@ -34,7 +37,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     // Round to nearest by the 1.5·2⁵² trick: `f64::round` is a libm call on baseline x86-64.
     const SHIFTER: f64 = 6_755_399_441_055_744.0;
     let y = x * TWO_OVER_PI;
-    if !(y.abs() < 1_048_576.0) {
+    if y.is_nan() || y.abs() >= 1_048_576.0 {
         return x.sin_cos();
     }
     let kf = (y + SHIFTER) - SHIFTER;
