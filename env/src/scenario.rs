@@ -191,6 +191,8 @@ pub struct MonteCarloConfig {
     pub seed: u64,
     /// Pick and place points are drawn at a distance from the base in this range (m).
     pub radius_m: [f64; 2],
+    /// Pick and place points are drawn at a polar angle in this range (rad; 0 = +x axis).
+    pub angle_rad: [f64; 2],
     /// Every point of the path must stay within this distance range from the base (m).
     pub path_radius_m: [f64; 2],
     /// Minimum pick-to-place distance (m).
@@ -211,6 +213,7 @@ impl Default for MonteCarloConfig {
             count: 200,
             seed: 2024,
             radius_m: [0.3, 0.8],
+            angle_rad: [0.3, PI - 0.3],
             path_radius_m: [0.15, 0.85],
             min_chord_m: 0.2,
             curvature: 0.2,
@@ -244,6 +247,7 @@ impl MonteCarloConfig {
             });
         }
         check_interval("monte_carlo.radius_m", self.radius_m, 0.0, 10.0)?;
+        check_interval("monte_carlo.angle_rad", self.angle_rad, -PI, PI)?;
         check_interval("monte_carlo.path_radius_m", self.path_radius_m, 0.0, 10.0)?;
         check_range("monte_carlo.min_chord_m", self.min_chord_m, 0.0, 10.0)?;
         check_range("monte_carlo.curvature", self.curvature, 0.0, 2.0)?;
@@ -312,7 +316,7 @@ pub fn monte_carlo(arm: &ArmParams, cfg: &MonteCarloConfig, index: usize) -> Res
     rng.set_stream(index as u64);
     let point = |rng: &mut ChaCha8Rng| {
         let r = rng.gen_range(cfg.radius_m[0]..=cfg.radius_m[1]);
-        let a = rng.gen_range(0.15..=PI - 0.15);
+        let a = rng.gen_range(cfg.angle_rad[0]..=cfg.angle_rad[1]);
         Vector2::new(r * f64::cos(a), r * f64::sin(a))
     };
     for _attempt in 0..10_000 {
@@ -345,19 +349,35 @@ pub fn monte_carlo(arm: &ArmParams, cfg: &MonteCarloConfig, index: usize) -> Res
         let offset_len = rng.gen_range(cfg.start_offset_m[0]..=cfg.start_offset_m[1]);
         let offset_dir = rng.gen_range(-PI..PI);
         let start = pick + Vector2::new(offset_dir.cos(), offset_dir.sin()) * offset_len;
+        // Among 64 random end-link angles and elbow sides, the start pose closest to the
+        // centres of the joint ranges (the secondary task's measure, eq. 14), as an operator
+        // would start the arm: far from its limits.
+        let centres = arm.joint_centres();
+        let ranges = arm.joint_ranges();
+        let cost = |q: &[f64; 3]| -> f64 {
+            (0..3)
+                .map(|i| ((q[i] - centres[i]) / ranges[i]).powi(2))
+                .sum()
+        };
+        let mut best: Option<[f64; 3]> = None;
         for _ in 0..64 {
             let phi = rng.gen_range(-PI..PI);
             let elbow = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
             if let Some(q0) = inverse_kinematics(arm, start, phi, elbow) {
-                if within_margin(arm, &q0, cfg.joint_margin_rad) {
-                    return Ok(Scenario {
-                        name: format!("mc:{index}"),
-                        q0_rad: q0,
-                        trajectory,
-                        plant: PlantMismatch::default(),
-                    });
+                if within_margin(arm, &q0, cfg.joint_margin_rad)
+                    && best.is_none_or(|b| cost(&q0) < cost(&b))
+                {
+                    best = Some(q0);
                 }
             }
+        }
+        if let Some(q0) = best {
+            return Ok(Scenario {
+                name: format!("mc:{index}"),
+                q0_rad: q0,
+                trajectory,
+                plant: PlantMismatch::default(),
+            });
         }
     }
     Err(EnvError::InvalidParameter {
