@@ -44,7 +44,24 @@ pub enum Command {
     /// Print the full configuration (defaults, or a config file merged over them) as TOML or JSON.
     #[command(long_about = CONFIG_LONG_ABOUT)]
     Config(ConfigArgs),
+    /// Print a genome as labelled JSON: the neutral template, a seeded random one, or one decoded
+    /// from a normalized vector.
+    #[command(long_about = GENOME_LONG_ABOUT)]
+    Genome(GenomeArgs),
 }
+
+const GENOME_LONG_ABOUT: &str = "\
+Print a genome as labelled JSON (the format `simulate --genome` reads): for each FIS the free \
+vertices a, b of e, edot and the output, and the 5×5 rule table with VS…VL labels.
+
+Without options: the neutral genome (symmetric membership functions, every rule M), which gives \
+exactly the hand-tuned gains — a template to edit. With --random SEED: a genome drawn uniformly \
+from the normalized action space [-1, 1]^62 with that seed. With --normalized FILE: the genome \
+that the shared decoder makes of a JSON array of 62 numbers in [-1, 1] (what a gym agent acts).
+
+Examples:
+  gfsclik genome > neutral.json
+  gfsclik genome --random 7 > random7.json && gfsclik simulate --scenario test --controller gfs --genome random7.json";
 
 const SIMULATE_LONG_ABOUT: &str = "\
 Simulate one scenario and print its metrics: control effort ∫τᵀτ dt, RMSE of the end-effector \
@@ -170,6 +187,18 @@ pub struct ConfigArgs {
     /// Print JSON instead of TOML.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Arguments of `gfsclik genome`.
+#[derive(Debug, Args)]
+pub struct GenomeArgs {
+    /// Draw the genome uniformly from the normalized space [-1, 1]^62 with this seed.
+    #[arg(long, value_name = "SEED", conflicts_with = "normalized")]
+    pub random: Option<u64>,
+
+    /// Decode a JSON array of 62 numbers in [-1, 1] (the gym action space) into a genome.
+    #[arg(long, value_name = "FILE")]
+    pub normalized: Option<PathBuf>,
 }
 
 fn parse_scenario(s: &str) -> Result<ScenarioId, gfsclik_env::EnvError> {

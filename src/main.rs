@@ -18,6 +18,7 @@ fn main() -> ExitCode {
         cli::Command::Simulate(args) => commands::simulate::run(args),
         cli::Command::Scenarios(args) => commands::scenarios::run(args),
         cli::Command::Config(args) => commands::config::run(args),
+        cli::Command::Genome(args) => commands::genome::run(args),
     };
     match result {
         Ok(text) => {

@@ -256,10 +256,9 @@ fn gfs_with_the_default_genome_matches_plain_clik() {
     }
 }
 
-/// NEEDS-REAL-GENOME: round-trips `Genome::neutral()` through a JSON file; this needs the real
 /// `Genome::to_json`/`from_json` (env/src/genome.rs was a stub while the CLI was written).
 #[test]
-fn needs_real_genome_neutral_genome_file_matches_plain_clik() {
+fn neutral_genome_file_matches_plain_clik() {
     let dir = tempfile::tempdir().unwrap();
     fs::write(dir.path().join("neutral.json"), Genome::neutral().to_json()).unwrap();
     for scenario in ["train", "test"] {
@@ -713,10 +712,9 @@ fn a_failing_episode_is_reported_traced_and_plotted() {
     );
 }
 
-/// NEEDS-REAL-GENOME: a genome file with a gene out of its range is refused, naming the gene,
 /// the value and the range; nothing is written.
 #[test]
-fn needs_real_genome_out_of_range_gene_is_named() {
+fn out_of_range_gene_is_named() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path();
     let mut doc: Value = serde_json::from_str(&Genome::neutral().to_json()).unwrap();
@@ -743,4 +741,62 @@ fn needs_real_genome_out_of_range_gene_is_named() {
         assert!(err.contains(needle), "no `{needle}` in:\n{err}");
     }
     assert_eq!(files_in(p), before);
+}
+
+#[test]
+fn genome_command_prints_readable_genomes() {
+    let dir = tempfile::tempdir().unwrap();
+    let neutral = ok(&["genome"], dir.path());
+    assert_eq!(Genome::from_json(&neutral).unwrap(), Genome::neutral());
+    let a = ok(&["genome", "--random", "7"], dir.path());
+    let b = ok(&["genome", "--random", "7"], dir.path());
+    let c = ok(&["genome", "--random", "8"], dir.path());
+    assert_eq!(a, b, "the same seed gives the same genome");
+    assert_ne!(a, c);
+    let g = Genome::from_json(&a).unwrap();
+    // --normalized decodes with the shared decoder: the genome's own normalized form maps back.
+    let x: Vec<f64> = g.to_normalized().to_vec();
+    fs::write(
+        dir.path().join("x.json"),
+        serde_json::to_string(&x).unwrap(),
+    )
+    .unwrap();
+    let decoded = ok(&["genome", "--normalized", "x.json"], dir.path());
+    assert_eq!(
+        Genome::from_json(&decoded).unwrap().to_raw()[12..],
+        g.to_raw()[12..]
+    );
+    // A random genome is a different controller from plain CLIK.
+    fs::write(dir.path().join("g.json"), &a).unwrap();
+    let gfs = simulate_json(
+        &[
+            "--scenario",
+            "test",
+            "--controller",
+            "gfs",
+            "--genome",
+            "g.json",
+        ],
+        dir.path(),
+    );
+    let clik = simulate_json(&["--scenario", "test", "--controller", "clik"], dir.path());
+    assert!((f(&gfs, "effort") - f(&clik, "effort")).abs() > 1e-3);
+}
+
+#[test]
+fn genome_command_rejects_bad_normalized_vectors() {
+    let dir = tempfile::tempdir().unwrap();
+    for (content, needle) in [
+        ("[1, 2]", "genome has 2 genes, expected 62"),
+        ("{\"a\": 1}", "not a JSON array of numbers"),
+        (&format!("[{}]", vec!["1.5"; 62].join(",")), "σ1"),
+    ] {
+        fs::write(dir.path().join("x.json"), content).unwrap();
+        let out = gfsclik(&["genome", "--normalized", "x.json"], dir.path());
+        assert!(!out.status.success());
+        assert!(stderr(&out).contains(needle), "{}", stderr(&out));
+        assert!(stdout(&out).is_empty());
+    }
+    let out = gfsclik(&["genome", "--normalized", "missing.json"], dir.path());
+    assert!(!out.status.success() && stderr(&out).contains("missing.json"));
 }

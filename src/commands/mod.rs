@@ -1,5 +1,6 @@
 //! One module per subcommand; each returns the text for stdout.
 
 pub mod config;
+pub mod genome;
 pub mod scenarios;
 pub mod simulate;
