@@ -256,7 +256,7 @@ fn gfs_with_the_default_genome_matches_plain_clik() {
     }
 }
 
-/// `Genome::to_json`/`from_json` (env/src/genome.rs was a stub while the CLI was written).
+/// Round-trips `Genome::neutral()` through a JSON file: the GFS then equals plain CLIK.
 #[test]
 fn neutral_genome_file_matches_plain_clik() {
     let dir = tempfile::tempdir().unwrap();
@@ -712,7 +712,8 @@ fn a_failing_episode_is_reported_traced_and_plotted() {
     );
 }
 
-/// the value and the range; nothing is written.
+/// A genome file with a gene out of its range is refused, naming the gene, the value and the
+/// range; nothing is written.
 #[test]
 fn out_of_range_gene_is_named() {
     let dir = tempfile::tempdir().unwrap();
