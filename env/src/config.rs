@@ -4,7 +4,7 @@ use crate::arm::ArmParams;
 use crate::control::{ClikConfig, SchedulerConfig};
 use crate::error::{check_range, Result};
 use crate::fitness::FitnessConfig;
-use crate::scenario::MonteCarloConfig;
+use crate::scenario::{MonteCarloConfig, PlantMismatch};
 use serde::{Deserialize, Serialize};
 
 /// Simulation settings.
@@ -38,6 +38,9 @@ pub struct Config {
     pub simulation: SimulationConfig,
     /// The Monte Carlo scenario generator.
     pub monte_carlo: MonteCarloConfig,
+    /// Plant mismatch applied to every scenario on top of its own (payloads add, mass factors
+    /// multiply): e.g. `payload_kg = 0.1` makes the arm carry an object its model ignores.
+    pub plant: PlantMismatch,
 }
 
 impl Config {
@@ -49,6 +52,7 @@ impl Config {
         self.fitness.validate()?;
         check_range("simulation.dt_s", self.simulation.dt_s, 1e-6, 0.1)?;
         self.monte_carlo.validate()?;
+        self.plant.validate("plant")?;
         Ok(())
     }
 }

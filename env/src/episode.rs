@@ -43,11 +43,12 @@ impl PreparedScenario {
         let dt_s = cfg.simulation.dt_s;
         let steps = (scenario.trajectory.duration_s / dt_s).round().max(1.0) as usize;
         let reference = scenario.trajectory.sample_steps(dt_s, steps);
+        let plant = scenario.plant.then(&cfg.plant).apply(&cfg.arm);
         Ok(Self(Arc::new(Prepared {
             scenario: scenario.clone(),
             reference,
-            plant_is_model: scenario.plant.apply(&cfg.arm) == cfg.arm,
-            plant: scenario.plant.apply(&cfg.arm),
+            plant_is_model: plant == cfg.arm,
+            plant,
             clik: Clik::new(cfg.arm.clone(), cfg.controller.clone()),
             scheduler_cfg: cfg.scheduler.clone(),
             fitness_cfg: cfg.fitness.clone(),

@@ -41,12 +41,21 @@ impl PlantMismatch {
         p.with_payload(self.payload_kg)
     }
 
-    fn validate(&self) -> Result<()> {
-        check_range("scenario.plant.payload_kg", self.payload_kg, 0.0, 100.0)?;
+    /// Checks the fields; errors name them under `prefix`.
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        check_range(&format!("{prefix}.payload_kg"), self.payload_kg, 0.0, 100.0)?;
         for (i, s) in self.mass_scale.iter().enumerate() {
-            check_range(&format!("scenario.plant.mass_scale[{i}]"), *s, 1e-3, 1e3)?;
+            check_range(&format!("{prefix}.mass_scale[{i}]"), *s, 1e-3, 1e3)?;
         }
         Ok(())
+    }
+
+    /// This mismatch followed by `other`: payloads add, mass factors multiply.
+    pub fn then(&self, other: &PlantMismatch) -> PlantMismatch {
+        PlantMismatch {
+            payload_kg: self.payload_kg + other.payload_kg,
+            mass_scale: [0, 1, 2].map(|i| self.mass_scale[i] * other.mass_scale[i]),
+        }
     }
 }
 
@@ -78,7 +87,7 @@ impl Scenario {
             }
         }
         self.trajectory.validate("scenario.trajectory")?;
-        self.plant.validate()?;
+        self.plant.validate("scenario.plant")?;
         let _ = arm;
         Ok(())
     }

@@ -393,3 +393,34 @@ fn unknown_scenarios_are_errors_naming_the_value() {
         "{err}"
     );
 }
+
+#[test]
+fn an_unmodelled_payload_degrades_tracking() {
+    let cfg = Config::default();
+    let mut heavy = cfg.clone();
+    heavy.plant.payload_kg = 0.2;
+    let exact = episode::run(
+        &prepared(&cfg, ScenarioId::Train),
+        &mut ConstantScheduler,
+        true,
+    );
+    let loaded = episode::run(
+        &prepared(&heavy, ScenarioId::Train),
+        &mut ConstantScheduler,
+        true,
+    );
+    let tail = |r: &EpisodeResult| error_norms(r)[3000..].iter().cloned().fold(0.0, f64::max);
+    // Without mismatch the error has converged; with an unknown payload it stays (≈ g·Δm/K_p).
+    assert!(
+        tail(&exact) < 5e-5 && tail(&loaded) > 1e-3,
+        "{} {}",
+        tail(&exact),
+        tail(&loaded)
+    );
+    let mut bad = cfg;
+    bad.plant.mass_scale[1] = -1.0;
+    let err = PreparedScenario::new(&bad, &scenario::training())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("plant.mass_scale[1]"), "{err}");
+}
