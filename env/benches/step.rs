@@ -37,6 +37,19 @@ fn benches(c: &mut Criterion) {
     c.bench_function("pose_three_sin_cos", |b| {
         b.iter(|| Pose::new(&arm, black_box(&q)))
     });
+    // The same three angles with the standard library's separate sin and cos, for the ratio.
+    c.bench_function("std_three_sin_cos", |b| {
+        b.iter(|| {
+            let q = black_box(&q);
+            [q[0], q[0] + q[1], q[0] + q[1] + q[2]].map(f64::sin_cos)
+        })
+    });
+    c.bench_function("ours_three_sin_cos", |b| {
+        b.iter(|| {
+            let q = black_box(&q);
+            [q[0], q[0] + q[1], q[0] + q[1] + q[2]].map(gfsclik_env::arm::trig::sin_cos)
+        })
+    });
     c.bench_function("dynamics_evaluation", |b| {
         b.iter(|| {
             let pose = Pose::new(&arm, black_box(&q));
