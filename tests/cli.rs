@@ -472,7 +472,7 @@ fn bad_output_paths_fail_before_simulating() {
         (&["--trace", "."], &["directory"]),
         (
             &["--trace", "same.svg", "--plot", "same.svg"],
-            &["same.svg", "same file"],
+            &["same.svg", "must end in .csv"],
         ),
     ];
     for (extra, needles) in cases {
@@ -800,4 +800,28 @@ fn genome_command_rejects_bad_normalized_vectors() {
     }
     let out = gfsclik(&["genome", "--normalized", "missing.json"], dir.path());
     assert!(!out.status.success() && stderr(&out).contains("missing.json"));
+}
+
+#[test]
+fn trace_files_must_be_csv() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = gfsclik(
+        &[
+            "simulate",
+            "--scenario",
+            "train",
+            "--controller",
+            "clik",
+            "--trace",
+            "out.png",
+        ],
+        dir.path(),
+    );
+    assert!(!out.status.success());
+    assert!(
+        stderr(&out).contains("out.png") && stderr(&out).contains(".csv"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(files_in(dir.path()).is_empty());
 }

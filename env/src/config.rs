@@ -52,6 +52,7 @@ impl Config {
         self.fitness.validate()?;
         check_range("simulation.dt_s", self.simulation.dt_s, 1e-6, 0.1)?;
         self.monte_carlo.validate()?;
+        self.monte_carlo.validate_for(&self.arm)?;
         self.plant.validate("plant")?;
         Ok(())
     }

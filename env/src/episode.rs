@@ -9,12 +9,15 @@ use crate::arm::ArmParams;
 use crate::config::Config;
 use crate::control::{Clik, GainScheduler, Gains, ScheduleInput, SchedulerConfig};
 use crate::error::Result;
-use crate::fitness::{fitness, FitnessConfig, Penalties};
+use crate::fitness::{fitness, FitnessConfig, Penalties, Violations};
 use crate::plant::{rk4_step_from, PlantState};
 use crate::scenario::Scenario;
 use crate::trajectory::RefPoint;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
+
+/// Most control steps an episode may have (10⁷: about 0.5 GB of reference, plus the trace).
+pub const MAX_STEPS: usize = 10_000_000;
 
 /// A scenario made ready to simulate many times: reference sampled at every control step,
 /// plant parameters resolved, controller built.
@@ -41,7 +44,22 @@ impl PreparedScenario {
         cfg.validate()?;
         scenario.validate(&cfg.arm)?;
         let dt_s = cfg.simulation.dt_s;
-        let steps = (scenario.trajectory.duration_s / dt_s).round().max(1.0) as usize;
+        // Enough steps to reach the end of the trajectory (the reference holds the place point
+        // after it); the tolerance keeps T/dt = 6000.000000001 at 6000 steps.
+        let steps_f = (scenario.trajectory.duration_s / dt_s - 1e-9)
+            .ceil()
+            .max(1.0);
+        if steps_f > MAX_STEPS as f64 {
+            return Err(crate::error::EnvError::InvalidParameter {
+                name: "simulation.dt_s".into(),
+                value: format!(
+                    "{dt_s} (with a {} s trajectory: {steps_f:e} steps)",
+                    scenario.trajectory.duration_s
+                ),
+                expected: format!("at most {MAX_STEPS} control steps per episode"),
+            });
+        }
+        let steps = steps_f as usize;
         let reference = scenario.trajectory.sample_steps(dt_s, steps);
         let plant = scenario.plant.then(&cfg.plant).apply(&cfg.arm);
         Ok(Self(Arc::new(Prepared {
@@ -150,7 +168,9 @@ pub struct EpisodeResult {
     pub scenario: String,
     /// Control effort ∫ τᵀτ dt (N²·m²·s).
     pub effort: f64,
-    /// Root-mean-square end-effector position error over the control steps (m).
+    /// Root-mean-square end-effector position error ‖x_d − r₃‖ over the control steps
+    /// t₀ … t_{N−1}, the states at which the torques were computed (m). The maxima and the limit
+    /// checks also include the final state t_N.
     pub rmse: f64,
     /// Largest ‖x_d − r₃‖ (m).
     pub max_position_error: f64,
@@ -222,14 +242,13 @@ impl Tally {
 
     /// J and the penalties for the effort and violations so far.
     fn fitness(&self, cfg: &FitnessConfig) -> (f64, Penalties) {
-        let diverged = self.diverged();
-        fitness(
-            cfg,
-            self.effort,
-            self.joint_limit.is_some(),
-            self.pos_time.is_some() || diverged,
-            self.vel_time.is_some() || diverged,
-        )
+        let violations = Violations {
+            joint_limit: self.joint_limit.is_some(),
+            position: self.pos_time.is_some(),
+            velocity: self.vel_time.is_some(),
+            diverged: self.diverged(),
+        };
+        fitness(cfg, self.effort, violations)
     }
 
     fn diverge(&mut self, t: f64, reason: &str) {
@@ -356,7 +375,12 @@ impl Episode {
             };
         }
         let tally = &mut self.tally;
-        let before = tally.fitness(&p.fitness_cfg).1.total();
+        // The first step also pays for violations present at the start pose.
+        let before = if self.k == 0 {
+            0.0
+        } else {
+            tally.fitness(&p.fitness_cfg).1.total()
+        };
         let dt = p.dt_s;
         let t = self.k as f64 * dt;
         let reference = &p.reference[self.k];

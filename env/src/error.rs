@@ -15,7 +15,7 @@ pub enum EnvError {
         expected: usize,
     },
     /// A gene outside its range, not finite, or (integer genes) not an integer.
-    #[error("gene σ{sigma} ({name}) = {value} is invalid: expected {expected}")]
+    #[error("gene σ{sigma} ({name}) = {} is invalid: expected {expected}", fmt_num(*value))]
     InvalidGene {
         /// Paper numbering, 1-based (σ1…σ62).
         sigma: usize,
@@ -60,6 +60,17 @@ pub enum EnvError {
     NeedsReset(String),
 }
 
+/// Formats a number for a message: plain when moderate, in scientific notation when huge or tiny
+/// (so 1e308 does not print as 309 digits).
+pub fn fmt_num(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && a.is_finite() && !(1e-4..1e9).contains(&a) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// Shorthand used across the crate.
 pub type Result<T, E = EnvError> = std::result::Result<T, E>;
 
@@ -70,8 +81,8 @@ pub(crate) fn check_range(name: &str, value: f64, lo: f64, hi: f64) -> Result<f6
     } else {
         Err(EnvError::InvalidParameter {
             name: name.to_string(),
-            value: format!("{value}"),
-            expected: format!("a finite number in [{lo}, {hi}]"),
+            value: fmt_num(value),
+            expected: format!("a finite number in [{}, {}]", fmt_num(lo), fmt_num(hi)),
         })
     }
 }
@@ -83,7 +94,7 @@ pub(crate) fn check_positive(name: &str, value: f64) -> Result<f64> {
     } else {
         Err(EnvError::InvalidParameter {
             name: name.to_string(),
-            value: format!("{value}"),
+            value: fmt_num(value),
             expected: "a finite number > 0".to_string(),
         })
     }

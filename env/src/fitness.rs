@@ -19,6 +19,10 @@ pub struct FitnessConfig {
     pub velocity_penalty: f64,
     /// A joint speed above this (rad/s) counts as a diverging simulation (default 100).
     pub divergence_joint_speed_radps: f64,
+    /// Δ_div, added (with Δ_JL, Δ_P and Δ_V) when the simulation diverges and is stopped
+    /// (default 10¹⁶). It keeps a diverged episode, whose effort stops accumulating early, below
+    /// every completed one (whose J is at most Δ_JL + Δ_P + Δ_V + its effort).
+    pub divergence_penalty: f64,
 }
 
 impl Default for FitnessConfig {
@@ -30,6 +34,7 @@ impl Default for FitnessConfig {
             position_penalty: 1e15,
             velocity_penalty: 1e15,
             divergence_joint_speed_radps: 100.0,
+            divergence_penalty: 1e16,
         }
     }
 }
@@ -63,6 +68,12 @@ impl FitnessConfig {
             1e-9,
             1e9,
         )?;
+        check_range(
+            "fitness.divergence_penalty",
+            self.divergence_penalty,
+            0.0,
+            1e30,
+        )?;
         Ok(())
     }
 }
@@ -76,32 +87,39 @@ pub struct Penalties {
     pub position: f64,
     /// Δ_V applied.
     pub velocity: f64,
+    /// Δ_div applied.
+    pub divergence: f64,
 }
 
 impl Penalties {
-    /// Δ_JL + Δ_P + Δ_V.
+    /// Δ_JL + Δ_P + Δ_V + Δ_div.
     pub fn total(&self) -> f64 {
-        self.joint_limit + self.position + self.velocity
+        self.joint_limit + self.position + self.velocity + self.divergence
     }
 }
 
-/// J from the effort and the violation flags. A diverged simulation counts as both a position
-/// and a velocity violation, so J stays finite and ranks below every completed episode.
-pub fn fitness(
-    cfg: &FitnessConfig,
-    effort: f64,
-    joint_limit: bool,
-    position: bool,
-    velocity: bool,
-) -> (f64, Penalties) {
+/// Which limits an episode violated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Violations {
+    /// A joint left its limits.
+    pub joint_limit: bool,
+    /// The position error exceeded its limit.
+    pub position: bool,
+    /// The velocity error exceeded its limit.
+    pub velocity: bool,
+    /// The simulation diverged and was stopped.
+    pub diverged: bool,
+}
+
+/// J from the effort and the violations. A diverged simulation incurs every penalty, Δ_div
+/// included, so J stays finite and ranks below every completed episode.
+pub fn fitness(cfg: &FitnessConfig, effort: f64, v: Violations) -> (f64, Penalties) {
+    let pick = |flag: bool, penalty: f64| if flag || v.diverged { penalty } else { 0.0 };
     let p = Penalties {
-        joint_limit: if joint_limit {
-            cfg.joint_limit_penalty
-        } else {
-            0.0
-        },
-        position: if position { cfg.position_penalty } else { 0.0 },
-        velocity: if velocity { cfg.velocity_penalty } else { 0.0 },
+        joint_limit: pick(v.joint_limit, cfg.joint_limit_penalty),
+        position: pick(v.position, cfg.position_penalty),
+        velocity: pick(v.velocity, cfg.velocity_penalty),
+        divergence: pick(false, cfg.divergence_penalty),
     };
     (effort + p.total(), p)
 }

@@ -99,7 +99,8 @@ impl ScenarioPicker {
             (Some(p), _) => Ok(p.clone()),
             _ => {
                 let mc = MonteCarloConfig {
-                    seed: self.rng.next_u64(),
+                    // 63 bits: seeds stay writable as TOML integers.
+                    seed: self.rng.next_u64() >> 1,
                     ..self.cfg.monte_carlo.clone()
                 };
                 let scenario = monte_carlo(&self.cfg.arm, &mc, 0)?;

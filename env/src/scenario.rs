@@ -123,6 +123,9 @@ impl FromStr for ScenarioId {
             "test" => Ok(Self::Test),
             _ => {
                 let idx = s.strip_prefix("mc:").ok_or_else(unknown)?;
+                if idx.is_empty() || !idx.bytes().all(|b| b.is_ascii_digit()) {
+                    return Err(unknown());
+                }
                 idx.parse::<usize>()
                     .map(Self::MonteCarlo)
                     .map_err(|_| unknown())
@@ -268,6 +271,36 @@ impl MonteCarloConfig {
             0.0,
             1.0,
         )?;
+        // TOML integers are i64: a larger seed could be read from JSON but not written back.
+        if self.seed > i64::MAX as u64 {
+            return Err(EnvError::InvalidParameter {
+                name: "monte_carlo.seed".into(),
+                value: self.seed.to_string(),
+                expected: format!("an integer in 0..={}", i64::MAX),
+            });
+        }
+        Ok(())
+    }
+
+    /// Checks that the sampled points can be reached by `arm`: the outer radii must stay below
+    /// 95 % of its reach (a stretched arm is singular).
+    pub fn validate_for(&self, arm: &ArmParams) -> Result<()> {
+        let limit = 0.95 * arm.reach_m();
+        for (name, v) in [
+            ("radius_m", self.radius_m),
+            ("path_radius_m", self.path_radius_m),
+        ] {
+            if v[1] > limit {
+                return Err(EnvError::InvalidParameter {
+                    name: format!("monte_carlo.{name}"),
+                    value: format!("{v:?}"),
+                    expected: format!(
+                        "an outer radius ≤ {limit:.4} m, 95 % of the arm's reach {:.4} m",
+                        arm.reach_m()
+                    ),
+                });
+            }
+        }
         Ok(())
     }
 }
@@ -321,6 +354,8 @@ pub fn monte_carlo(arm: &ArmParams, cfg: &MonteCarloConfig, index: usize) -> Res
             expected: format!("a Monte Carlo index in 0..{}", cfg.count),
         });
     }
+    cfg.validate()?;
+    cfg.validate_for(arm)?;
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     rng.set_stream(index as u64);
     let point = |rng: &mut ChaCha8Rng| {
@@ -406,12 +441,38 @@ mod tests {
         for s in ["train", "test", "mc:0", "mc:199"] {
             assert_eq!(s.parse::<ScenarioId>().unwrap().to_string(), s);
         }
-        for bad in ["", "training", "mc:", "mc:-1", "mc:x", "MC:1"] {
+        for bad in [
+            "", "training", "mc:", "mc:-1", "mc:+5", "mc: 5", "mc:x", "MC:1",
+        ] {
             let err = bad.parse::<ScenarioId>().unwrap_err().to_string();
             assert!(
                 err.contains(&format!("`{bad}`")) && err.contains("mc:<index>"),
                 "{err}"
             );
+        }
+    }
+
+    #[test]
+    fn monte_carlo_refuses_radii_the_arm_cannot_reach() {
+        let arm = ArmParams {
+            link_lengths_m: [0.2; 3],
+            ..ArmParams::default()
+        };
+        let err = monte_carlo(&arm, &MonteCarloConfig::default(), 0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("monte_carlo.radius_m") && err.contains("0.5700"),
+            "{err}"
+        );
+        let cfg = MonteCarloConfig {
+            radius_m: [0.2, 0.5],
+            path_radius_m: [0.1, 0.55],
+            ..MonteCarloConfig::default()
+        };
+        let s = monte_carlo(&arm, &cfg, 0).unwrap();
+        for k in 0..=100 {
+            assert!(s.trajectory.path(k as f64 / 100.0)[0].norm() <= 0.55);
         }
     }
 

@@ -115,8 +115,47 @@ fn a_diverging_simulation_is_a_finite_penalised_fitness() {
     );
     assert!(r.divergence.is_some(), "{r:?}");
     assert!(r.fitness.is_finite() && r.effort.is_finite());
-    assert!(r.fitness >= cfg.fitness.position_penalty + cfg.fitness.velocity_penalty);
-    assert!(r.steps < 6000);
+    assert!(r.penalties.divergence > 0.0 && r.steps < 6000);
+    // It ranks below a completed episode that violates every limit: stopping early must not
+    // save effort.
+    let mut strict = Config::default();
+    strict.fitness.position_error_limit_m = 0.01;
+    strict.fitness.velocity_error_limit_mps = 0.01;
+    strict.arm.joint_limits_rad[2] = [0.0, 1.6];
+    let bad = episode::run(
+        &prepared(&strict, ScenarioId::Train),
+        &mut ConstantScheduler,
+        false,
+    );
+    assert!(bad.divergence.is_none() && bad.joint_limit_violated);
+    assert!(bad.penalties.position > 0.0 && bad.penalties.velocity > 0.0);
+    assert!(r.fitness > bad.fitness, "{} vs {}", r.fitness, bad.fitness);
+    // Diverging at the first step still ranks below.
+    let mut instant = cfg.clone();
+    instant.fitness.divergence_joint_speed_radps = 1e-9;
+    let first = episode::run(
+        &prepared(&instant, ScenarioId::Train),
+        &mut ConstantScheduler,
+        false,
+    );
+    assert!(first.steps <= 1 && first.fitness > bad.fitness);
+}
+
+#[test]
+fn episodes_cover_the_whole_trajectory_and_refuse_absurd_step_counts() {
+    let mut cfg = Config::default();
+    cfg.simulation.dt_s = 0.07;
+    let mut s = scenario::training();
+    s.trajectory.duration_s = 0.1;
+    let p = PreparedScenario::new(&cfg, &s).unwrap();
+    assert_eq!(p.steps(), 2, "0.1 s at 0.07 s needs two steps");
+    cfg.simulation.dt_s = 1e-6;
+    s.trajectory.duration_s = 100.0;
+    let err = PreparedScenario::new(&cfg, &s).unwrap_err().to_string();
+    assert!(
+        err.contains("simulation.dt_s") && err.contains("10000000"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -331,6 +370,24 @@ fn schedule_env_ends_at_a_violation_with_its_penalty() {
         env.step(&[1.0, 1.0]),
         Err(EnvError::NeedsReset(_))
     ));
+}
+
+#[test]
+fn schedule_env_pays_a_violation_present_at_the_start() {
+    let mut cfg = Config::default();
+    cfg.arm.joint_limits_rad[2] = [-3.0, 1.5]; // the training start has θ3 = 1.5273
+    let mut env = ScheduleEnv::new(
+        cfg.clone(),
+        ScenarioSource::Fixed(ScenarioId::Train),
+        ScheduleEnvConfig::default(),
+    )
+    .unwrap();
+    env.reset(None).unwrap();
+    let out = env.step(&[1.0, 1.0]).unwrap();
+    assert!(out.terminated, "end_on_violation ends at once");
+    assert!((out.info.penalty - cfg.fitness.joint_limit_penalty).abs() < 1.0);
+    let result = out.info.result.unwrap();
+    assert!((out.reward + result.fitness).abs() < 1e-6 * result.fitness);
 }
 
 #[test]

@@ -37,11 +37,10 @@ pub fn run(args: &SimulateArgs) -> Result<String> {
     };
     if let Some(t) = &args.trace {
         files::check_output_path(t, "trace")?;
-    }
-    if let (Some(t), Some(p)) = (&args.trace, &args.plot) {
-        if t == p {
+        // Also guarantees the trace and the plot (.svg/.png) are different files.
+        if files::extension(t).as_deref() != Some("csv") {
             bail!(
-                "--trace and --plot name the same file `{}`: expected two different files",
+                "trace file `{}` must end in .csv: the trace is written as CSV",
                 t.display()
             );
         }
