@@ -216,10 +216,11 @@ fn table_report(
     t.row(
         "penalties",
         &format!(
-            "Δ_JL = {}, Δ_P = {}, Δ_V = {}",
+            "Δ_JL = {}, Δ_P = {}, Δ_V = {}, Δ_div = {}",
             num(r.penalties.joint_limit),
             num(r.penalties.position),
-            num(r.penalties.velocity)
+            num(r.penalties.velocity),
+            num(r.penalties.divergence)
         ),
     );
     t.row("fitness J", &num(r.fitness));
