@@ -13,7 +13,7 @@
 use crate::arm::{ArmParams, Dynamics, Kinematics, Pose};
 use crate::error::{check_range, Result};
 use crate::trajectory::RefPoint;
-use nalgebra::{Matrix2, Matrix3, Matrix3x2, Vector2, Vector3};
+use nalgebra::{Matrix2, Matrix3x2, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
 /// Hand-tuned CLIK gains (the paper's K_p⁰, K_d⁰, K_N and the secondary-task gain).
@@ -141,16 +141,19 @@ impl Clik {
             reference.a + obs.edot * (kd_scale * self.cfg.kd0) + obs.e * (kp_scale * self.cfg.kp0)
                 - obs.kin.jac_dot_qdot;
         let ddq_p = pinv * task_acc;
-        // Secondary task, eq. 13.
-        let null = Matrix3::identity() - pinv * jac;
+        // Secondary task, eq. 13, as matrix–vector products only (S x = x − Jₑ⁺(Jₑx);
+        // J̇ₑ⁺ w = J̇ₑᵀA⁻¹w − Jₑ⁺ȦA⁻¹w with Ȧ = J̇ₑJₑᵀ + JₑJ̇ₑᵀ): no 3×3 matrix is formed.
+        let null = |x: Vector3<f64>| x - pinv * (jac * x);
         let phi_n = -(q - self.centres).component_mul(&self.phi_hessian) * self.cfg.k_phi;
         let phi_n_dot = -dq.component_mul(&self.phi_hessian) * self.cfg.k_phi;
         let vel_err = phi_n - dq;
-        let e_n = null * vel_err;
-        let a_dot = jac_dot * jac.transpose() + jac * jac_dot.transpose();
-        let pinv_dot: Matrix3x2<f64> = jac_dot.transpose() * a_inv - pinv * a_dot * a_inv;
-        let ddq_s = null * (phi_n_dot + e_n * self.cfg.k_n)
-            - (pinv * jac_dot * pinv + pinv_dot) * (jac * vel_err);
+        let e_n = null(vel_err);
+        let w = jac * vel_err;
+        let y = a_inv * w;
+        let a_dot_y = jac_dot * (jac.transpose() * y) + jac * (jac_dot.transpose() * y);
+        let pinv_dot_w = jac_dot.transpose() * y - pinv * a_dot_y;
+        let ddq_s =
+            null(phi_n_dot + e_n * self.cfg.k_n) - pinv * (jac_dot * (pinv * w)) - pinv_dot_w;
         Some(ddq_p + ddq_s)
     }
 
@@ -158,5 +161,71 @@ impl Clik {
     #[inline]
     pub fn torque(&self, obs: &ClikObservation, ddq: &Vector3<f64>) -> Vector3<f64> {
         obs.dynamics.inverse(ddq)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Matrix3;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Eq. 12 + 13 written literally with the 3×3 and 3×2 matrices, as the reference.
+    fn literal(
+        clik: &Clik,
+        obs: &ClikObservation,
+        q: &Vector3<f64>,
+        dq: &Vector3<f64>,
+        r: &RefPoint,
+    ) -> Vector3<f64> {
+        let (jac, jac_dot) = (obs.kin.jac, obs.kin.jac_dot);
+        let a_inv = (jac * jac.transpose()).try_inverse().unwrap();
+        let pinv = jac.transpose() * a_inv;
+        let a_dot = jac_dot * jac.transpose() + jac * jac_dot.transpose();
+        let pinv_dot = jac_dot.transpose() * a_inv - pinv * a_dot * a_inv;
+        let cfg = clik.config();
+        let ddq_p = pinv * (r.a + obs.edot * cfg.kd0 + obs.e * cfg.kp0 - jac_dot * dq);
+        let s = Matrix3::identity() - pinv * jac;
+        let phi_n = -(q - clik.centres).component_mul(&clik.phi_hessian) * cfg.k_phi;
+        let phi_n_dot = -dq.component_mul(&clik.phi_hessian) * cfg.k_phi;
+        let e_n = s * (phi_n - dq);
+        let ddq_s = s * (phi_n_dot + e_n * cfg.k_n)
+            - (pinv * jac_dot * pinv + pinv_dot) * jac * (phi_n - dq);
+        ddq_p + ddq_s
+    }
+
+    #[test]
+    fn vector_form_equals_the_literal_matrix_form_of_eq_12_and_13() {
+        let clik = Clik::new(
+            ArmParams::default(),
+            ClikConfig {
+                k_phi: 3.0,
+                ..ClikConfig::default()
+            },
+        );
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..500 {
+            let q = Vector3::from_fn(|_, _| rng.gen_range(-2.5..2.5));
+            let dq = Vector3::from_fn(|_, _| rng.gen_range(-2.0..2.0));
+            let r = RefPoint {
+                x: Vector2::from_fn(|_, _| rng.gen_range(-0.5..0.5)),
+                v: Vector2::from_fn(|_, _| rng.gen_range(-0.5..0.5)),
+                a: Vector2::from_fn(|_, _| rng.gen_range(-2.0..2.0)),
+            };
+            let obs = clik.observe(&q, &dq, &r);
+            let Some(fast) = clik.joint_acceleration(&obs, &q, &dq, &r, 1.0, 1.0) else {
+                continue;
+            };
+            let reference = literal(&clik, &obs, &q, &dq, &r);
+            assert!(
+                (fast - reference).amax() < 1e-9 * (1.0 + reference.amax()),
+                "{fast} vs {reference}"
+            );
+            // And the secondary task leaves the task-space acceleration alone: Jₑ q̈ = ẍ_cmd − J̇ₑq̇.
+            let task = obs.kin.jac * fast + obs.kin.jac_dot_qdot;
+            let cmd = r.a + obs.edot * 10.0 + obs.e * 100.0;
+            assert!((task - cmd).amax() < 1e-8 * (1.0 + cmd.amax()));
+        }
     }
 }
