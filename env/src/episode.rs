@@ -42,7 +42,7 @@ impl PreparedScenario {
     /// Validates `cfg` and `scenario` and samples the reference.
     pub fn new(cfg: &Config, scenario: &Scenario) -> Result<Self> {
         cfg.validate()?;
-        scenario.validate(&cfg.arm)?;
+        scenario.validate()?;
         let dt_s = cfg.simulation.dt_s;
         // Enough steps to reach the end of the trajectory (the reference holds the place point
         // after it); the tolerance keeps T/dt = 6000.000000001 at 6000 steps.

@@ -75,8 +75,8 @@ pub struct Scenario {
 }
 
 impl Scenario {
-    /// Checks the scenario against the arm; the error names the offending field.
-    pub fn validate(&self, arm: &ArmParams) -> Result<()> {
+    /// Checks the scenario; the error names the offending field.
+    pub fn validate(&self) -> Result<()> {
         for (i, q) in self.q0_rad.iter().enumerate() {
             if !q.is_finite() {
                 return Err(EnvError::InvalidParameter {
@@ -88,7 +88,6 @@ impl Scenario {
         }
         self.trajectory.validate("scenario.trajectory")?;
         self.plant.validate("scenario.plant")?;
-        let _ = arm;
         Ok(())
     }
 
