@@ -481,3 +481,17 @@ fn an_unmodelled_payload_degrades_tracking() {
         .to_string();
     assert!(err.contains("plant.mass_scale[1]"), "{err}");
 }
+
+#[test]
+fn shared_types_can_cross_threads() {
+    // The optimizer host evaluates populations in parallel over one prepared scenario.
+    fn send_sync<T: Send + Sync>() {}
+    send_sync::<PreparedScenario>();
+    send_sync::<Genome>();
+    send_sync::<Config>();
+    send_sync::<EpisodeResult>();
+    fn send<T: Send>() {}
+    send::<episode::Episode>();
+    send::<GenomeEnv>();
+    send::<ScheduleEnv>();
+}
