@@ -242,13 +242,25 @@ impl Tally {
 
     /// J and the penalties for the effort and violations so far.
     fn fitness(&self, cfg: &FitnessConfig) -> (f64, Penalties) {
-        let violations = Violations {
+        fitness(cfg, self.effort, self.violations())
+    }
+
+    fn violations(&self) -> Violations {
+        Violations {
             joint_limit: self.joint_limit.is_some(),
             position: self.pos_time.is_some(),
             velocity: self.vel_time.is_some(),
             diverged: self.diverged(),
-        };
-        fitness(cfg, self.effort, violations)
+        }
+    }
+
+    /// Penalties incurred between two sets of violations (0 when nothing changed, which is
+    /// nearly every step, so the penalty sums are skipped).
+    fn new_penalty(cfg: &FitnessConfig, before: Violations, after: Violations) -> f64 {
+        if before == after {
+            return 0.0;
+        }
+        fitness(cfg, 0.0, after).1.total() - fitness(cfg, 0.0, before).1.total()
     }
 
     fn diverge(&mut self, t: f64, reason: &str) {
@@ -377,9 +389,9 @@ impl Episode {
         let tally = &mut self.tally;
         // The first step also pays for violations present at the start pose.
         let before = if self.k == 0 {
-            0.0
+            Violations::default()
         } else {
-            tally.fitness(&p.fitness_cfg).1.total()
+            tally.violations()
         };
         let dt = p.dt_s;
         let t = self.k as f64 * dt;
@@ -404,7 +416,7 @@ impl Episode {
             .filter(|tau| tau.iter().all(|v| v.is_finite()));
         let Some(tau) = tau else {
             tally.diverge(t, "singular Jacobian or non-finite torque");
-            let new_penalty = tally.fitness(&p.fitness_cfg).1.total() - before;
+            let new_penalty = Tally::new_penalty(&p.fitness_cfg, before, tally.violations());
             return StepOutcome {
                 effort: 0.0,
                 gains,
@@ -440,7 +452,7 @@ impl Episode {
                 .observe(&self.state.q, &self.state.dq, &p.reference[self.k]);
             tally.check_errors(&p.fitness_cfg, t_next, last.e.norm(), last.edot.norm());
         }
-        let new_penalty = tally.fitness(&p.fitness_cfg).1.total() - before;
+        let new_penalty = Tally::new_penalty(&p.fitness_cfg, before, tally.violations());
         let done = self.k + 1 >= p.reference.len() || tally.diverged();
         StepOutcome {
             effort: step_effort,
