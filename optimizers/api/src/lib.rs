@@ -1,0 +1,19 @@
+//! # gfsclik-optimizer
+//!
+//! The optimizer side of gfsclik, knowing nothing of robots:
+//!
+//! - [`space`]: [`SearchSpace`] of bounded real and bounded integer variables;
+//! - [`optimizer`]: the [`Optimizer`] ask/tell trait an optimizer implements;
+//! - `abi`: the versioned C vtable every optimizer is driven through, bundled or loaded;
+//! - `export`: [`export_optimizer!`], which builds that vtable for an [`Optimizer`];
+//! - `host`: loading plugin libraries with libloading, and [`Instance`], a running optimizer;
+//! - `registry`: the bundled optimizers plus plugins from `--plugin PATH` and the search path;
+//! - `driver`: the ask → evaluate → tell loop with a budget, observers and a stop flag.
+
+pub mod error;
+pub mod optimizer;
+pub mod space;
+
+pub use error::OptimizerError;
+pub use optimizer::{parse_config, CreateError, Optimizer};
+pub use space::{SearchSpace, Variable};
