@@ -10,10 +10,12 @@
 //! - `registry`: the bundled optimizers plus plugins from `--plugin PATH` and the search path;
 //! - `driver`: the ask → evaluate → tell loop with a budget, observers and a stop flag.
 
+pub mod driver;
 pub mod error;
 pub mod optimizer;
 pub mod space;
 
+pub use driver::{AskTell, GenerationRecord, RunOutcome, StopReason};
 pub use error::OptimizerError;
 pub use optimizer::{parse_config, CreateError, Optimizer};
 pub use space::{SearchSpace, Variable};

@@ -1,0 +1,327 @@
+//! The optimization loop: ask → evaluate → tell, until the budget is spent, the optimizer
+//! finishes, or a stop flag is raised.
+//!
+//! The driver owns no parallelism and no files: the caller's `evaluate` closure decides how a
+//! batch is evaluated (the CLI uses rayon), and an observer sees one [`GenerationRecord`] per
+//! batch (the CLI turns them into a progress bar and a JSONL log). Because every value the driver
+//! produces depends only on the optimizer's candidates and the fitness values, a deterministic
+//! optimizer and objective give a bit-identical [`RunOutcome`] whatever the thread count.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{fmt_num, OptimizerError};
+
+/// Something that can be driven by ask/tell: a running optimizer instance.
+pub trait AskTell {
+    /// The next batch; empty when the optimizer has finished.
+    ///
+    /// # Errors
+    /// Whatever the optimizer reports.
+    fn ask(&mut self) -> Result<Vec<Vec<f64>>, OptimizerError>;
+    /// The fitness of every candidate of the last batch, in order.
+    ///
+    /// # Errors
+    /// Whatever the optimizer reports.
+    fn tell(&mut self, fitness: &[f64]) -> Result<(), OptimizerError>;
+    /// The optimizer's internal state for the log (a JSON object).
+    ///
+    /// # Errors
+    /// Whatever the optimizer reports.
+    fn status(&self) -> Result<serde_json::Value, OptimizerError>;
+}
+
+/// Why a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// The evaluation budget was spent.
+    BudgetExhausted,
+    /// The optimizer reported that it has finished (e.g. the GA's generation limit).
+    OptimizerFinished,
+    /// The stop flag was raised (Ctrl-C); the outcome holds the best found so far.
+    Interrupted,
+}
+
+/// What the observer sees after each evaluated batch.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GenerationRecord {
+    /// Batch number, from 1.
+    pub generation: u64,
+    /// Evaluations spent so far, this batch included.
+    pub evaluations: u64,
+    /// Candidates evaluated in this batch (the last batch may be cut short by the budget).
+    pub batch_size: usize,
+    /// Best fitness in this batch.
+    pub batch_best: f64,
+    /// Mean fitness of this batch.
+    pub batch_mean: f64,
+    /// Best fitness found so far.
+    pub best_fitness: f64,
+    /// Whether this batch improved on the best so far.
+    pub improved: bool,
+    /// The optimizer's status after `tell` (a JSON object; `{}` if it reports none).
+    pub status: serde_json::Value,
+}
+
+/// The result of a run: the best candidate and how the search went.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunOutcome {
+    /// Best candidate found (the first one evaluated, if fitness ties).
+    pub best: Vec<f64>,
+    /// Its fitness.
+    pub best_fitness: f64,
+    /// Evaluations spent.
+    pub evaluations: u64,
+    /// Batches evaluated.
+    pub generations: u64,
+    /// Why the run ended.
+    pub stop_reason: StopReason,
+    /// The anytime curve: `(evaluations, best fitness so far)` after each batch.
+    pub curve: Vec<(u64, f64)>,
+}
+
+/// Errors of a run: the optimizer's, or the objective's.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum DriverError<E> {
+    /// The optimizer failed or broke the protocol.
+    #[error(transparent)]
+    Optimizer(#[from] OptimizerError),
+    /// The objective failed.
+    #[error("objective failed: {0}")]
+    Objective(E),
+    /// The run ended before a single evaluation (zero budget, or the optimizer finished at once).
+    #[error("the run evaluated no candidate ({0})")]
+    NothingEvaluated(&'static str),
+}
+
+/// Run `optimizer` on `evaluate` for at most `budget` evaluations.
+///
+/// `evaluate` receives a batch and must return one fitness per candidate; a non-finite fitness
+/// is an error ([`OptimizerError::InvalidFitness`] naming the candidate), never passed on. When
+/// the budget does not cover a whole batch, only its first candidates are evaluated and the run
+/// ends without telling the optimizer (which is then left mid-generation and not used again).
+/// `stop` is checked before every batch: raising it ends the run with
+/// [`StopReason::Interrupted`] and the best found so far.
+///
+/// # Errors
+/// [`DriverError`]: optimizer errors, objective errors, or no evaluation at all.
+pub fn run<O, E, F, G>(
+    optimizer: &mut O,
+    budget: u64,
+    mut evaluate: F,
+    mut observe: G,
+    stop: &AtomicBool,
+) -> Result<RunOutcome, DriverError<E>>
+where
+    O: AskTell + ?Sized,
+    F: FnMut(&[Vec<f64>]) -> Result<Vec<f64>, E>,
+    G: FnMut(&GenerationRecord),
+{
+    if budget == 0 {
+        return Err(DriverError::NothingEvaluated("the budget is 0"));
+    }
+    let mut best: Option<(Vec<f64>, f64)> = None;
+    let mut evaluations = 0u64;
+    let mut generations = 0u64;
+    let mut curve = Vec::new();
+    let stop_reason = loop {
+        if stop.load(Ordering::SeqCst) {
+            break StopReason::Interrupted;
+        }
+        if evaluations >= budget {
+            break StopReason::BudgetExhausted;
+        }
+        let mut batch = optimizer.ask()?;
+        if batch.is_empty() {
+            break StopReason::OptimizerFinished;
+        }
+        let remaining = usize::try_from(budget - evaluations).unwrap_or(usize::MAX);
+        let truncated = batch.len() > remaining;
+        if truncated {
+            batch.truncate(remaining);
+        }
+        let fitness = evaluate(&batch).map_err(DriverError::Objective)?;
+        if fitness.len() != batch.len() {
+            return Err(OptimizerError::InvalidFitness(format!(
+                "the objective returned {} values for a batch of {}",
+                fitness.len(),
+                batch.len()
+            ))
+            .into());
+        }
+        if let Some((i, f)) = fitness.iter().enumerate().find(|(_, f)| !f.is_finite()) {
+            return Err(OptimizerError::InvalidFitness(format!(
+                "the objective returned {} for candidate {i} of batch {}; expected a finite number",
+                fmt_num(*f),
+                generations + 1
+            ))
+            .into());
+        }
+        generations += 1;
+        evaluations += batch.len() as u64;
+        let (batch_arg, batch_best) = fitness
+            .iter()
+            .copied()
+            .enumerate()
+            .fold((0, f64::INFINITY), |acc, (i, f)| if f < acc.1 { (i, f) } else { acc });
+        let improved = best.as_ref().is_none_or(|(_, b)| batch_best < *b);
+        if improved {
+            best = Some((batch[batch_arg].clone(), batch_best));
+        }
+        let best_fitness = best.as_ref().map_or(batch_best, |(_, b)| *b);
+        curve.push((evaluations, best_fitness));
+        if !truncated {
+            optimizer.tell(&fitness)?;
+        }
+        let record = GenerationRecord {
+            generation: generations,
+            evaluations,
+            batch_size: batch.len(),
+            batch_best,
+            batch_mean: fitness.iter().sum::<f64>() / fitness.len() as f64,
+            best_fitness,
+            improved,
+            status: optimizer.status()?,
+        };
+        observe(&record);
+        if truncated {
+            break StopReason::BudgetExhausted;
+        }
+    };
+    let Some((best, best_fitness)) = best else {
+        return Err(DriverError::NothingEvaluated(match stop_reason {
+            StopReason::Interrupted => "interrupted before the first batch",
+            _ => "the optimizer finished before asking for any candidate",
+        }));
+    };
+    Ok(RunOutcome {
+        best,
+        best_fitness,
+        evaluations,
+        generations,
+        stop_reason,
+        curve,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Proposes `x = k` for batch k, two candidates per batch, finishing after `n` batches.
+    struct Counter {
+        k: u64,
+        n: u64,
+        told: Vec<Vec<f64>>,
+        pending: bool,
+    }
+
+    impl AskTell for Counter {
+        fn ask(&mut self) -> Result<Vec<Vec<f64>>, OptimizerError> {
+            assert!(!self.pending, "ask twice without tell");
+            if self.k >= self.n {
+                return Ok(vec![]);
+            }
+            self.k += 1;
+            self.pending = true;
+            let x = self.k as f64;
+            Ok(vec![vec![x], vec![-x]])
+        }
+        fn tell(&mut self, f: &[f64]) -> Result<(), OptimizerError> {
+            self.pending = false;
+            self.told.push(f.to_vec());
+            Ok(())
+        }
+        fn status(&self) -> Result<serde_json::Value, OptimizerError> {
+            Ok(serde_json::json!({ "k": self.k }))
+        }
+    }
+
+    fn counter(n: u64) -> Counter {
+        Counter {
+            k: 0,
+            n,
+            told: vec![],
+            pending: false,
+        }
+    }
+
+    fn objective(batch: &[Vec<f64>]) -> Result<Vec<f64>, String> {
+        // Minimised at large x: best is the latest positive candidate.
+        Ok(batch.iter().map(|x| 100.0 - x[0]).collect())
+    }
+
+    #[test]
+    fn budget_cuts_the_last_batch_and_stops_without_tell() {
+        let mut o = counter(100);
+        let mut seen = vec![];
+        let out = run(&mut o, 5, objective, |r| seen.push(r.clone()), &AtomicBool::new(false))
+            .unwrap();
+        assert_eq!(out.evaluations, 5);
+        assert_eq!(out.generations, 3);
+        assert_eq!(out.stop_reason, StopReason::BudgetExhausted);
+        assert_eq!(o.told.len(), 2, "the cut batch is not told");
+        assert_eq!(out.best, vec![3.0]);
+        assert_eq!(seen.last().unwrap().batch_size, 1);
+        assert_eq!(out.curve, vec![(2, 99.0), (4, 98.0), (5, 97.0)]);
+    }
+
+    #[test]
+    fn optimizer_finish_and_interrupt() {
+        let mut o = counter(2);
+        let out = run(&mut o, 100, objective, |_| {}, &AtomicBool::new(false)).unwrap();
+        assert_eq!(out.stop_reason, StopReason::OptimizerFinished);
+        assert_eq!(out.evaluations, 4);
+
+        let stop = AtomicBool::new(false);
+        let mut o = counter(100);
+        let out = run(
+            &mut o,
+            100,
+            objective,
+            |r| {
+                if r.generation == 3 {
+                    stop.store(true, Ordering::SeqCst);
+                }
+            },
+            &stop,
+        )
+        .unwrap();
+        assert_eq!(out.stop_reason, StopReason::Interrupted);
+        assert_eq!(out.generations, 3);
+        assert_eq!(out.best_fitness, 97.0);
+    }
+
+    #[test]
+    fn bad_fitness_is_an_error_naming_the_candidate() {
+        let mut o = counter(5);
+        let err = run(
+            &mut o,
+            10,
+            |b: &[Vec<f64>]| Ok::<_, String>(vec![1.0, f64::NAN][..b.len()].to_vec()),
+            |_| {},
+            &AtomicBool::new(false),
+        )
+        .unwrap_err();
+        let msg = err.to_string();
+        assert!(msg.contains("NaN") && msg.contains("candidate 1"), "{msg}");
+        let mut o = counter(5);
+        let err = run(
+            &mut o,
+            10,
+            |_: &[Vec<f64>]| Ok::<_, String>(vec![1.0]),
+            |_| {},
+            &AtomicBool::new(false),
+        )
+        .unwrap_err();
+        assert!(err.to_string().contains("1 values for a batch of 2"));
+        let mut o = counter(5);
+        assert!(matches!(
+            run(&mut o, 0, objective, |_| {}, &AtomicBool::new(false)),
+            Err(DriverError::NothingEvaluated(_))
+        ));
+    }
+}
