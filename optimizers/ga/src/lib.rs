@@ -73,5 +73,57 @@ mod operators;
 pub use config::{GaConfig, MutationOperator};
 pub use ga::{Ga, Individual};
 
-// TODO(export): add `gfsclik_optimizer::export_optimizer!(Ga, name = "ga", description = "...",
-// entry_if_feature = "plugin");` once optimizers/api/src/export.rs provides the macro.
+gfsclik_optimizer::export_optimizer!(
+    Ga,
+    name = "ga",
+    description = "The paper's genetic algorithm (Table 2): population 20, 100 generations, tournament 4, scattered crossover 0.8, uniform mutation 0.3, 2 elites; 1802 evaluations",
+    entry_if_feature = "plugin"
+);
+
+#[cfg(test)]
+mod tests {
+    use gfsclik_optimizer::{Optimizer, Plugin, SearchSpace, Variable};
+
+    /// The exported C table drives the very same GA: same batches as the Rust type, bit for bit.
+    #[test]
+    fn vtable_matches_the_rust_type() {
+        let space = SearchSpace::new(vec![
+            Variable::Real {
+                lower: -1.0,
+                upper: 1.0,
+            },
+            Variable::Integer { lower: 1, upper: 5 },
+        ])
+        .unwrap();
+        let plugin = Plugin::bundled(super::optimizer_vtable()).unwrap();
+        assert_eq!(plugin.name(), "ga");
+        let config = r#"{"generations": 5}"#;
+        let mut via_abi = plugin.create(&space, 9, config).unwrap();
+        let mut direct = super::Ga::new(&space, 9, config).unwrap();
+        let mut evaluations = 0;
+        loop {
+            let a = via_abi.ask().unwrap();
+            let b = direct.ask().unwrap();
+            let bits = |batch: &[Vec<f64>]| -> Vec<Vec<u64>> {
+                batch
+                    .iter()
+                    .map(|x| x.iter().map(|g| g.to_bits()).collect())
+                    .collect()
+            };
+            assert_eq!(bits(&a), bits(&b));
+            if a.is_empty() {
+                break;
+            }
+            let fitness: Vec<f64> = a.iter().map(|x| x[0].abs() + x[1]).collect();
+            via_abi.tell(&fitness).unwrap();
+            direct.tell(&fitness).unwrap();
+            evaluations += a.len();
+        }
+        assert_eq!(evaluations, 20 + 4 * 18);
+        assert_eq!(via_abi.status_json().unwrap()["evaluations"], 92);
+        let err = plugin
+            .create(&space, 0, r#"{"mutation_rate": 2}"#)
+            .unwrap_err();
+        assert!(err.to_string().contains("mutation_rate = 2"), "{err}");
+    }
+}

@@ -201,9 +201,12 @@ impl Optimizer for RandomSearch {
     }
 }
 
-// TODO(export): add `gfsclik_optimizer::export_optimizer!(RandomSearch, name = "random",
-// description = "...", entry_if_feature = "plugin");` once optimizers/api/src/export.rs provides
-// the macro.
+gfsclik_optimizer::export_optimizer!(
+    RandomSearch,
+    name = "random",
+    description = "Uniform random search in the bounds, batches of 20; never stops by itself",
+    entry_if_feature = "plugin"
+);
 
 #[cfg(test)]
 mod tests {
@@ -329,5 +332,26 @@ mod tests {
             RandomConfig::from_json(&RandomSearch::default_config_json()).unwrap(),
             RandomConfig::default()
         );
+    }
+
+    /// The exported C table drives the very same search: same batches, bit for bit.
+    #[test]
+    fn vtable_matches_the_rust_type() {
+        let plugin = gfsclik_optimizer::Plugin::bundled(optimizer_vtable()).unwrap();
+        assert_eq!(plugin.name(), "random");
+        let mut via_abi = plugin.create(&space(), 11, "").unwrap();
+        let mut direct = RandomSearch::new(&space(), 11, "").unwrap();
+        for _ in 0..3 {
+            let a = via_abi.ask().unwrap();
+            let b = direct.ask().unwrap();
+            assert_eq!(bits(&a), bits(&b));
+            let fitness: Vec<f64> = a.iter().map(|x| x[1]).collect();
+            via_abi.tell(&fitness).unwrap();
+            direct.tell(&fitness).unwrap();
+        }
+        let err = plugin
+            .create(&space(), 0, r#"{"batch_size": 0}"#)
+            .unwrap_err();
+        assert!(err.to_string().contains("batch_size = 0"), "{err}");
     }
 }
