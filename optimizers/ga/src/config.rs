@@ -53,7 +53,7 @@ pub struct GaConfig {
     /// How the selected genes of a mutation child change. Default `"uniform"`.
     pub mutation: MutationOperator,
     /// Gaussian mutation only: standard deviation as a fraction of each real gene's range
-    /// `upper − lower` at generation 2. Default 0.1. Valid: (0, 10].
+    /// `upper − lower`, before shrinking. Default 0.1. Valid: (0, 10].
     pub mutation_scale: f64,
     /// Gaussian mutation only: how much the standard deviation shrinks linearly over the run,
     /// `σ_g = σ · (1 − mutation_shrink · (g − 1) / generations)`. Default 0 (constant σ); 1
