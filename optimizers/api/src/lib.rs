@@ -10,12 +10,19 @@
 //! - `registry`: the bundled optimizers plus plugins from `--plugin PATH` and the search path;
 //! - `driver`: the ask → evaluate → tell loop with a budget, observers and a stop flag.
 
+pub mod abi;
 pub mod driver;
 pub mod error;
+pub mod export;
+pub mod host;
 pub mod optimizer;
+pub mod registry;
 pub mod space;
 
+pub use abi::{OptimizerVTable, ABI_VERSION};
 pub use driver::{AskTell, GenerationRecord, RunOutcome, StopReason};
 pub use error::OptimizerError;
+pub use host::{Instance, Plugin, PluginSource};
 pub use optimizer::{parse_config, CreateError, Optimizer};
+pub use registry::{Registry, PLUGIN_PATH_ENV};
 pub use space::{SearchSpace, Variable};
