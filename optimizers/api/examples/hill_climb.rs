@@ -10,8 +10,9 @@
 //!
 //! ```sh
 //! cargo build -p gfsclik-optimizer --example hill_climb
+//! echo '{"lambda": 16, "step": 0.05}' > hill.json
 //! gfsclik train --optimizer target/debug/examples/libhill_climb.so \
-//!     --optimizer-config '{"lambda": 16, "step": 0.05}'
+//!     --optimizer-config hill.json --out runs/hill
 //! ```
 
 use gfsclik_optimizer::{parse_config, CreateError, Optimizer, SearchSpace};

@@ -1,5 +1,5 @@
-//! Turning an [`Optimizer`] into an [`OptimizerVTable`]: the generic `extern "C"` shims and the
-//! [`crate::export_optimizer!`] macro.
+//! Turning an [`Optimizer`] into an [`OptimizerVTable`](crate::abi::OptimizerVTable): the
+//! generic `extern "C"` shims and the [`crate::export_optimizer!`] macro.
 //!
 //! Every shim wraps its body in [`catch_unwind`], so no panic unwinds into the host; validates
 //! every pointer it is given (null, UTF-8, sizes) instead of trusting it; stores the message of a
