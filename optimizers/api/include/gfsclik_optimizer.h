@@ -80,7 +80,7 @@ typedef struct GfsclikOptimizerVTable {
     /* The next batch: writes the candidate count to `*out_count` and a pointer to
      * count * n doubles, row-major (candidate i, variable j at [i * n + j]), to `*out_values`.
      * The buffer is owned by the plugin and valid until the next call on `h`. A count of 0 means
-     * the optimizer has finished. The host then calls `tell` before the next `ask`. */
+     * the optimizer has finished. After a non-empty batch the host calls `tell` before `ask`. */
     int32_t (*ask)(void *h, const double **out_values, size_t *out_count);
     /* The fitness (to minimise) of each candidate of the last ask, in order: `count` equals the
      * last ask's count and every value is finite. `fitness` is host-owned, valid during the call. */
