@@ -467,6 +467,54 @@ mod tests {
         opt.tell(&vec![1.0; batch.len()]).unwrap();
     }
 
+    /// A genome-shaped space (12 reals, 50 integers in 1..=5): valid candidates throughout, and
+    /// a separable quadratic whose optimum has integral integer coordinates: some candidate
+    /// gets every integer right early, while the reals keep converging.
+    #[test]
+    fn genome_like_mixed_space() {
+        let mut vars = vec![
+            Variable::Real {
+                lower: -1.0,
+                upper: 1.0
+            };
+            12
+        ];
+        vars.extend(vec![Variable::Integer { lower: 1, upper: 5 }; 50]);
+        let space = SearchSpace::new(vars).unwrap();
+        let target: Vec<f64> = (0..62)
+            .map(|i| if i < 12 { 0.25 } else { (1 + i % 5) as f64 })
+            .collect();
+        let f = |x: &[f64]| -> f64 { x.iter().zip(&target).map(|(a, b)| (a - b).powi(2)).sum() };
+        let mut opt = Cmaes::new(&space, 11, r#"{"max_generations": 400}"#).unwrap();
+        let mut integers_solved_at = None;
+        loop {
+            let batch = opt.ask().unwrap();
+            if batch.is_empty() {
+                break;
+            }
+            for x in &batch {
+                space.check(x).unwrap();
+                let integer_error: f64 = x[12..]
+                    .iter()
+                    .zip(&target[12..])
+                    .map(|(a, b)| (a - b).abs())
+                    .sum();
+                if integer_error < 0.5 && integers_solved_at.is_none() {
+                    integers_solved_at = Some(opt.generations());
+                }
+            }
+            let fitness: Vec<f64> = batch.iter().map(|x| f(x)).collect();
+            opt.tell(&fitness).unwrap();
+        }
+        let (best, _) = opt.best().unwrap();
+        // Measured (seed 11): every integer right from generation 71, f ≈ 7e-5 at 400.
+        assert!(
+            integers_solved_at.is_some_and(|g| g < 150),
+            "{integers_solved_at:?}"
+        );
+        assert!(best < 1e-3, "best {best}");
+    }
+
     /// The exported C table drives the very same optimizer: same batches, bit for bit.
     #[test]
     fn vtable_matches_the_rust_type() {
