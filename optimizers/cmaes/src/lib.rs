@@ -100,7 +100,12 @@ pub struct Cmaes {
 impl Cmaes {
     fn rng(&self, restart: u32, generation: u64) -> ChaCha8Rng {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
-        rng.set_stream(u64::from(restart) * STREAMS_PER_RESTART + generation);
+        // Wrapping: streams stay distinct for the first 2²⁴ restarts of 2⁴⁰ generations each.
+        rng.set_stream(
+            u64::from(restart)
+                .wrapping_mul(STREAMS_PER_RESTART)
+                .wrapping_add(generation),
+        );
         rng
     }
 
@@ -115,7 +120,7 @@ impl Cmaes {
     }
 
     fn population_size_of(&self, restart: u32) -> usize {
-        let lambda = self.lambda0 as f64 * self.cfg.ipop_factor.powi(restart as i32);
+        let lambda = self.lambda0 as f64 * self.cfg.ipop_factor.powf(f64::from(restart));
         lambda.round().min(MAX_POPULATION_SIZE as f64) as usize
     }
 
