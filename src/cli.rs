@@ -48,6 +48,10 @@ pub enum Command {
     /// from a normalized vector.
     #[command(long_about = GENOME_LONG_ABOUT)]
     Genome(GenomeArgs),
+    /// Export a genome as a fuzzylite FLL document (readable, opens in fuzzylite/pyfuzzylite)
+    /// and/or labelled JSON, optionally with the FIS outputs on a grid of inputs.
+    #[command(long_about = EXPORT_LONG_ABOUT)]
+    Export(ExportArgs),
 }
 
 const GENOME_LONG_ABOUT: &str = "\
@@ -199,6 +203,67 @@ pub struct GenomeArgs {
     /// Decode a JSON array of 62 numbers in [-1, 1] (the gym action space) into a genome.
     #[arg(long, value_name = "FILE")]
     pub normalized: Option<PathBuf>,
+}
+
+const EXPORT_LONG_ABOUT: &str = "\
+Export the genome's two fuzzy systems so that people can read them and fuzzylite can open them.
+
+--fll OUT.fll writes one fuzzylite engine (FLL, fuzzylite 6/7 and pyfuzzylite 8): inputs e in \
+[0, 1] and edot in [-1, 1] (each with the ten triangles kp_VS…kp_VL of FIS1 and kd_VS…kd_VL of \
+FIS2), outputs kp_scale = u1 and kd_scale = u2 in [0, 1], and the rule blocks kp and kd with 25 \
+rules each (Mamdani: min, min, max, centroid). Its descriptions record the input normalisation \
+(e_norm, edot_norm) and the gain law K_p = s·u1·K_p0, K_d = s·u2·K_d0 with the configuration's \
+numbers (--config). --json OUT.json writes the labelled genome (the format `simulate --genome` \
+reads). --samples N also writes our FIS outputs (e, edot, u1, u2) on an N×N grid of inputs to \
+--samples-out (default: beside the first output, x.fll → x.samples.json), to compare with \
+fuzzylite (python_bindings/tests/fll_check.py, docs/EXPORT.md).
+
+Files are written atomically: on any error (bad genome or config, bad output path) nothing is \
+written.
+
+Examples:
+  gfsclik export --genome best.json --fll best.fll
+  gfsclik export --genome best.json --fll best.fll --samples 41
+  python3 python_bindings/tests/fll_check.py best.fll best.samples.json";
+
+/// Arguments of `gfsclik export`.
+#[derive(Debug, Args)]
+#[command(group = clap::ArgGroup::new("export_output").args(["fll", "json"]).required(true).multiple(true))]
+pub struct ExportArgs {
+    /// Genome JSON file to export (e.g. a training run's best_genome.json).
+    #[arg(long, value_name = "FILE")]
+    pub genome: PathBuf,
+
+    /// Configuration file (.toml or .json): the input normalisation, gain scale and hand-tuned
+    /// gains recorded in the FLL descriptions.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+
+    /// Write the fuzzylite FLL document here (must end in .fll).
+    #[arg(long, value_name = "OUT.fll")]
+    pub fll: Option<PathBuf>,
+
+    /// Write the labelled genome JSON here (must end in .json).
+    #[arg(long, value_name = "OUT.json")]
+    pub json: Option<PathBuf>,
+
+    /// Engine name in the FLL (default: the genome file's stem).
+    #[arg(long, value_name = "NAME")]
+    pub name: Option<String>,
+
+    /// Samples of fuzzylite's numeric centroid (`defuzzifier: Centroid N`).
+    #[arg(long, value_name = "N", default_value_t = 10_000,
+          value_parser = clap::value_parser!(u32).range(2..=1_000_000))]
+    pub resolution: u32,
+
+    /// Also write our FIS outputs on an N×N grid of (e, edot), both ranges with their ends.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(2..=2000))]
+    pub samples: Option<u64>,
+
+    /// Where --samples writes (must end in .json; default beside the first output,
+    /// x.fll → x.samples.json).
+    #[arg(long, value_name = "OUT.json", requires = "samples")]
+    pub samples_out: Option<PathBuf>,
 }
 
 fn parse_scenario(s: &str) -> Result<ScenarioId, gfsclik_env::EnvError> {

@@ -19,6 +19,7 @@ fn main() -> ExitCode {
         cli::Command::Scenarios(args) => commands::scenarios::run(args),
         cli::Command::Config(args) => commands::config::run(args),
         cli::Command::Genome(args) => commands::genome::run(args),
+        cli::Command::Export(args) => commands::export::run(args),
     };
     match result {
         Ok(text) => {

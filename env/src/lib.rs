@@ -28,6 +28,7 @@ pub mod control;
 pub mod episode;
 pub mod error;
 pub mod fitness;
+pub mod fll;
 pub mod fuzzy;
 pub mod genome;
 pub mod gym;
