@@ -17,6 +17,15 @@ use std::sync::OnceLock;
 
 use crate::report::num;
 
+mod axis;
+mod comparison;
+mod convergence;
+mod monte_carlo;
+
+pub use comparison::{render_comparison, ComparisonPlotInput};
+pub use convergence::{render_convergence, ConvergencePlotInput};
+pub use monte_carlo::{render_monte_carlo, MonteCarloPlotInput};
+
 /// DejaVu Sans (see assets/fonts/DejaVu-LICENSE.txt), embedded so the figure needs no system font.
 static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
 const FAMILY: &str = "sans-serif";
@@ -68,28 +77,54 @@ pub struct PlotInput<'a> {
 
 /// Renders the figure in `format`.
 pub fn render(format: PlotFormat, input: &PlotInput<'_>) -> Result<Vec<u8>> {
+    render_figure(format, SIZE, &EpisodeFigure(input))
+}
+
+/// A figure that can be drawn on any plotters backend.
+trait Figure {
+    fn draw<DB>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB: DrawingBackend,
+        DB::ErrorType: 'static;
+}
+
+/// The single-episode figure of [`render`].
+struct EpisodeFigure<'a, 'b>(&'a PlotInput<'b>);
+
+impl Figure for EpisodeFigure<'_, '_> {
+    fn draw<DB>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB: DrawingBackend,
+        DB::ErrorType: 'static,
+    {
+        draw(root, self.0)
+    }
+}
+
+/// Renders `figure` at `size` pixels as SVG or PNG, in memory.
+fn render_figure(format: PlotFormat, size: (u32, u32), figure: &impl Figure) -> Result<Vec<u8>> {
     register_embedded_font()?;
     match format {
         PlotFormat::Svg => {
             let mut text = String::new();
             {
-                let root = SVGBackend::with_string(&mut text, SIZE).into_drawing_area();
-                draw(&root, input)?;
+                let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
+                figure.draw(&root)?;
                 root.present().context("cannot finish the SVG")?;
             }
             Ok(text.into_bytes())
         }
         PlotFormat::Png => {
-            let (w, h) = SIZE;
+            let (w, h) = size;
             let mut pixels = vec![0u8; w as usize * h as usize * 3];
             {
                 let backend = BitMapBackend::<plotters::backend::RGBPixel>::with_buffer_and_format(
                     &mut pixels,
-                    SIZE,
+                    size,
                 )
                 .map_err(|e| anyhow!("cannot create the bitmap: {e}"))?;
                 let root = backend.into_drawing_area();
-                draw(&root, input)?;
+                figure.draw(&root)?;
                 root.present().context("cannot finish the bitmap")?;
             }
             let mut png = Vec::new();
@@ -186,6 +221,8 @@ where
             label: format!("q{}", j + 1),
             colour: JOINT_COLOURS[j],
             points: rows.iter().map(|row| (row.t, row.q[j])).collect(),
+            dashed: false,
+            width: 2,
         })
         .collect();
     let mut limit_values: Vec<f64> = Vec::new();
@@ -201,6 +238,7 @@ where
             y,
             colour: C_GREY,
             label: (i == 0).then(|| "joint limits".to_string()),
+            dashed: true,
         })
         .collect();
     let q_extra: Vec<f64> = limits.iter().flatten().copied().collect();
@@ -219,6 +257,8 @@ where
             label: format!("τ{}", j + 1),
             colour: JOINT_COLOURS[j],
             points: rows.iter().map(|row| (row.t, row.tau[j])).collect(),
+            dashed: false,
+            width: 2,
         })
         .collect();
     time_panel(
@@ -246,6 +286,7 @@ where
             y: limit_mm,
             colour: C_RED,
             label: Some("position limit".into()),
+            dashed: true,
         }]
     } else {
         Vec::new()
@@ -259,6 +300,8 @@ where
             label: "‖x_d − x‖".into(),
             colour: C_RED,
             points: err_mm,
+            dashed: false,
+            width: 2,
         }],
         &err_lines,
         &[0.0],
@@ -269,11 +312,15 @@ where
             label: "K_p / K_p⁰".into(),
             colour: C_BLUE,
             points: rows.iter().map(|row| (row.t, row.kp)).collect(),
+            dashed: false,
+            width: 2,
         },
         Series {
             label: "K_d / K_d⁰".into(),
             colour: C_PURPLE,
             points: rows.iter().map(|row| (row.t, row.kd)).collect(),
+            dashed: false,
+            width: 2,
         },
     ];
     time_panel(
@@ -293,13 +340,16 @@ struct Series {
     label: String,
     colour: RGBColor,
     points: Vec<(f64, f64)>,
+    dashed: bool,
+    width: u32,
 }
 
-/// A dashed horizontal line in a time panel.
+/// A horizontal line across a time panel (1 px wide).
 struct HLine {
     y: f64,
     colour: RGBColor,
     label: Option<String>,
+    dashed: bool,
 }
 
 /// Every k-th row so that at most [`MAX_POINTS`] remain, always keeping the last.
@@ -389,6 +439,43 @@ where
     DB: DrawingBackend,
     DB::ErrorType: 'static,
 {
+    time_panel_with(
+        area,
+        &Panel {
+            caption,
+            y_desc,
+            x_desc: Some("t (s)"),
+            legend_inside: true,
+        },
+        t_range,
+        series,
+        hlines,
+        include,
+    )
+}
+
+/// Text and legend placement of a time panel.
+struct Panel<'a> {
+    caption: &'a str,
+    y_desc: &'a str,
+    /// The x-axis description; `None` leaves the axis undescribed (stacked panels).
+    x_desc: Option<&'a str>,
+    /// Whether to draw plotters' legend in the quietest corner (else the caller draws one).
+    legend_inside: bool,
+}
+
+fn time_panel_with<DB>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel<'_>,
+    t_range: Range<f64>,
+    series: &[Series],
+    hlines: &[HLine],
+    include: &[f64],
+) -> Result<()>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
     let (lo, hi) = bounds(
         series
             .iter()
@@ -410,18 +497,18 @@ where
         (0.2, 0.12 * (series.len() + hlines.len()) as f64 + 0.04),
     );
     let mut chart = ChartBuilder::on(area)
-        .caption(caption, (FAMILY, 20))
+        .caption(panel.caption, (FAMILY, 20))
         .margin_left(10)
         .margin_right(20)
         .margin_top(4)
         .margin_bottom(4)
-        .x_label_area_size(42)
+        .x_label_area_size(if panel.x_desc.is_some() { 42 } else { 26 })
         .y_label_area_size(78)
         .build_cartesian_2d(t_range.clone(), y_range)?;
     chart
         .configure_mesh()
-        .x_desc("t (s)")
-        .y_desc(y_desc)
+        .x_desc(panel.x_desc.unwrap_or(""))
+        .y_desc(panel.y_desc)
         .label_style((FAMILY, 14))
         .axis_desc_style((FAMILY, 16))
         .bold_line_style(C_GRID_BOLD)
@@ -432,38 +519,43 @@ where
         .y_label_formatter(&|v| tick(*v))
         .draw()?;
     for h in hlines {
-        let anno = chart.draw_series(DashedLineSeries::new(
-            [(t_range.start, h.y), (t_range.end, h.y)],
-            8,
-            5,
-            h.colour.stroke_width(1),
-        ))?;
+        let colour = h.colour;
+        let ends = [(t_range.start, h.y), (t_range.end, h.y)];
+        let anno = if h.dashed {
+            chart.draw_series(DashedLineSeries::new(ends, 8, 5, colour.stroke_width(1)))?
+        } else {
+            chart.draw_series(LineSeries::new(ends, colour.stroke_width(1)))?
+        };
         if let Some(label) = &h.label {
-            let colour = h.colour;
+            let dashed = h.dashed;
             anno.label(label.as_str()).legend(move |(x, y)| {
-                DashedPathElement::new(vec![(x, y), (x + 20, y)], 6, 4, colour.stroke_width(1))
+                let style = colour.stroke_width(1);
+                let dash = if dashed { 6 } else { 20 };
+                DashedPathElement::new(vec![(x, y), (x + 20, y)], dash, 4, style)
             });
         }
     }
     for s in series {
-        let colour = s.colour;
-        chart
-            .draw_series(LineSeries::new(
-                s.points.iter().copied(),
-                colour.stroke_width(2),
-            ))?
-            .label(s.label.as_str())
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-            });
+        let style = s.colour.stroke_width(s.width);
+        let anno = if s.dashed {
+            chart.draw_series(DashedLineSeries::new(s.points.iter().copied(), 9, 6, style))?
+        } else {
+            chart.draw_series(LineSeries::new(s.points.iter().copied(), style))?
+        };
+        let dash = if s.dashed { 6 } else { 20 };
+        anno.label(s.label.as_str()).legend(move |(x, y)| {
+            DashedPathElement::new(vec![(x, y), (x + 20, y)], dash, 4, style)
+        });
     }
-    chart
-        .configure_series_labels()
-        .position(corner)
-        .background_style(WHITE.mix(0.85))
-        .border_style(C_GRID_BOLD)
-        .label_font((FAMILY, 14))
-        .draw()?;
+    if panel.legend_inside {
+        chart
+            .configure_series_labels()
+            .position(corner)
+            .background_style(WHITE.mix(0.85))
+            .border_style(C_GRID_BOLD)
+            .label_font((FAMILY, 14))
+            .draw()?;
+    }
     Ok(())
 }
 
@@ -520,18 +612,13 @@ where
         "workspace: reference and actual end-effector paths, arm poses",
         (FAMILY, 20),
     )?;
-    // Equal aspect ratio: widen the range whose metres-per-pixel is smaller.
     let (margin, x_label, y_label) = (12u32, 48u32, 68u32);
-    let (w, h) = area.dim_in_pixel();
-    let pw = f64::from(w.saturating_sub(2 * margin + y_label).max(1));
-    let ph = f64::from(h.saturating_sub(2 * margin + x_label).max(1));
-    let xr = padded(x0, x1, 0.06);
-    let yr = padded(y0, y1, 0.06);
-    let (dx, dy) = (xr.end - xr.start, yr.end - yr.start);
-    let scale = (dx / pw).max(dy / ph);
-    let (cx, cy) = (0.5 * (xr.start + xr.end), 0.5 * (yr.start + yr.end));
-    let xr = (cx - 0.5 * scale * pw)..(cx + 0.5 * scale * pw);
-    let yr = (cy - 0.5 * scale * ph)..(cy + 0.5 * scale * ph);
+    let (xr, yr) = equal_aspect(
+        area.dim_in_pixel(),
+        (margin, x_label, y_label),
+        padded(x0, x1, 0.06),
+        padded(y0, y1, 0.06),
+    );
 
     let corner = quiet_corner(
         reference
@@ -656,3 +743,159 @@ where
         .draw()?;
     Ok(())
 }
+
+/// Equal aspect ratio for a chart of `dim` pixels with `(margin, x_label, y_label)` areas: widens
+/// the range whose units-per-pixel is smaller, keeping both centred.
+fn equal_aspect(
+    (w, h): (u32, u32),
+    (margin, x_label, y_label): (u32, u32, u32),
+    xr: Range<f64>,
+    yr: Range<f64>,
+) -> (Range<f64>, Range<f64>) {
+    let pw = f64::from(w.saturating_sub(2 * margin + y_label).max(1));
+    let ph = f64::from(h.saturating_sub(2 * margin + x_label).max(1));
+    let (dx, dy) = (xr.end - xr.start, yr.end - yr.start);
+    let scale = (dx / pw).max(dy / ph);
+    let (cx, cy) = (0.5 * (xr.start + xr.end), 0.5 * (yr.start + yr.end));
+    (
+        (cx - 0.5 * scale * pw)..(cx + 0.5 * scale * pw),
+        (cy - 0.5 * scale * ph)..(cy + 0.5 * scale * ph),
+    )
+}
+
+/// `c` mixed with white: `f = 0` is `c`, `f = 1` is white.
+fn tint(c: RGBColor, f: f64) -> RGBColor {
+    let mix = |v: u8| {
+        (f64::from(v) * (1.0 - f) + 255.0 * f)
+            .round()
+            .clamp(0.0, 255.0) as u8
+    };
+    RGBColor(mix(c.0), mix(c.1), mix(c.2))
+}
+
+/// An error naming the first non-finite value of `values`, called `name[i]`.
+fn check_finite(name: &str, values: impl IntoIterator<Item = f64>) -> Result<()> {
+    for (i, v) in values.into_iter().enumerate() {
+        if !v.is_finite() {
+            bail!("cannot plot: {name}[{i}] is {v}; every value must be finite");
+        }
+    }
+    Ok(())
+}
+
+/// An error if the scalar `name` is not finite.
+fn check_finite_scalar(name: &str, v: f64) -> Result<()> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        bail!("cannot plot: {name} is {v}; it must be finite")
+    }
+}
+
+/// What a legend entry shows beside its label.
+#[derive(Debug, Clone, Copy)]
+enum Swatch {
+    /// A line segment, solid or dashed.
+    Line {
+        colour: RGBColor,
+        width: u32,
+        dashed: bool,
+    },
+    /// A filled dot.
+    Dot(RGBColor),
+    /// A filled square.
+    Square(RGBColor),
+    /// A filled triangle.
+    Triangle(RGBColor),
+    /// A cross.
+    Cross(RGBColor),
+}
+
+/// One legend entry.
+struct LegendEntry {
+    label: String,
+    swatch: Swatch,
+}
+
+impl LegendEntry {
+    fn line(label: impl Into<String>, colour: RGBColor, width: u32, dashed: bool) -> Self {
+        Self {
+            label: label.into(),
+            swatch: Swatch::Line {
+                colour,
+                width,
+                dashed,
+            },
+        }
+    }
+
+    fn dot(label: impl Into<String>, colour: RGBColor) -> Self {
+        Self::marker(label, Swatch::Dot(colour))
+    }
+
+    fn marker(label: impl Into<String>, swatch: Swatch) -> Self {
+        Self {
+            label: label.into(),
+            swatch,
+        }
+    }
+}
+
+/// Draws `entries` as a column from the top left of `area` (a legend outside the chart), starting
+/// `top` pixels down.
+fn draw_legend<DB>(
+    area: &DrawingArea<DB, Shift>,
+    entries: &[LegendEntry],
+    top: i32,
+    font_size: u32,
+) -> Result<()>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
+    let line_h = (font_size as i32 * 3) / 2;
+    let font = (FAMILY, font_size).into_font().color(&BLACK);
+    for (i, e) in entries.iter().enumerate() {
+        let y = top + line_h * i as i32 + line_h / 2;
+        let (x0, x1) = (6, 38);
+        match e.swatch {
+            Swatch::Line {
+                colour,
+                width,
+                dashed,
+            } => {
+                let style = colour.stroke_width(width);
+                if dashed {
+                    area.draw(&DashedPathElement::new(vec![(x0, y), (x1, y)], 9, 5, style))?;
+                } else {
+                    area.draw(&PathElement::new(vec![(x0, y), (x1, y)], style))?;
+                }
+            }
+            Swatch::Dot(colour) => {
+                area.draw(&Circle::new(((x0 + x1) / 2, y), 6, colour.filled()))?;
+            }
+            Swatch::Square(colour) => {
+                let c = (x0 + x1) / 2;
+                area.draw(&Rectangle::new(
+                    [(c - 6, y - 6), (c + 6, y + 6)],
+                    colour.filled(),
+                ))?;
+            }
+            Swatch::Triangle(colour) => {
+                area.draw(&TriangleMarker::new(((x0 + x1) / 2, y), 8, colour.filled()))?;
+            }
+            Swatch::Cross(colour) => {
+                area.draw(&Cross::new(((x0 + x1) / 2, y), 6, colour.stroke_width(3)))?;
+            }
+        }
+        area.draw(&Text::new(
+            e.label.as_str(),
+            (x1 + 8, y - font_size as i32 / 2 - 1),
+            font.clone(),
+        ))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests;
