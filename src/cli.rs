@@ -52,6 +52,20 @@ pub enum Command {
     /// and/or labelled JSON, optionally with the FIS outputs on a grid of inputs.
     #[command(long_about = EXPORT_LONG_ABOUT)]
     Export(ExportArgs),
+    /// Optimize the 62 fuzzy parameters with an optimizer (GA, CMA-ES, random search or a
+    /// plugin) on one scenario's fitness J.
+    #[command(long_about = TRAIN_LONG_ABOUT)]
+    Train(TrainArgs),
+    /// Score a genome against plain CLIK on the training, testing and Monte Carlo scenarios.
+    #[command(long_about = EVALUATE_LONG_ABOUT)]
+    Evaluate(EvaluateArgs),
+    /// Reproduce the paper: GA training (Table 2), plain CLIK vs GFS on training and testing,
+    /// and the 200-trajectory Monte Carlo, printed beside the paper's figures.
+    #[command(long_about = REPRODUCE_LONG_ABOUT)]
+    Reproduce(ReproduceArgs),
+    /// List the available optimizers: bundled ones and plugins on the search path.
+    #[command(long_about = OPTIMIZERS_LONG_ABOUT)]
+    Optimizers(OptimizersArgs),
 }
 
 const GENOME_LONG_ABOUT: &str = "\
@@ -264,6 +278,226 @@ pub struct ExportArgs {
     /// x.fll → x.samples.json).
     #[arg(long, value_name = "OUT.json", requires = "samples")]
     pub samples_out: Option<PathBuf>,
+}
+
+const TRAIN_LONG_ABOUT: &str = "\
+Optimize the 62 fuzzy parameters (σ1…σ62: 12 membership-function vertices and 50 rule outputs) \
+to minimise the fitness J of eq. 15 on one scenario. The optimizer asks for a batch of genomes, \
+gfsclik simulates each one as a closed-loop GFS-CLIK episode (in parallel, one thread per core \
+or RAYON_NUM_THREADS / --threads) and tells it the fitness values.
+
+The budget counts evaluations (closed-loop episodes). The same --seed gives bit-identical \
+results whatever the number of threads. Ctrl-C stops after the current generation and writes a \
+valid partial result (exit code 130); a second Ctrl-C aborts without writing.
+
+Optimizers: `ga` (the paper's genetic algorithm, Table 2), `cmaes`, `random`, a plugin found on \
+the search path GFSCLIK_PLUGIN_PATH (':'-separated directories), or a path to a plugin library. \
+See `gfsclik optimizers` and docs/PLUGINS.md. Hyperparameters come from --optimizer-config \
+(.toml or .json, keys as printed by `gfsclik optimizers --json`); unknown keys and out-of-range \
+values are errors.
+
+Writes into --out: log.jsonl (one JSON object per generation; log.jsonl.partial while running), \
+best_genome.json (labelled; `gfsclik simulate --controller gfs --genome` reads it) and \
+result.json (identity, configuration, best fitness, its episode, the anytime curve, timing). \
+All three are replaced together at the end, so an existing run in --out stays intact until the \
+new one is complete.
+
+Examples:
+  gfsclik train --optimizer ga --seed 1 --out runs/ga-1
+  gfsclik train --optimizer cmaes --budget 2000 --seed 1 --out runs/cmaes-1
+  gfsclik train --optimizer ./libmy_optimizer.so --optimizer-config my.toml --out runs/mine";
+
+const EVALUATE_LONG_ABOUT: &str = "\
+Score a genome (GFS-CLIK) against plain CLIK (hand-tuned gains) on each --scenario: `train`, \
+`test`, `mc:<index>`, or `mc` for the whole Monte Carlo set (monte_carlo.count trajectories, \
+default 200). For single scenarios it prints effort, RMSE, J and joint-limit violations of both \
+controllers; for `mc` how often the GFS has the lower effort (N/200) and the lower RMSE (M/200), \
+as in the paper's Monte Carlo study.
+
+Examples:
+  gfsclik evaluate --genome runs/ga-1/best_genome.json
+  gfsclik evaluate --genome best.json --scenario test --scenario mc --json";
+
+const REPRODUCE_LONG_ABOUT: &str = "\
+Run the paper's whole protocol and print its tables with the paper's figures beside ours:
+  1. train the GFS with the GA of Table 2 (population 20, 100 generations, tournament 4, \
+scattered crossover 0.8, mutation 0.3, elitism 0.1) on the training scenario;
+  2. plain CLIK vs GFS-CLIK on the training and testing scenarios (RMSE, effort, joint-limit \
+violations; Fig. 3-6);
+  3. the 200-trajectory Monte Carlo study (effort lower in N/200, RMSE better in M/200; Fig. 7).
+
+Writes into --out: the training run (train/), reproduce.json (every number printed), the \
+evolved controller (gfs_controller.json, gfs_controller.fll for fuzzylite) and figures \
+(fig3-6 per scenario and controller, fig7 Monte Carlo, convergence). Files are written \
+atomically.
+
+Examples:
+  gfsclik reproduce
+  gfsclik reproduce --seed 7 --out out/seed7";
+
+const OPTIMIZERS_LONG_ABOUT: &str = "\
+List the optimizers `gfsclik train --optimizer NAME` accepts: the bundled ones (ga, cmaes, \
+random) and every plugin library found in the directories of GFSCLIK_PLUGIN_PATH \
+(':'-separated), plus any --plugin file, with the plugin ABI version and a description. With \
+--json, also every optimizer's default configuration.
+
+Examples:
+  gfsclik optimizers
+  GFSCLIK_PLUGIN_PATH=./plugins gfsclik optimizers --json";
+
+/// Arguments of `gfsclik train`.
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// Optimizer: a name from `gfsclik optimizers` (ga, cmaes, random, or a plugin on the
+    /// search path) or the path of a plugin library.
+    #[arg(long, value_name = "NAME|PATH", default_value = "ga")]
+    pub optimizer: String,
+
+    /// Load this plugin library too (repeatable); its optimizer can then be named.
+    #[arg(long, value_name = "PATH")]
+    pub plugin: Vec<PathBuf>,
+
+    /// Optimizer hyperparameters (.toml or .json); keys not given keep their defaults.
+    #[arg(long, value_name = "FILE")]
+    pub optimizer_config: Option<PathBuf>,
+
+    /// Scenario whose fitness is minimised: `train`, `test` or `mc:<index>`.
+    #[arg(long, value_name = "ID", value_parser = parse_scenario, default_value = "train")]
+    pub scenario: ScenarioId,
+
+    /// Maximum number of evaluations (closed-loop episodes). The GA of Table 2 stops by itself
+    /// after 100 generations (1802 evaluations).
+    #[arg(long, value_name = "N", default_value_t = 2000)]
+    pub budget: u64,
+
+    /// Run seed: the optimizer's only source of randomness.
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    pub seed: u64,
+
+    /// Output directory (created if missing).
+    #[arg(long, value_name = "DIR", default_value = "out/train")]
+    pub out: PathBuf,
+
+    /// Environment configuration file (.toml or .json); see `gfsclik config`.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+
+    /// Worker threads for evaluation (default: RAYON_NUM_THREADS, else one per core). Results do
+    /// not depend on it.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+
+    /// Do not show progress on stderr.
+    #[arg(long)]
+    pub no_progress: bool,
+
+    /// Print result.json to stdout instead of a summary table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Where a genome is evaluated: one scenario, or the whole Monte Carlo set.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EvalTarget {
+    /// One scenario.
+    One(ScenarioId),
+    /// Every Monte Carlo scenario (`mc`).
+    MonteCarlo,
+}
+
+impl std::fmt::Display for EvalTarget {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            EvalTarget::One(id) => write!(f, "{id}"),
+            EvalTarget::MonteCarlo => f.write_str("mc"),
+        }
+    }
+}
+
+fn parse_target(s: &str) -> Result<EvalTarget, gfsclik_env::EnvError> {
+    if s == "mc" {
+        Ok(EvalTarget::MonteCarlo)
+    } else {
+        s.parse().map(EvalTarget::One)
+    }
+}
+
+/// Arguments of `gfsclik evaluate`.
+#[derive(Debug, Args)]
+pub struct EvaluateArgs {
+    /// Genome JSON file (e.g. a training run's best_genome.json).
+    #[arg(long, value_name = "FILE")]
+    pub genome: PathBuf,
+
+    /// Scenario (repeatable): `train`, `test`, `mc:<index>`, or `mc` for the whole Monte Carlo
+    /// set. Default: train, test and mc.
+    #[arg(long, value_name = "ID", value_parser = parse_target)]
+    pub scenario: Vec<EvalTarget>,
+
+    /// Environment configuration file (.toml or .json); see `gfsclik config`.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+
+    /// Worker threads for the Monte Carlo runs (results do not depend on it).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+
+    /// Do not show progress on stderr.
+    #[arg(long)]
+    pub no_progress: bool,
+
+    /// Print JSON instead of tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `gfsclik reproduce`.
+#[derive(Debug, Args)]
+pub struct ReproduceArgs {
+    /// Seed of the GA run.
+    #[arg(long, value_name = "S", default_value_t = 1)]
+    pub seed: u64,
+
+    /// Output directory (created if missing).
+    #[arg(long, value_name = "DIR", default_value = "out/reproduce")]
+    pub out: PathBuf,
+
+    /// GA hyperparameters (.toml or .json) instead of Table 2, e.g. fewer generations for a
+    /// quick check. The printed tables say when Table 2 was not used.
+    #[arg(long, value_name = "FILE")]
+    pub optimizer_config: Option<PathBuf>,
+
+    /// Environment configuration file (.toml or .json); see `gfsclik config`.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+
+    /// Worker threads (results do not depend on it).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+
+    /// Do not write figures (faster).
+    #[arg(long)]
+    pub no_plots: bool,
+
+    /// Do not show progress on stderr.
+    #[arg(long)]
+    pub no_progress: bool,
+
+    /// Print reproduce.json to stdout instead of the tables.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `gfsclik optimizers`.
+#[derive(Debug, Args)]
+pub struct OptimizersArgs {
+    /// Load this plugin library too (repeatable).
+    #[arg(long, value_name = "PATH")]
+    pub plugin: Vec<PathBuf>,
+
+    /// Print JSON (with each optimizer's default configuration) instead of a table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 fn parse_scenario(s: &str) -> Result<ScenarioId, gfsclik_env::EnvError> {

@@ -4,7 +4,11 @@
 mod cli;
 mod commands;
 mod files;
+mod objective;
+mod optimizers;
 mod plot;
+mod progress;
+mod protocol;
 mod report;
 mod trace;
 
@@ -20,6 +24,10 @@ fn main() -> ExitCode {
         cli::Command::Config(args) => commands::config::run(args),
         cli::Command::Genome(args) => commands::genome::run(args),
         cli::Command::Export(args) => commands::export::run(args),
+        cli::Command::Train(args) => commands::train::run(args),
+        cli::Command::Evaluate(args) => commands::evaluate::run(args),
+        cli::Command::Reproduce(args) => commands::reproduce::run(args),
+        cli::Command::Optimizers(args) => commands::optimizers::run(args),
     };
     match result {
         Ok(text) => {
@@ -34,9 +42,48 @@ fn main() -> ExitCode {
                 }
             }
         }
-        Err(err) => {
-            eprintln!("error: {err:#}");
-            ExitCode::FAILURE
-        }
+        Err(err) => match err.downcast::<Interrupted>() {
+            Ok(interrupted) => {
+                print!("{}", interrupted.output);
+                let _ = std::io::stdout().flush();
+                eprintln!("interrupted: a partial result was written");
+                ExitCode::from(130)
+            }
+            Err(err) => {
+                eprintln!("error: {err:#}");
+                ExitCode::FAILURE
+            }
+        },
     }
+}
+
+/// A long run stopped by Ctrl-C after writing a valid partial result: `output` goes to stdout
+/// and the process exits with status 130, as shells expect after SIGINT.
+#[derive(Debug)]
+pub struct Interrupted {
+    /// The report of the partial run.
+    pub output: String,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("interrupted")
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// Sizes rayon's global pool when `--threads` is given (otherwise rayon reads
+/// RAYON_NUM_THREADS, else uses one thread per core).
+pub fn set_threads(threads: Option<usize>) -> anyhow::Result<()> {
+    if let Some(n) = threads {
+        if n == 0 {
+            anyhow::bail!("--threads 0: expected at least 1");
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .map_err(|e| anyhow::anyhow!("cannot start {n} worker threads: {e}"))?;
+    }
+    Ok(())
 }

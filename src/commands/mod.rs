@@ -1,7 +1,11 @@
 //! One module per subcommand; each returns the text for stdout.
 
 pub mod config;
+pub mod evaluate;
 pub mod export;
 pub mod genome;
+pub mod optimizers;
+pub mod reproduce;
 pub mod scenarios;
 pub mod simulate;
+pub mod train;

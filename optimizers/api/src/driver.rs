@@ -32,6 +32,18 @@ pub trait AskTell {
     fn status(&self) -> Result<serde_json::Value, OptimizerError>;
 }
 
+impl AskTell for crate::host::Instance {
+    fn ask(&mut self) -> Result<Vec<Vec<f64>>, OptimizerError> {
+        crate::host::Instance::ask(self)
+    }
+    fn tell(&mut self, fitness: &[f64]) -> Result<(), OptimizerError> {
+        crate::host::Instance::tell(self, fitness)
+    }
+    fn status(&self) -> Result<serde_json::Value, OptimizerError> {
+        self.status_json()
+    }
+}
+
 /// Why a run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -162,11 +174,15 @@ where
         }
         generations += 1;
         evaluations += batch.len() as u64;
-        let (batch_arg, batch_best) = fitness
-            .iter()
-            .copied()
-            .enumerate()
-            .fold((0, f64::INFINITY), |acc, (i, f)| if f < acc.1 { (i, f) } else { acc });
+        let (batch_arg, batch_best) =
+            fitness
+                .iter()
+                .copied()
+                .enumerate()
+                .fold(
+                    (0, f64::INFINITY),
+                    |acc, (i, f)| if f < acc.1 { (i, f) } else { acc },
+                );
         let improved = best.as_ref().is_none_or(|(_, b)| batch_best < *b);
         if improved {
             best = Some((batch[batch_arg].clone(), batch_best));
@@ -208,6 +224,7 @@ where
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact values are the point of these tests
 mod tests {
     use super::*;
 
@@ -258,8 +275,14 @@ mod tests {
     fn budget_cuts_the_last_batch_and_stops_without_tell() {
         let mut o = counter(100);
         let mut seen = vec![];
-        let out = run(&mut o, 5, objective, |r| seen.push(r.clone()), &AtomicBool::new(false))
-            .unwrap();
+        let out = run(
+            &mut o,
+            5,
+            objective,
+            |r| seen.push(r.clone()),
+            &AtomicBool::new(false),
+        )
+        .unwrap();
         assert_eq!(out.evaluations, 5);
         assert_eq!(out.generations, 3);
         assert_eq!(out.stop_reason, StopReason::BudgetExhausted);

@@ -34,7 +34,9 @@ pub enum OptimizerError {
         message: String,
     },
     /// An optimizer name that is neither bundled nor found on the search path.
-    #[error("unknown optimizer `{name}`: expected one of {expected}, or a path to a plugin library")]
+    #[error(
+        "unknown optimizer `{name}`: expected one of {expected}, or a path to a plugin library"
+    )]
     UnknownOptimizer {
         /// The name given.
         name: String,

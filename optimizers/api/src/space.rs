@@ -63,7 +63,11 @@ impl Variable {
     pub fn expected(&self) -> String {
         match *self {
             Variable::Real { lower, upper } => {
-                format!("a finite number in [{}, {}]", fmt_num(lower), fmt_num(upper))
+                format!(
+                    "a finite number in [{}, {}]",
+                    fmt_num(lower),
+                    fmt_num(upper)
+                )
             }
             Variable::Integer { lower, upper } => format!("an integer in {lower}..={upper}"),
         }
@@ -195,6 +199,7 @@ impl From<SearchSpace> for Vec<Variable> {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact values are the point of these tests
 mod tests {
     use super::*;
 

@@ -1,0 +1,105 @@
+//! `gfsclik evaluate`: a genome against plain CLIK on single scenarios and the Monte Carlo set.
+
+use crate::cli::{EvalTarget, EvaluateArgs};
+use crate::files;
+use crate::protocol::{self, joint_text, Comparison, MonteCarloSummary};
+use crate::report::num;
+use anyhow::Result;
+use serde_json::json;
+
+/// Runs the command and returns what goes to stdout.
+pub fn run(args: &EvaluateArgs) -> Result<String> {
+    let cfg = files::load_config(args.config.as_deref())?;
+    let genome = files::load_genome(&args.genome)?;
+    crate::set_threads(args.threads)?;
+    let targets = if args.scenario.is_empty() {
+        vec![
+            EvalTarget::One(gfsclik_env::scenario::ScenarioId::Train),
+            EvalTarget::One(gfsclik_env::scenario::ScenarioId::Test),
+            EvalTarget::MonteCarlo,
+        ]
+    } else {
+        args.scenario.clone()
+    };
+    let mut singles = Vec::new();
+    let mut mc = None;
+    for t in &targets {
+        match t {
+            EvalTarget::One(id) => singles.push(protocol::compare(&cfg, &genome, id, false)?),
+            EvalTarget::MonteCarlo => {
+                mc = Some(protocol::monte_carlo(&cfg, &genome, !args.no_progress)?);
+            }
+        }
+    }
+    if args.json {
+        let mut s = serde_json::to_string_pretty(&json!({
+            "genome": args.genome.display().to_string(),
+            "env_version": gfsclik_env::ENV_VERSION,
+            "fitness_version": gfsclik_env::FITNESS_VERSION,
+            "scenarios": singles,
+            "monte_carlo": mc,
+        }))?;
+        s.push('\n');
+        return Ok(s);
+    }
+    let mut out = String::new();
+    if !singles.is_empty() {
+        out.push_str(&comparison_table(&singles));
+    }
+    if let Some(mc) = &mc {
+        if !out.is_empty() {
+            out.push('\n');
+        }
+        out.push_str(&monte_carlo_table(mc));
+    }
+    Ok(out)
+}
+
+/// Plain CLIK vs GFS on each scenario, one row per scenario and controller.
+pub fn comparison_table(rows: &[Comparison]) -> String {
+    let mut out = format!(
+        "{:<10} {:<10} {:>12} {:>10} {:>14}  {}\n",
+        "scenario", "controller", "effort", "RMSE (m)", "J", "joint-limit violation"
+    );
+    for c in rows {
+        for (name, r) in [("clik", &c.clik), ("gfs", &c.gfs)] {
+            out.push_str(&format!(
+                "{:<10} {:<10} {:>12} {:>10} {:>14}  {}\n",
+                c.scenario,
+                name,
+                num(r.effort),
+                num(r.rmse),
+                num(r.fitness),
+                joint_text(r)
+            ));
+        }
+    }
+    out
+}
+
+/// The Monte Carlo counts.
+pub fn monte_carlo_table(mc: &MonteCarloSummary) -> String {
+    format!(
+        "Monte Carlo: {n} trajectories (seed {seed})\n\
+         GFS effort lower than plain CLIK   {el}/{n}\n\
+         GFS RMSE lower than plain CLIK     {rb}/{n}\n\
+         GFS fitness J lower                {fb}/{n}\n\
+         joint-limit violations             clik {cj}/{n}, gfs {gj}/{n}\n\
+         tracking-limit violations          clik {ct}/{n}, gfs {gt}/{n}\n\
+         median effort                      clik {cme}, gfs {gme}\n\
+         median RMSE (m)                    clik {cmr}, gfs {gmr}\n",
+        n = mc.count,
+        seed = mc.seed,
+        el = mc.effort_lower,
+        rb = mc.rmse_better,
+        fb = mc.fitness_better,
+        cj = mc.clik_joint_limit_violations,
+        gj = mc.gfs_joint_limit_violations,
+        ct = mc.clik_tracking_violations,
+        gt = mc.gfs_tracking_violations,
+        cme = num(mc.clik_median_effort),
+        gme = num(mc.gfs_median_effort),
+        cmr = num(mc.clik_median_rmse),
+        gmr = num(mc.gfs_median_rmse),
+    )
+}
