@@ -470,3 +470,40 @@ fn ctrl_c_leaves_a_valid_partial_result() {
     let printed: Value = serde_json::from_str(&text(&out.stdout)).unwrap();
     assert_eq!(printed["stop_reason"], "interrupted");
 }
+
+#[test]
+fn ga_beats_random_search_at_equal_budget() {
+    // Statistical: 6 seeded pairs at 400 evaluations each on the training scenario; the GA must
+    // find the lower J in at least 5 of them, and have the lower median. (Observed in release:
+    // GA lower in 5/5 of the first seeds, by 0.01 to 0.09.)
+    let tmp = tempfile::tempdir().unwrap();
+    let mut wins = 0;
+    let mut ga = Vec::new();
+    let mut random = Vec::new();
+    for seed in 1..=6 {
+        let seed = seed.to_string();
+        let mut best = |optimizer: &str| {
+            let dir = tmp.path().join(format!("{optimizer}-{seed}"));
+            let out = train(&dir, optimizer, "400", &seed, "2");
+            assert!(out.status.success(), "{}", text(&out.stderr));
+            read_json(&dir.join("result.json"))["best_fitness"]
+                .as_f64()
+                .unwrap()
+        };
+        let (g, r) = (best("ga"), best("random"));
+        if g < r {
+            wins += 1;
+        }
+        ga.push(g);
+        random.push(r);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        0.5 * (v[2] + v[3])
+    };
+    assert!(
+        wins >= 5,
+        "GA beat random search in only {wins}/6: GA {ga:?}, random {random:?}"
+    );
+    assert!(median(&mut ga) < median(&mut random));
+}

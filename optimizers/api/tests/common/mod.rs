@@ -7,12 +7,19 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// The workspace root (two levels above this crate).
+/// The workspace root: the nearest directory above the including crate whose Cargo.toml
+/// declares `[workspace]` (this file is included by tests of several crates).
 pub fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../..")
-        .canonicalize()
-        .expect("workspace root")
+    let start = Path::new(env!("CARGO_MANIFEST_DIR"));
+    start
+        .ancestors()
+        .find(|dir| {
+            std::fs::read_to_string(dir.join("Cargo.toml"))
+                .map(|t| t.lines().any(|l| l.trim() == "[workspace]"))
+                .unwrap_or(false)
+        })
+        .expect("no workspace Cargo.toml above CARGO_MANIFEST_DIR")
+        .to_path_buf()
 }
 
 /// The file name of a library called `stem` on this platform (`libstem.so` on Linux).
@@ -36,7 +43,7 @@ pub fn build_plugin_cdylib(package: &str, features: &[&str]) -> PathBuf {
     command
         .current_dir(workspace_root())
         .env("CARGO_TARGET_DIR", &target_dir)
-        .args(["build", "--quiet", "-p", package, "--lib"]);
+        .args(["build", "--quiet", "--locked", "-p", package, "--lib"]);
     if !features.is_empty() {
         command.args(["--features", &features.join(",")]);
     }
