@@ -482,7 +482,7 @@ fn ga_beats_random_search_at_equal_budget() {
     let mut random = Vec::new();
     for seed in 1..=6 {
         let seed = seed.to_string();
-        let mut best = |optimizer: &str| {
+        let best = |optimizer: &str| {
             let dir = tmp.path().join(format!("{optimizer}-{seed}"));
             let out = train(&dir, optimizer, "400", &seed, "2");
             assert!(out.status.success(), "{}", text(&out.stderr));
