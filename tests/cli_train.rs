@@ -507,3 +507,52 @@ fn ga_beats_random_search_at_equal_budget() {
     );
     assert!(median(&mut ga) < median(&mut random));
 }
+
+#[test]
+fn bad_arguments_of_the_new_commands_are_clear_errors() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (&["train", "--budget", "0", "--out", "o"], "--budget 0"),
+        (
+            &["train", "--threads", "0", "--budget", "5", "--out", "o"],
+            "--threads 0",
+        ),
+        (
+            &[
+                "train",
+                "--scenario",
+                "mc:9999",
+                "--budget",
+                "5",
+                "--out",
+                "o",
+            ],
+            "mc:9999",
+        ),
+        (&["evaluate", "--genome", "missing.json"], "missing.json"),
+        (
+            &["evaluate", "--genome", "g.json", "--scenario", "nope"],
+            "nope",
+        ),
+        (
+            &["reproduce", "--optimizer-config", "ga.json", "--out", "r"],
+            "tournament_size",
+        ),
+        (
+            &["optimizers", "--plugin", "libmissing.so"],
+            "libmissing.so",
+        ),
+    ];
+    fs::write(tmp.path().join("g.json"), ok(&["genome"], tmp.path())).unwrap();
+    fs::write(tmp.path().join("ga.json"), "{\"tournament_size\": 0}").unwrap();
+    for (args, needle) in cases {
+        let out = gfsclik(args, tmp.path());
+        assert!(!out.status.success(), "{args:?} succeeded");
+        let err = text(&out.stderr);
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    for f in ["o/result.json", "r/reproduce.json", "r/train/result.json"] {
+        assert!(!tmp.path().join(f).exists(), "{f} was written");
+    }
+}
