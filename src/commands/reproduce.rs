@@ -115,7 +115,14 @@ pub fn run(args: &ReproduceArgs) -> Result<String> {
         ),
     ];
     if !args.no_plots {
-        outputs.extend(figures(&cfg, &args.out, &training, &testing, &mc, &run)?);
+        let label = if table2 {
+            "GA (Table 2)"
+        } else {
+            "GA (custom configuration)"
+        };
+        outputs.extend(figures(
+            &cfg, &args.out, &training, &testing, &mc, &run, label,
+        )?);
     }
     let report = json!({
         "gfsclik_version": env!("CARGO_PKG_VERSION"),
@@ -287,6 +294,7 @@ fn tables(
 }
 
 /// Fig. 3-6 (one comparison figure per scenario), Fig. 7 and the GA convergence.
+#[allow(clippy::too_many_arguments)]
 fn figures(
     cfg: &Config,
     out_dir: &Path,
@@ -294,6 +302,7 @@ fn figures(
     testing: &Comparison,
     mc: &MonteCarloSummary,
     run: &train::TrainRun,
+    ga_label: &str,
 ) -> Result<Vec<(PathBuf, Vec<u8>)>> {
     let format = PlotFormat::Png;
     let mut figs = Vec::new();
@@ -350,7 +359,7 @@ fn figures(
     let bytes = plot::render_convergence(
         format,
         &plot::ConvergencePlotInput {
-            curves: &[("GA (Table 2)", &run.outcome.curve)],
+            curves: &[(ga_label, &run.outcome.curve)],
             baseline: Some(("plain CLIK", run.baseline.fitness)),
         },
     )
