@@ -53,11 +53,6 @@ impl Objective {
         })
     }
 
-    /// The prepared scenario.
-    pub fn prepared(&self) -> &PreparedScenario {
-        &self.prepared
-    }
-
     /// The GFS-CLIK episode of one genome.
     pub fn run_genome(&self, genome: &Genome, record_trace: bool) -> EpisodeResult {
         let mut scheduler = FuzzyScheduler::new(genome.clone(), self.gain_scale);

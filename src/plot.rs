@@ -630,22 +630,7 @@ where
         &yr,
         (0.3, 0.25),
     );
-    let mut chart = ChartBuilder::on(&area)
-        .margin(margin)
-        .x_label_area_size(x_label)
-        .y_label_area_size(y_label)
-        .build_cartesian_2d(xr, yr)?;
-    chart
-        .configure_mesh()
-        .x_desc("x (m)")
-        .y_desc("y (m)")
-        .label_style((FAMILY, 15))
-        .axis_desc_style((FAMILY, 17))
-        .bold_line_style(C_GRID_BOLD)
-        .light_line_style(C_GRID)
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .draw()?;
+    let mut chart = workspace_chart(&area, (margin, x_label, y_label), xr, yr)?;
 
     // Arm poses, lighter for earlier times.
     let count = poses.len();
@@ -746,6 +731,42 @@ where
 
 /// Equal aspect ratio for a chart of `dim` pixels with `(margin, x_label, y_label)` areas: widens
 /// the range whose units-per-pixel is smaller, keeping both centred.
+/// A chart of the workspace (x, y in m) with the common mesh, for the figures that draw paths.
+fn workspace_chart<'a, DB>(
+    area: &'a DrawingArea<DB, Shift>,
+    (margin, x_label, y_label): (u32, u32, u32),
+    xr: Range<f64>,
+    yr: Range<f64>,
+) -> Result<
+    ChartContext<
+        'a,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
+    let mut chart = ChartBuilder::on(area)
+        .margin(margin)
+        .x_label_area_size(x_label)
+        .y_label_area_size(y_label)
+        .build_cartesian_2d(xr, yr)?;
+    chart
+        .configure_mesh()
+        .x_desc("x (m)")
+        .y_desc("y (m)")
+        .label_style((FAMILY, 15))
+        .axis_desc_style((FAMILY, 17))
+        .bold_line_style(C_GRID_BOLD)
+        .light_line_style(C_GRID)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .draw()?;
+    Ok(chart)
+}
+
 fn equal_aspect(
     (w, h): (u32, u32),
     (margin, x_label, y_label): (u32, u32, u32),

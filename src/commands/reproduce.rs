@@ -9,7 +9,6 @@
 use crate::cli::ReproduceArgs;
 use crate::commands::evaluate::monte_carlo_table;
 use crate::commands::train::{self, TrainSpec, STOP};
-use crate::objective::Objective;
 use crate::optimizers;
 use crate::plot::{self, PlotFormat};
 use crate::protocol::{self, joint_text, Comparison, MonteCarloSummary};
@@ -327,16 +326,14 @@ fn figures(
         .with_context(|| format!("cannot draw {name}"))?;
         figs.push((out_dir.join(name), bytes));
     }
+    // The reference paths only: the geometric path of each trajectory, sampled at 101 points.
     let mut paths = Vec::with_capacity(mc.count);
     for i in 0..mc.count {
-        let objective = Objective::new(cfg, &ScenarioId::MonteCarlo(i))?;
-        let prepared = objective.prepared();
-        let stride = (prepared.steps() / 100).max(1);
-        let path: Vec<[f64; 2]> = (0..=prepared.steps())
-            .step_by(stride)
+        let scenario = ScenarioId::MonteCarlo(i).build(&cfg.arm, &cfg.monte_carlo)?;
+        let path: Vec<[f64; 2]> = (0..=100)
             .map(|k| {
-                let x = prepared.reference(k).x;
-                [x[0], x[1]]
+                let p = scenario.trajectory.path(f64::from(k) / 100.0)[0];
+                [p.x, p.y]
             })
             .collect();
         paths.push(path);

@@ -4,9 +4,9 @@
 
 use super::{
     bounds, check_finite, check_finite_scalar, decimate, draw_legend, equal_aspect, padded,
-    quiet_corner, render_figure, tick, time_panel_with, tint, Figure, HLine, LegendEntry, Panel,
-    PlotFormat, Series, Swatch, C_BLUE, C_GREEN, C_GREY, C_GRID, C_GRID_BOLD, C_PURPLE, C_RED,
-    FAMILY, JOINT_COLOURS,
+    quiet_corner, render_figure, time_panel_with, tint, workspace_chart, Figure, HLine,
+    LegendEntry, Panel, PlotFormat, Series, Swatch, C_BLUE, C_GREEN, C_GREY, C_GRID_BOLD, C_PURPLE,
+    C_RED, FAMILY, JOINT_COLOURS,
 };
 use crate::report::num;
 use anyhow::{bail, Result};
@@ -553,22 +553,7 @@ where
         yr,
     );
     let corner = quiet_corner(all(), &xr, &yr, (0.34, 0.34));
-    let mut chart = ChartBuilder::on(&chart_area)
-        .margin(margin)
-        .x_label_area_size(x_label)
-        .y_label_area_size(y_label)
-        .build_cartesian_2d(xr, yr)?;
-    chart
-        .configure_mesh()
-        .x_desc("x (m)")
-        .y_desc("y (m)")
-        .label_style((FAMILY, 15))
-        .axis_desc_style((FAMILY, 17))
-        .bold_line_style(C_GRID_BOLD)
-        .light_line_style(C_GRID)
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .draw()?;
+    let mut chart = workspace_chart(&chart_area, (margin, x_label, y_label), xr, yr)?;
 
     // Poses of each controller, light; CLIK's wider so that both show where they coincide.
     // The time is written at CLIK's end effector (once per time).

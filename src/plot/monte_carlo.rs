@@ -4,8 +4,8 @@
 use super::axis::{sci, Axis};
 use super::{
     bounds, check_finite, check_finite_scalar, equal_aspect, padded, quiet_corner, render_figure,
-    tick, Figure, PlotFormat, C_BLUE, C_GREEN, C_GREY, C_GRID, C_GRID_BOLD, C_ORANGE, C_PURPLE,
-    C_RED, FAMILY,
+    tick, workspace_chart, Figure, PlotFormat, C_BLUE, C_GREEN, C_GREY, C_GRID, C_GRID_BOLD,
+    C_ORANGE, C_PURPLE, C_RED, FAMILY,
 };
 use anyhow::{bail, Result};
 use plotters::coord::Shift;
@@ -279,22 +279,7 @@ where
         padded(y0, y1, 0.04),
     );
     let corner = quiet_corner(pts().chain(circle.iter().copied()), &xr, &yr, (0.3, 0.16));
-    let mut chart = ChartBuilder::on(&area)
-        .margin(margin)
-        .x_label_area_size(x_label)
-        .y_label_area_size(y_label)
-        .build_cartesian_2d(xr, yr)?;
-    chart
-        .configure_mesh()
-        .x_desc("x (m)")
-        .y_desc("y (m)")
-        .label_style((FAMILY, 15))
-        .axis_desc_style((FAMILY, 17))
-        .bold_line_style(C_GRID_BOLD)
-        .light_line_style(C_GRID)
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .draw()?;
+    let mut chart = workspace_chart(&area, (margin, x_label, y_label), xr, yr)?;
     chart
         .draw_series(DashedLineSeries::new(circle, 10, 6, C_GREY.stroke_width(2)))?
         .label(format!("reach {} m", tick(reach)))
