@@ -1,0 +1,64 @@
+"""gfsclik: learned gain scheduling of a redundant 3-DOF arm under closed-loop inverse kinematics.
+
+The Rust core simulates the arm, its CLIK controller and the two fuzzy gain schedulers of
+"Improving Redundant Manipulator Control with Genetic Fuzzy Systems"; this package exposes it as
+
+- gymnasium environments, registered on import: ``GfsClik-v0`` (one step = one closed-loop
+  episode; the action is a normalized 62-gene genome) and ``GfsClikSchedule-v0`` (the agent is
+  the gain scheduler, one step per decision interval), each with a native vector env;
+- the model: :class:`Arm`, :class:`Genome`, :func:`simulate`, :func:`evaluate_batch`;
+- the Rust optimizers (GA, CMA-ES, random search, any plugin) behind :class:`Optimizer`.
+
+Every error raised by the package is a :class:`GfsClikError`.
+"""
+
+from gfsclik._core import (
+    ENV_VERSION,
+    FITNESS_VERSION,
+    GENOME_LEN,
+    OPTIMIZER_ABI_VERSION,
+    ActionError,
+    ConfigError,
+    GenomeError,
+    GfsClikError,
+    OptimizerError,
+    PluginError,
+    ResetNeeded,
+    __version__,
+)
+
+# --- model: Arm, Genome, simulate, evaluate_batch -------------------------------------------
+# (model work package)
+
+# --- optimizers ------------------------------------------------------------------------------
+# (optimizer work package)
+
+# --- environments ----------------------------------------------------------------------------
+# (envs work package)
+
+# --- vector environments ---------------------------------------------------------------------
+# (vector work package)
+
+from gfsclik._registration import register_envs
+
+register_envs()
+
+__all__ = [
+    "ENV_VERSION",
+    "FITNESS_VERSION",
+    "GENOME_LEN",
+    "OPTIMIZER_ABI_VERSION",
+    "ActionError",
+    "ConfigError",
+    "GenomeError",
+    "GfsClikError",
+    "OptimizerError",
+    "PluginError",
+    "ResetNeeded",
+    "__version__",
+    "register_envs",
+    # model
+    # optimizers
+    # environments
+    # vector environments
+]

@@ -1,0 +1,136 @@
+//! The exception tree (rooted at `GfsClikError`) and the local wrapper error that maps the core
+//! crates' errors onto it, once, here.
+
+use gfsclik_env::EnvError;
+use gfsclik_optimizer::OptimizerError as CoreOptimizerError;
+use pyo3::exceptions::PyException;
+use pyo3::prelude::*;
+
+pyo3::create_exception!(
+    gfsclik,
+    GfsClikError,
+    PyException,
+    "Root of every error raised by gfsclik."
+);
+pyo3::create_exception!(
+    gfsclik,
+    ConfigError,
+    GfsClikError,
+    "A configuration, scenario or parameter with a bad value; the message names it."
+);
+pyo3::create_exception!(
+    gfsclik,
+    GenomeError,
+    GfsClikError,
+    "A genome of the wrong length, with a gene out of range, or malformed genome JSON."
+);
+pyo3::create_exception!(
+    gfsclik,
+    ActionError,
+    GfsClikError,
+    "An action that does not fit the environment's action space (shape, dtype, NaN, range)."
+);
+pyo3::create_exception!(
+    gfsclik,
+    ResetNeeded,
+    GfsClikError,
+    "`step` called before `reset` or after the episode ended."
+);
+pyo3::create_exception!(
+    gfsclik,
+    OptimizerError,
+    GfsClikError,
+    "An optimizer refused its configuration, returned a bad candidate, or was driven out of order."
+);
+pyo3::create_exception!(
+    gfsclik,
+    PluginError,
+    OptimizerError,
+    "An optimizer plugin that cannot be found or loaded (missing file or symbol, wrong ABI)."
+);
+
+/// The error every binding returns: converts into the matching Python exception.
+#[derive(Debug)]
+pub enum Error {
+    /// From the core crate.
+    Env(EnvError),
+    /// From the optimizer API.
+    Optimizer(CoreOptimizerError),
+    /// Already a Python exception (a failed conversion, or raised by Python code we called).
+    Py(PyErr),
+}
+
+/// Result of the bindings.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl From<EnvError> for Error {
+    fn from(e: EnvError) -> Self {
+        Self::Env(e)
+    }
+}
+
+impl From<CoreOptimizerError> for Error {
+    fn from(e: CoreOptimizerError) -> Self {
+        Self::Optimizer(e)
+    }
+}
+
+impl From<PyErr> for Error {
+    fn from(e: PyErr) -> Self {
+        Self::Py(e)
+    }
+}
+
+impl From<Error> for PyErr {
+    fn from(e: Error) -> Self {
+        match e {
+            Error::Env(e) => {
+                let msg = e.to_string();
+                match e {
+                    EnvError::GenomeLength { .. }
+                    | EnvError::InvalidGene { .. }
+                    | EnvError::GenomeJson(_) => GenomeError::new_err(msg),
+                    EnvError::InvalidAction { .. } => ActionError::new_err(msg),
+                    EnvError::NeedsReset(_) => ResetNeeded::new_err(msg),
+                    _ => ConfigError::new_err(msg),
+                }
+            }
+            Error::Optimizer(e) => {
+                let msg = e.to_string();
+                match e {
+                    CoreOptimizerError::PluginLoad { .. } | CoreOptimizerError::UnknownOptimizer { .. } => {
+                        PluginError::new_err(msg)
+                    }
+                    _ => OptimizerError::new_err(msg),
+                }
+            }
+            Error::Py(e) => e,
+        }
+    }
+}
+
+/// A `ConfigError` naming `name`, its bad `value` and what was `expected`.
+pub fn config_error(name: &str, value: impl std::fmt::Display, expected: &str) -> Error {
+    Error::Py(ConfigError::new_err(format!(
+        "invalid parameter `{name}` = {value}: expected {expected}"
+    )))
+}
+
+/// An `ActionError` saying what is wrong with an action and what was expected.
+pub fn action_error(problem: impl std::fmt::Display, expected: &str) -> Error {
+    Error::Py(ActionError::new_err(format!(
+        "invalid action: {problem}; expected {expected}"
+    )))
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("GfsClikError", py.get_type::<GfsClikError>())?;
+    m.add("ConfigError", py.get_type::<ConfigError>())?;
+    m.add("GenomeError", py.get_type::<GenomeError>())?;
+    m.add("ActionError", py.get_type::<ActionError>())?;
+    m.add("ResetNeeded", py.get_type::<ResetNeeded>())?;
+    m.add("OptimizerError", py.get_type::<OptimizerError>())?;
+    m.add("PluginError", py.get_type::<PluginError>())?;
+    Ok(())
+}

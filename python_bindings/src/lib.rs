@@ -1,0 +1,34 @@
+//! `gfsclik._core`: the private native module of the Python package `gfsclik`.
+//!
+//! Thin by design: it converts between Python and the core crates, maps errors onto the
+//! exception tree rooted at `gfsclik.GfsClikError`, and releases the interpreter around long
+//! Rust work. All physics, control, fitness and optimization live in the core crates.
+//!
+//! Developer map: `errors.rs` the exception tree and the local wrapper error; `convert.rs`
+//! configs, scenarios and arrays; `model.rs` `Arm`, `Genome`, `simulate`, `evaluate_batch`;
+//! `envs.rs` the two single environments; `vector.rs` the native vector environment;
+//! `optimizer.rs` the optimizer plugins.
+
+mod convert;
+mod envs;
+mod errors;
+mod model;
+mod optimizer;
+mod vector;
+
+use pyo3::prelude::*;
+
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("ENV_VERSION", gfsclik_env::ENV_VERSION)?;
+    m.add("FITNESS_VERSION", gfsclik_env::FITNESS_VERSION)?;
+    m.add("GENOME_LEN", gfsclik_env::genome::GENOME_LEN)?;
+    m.add("OPTIMIZER_ABI_VERSION", gfsclik_optimizer::abi::ABI_VERSION)?;
+    errors::register(m)?;
+    model::register(m)?;
+    envs::register(m)?;
+    vector::register(m)?;
+    optimizer::register(m)?;
+    Ok(())
+}

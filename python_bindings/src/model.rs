@@ -1,0 +1,7 @@
+//! (filled in by the model work package)
+
+use pyo3::prelude::*;
+
+pub(crate) fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+    Ok(())
+}
