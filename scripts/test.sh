@@ -1,6 +1,15 @@
 #!/usr/bin/env bash
 # Runs every test of the project: the Rust workspace (unit, integration, CLI end-to-end and doc
-# tests). The Python package's tests join here when python_bindings/ lands.
+# tests), then the Python package's pytest suite (env checkers, determinism, SB3, references
+# against MuJoCo / scikit-fuzzy / pyfuzzylite, stubs) in .venv/, which scripts/python_env.sh
+# creates or updates first. Extra arguments go to pytest (e.g. `-k vector`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo test --workspace --locked
+echo "== Rust tests"
+cargo test --workspace --exclude gfsclik-python --locked
+echo "== release CLI (the Python tests compare against it)"
+cargo build --release --locked -p gfsclik
+echo "== Python environment"
+bash scripts/python_env.sh
+echo "== Python tests"
+.venv/bin/python -m pytest -q python_bindings/tests "$@"
