@@ -1,7 +1,526 @@
-//! (filled in by the optimizer work package)
+//! The optimizer plugins from Python: [`PyOptimizerCore`] (`gfsclik._core.OptimizerCore`), one
+//! running optimizer (bundled GA, CMA-ES, random search, or any plugin library) driven by ask/tell,
+//! plus `available_optimizers` and `genome_space`.
+//!
+//! Optimizers are found exactly as the CLI finds them (`src/optimizers.rs`): the bundled tables,
+//! then the libraries in the directories of `GFSCLIK_PLUGIN_PATH` (broken ones are warnings),
+//! then the extra `plugin_paths`, and a name is resolved by `Registry::resolve` (a registered
+//! name, else a path to a library). The configuration given is laid over the optimizer's
+//! defaults one level deep, as `gfsclik train --optimizer-config` does, so the same seed and
+//! configuration give the same candidates from Python and from the CLI.
+//!
+//! `Instance` holds a raw plugin handle and is not `Send`, so the class is `unsendable`: use an
+//! optimizer from the thread that created it. `ask` and `tell` are short (the objective is the
+//! expensive part) and run with the interpreter held.
 
+use std::ffi::CString;
+use std::path::PathBuf;
+
+use crate::convert::json_to_py;
+use crate::errors::{Error, OptimizerError as PyOptimizerError, Result};
+use gfsclik_env::genome::{gene_specs, GeneKind};
+use gfsclik_optimizer::abi::OptimizerVTable;
+use gfsclik_optimizer::error::fmt_num;
+use gfsclik_optimizer::host::{Instance, Plugin, PluginSource};
+use gfsclik_optimizer::registry::Registry;
+use gfsclik_optimizer::{OptimizerError, SearchSpace, Variable};
+use numpy::ndarray::Array2;
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyUntypedArray, PyUntypedArrayMethods,
+};
+use pyo3::exceptions::PyRuntimeWarning;
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+use serde_json::Value;
 
-pub(crate) fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+/// Integer bounds beyond this magnitude are not exactly representable as `f64` (as in the API).
+const MAX_INTEGER_BOUND: f64 = 9_007_199_254_740_992.0; // 2^53
+
+/// The vtables of the optimizers bundled into the module (the same list as the CLI's
+/// `optimizers::bundled`).
+fn bundled() -> [&'static OptimizerVTable; 3] {
+    [
+        gfsclik_ga::optimizer_vtable(),
+        gfsclik_cmaes::optimizer_vtable(),
+        gfsclik_random::optimizer_vtable(),
+    ]
+}
+
+fn optimizer_error(message: String) -> Error {
+    Error::Py(PyOptimizerError::new_err(message))
+}
+
+/// Emits each registry warning as a Python `RuntimeWarning` (the CLI prints them on stderr).
+fn warn_all(py: Python<'_>, warnings: Vec<OptimizerError>) -> Result<()> {
+    let category = py.get_type::<PyRuntimeWarning>();
+    for warning in warnings {
+        let text = warning.to_string().replace('\0', "\u{FFFD}");
+        let message = CString::new(text)
+            .map_err(|e| optimizer_error(format!("cannot format a plugin warning: {e}")))?;
+        PyErr::warn(py, category.as_any(), &message, 1)?;
+    }
+    Ok(())
+}
+
+/// The registry the CLI would build: bundled, then (if `scan`) the search path, then every
+/// `plugin_paths` entry (a directory is scanned like a search-path directory; a file must load).
+fn build_registry(py: Python<'_>, plugin_paths: &[PathBuf], scan: bool) -> Result<Registry> {
+    let mut registry = Registry::new(&bundled())?;
+    if scan {
+        let warnings = registry.scan_search_path();
+        warn_all(py, warnings)?;
+    }
+    for path in plugin_paths {
+        if path.is_dir() {
+            let warnings = registry.scan_dirs(path.as_os_str());
+            warn_all(py, warnings)?;
+        } else {
+            registry.load_file(path)?;
+        }
+    }
+    Ok(registry)
+}
+
+/// Resolves a name or path as `gfsclik train --optimizer` does. The search path is only scanned
+/// when the name is not bundled (a bundled name wins over the search path anyway).
+fn resolve(py: Python<'_>, name_or_path: &str, plugin_paths: &[PathBuf]) -> Result<Plugin> {
+    let is_bundled = bundled().iter().any(|vtable| {
+        Plugin::bundled(vtable).is_ok_and(|plugin| plugin.name() == name_or_path)
+    });
+    let mut registry = build_registry(py, plugin_paths, !is_bundled)?;
+    Ok(registry.resolve(name_or_path)?.clone())
+}
+
+fn source_kind(plugin: &Plugin) -> (&'static str, Option<String>) {
+    match plugin.source() {
+        PluginSource::Bundled => ("bundled", None),
+        PluginSource::File(path) => ("plugin", Some(path.display().to_string())),
+    }
+}
+
+fn parse_json_object(text: &str, what: &str) -> Result<serde_json::Map<String, Value>> {
+    match serde_json::from_str::<Value>(text) {
+        Ok(Value::Object(map)) => Ok(map),
+        Ok(other) => Err(optimizer_error(format!(
+            "{what} is {other}: expected a JSON object of hyperparameters"
+        ))),
+        Err(e) => Err(optimizer_error(format!("{what} is not valid JSON: {e}"))),
+    }
+}
+
+/// The optimizer's defaults with `given` laid over them one level deep (as the CLI's
+/// `optimizers::effective_config`); the optimizer itself rejects unknown keys and bad values.
+fn effective_config(plugin: &Plugin, given: Option<&str>) -> Result<Value> {
+    let mut config = parse_json_object(
+        &plugin.default_config_json()?,
+        &format!("the default configuration of optimizer `{}`", plugin.name()),
+    )?;
+    if let Some(text) = given {
+        let over = parse_json_object(
+            text,
+            &format!("the configuration of optimizer `{}`", plugin.name()),
+        )?;
+        for (key, value) in over {
+            config.insert(key, value);
+        }
+    }
+    Ok(Value::Object(config))
+}
+
+/// Reads a 1-D vector of numbers (float64/float32 array or a sequence of numbers).
+fn number_vector(obj: &Bound<'_, PyAny>, what: &str) -> Result<Vec<f64>> {
+    if let Ok(arr) = obj.cast::<PyUntypedArray>() {
+        if arr.ndim() != 1 {
+            return Err(optimizer_error(format!(
+                "{what} has shape {:?}: expected a 1-D array of numbers",
+                arr.shape()
+            )));
+        }
+        if let Ok(a) = obj.extract::<PyReadonlyArray1<'_, f64>>() {
+            return Ok(a.as_array().to_vec());
+        }
+        if let Ok(a) = obj.extract::<PyReadonlyArray1<'_, f32>>() {
+            return Ok(a.as_array().iter().map(|&v| f64::from(v)).collect());
+        }
+        return Err(optimizer_error(format!(
+            "{what} has dtype {}: expected a float32 or float64 array",
+            arr.dtype()
+        )));
+    }
+    obj.extract::<Vec<f64>>().map_err(|_| {
+        let type_name = obj
+            .get_type()
+            .name()
+            .map_or_else(|_| "?".to_string(), |n| n.to_string());
+        optimizer_error(format!(
+            "{what} is a {type_name}: expected a 1-D array or sequence of numbers"
+        ))
+    })
+}
+
+/// Reads the integer mask (bool array or sequence of bools).
+fn bool_vector(obj: &Bound<'_, PyAny>, what: &str) -> Result<Vec<bool>> {
+    if let Ok(arr) = obj.cast::<PyUntypedArray>() {
+        if arr.ndim() != 1 {
+            return Err(optimizer_error(format!(
+                "{what} has shape {:?}: expected a 1-D array of bools",
+                arr.shape()
+            )));
+        }
+        if let Ok(a) = obj.extract::<PyReadonlyArray1<'_, bool>>() {
+            return Ok(a.as_array().to_vec());
+        }
+        return Err(optimizer_error(format!(
+            "{what} has dtype {}: expected a bool array",
+            arr.dtype()
+        )));
+    }
+    obj.extract::<Vec<bool>>().map_err(|_| {
+        optimizer_error(format!(
+            "{what} is not a sequence of bools: expected one bool per variable"
+        ))
+    })
+}
+
+/// Builds the search space from bounds and an integer mask, naming the first bad variable.
+fn search_space(lower: &[f64], upper: &[f64], integer: Option<&[bool]>) -> Result<SearchSpace> {
+    if lower.len() != upper.len() {
+        return Err(optimizer_error(format!(
+            "lower has {} values and upper {}: expected one lower and one upper bound per variable",
+            lower.len(),
+            upper.len()
+        )));
+    }
+    if let Some(mask) = integer {
+        if mask.len() != lower.len() {
+            return Err(optimizer_error(format!(
+                "integer mask has {} values: expected {} (one per variable)",
+                mask.len(),
+                lower.len()
+            )));
+        }
+    }
+    let integral = |x: f64| x.is_finite() && x.fract() == 0.0 && x.abs() <= MAX_INTEGER_BOUND;
+    let mut variables = Vec::with_capacity(lower.len());
+    for (i, (&lo, &hi)) in lower.iter().zip(upper).enumerate() {
+        let is_integer = integer.is_some_and(|mask| mask[i]);
+        if is_integer {
+            for (name, x) in [("lower", lo), ("upper", hi)] {
+                if !integral(x) {
+                    return Err(optimizer_error(format!(
+                        "invalid search space: variable {i} is an integer variable but its {name} \
+                         bound is {}; expected an integer within ±2^53",
+                        fmt_num(x)
+                    )));
+                }
+            }
+            // Exact: both are integral and within ±2^53.
+            variables.push(Variable::Integer {
+                lower: lo as i64,
+                upper: hi as i64,
+            });
+        } else {
+            variables.push(Variable::Real {
+                lower: lo,
+                upper: hi,
+            });
+        }
+    }
+    Ok(SearchSpace::new(variables)?)
+}
+
+/// One running optimizer: a bundled optimizer or a plugin library, created over a search space
+/// with a seed and a configuration, driven by `ask` / `tell`. The public wrapper is
+/// `gfsclik.Optimizer`.
+#[pyclass(unsendable, module = "gfsclik._core", name = "OptimizerCore")]
+pub struct PyOptimizerCore {
+    plugin: Plugin,
+    instance: Instance,
+    config: Value,
+    seed: u64,
+    finished: bool,
+    pending: Option<usize>,
+    batches: u64,
+}
+
+#[pymethods]
+impl PyOptimizerCore {
+    /// Creates optimizer `name_or_path` (a bundled name, a name on `GFSCLIK_PLUGIN_PATH` or in
+    /// `plugin_paths`, or the path of a plugin library) over the box `lower`..`upper`, with the
+    /// variables flagged in `integer` restricted to integers, the run seed `seed` and the
+    /// configuration `config_json` (a JSON object laid over the defaults; `None` = defaults).
+    #[new]
+    #[pyo3(signature = (name_or_path, lower, upper, integer=None, seed=0, config_json=None, plugin_paths=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        name_or_path: &str,
+        lower: &Bound<'_, PyAny>,
+        upper: &Bound<'_, PyAny>,
+        integer: Option<&Bound<'_, PyAny>>,
+        seed: u64,
+        config_json: Option<&str>,
+        plugin_paths: Option<Vec<PathBuf>>,
+    ) -> Result<Self> {
+        let lower = number_vector(lower, "lower")?;
+        let upper = number_vector(upper, "upper")?;
+        let integer = integer
+            .map(|mask| bool_vector(mask, "integer mask"))
+            .transpose()?;
+        let space = search_space(&lower, &upper, integer.as_deref())?;
+        let plugin = resolve(py, name_or_path, plugin_paths.as_deref().unwrap_or(&[]))?;
+        let config = effective_config(&plugin, config_json)?;
+        let instance = plugin.create(&space, seed, &config.to_string())?;
+        Ok(Self {
+            plugin,
+            instance,
+            config,
+            seed,
+            finished: false,
+            pending: None,
+            batches: 0,
+        })
+    }
+
+    /// The next batch of candidates as a fresh `(batch, dimension)` float64 array; an empty
+    /// `(0, dimension)` batch means the optimizer has finished.
+    fn ask<'py>(&mut self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f64>>> {
+        let batch = self.instance.ask()?;
+        let n = self.instance.space().len();
+        let rows = batch.len();
+        if rows == 0 {
+            self.finished = true;
+        } else {
+            self.pending = Some(rows);
+            self.batches += 1;
+        }
+        let flat: Vec<f64> = batch.concat();
+        let array = Array2::from_shape_vec((rows, n), flat)
+            .map_err(|e| optimizer_error(format!("cannot shape a batch of candidates: {e}")))?;
+        Ok(array.into_pyarray(py))
+    }
+
+    /// Tells the fitness (minimised) of every candidate of the last `ask`, in order: a 1-D
+    /// array of exactly that many finite values.
+    fn tell(&mut self, fitness: &Bound<'_, PyAny>) -> Result<()> {
+        let values = number_vector(fitness, "fitness")?;
+        self.instance.tell(&values)?;
+        self.pending = None;
+        Ok(())
+    }
+
+    /// The optimizer's internal state (its `status_json`) as a dict.
+    fn status<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        let status = self.instance.status_json()?;
+        Ok(json_to_py(py, &status)?)
+    }
+
+    /// The optimizer's name.
+    #[getter]
+    fn name(&self) -> &str {
+        self.plugin.name()
+    }
+
+    /// Its one-line description.
+    #[getter]
+    fn description(&self) -> &str {
+        self.plugin.description()
+    }
+
+    /// `"bundled"`, or `"plugin"` for a library loaded from a file (see `path`).
+    #[getter]
+    fn source(&self) -> &'static str {
+        source_kind(&self.plugin).0
+    }
+
+    /// The library file it was loaded from; `None` for a bundled optimizer.
+    #[getter]
+    fn path(&self) -> Option<String> {
+        source_kind(&self.plugin).1
+    }
+
+    /// The ABI version of its function table.
+    #[getter]
+    fn abi_version(&self) -> u32 {
+        self.plugin.abi_version()
+    }
+
+    /// Number of variables of the search space.
+    #[getter]
+    fn dimension(&self) -> usize {
+        self.instance.space().len()
+    }
+
+    /// The run seed.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// The optimizer's default configuration, a dict with every field.
+    #[getter]
+    fn default_config<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        let value: Value = serde_json::from_str(&self.plugin.default_config_json()?)
+            .map_err(|e| optimizer_error(format!("default configuration is not JSON: {e}")))?;
+        Ok(json_to_py(py, &value)?)
+    }
+
+    /// The effective configuration it was created with (defaults with the given fields laid
+    /// over), a dict.
+    #[getter]
+    fn config<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        Ok(json_to_py(py, &self.config)?)
+    }
+
+    /// Whether an `ask` has returned an empty batch (the optimizer has finished).
+    #[getter]
+    fn finished(&self) -> bool {
+        self.finished
+    }
+
+    /// Number of candidates of the last `ask` still waiting for `tell`, or `None`.
+    #[getter]
+    fn pending(&self) -> Option<usize> {
+        self.pending
+    }
+
+    /// Number of non-empty batches asked so far.
+    #[getter]
+    fn batches(&self) -> u64 {
+        self.batches
+    }
+
+    /// Lower bounds of the search space, a fresh float64 array.
+    #[getter]
+    fn lower<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let v: Vec<f64> = self
+            .instance
+            .space()
+            .variables()
+            .iter()
+            .map(Variable::lower)
+            .collect();
+        v.into_pyarray(py)
+    }
+
+    /// Upper bounds of the search space, a fresh float64 array.
+    #[getter]
+    fn upper<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        let v: Vec<f64> = self
+            .instance
+            .space()
+            .variables()
+            .iter()
+            .map(Variable::upper)
+            .collect();
+        v.into_pyarray(py)
+    }
+
+    /// Which variables are integers, a fresh bool array.
+    #[getter]
+    fn integer<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        let v: Vec<bool> = self
+            .instance
+            .space()
+            .variables()
+            .iter()
+            .map(Variable::is_integer)
+            .collect();
+        v.into_pyarray(py)
+    }
+
+    fn __repr__(&self) -> String {
+        let source = match source_kind(&self.plugin) {
+            (_, Some(path)) => path,
+            (kind, None) => kind.to_string(),
+        };
+        format!(
+            "OptimizerCore(name={:?}, source={:?}, dimension={}, seed={})",
+            self.plugin.name(),
+            source,
+            self.instance.space().len(),
+            self.seed
+        )
+    }
+}
+
+/// Every optimizer `OptimizerCore` can select by name: the bundled ones, those found on
+/// `GFSCLIK_PLUGIN_PATH`, and those in `plugin_paths` (library files, or directories scanned like
+/// the search path). One dict each: name, description, source (`"bundled"` / `"plugin"`), path
+/// (`None` if bundled), abi_version, default_config.
+#[pyfunction]
+#[pyo3(signature = (plugin_paths=None))]
+fn available_optimizers<'py>(
+    py: Python<'py>,
+    plugin_paths: Option<Vec<PathBuf>>,
+) -> Result<Bound<'py, PyList>> {
+    let registry = build_registry(py, plugin_paths.as_deref().unwrap_or(&[]), true)?;
+    let list = PyList::empty(py);
+    for plugin in registry.plugins() {
+        let (source, path) = source_kind(plugin);
+        let dict = PyDict::new(py);
+        dict.set_item("name", plugin.name())?;
+        dict.set_item("description", plugin.description())?;
+        dict.set_item("source", source)?;
+        dict.set_item("path", path)?;
+        dict.set_item("abi_version", plugin.abi_version())?;
+        let config = match plugin
+            .default_config_json()
+            .ok()
+            .and_then(|c| serde_json::from_str::<Value>(&c).ok())
+        {
+            Some(value) => json_to_py(py, &value)?,
+            None => py.None().into_bound(py),
+        };
+        dict.set_item("default_config", config)?;
+        list.append(dict)?;
+    }
+    Ok(list)
+}
+
+/// The search space of the raw 62-gene genome (Table 3 of the paper), from the core's gene
+/// specs: `(lower, upper, integer_mask)` as float64, float64 and bool arrays.
+#[pyfunction]
+#[allow(clippy::type_complexity)]
+fn genome_space<'py>(
+    py: Python<'py>,
+) -> (
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<bool>>,
+) {
+    let specs = gene_specs();
+    let mut lower = Vec::with_capacity(specs.len());
+    let mut upper = Vec::with_capacity(specs.len());
+    let mut integer = Vec::with_capacity(specs.len());
+    for spec in specs {
+        match spec.kind {
+            GeneKind::Real { lo, hi } => {
+                lower.push(lo);
+                upper.push(hi);
+                integer.push(false);
+            }
+            GeneKind::Integer { lo, hi } => {
+                lower.push(lo as f64);
+                upper.push(hi as f64);
+                integer.push(true);
+            }
+        }
+    }
+    (
+        lower.into_pyarray(py),
+        upper.into_pyarray(py),
+        integer.into_pyarray(py),
+    )
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyOptimizerCore>()?;
+    m.add_function(wrap_pyfunction!(available_optimizers, m)?)?;
+    m.add_function(wrap_pyfunction!(genome_space, m)?)?;
+    m.add(
+        "PLUGIN_PATH_ENV",
+        gfsclik_optimizer::registry::PLUGIN_PATH_ENV,
+    )?;
     Ok(())
 }
