@@ -84,9 +84,9 @@ fn build_registry(py: Python<'_>, plugin_paths: &[PathBuf], scan: bool) -> Resul
 /// Resolves a name or path as `gfsclik train --optimizer` does. The search path is only scanned
 /// when the name is not bundled (a bundled name wins over the search path anyway).
 fn resolve(py: Python<'_>, name_or_path: &str, plugin_paths: &[PathBuf]) -> Result<Plugin> {
-    let is_bundled = bundled().iter().any(|vtable| {
-        Plugin::bundled(vtable).is_ok_and(|plugin| plugin.name() == name_or_path)
-    });
+    let is_bundled = bundled()
+        .iter()
+        .any(|vtable| Plugin::bundled(vtable).is_ok_and(|plugin| plugin.name() == name_or_path));
     let mut registry = build_registry(py, plugin_paths, !is_bundled)?;
     Ok(registry.resolve(name_or_path)?.clone())
 }

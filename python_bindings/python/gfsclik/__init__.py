@@ -31,7 +31,7 @@ from gfsclik._core import (
 # (model work package)
 
 # --- optimizers ------------------------------------------------------------------------------
-# (optimizer work package)
+from gfsclik.optimize import Optimizer, RunResult, available_optimizers, genome_space, run
 
 # --- environments ----------------------------------------------------------------------------
 # (envs work package)
@@ -59,6 +59,11 @@ __all__ = [
     "register_envs",
     # model
     # optimizers
+    "Optimizer",
+    "RunResult",
+    "available_optimizers",
+    "genome_space",
+    "run",
     # environments
     # vector environments
 ]

@@ -1,0 +1,696 @@
+"""The Rust optimizers from Python: :class:`Optimizer` (ask/tell) and the :func:`run` loop.
+
+Any optimizer the ``gfsclik`` CLI can run is available here, selected the same way: the bundled
+``"ga"`` (the paper's genetic algorithm), ``"cmaes"`` (CMA-ES with restarts) and ``"random"``
+(uniform random search), a plugin found by name on the ``GFSCLIK_PLUGIN_PATH`` search path, or a
+plugin library given by path (see ``docs/PLUGINS.md``). Fitness is always **minimised**.
+
+Ask/tell by hand::
+
+    import numpy as np
+    import gfsclik
+
+    opt = gfsclik.Optimizer("cmaes", bounds=[(-5, 5)] * 10, seed=1)
+    while not opt.finished:
+        X = opt.ask()                      # (batch, 10) float64; empty when finished
+        if len(X) == 0:
+            break
+        opt.tell((X ** 2).sum(axis=1))     # one finite value per candidate
+
+or let :func:`run` drive it with a budget::
+
+    result = gfsclik.run(opt, lambda x: float((x ** 2).sum()), budget=2000)
+    result.best_x, result.best_fitness, result.stop_reason
+
+The fitness of the paper over the raw 62-gene genome is the space ``space="genome"``; with
+:func:`gfsclik.evaluate_batch` as a batch objective this is what ``gfsclik train`` runs.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import operator
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from gfsclik._core import ConfigError, OptimizerCore, OptimizerError
+from gfsclik._core import available_optimizers as _available_optimizers
+from gfsclik._core import genome_space as _genome_space
+
+__all__ = ["Optimizer", "RunResult", "run", "available_optimizers", "genome_space"]
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+_U64_MAX = 2**64 - 1
+
+
+def available_optimizers(
+    plugin_paths: Optional[Sequence[PathLike]] = None,
+) -> List[Dict[str, Any]]:
+    """Every optimizer :class:`Optimizer` can select by name.
+
+    The bundled ``ga``, ``cmaes`` and ``random``, then the plugin libraries found in the
+    directories of ``GFSCLIK_PLUGIN_PATH`` (``:``-separated, like ``PATH``), then
+    ``plugin_paths``: library files (which must load) or directories (scanned like the search
+    path). A library on the search path that fails to load, or whose name is taken, is reported
+    as a :class:`RuntimeWarning` and skipped, as the CLI does on stderr.
+
+    Returns one dict per optimizer, in registration order: ``name``, ``description``,
+    ``source`` (``"bundled"`` or ``"plugin"``), ``path`` (the library file, ``None`` if bundled),
+    ``abi_version`` and ``default_config`` (a dict with every hyperparameter).
+
+    Raises:
+        PluginError: a file of ``plugin_paths`` that does not load, naming it and why.
+    """
+    paths = None if plugin_paths is None else [os.fspath(p) for p in _as_list(plugin_paths)]
+    return _available_optimizers(paths)
+
+
+def genome_space() -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.bool_]]:
+    """The search space of the raw 62-gene genome (Table 3 of the paper).
+
+    Returns ``(lower, upper, integer_mask)``: float64, float64 and bool arrays of length 62
+    (12 real membership-function vertices, then 50 integer rule consequents in 1..5), built from
+    the core's gene specs, so ``Optimizer(name, space="genome")`` searches exactly what
+    ``gfsclik train`` searches.
+    """
+    return _genome_space()
+
+
+def _as_list(paths: Any) -> List[Any]:
+    if isinstance(paths, (str, bytes, os.PathLike)):
+        return [paths]
+    return list(paths)
+
+
+def _optimizer_arg(name_or_path: Any) -> str:
+    if isinstance(name_or_path, os.PathLike):
+        path = os.fspath(name_or_path)
+        if not isinstance(path, str):
+            raise OptimizerError(f"optimizer path {path!r} is not a str path")
+        # A path object always means a file, even without a directory part.
+        if os.sep not in path and (os.altsep is None or os.altsep not in path):
+            path = os.curdir + os.sep + path
+        return path
+    if isinstance(name_or_path, str):
+        if not name_or_path:
+            raise OptimizerError(
+                "optimizer name is empty: expected a name such as 'ga', 'cmaes', 'random', "
+                "a plugin name or a path to a plugin library"
+            )
+        return name_or_path
+    raise OptimizerError(
+        f"optimizer is a {type(name_or_path).__name__}: expected a name (str) or a path to a "
+        "plugin library"
+    )
+
+
+def _seed_arg(seed: Any) -> int:
+    if isinstance(seed, bool):
+        raise OptimizerError(f"seed = {seed!r} is invalid: expected an integer in 0..=2^64-1")
+    try:
+        value = operator.index(seed)
+    except TypeError:
+        raise OptimizerError(
+            f"seed is a {type(seed).__name__}: expected an integer in 0..=2^64-1"
+        ) from None
+    if not 0 <= value <= _U64_MAX:
+        raise OptimizerError(f"seed = {value} is invalid: expected an integer in 0..=2^64-1")
+    return value
+
+
+def _config_arg(config: Any) -> Optional[str]:
+    if config is None:
+        return None
+    if isinstance(config, Mapping):
+        try:
+            return json.dumps(dict(config), allow_nan=False)
+        except (TypeError, ValueError) as e:
+            raise OptimizerError(f"optimizer config cannot be written as JSON: {e}") from None
+    if isinstance(config, (str, os.PathLike)):
+        from gfsclik._config import config_json
+
+        try:
+            text = config_json(config)
+        except ConfigError as e:
+            raise OptimizerError(f"optimizer {e}") from None
+        assert text is not None
+        if not isinstance(json.loads(text), dict):
+            raise OptimizerError(
+                f"optimizer config file {os.fspath(config)!r} must hold a table/object of "
+                "hyperparameters"
+            )
+        return text
+    raise OptimizerError(
+        f"optimizer config is a {type(config).__name__}: expected None, a dict of "
+        "hyperparameters or a path to a .toml/.json file"
+    )
+
+
+def _float_array(values: Any, what: str) -> npt.NDArray[np.float64]:
+    try:
+        arr = np.asarray(values)
+    except (TypeError, ValueError) as e:
+        raise OptimizerError(f"{what} is not an array of numbers: {e}") from None
+    if arr.dtype.kind not in "iuf":
+        raise OptimizerError(f"{what} has dtype {arr.dtype}: expected real numbers")
+    return np.ascontiguousarray(arr, dtype=np.float64)
+
+
+def _bool_mask(values: Any, n: int) -> npt.NDArray[np.bool_]:
+    try:
+        arr = np.asarray(values)
+    except (TypeError, ValueError) as e:
+        raise OptimizerError(f"integer mask is not an array of bools: {e}") from None
+    if arr.dtype != np.bool_:
+        raise OptimizerError(
+            f"integer mask has dtype {arr.dtype}: expected a bool mask with one entry per variable"
+        )
+    if arr.shape != (n,):
+        raise OptimizerError(
+            f"integer mask has shape {arr.shape}: expected ({n},), one bool per variable"
+        )
+    return np.ascontiguousarray(arr)
+
+
+def _space_arrays(
+    bounds: Any, space: Any, integer: Any
+) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], Optional[npt.NDArray[np.bool_]]]:
+    if (bounds is None) == (space is None):
+        raise OptimizerError(
+            "give exactly one of bounds (an (n, 2) array or a sequence of (lower, upper) pairs) "
+            "and space (\"genome\" or a (lower, upper[, integer]) tuple)"
+        )
+    if space is not None:
+        if isinstance(space, str):
+            if space != "genome":
+                raise OptimizerError(
+                    f"space = {space!r} is unknown: expected \"genome\" (the raw 62-gene genome) "
+                    "or a (lower, upper[, integer]) tuple"
+                )
+            if integer is not None:
+                raise OptimizerError(
+                    "integer cannot be combined with space=\"genome\": its integer genes are fixed"
+                )
+            g_lower, g_upper, g_mask = genome_space()
+            return g_lower, g_upper, g_mask
+        if not isinstance(space, (tuple, list)) or len(space) not in (2, 3):
+            raise OptimizerError(
+                f"space is a {type(space).__name__}: expected \"genome\" or a "
+                "(lower, upper[, integer]) tuple"
+            )
+        lower = _float_array(space[0], "space lower bounds")
+        upper = _float_array(space[1], "space upper bounds")
+        if lower.ndim != 1 or lower.shape != upper.shape:
+            raise OptimizerError(
+                f"space bounds have shapes {lower.shape} and {upper.shape}: expected two 1-D "
+                "arrays of the same length"
+            )
+        if len(space) == 3:
+            if integer is not None:
+                raise OptimizerError("integer given twice: in space and as integer=")
+            integer = space[2]
+        space_mask = None if integer is None else _bool_mask(integer, lower.shape[0])
+        return lower, upper, space_mask
+    arr = _float_array(bounds, "bounds")
+    if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] == 0:
+        raise OptimizerError(
+            f"bounds have shape {arr.shape}: expected (n, 2) with n >= 1, one (lower, upper) "
+            "pair per variable"
+        )
+    mask = None if integer is None else _bool_mask(integer, arr.shape[0])
+    return np.ascontiguousarray(arr[:, 0]), np.ascontiguousarray(arr[:, 1]), mask
+
+
+class Optimizer:
+    """A Rust optimizer (bundled or plugin) over a box of real and integer variables.
+
+    Args:
+        name_or_path: ``"ga"``, ``"cmaes"``, ``"random"``, the name of a plugin on
+            ``GFSCLIK_PLUGIN_PATH`` or in ``plugin_paths``, or the path of a plugin library
+            (a ``str`` containing a path separator or ending in ``.so``, or any path object).
+        bounds: the box, an ``(n, 2)`` array or a sequence of ``(lower, upper)`` pairs (real
+            variables need ``lower < upper``; integer ones ``lower <= upper``, both integral).
+        space: instead of ``bounds``: ``"genome"`` for the raw 62-gene genome space of
+            :func:`genome_space` (what ``gfsclik train`` searches), or a
+            ``(lower, upper[, integer])`` tuple of arrays.
+        seed: the run seed (an integer in 0..2^64-1), the optimizer's only source of randomness:
+            the same optimizer, space, seed, configuration and told fitness values give
+            bit-identical candidates, here and in the CLI.
+        config: the optimizer's hyperparameters, a dict or a ``.toml``/``.json`` file; fields not
+            given keep their defaults (:attr:`default_config`), unknown fields are errors.
+        integer: with ``bounds``: a bool mask marking integer variables (candidates then hold
+            integral values there).
+        plugin_paths: extra plugin library files, or directories to scan, like the CLI's
+            ``--plugin``.
+
+    Raises:
+        PluginError: an unknown name (the message lists the available ones), or a library that
+            does not exist, does not load, lacks the entry symbol or has another ABI version,
+            naming the file.
+        OptimizerError: bad bounds, mask or seed, or a configuration the optimizer refuses
+            (naming the field and its valid range).
+
+    An optimizer is used from the thread that created it (the native object is not
+    thread-safe). It is driven by strict ask/tell: :meth:`ask` once, then :meth:`tell` exactly
+    that many finite fitness values, and so on, until :meth:`ask` returns an empty batch.
+    """
+
+    def __init__(
+        self,
+        name_or_path: Union[str, "os.PathLike[str]"],
+        bounds: Any = None,
+        *,
+        space: Any = None,
+        seed: int = 0,
+        config: Union[None, Mapping[str, Any], PathLike] = None,
+        integer: Any = None,
+        plugin_paths: Optional[Sequence[PathLike]] = None,
+    ) -> None:
+        name = _optimizer_arg(name_or_path)
+        lower, upper, mask = _space_arrays(bounds, space, integer)
+        paths = None if plugin_paths is None else [os.fspath(p) for p in _as_list(plugin_paths)]
+        self._core = OptimizerCore(
+            name, lower, upper, mask, _seed_arg(seed), _config_arg(config), paths
+        )
+
+    def ask(self) -> npt.NDArray[np.float64]:
+        """The next batch of candidates, a fresh ``(batch, dimension)`` float64 array.
+
+        An empty ``(0, dimension)`` batch means the optimizer has finished (:attr:`finished`).
+
+        Raises:
+            OptimizerError: the last batch has not been told yet, the optimizer failed, or it
+                returned a candidate outside the space.
+        """
+        return self._core.ask()
+
+    def tell(self, fitness: Any) -> None:
+        """Tell the fitness (minimised) of every candidate of the last :meth:`ask`, in order.
+
+        Args:
+            fitness: a 1-D array or sequence of exactly as many finite real numbers as the last
+                batch had candidates.
+
+        Raises:
+            OptimizerError: no batch is pending, the length differs, or a value is NaN or
+                infinite (naming its index). After a refused ``tell`` the batch stays pending:
+                tell it again with valid values.
+        """
+        arr = _float_array(fitness, "fitness")
+        if arr.ndim != 1:
+            raise OptimizerError(
+                f"fitness has shape {arr.shape}: expected a 1-D array with one value per "
+                "candidate of the last ask"
+            )
+        self._core.tell(arr)
+
+    def status(self) -> Dict[str, Any]:
+        """The optimizer's internal state (generation, best fitness, step size, ...), a dict."""
+        return self._core.status()
+
+    @property
+    def name(self) -> str:
+        """The optimizer's name (``"ga"``, ``"cmaes"``, ...)."""
+        return self._core.name
+
+    @property
+    def description(self) -> str:
+        """Its one-line description."""
+        return self._core.description
+
+    @property
+    def source(self) -> str:
+        """``"bundled"``, or ``"plugin"`` for a library loaded from a file."""
+        return self._core.source
+
+    @property
+    def path(self) -> Optional[str]:
+        """The plugin library file; ``None`` for a bundled optimizer."""
+        return self._core.path
+
+    @property
+    def abi_version(self) -> int:
+        """The plugin ABI version of its function table."""
+        return self._core.abi_version
+
+    @property
+    def dimension(self) -> int:
+        """Number of variables."""
+        return self._core.dimension
+
+    @property
+    def seed(self) -> int:
+        """The run seed."""
+        return self._core.seed
+
+    @property
+    def default_config(self) -> Dict[str, Any]:
+        """The optimizer's default hyperparameters (every field)."""
+        return self._core.default_config
+
+    @property
+    def config(self) -> Dict[str, Any]:
+        """The effective hyperparameters: the defaults with the given fields laid over."""
+        return self._core.config
+
+    @property
+    def lower(self) -> npt.NDArray[np.float64]:
+        """Lower bounds of the space."""
+        return self._core.lower
+
+    @property
+    def upper(self) -> npt.NDArray[np.float64]:
+        """Upper bounds of the space."""
+        return self._core.upper
+
+    @property
+    def integer(self) -> npt.NDArray[np.bool_]:
+        """Which variables are integers."""
+        return self._core.integer
+
+    @property
+    def finished(self) -> bool:
+        """Whether an :meth:`ask` has returned an empty batch."""
+        return self._core.finished
+
+    @property
+    def pending(self) -> Optional[int]:
+        """Candidates of the last :meth:`ask` not yet told, or ``None``."""
+        return self._core.pending
+
+    def __repr__(self) -> str:
+        where = self.path if self.path is not None else self.source
+        return (
+            f"Optimizer({self.name!r}, source={where!r}, dimension={self.dimension}, "
+            f"seed={self.seed})"
+        )
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """The outcome of :func:`run`.
+
+    Attributes:
+        best_x: the best candidate evaluated (the first one, if fitness ties), float64.
+        best_fitness: its fitness.
+        evaluations: objective evaluations spent (never more than the budget).
+        generations: batches evaluated (the last one may have been cut by the budget).
+        stop_reason: ``"budget_exhausted"``, ``"optimizer_finished"`` or ``"interrupted"``
+            (Ctrl-C, or the callback returned ``True``).
+        curve: the anytime curve, ``(evaluations, best fitness so far)`` after each batch.
+        optimizer: the optimizer's name.
+        seed: its seed.
+        wall_s: wall time of the run in seconds.
+    """
+
+    best_x: npt.NDArray[np.float64]
+    best_fitness: float
+    evaluations: int
+    generations: int
+    stop_reason: str
+    curve: List[Tuple[int, float]] = field(default_factory=list)
+    optimizer: str = ""
+    seed: int = 0
+    wall_s: float = 0.0
+
+    def to_dict(self) -> Dict[str, Any]:
+        """The result as plain Python values (JSON-serializable)."""
+        return {
+            "optimizer": self.optimizer,
+            "seed": self.seed,
+            "best_x": [float(v) for v in self.best_x],
+            "best_fitness": self.best_fitness,
+            "evaluations": self.evaluations,
+            "generations": self.generations,
+            "stop_reason": self.stop_reason,
+            "curve": [[e, f] for e, f in self.curve],
+            "wall_s": self.wall_s,
+        }
+
+
+def _fmt_num(x: float) -> str:
+    if math.isnan(x):
+        return "NaN"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return repr(float(x))
+
+
+def _scalar_fitness(value: Any, where: str) -> float:
+    if isinstance(value, (bool, np.bool_)):
+        raise OptimizerError(f"the objective returned a bool for {where}: expected a real number")
+    if isinstance(value, (int, float, np.integer, np.floating)):
+        return float(value)
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        return float(value)
+    raise OptimizerError(
+        f"the objective returned a {type(value).__name__} for {where}: expected a real number "
+        "(with batch=True the objective takes the whole batch)"
+    )
+
+
+class _TextProgress:
+    """Progress lines on stderr when tqdm is not installed (at most one per second)."""
+
+    def __init__(self, total: int, desc: str) -> None:
+        self.total = total
+        self.desc = desc
+        self.n = 0
+        self.postfix = ""
+        self.last = 0.0
+        self.tty = sys.stderr.isatty()
+
+    def update(self, k: int, postfix: str) -> None:
+        self.n += k
+        self.postfix = postfix
+        now = time.monotonic()
+        if now - self.last >= 1.0:
+            self.last = now
+            self._write(final=False)
+
+    def _write(self, final: bool) -> None:
+        line = f"{self.desc}: {self.n}/{self.total} evaluations, {self.postfix}"
+        if self.tty:
+            sys.stderr.write("\r" + line + ("\n" if final else ""))
+        else:
+            sys.stderr.write(line + "\n")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        self._write(final=True)
+
+
+def _progress_bar(enabled: Optional[bool], total: int, desc: str) -> Any:
+    if enabled is None:
+        enabled = sys.stderr.isatty()
+    if not enabled:
+        return None
+    try:
+        from tqdm.auto import tqdm  # type: ignore[import-untyped]
+    except ImportError:
+        return _TextProgress(total, desc)
+    return tqdm(total=total, desc=desc, unit="eval", file=sys.stderr, dynamic_ncols=True)
+
+
+def run(
+    optimizer: Optimizer,
+    objective: Callable[..., Any],
+    budget: int,
+    *,
+    batch: bool = False,
+    progress: Optional[bool] = None,
+    callback: Optional[Callable[[Dict[str, Any]], Any]] = None,
+) -> RunResult:
+    """Minimise ``objective`` with ``optimizer`` for at most ``budget`` evaluations.
+
+    The loop of the Rust driver that ``gfsclik train`` uses, with the same budget semantics:
+    before each batch, stop if the budget is spent; ask; an empty batch ends the run
+    (``"optimizer_finished"``); when the budget does not cover the whole batch, only its first
+    candidates are evaluated and the run ends **without telling** the optimizer
+    (``"budget_exhausted"``; the optimizer is then left with a pending batch and cannot be asked
+    again); otherwise the fitness values are told. So ``evaluations <= budget`` always, and
+    with the same optimizer, seed, configuration and objective the best fitness and the curve
+    equal the CLI's.
+
+    Args:
+        optimizer: a fresh :class:`Optimizer` (or one to continue).
+        objective: ``f(x) -> float`` called once per candidate with a fresh 1-D float64 array;
+            with ``batch=True``, ``f(X) -> array`` called once per batch with a fresh
+            ``(k, dimension)`` float64 array, returning ``k`` values (e.g.
+            ``lambda X: gfsclik.evaluate_batch(X, "train")`` on the genome space).
+        budget: maximum number of evaluations, at least 1.
+        batch: pass whole batches to the objective.
+        progress: ``None`` (default) shows a progress bar on stderr only if stderr is a terminal;
+            ``True`` always shows one; ``False`` never writes anything. The bar is tqdm's when
+            tqdm is installed, else a line per second.
+        callback: called after each batch with a dict: ``generation``, ``evaluations``,
+            ``batch_size``, ``batch_best``, ``batch_mean``, ``best_fitness``, ``improved`` and
+            ``status`` (the optimizer's :meth:`Optimizer.status`). Returning ``True`` stops the
+            run with ``"interrupted"``.
+
+    Returns:
+        A :class:`RunResult` with the best candidate, its fitness and the anytime curve.
+
+    Raises:
+        OptimizerError: a bad budget; the objective returned a non-finite value (naming the
+            candidate, the batch and the evaluation) or the wrong number of values; the
+            optimizer failed; or no candidate was evaluated at all.
+        Exception: whatever the objective raises, unchanged.
+
+    Ctrl-C (``KeyboardInterrupt``) during a run returns the partial result, with
+    ``stop_reason="interrupted"`` and the batches completed so far (the batch being evaluated
+    is dropped and not told), like ``gfsclik train``; if no batch had been completed, the
+    ``KeyboardInterrupt`` propagates.
+    """
+    if not isinstance(optimizer, Optimizer):
+        raise OptimizerError(
+            f"optimizer is a {type(optimizer).__name__}: expected a gfsclik.Optimizer"
+        )
+    if not callable(objective):
+        raise OptimizerError(f"objective is a {type(objective).__name__}: expected a callable")
+    if isinstance(budget, bool):
+        raise OptimizerError(f"budget = {budget!r} is invalid: expected an integer >= 1")
+    try:
+        budget = operator.index(budget)
+    except TypeError:
+        raise OptimizerError(
+            f"budget is a {type(budget).__name__}: expected an integer >= 1"
+        ) from None
+    if budget < 1:
+        raise OptimizerError(f"budget = {budget} is invalid: expected at least 1 evaluation")
+
+    best_x: Optional[npt.NDArray[np.float64]] = None
+    best_fitness = math.inf
+    evaluations = 0
+    generations = 0
+    curve: List[Tuple[int, float]] = []
+    bar = _progress_bar(progress, budget, f"{optimizer.name}")
+    start = time.perf_counter()
+    stop_reason = "budget_exhausted"
+    try:
+        while True:
+            if evaluations >= budget:
+                stop_reason = "budget_exhausted"
+                break
+            X = optimizer.ask()
+            if X.shape[0] == 0:
+                stop_reason = "optimizer_finished"
+                break
+            remaining = budget - evaluations
+            truncated = X.shape[0] > remaining
+            if truncated:
+                X = X[:remaining].copy()
+            fitness = _evaluate(objective, X, batch, generations + 1, evaluations)
+            # The batch is complete: commit it.
+            arg = int(np.argmin(fitness))  # first minimum, like the driver
+            batch_best = float(fitness[arg])
+            improved = best_x is None or batch_best < best_fitness
+            if improved:
+                best_x, best_fitness = X[arg].copy(), batch_best
+            generations += 1
+            evaluations += X.shape[0]
+            curve.append((evaluations, best_fitness))
+            if not truncated:
+                optimizer.tell(fitness)
+            if bar is not None:
+                postfix = f"gen {generations} best {best_fitness:.6g}"
+                if isinstance(bar, _TextProgress):
+                    bar.update(X.shape[0], postfix)
+                else:
+                    bar.set_postfix_str(postfix, refresh=False)
+                    bar.update(X.shape[0])
+            if callback is not None:
+                total = 0.0
+                for f in fitness:  # sequential, like the driver (not math.fsum)
+                    total += float(f)
+                record = {
+                    "generation": generations,
+                    "evaluations": evaluations,
+                    "batch_size": int(X.shape[0]),
+                    "batch_best": batch_best,
+                    "batch_mean": total / len(fitness),
+                    "best_fitness": best_fitness,
+                    "improved": bool(improved),
+                    "status": optimizer.status(),
+                }
+                if callback(record) is True:
+                    stop_reason = "interrupted"
+                    break
+            if truncated:
+                stop_reason = "budget_exhausted"
+                break
+    except KeyboardInterrupt:
+        if best_x is None:
+            raise
+        stop_reason = "interrupted"
+    finally:
+        if bar is not None:
+            bar.close()
+    if best_x is None:
+        raise OptimizerError(
+            "the run evaluated no candidate (the optimizer finished before asking for any "
+            "candidate)"
+        )
+    return RunResult(
+        best_x=best_x,
+        best_fitness=best_fitness,
+        evaluations=evaluations,
+        generations=generations,
+        stop_reason=stop_reason,
+        curve=curve,
+        optimizer=optimizer.name,
+        seed=optimizer.seed,
+        wall_s=time.perf_counter() - start,
+    )
+
+
+def _evaluate(
+    objective: Callable[..., Any],
+    X: npt.NDArray[np.float64],
+    batch: bool,
+    generation: int,
+    evaluations: int,
+) -> npt.NDArray[np.float64]:
+    k = X.shape[0]
+    if batch:
+        values = objective(X.copy())
+        try:
+            fitness = np.asarray(values)
+        except (TypeError, ValueError) as e:
+            raise OptimizerError(
+                f"the objective returned something that is not an array of numbers for batch "
+                f"{generation}: {e}"
+            ) from None
+        if fitness.dtype.kind not in "iuf":
+            raise OptimizerError(
+                f"the objective returned an array of dtype {fitness.dtype} for batch "
+                f"{generation}: expected real numbers"
+            )
+        if fitness.shape != (k,):
+            raise OptimizerError(
+                f"the objective returned {fitness.size} values of shape {fitness.shape} for a "
+                f"batch of {k}: expected shape ({k},)"
+            )
+        fitness = np.array(fitness, dtype=np.float64)
+    else:
+        fitness = np.empty(k, dtype=np.float64)
+        for i in range(k):
+            where = f"candidate {i} of batch {generation} (evaluation {evaluations + i + 1})"
+            fitness[i] = _scalar_fitness(objective(X[i].copy()), where)
+    bad = np.flatnonzero(~np.isfinite(fitness))
+    if bad.size:
+        i = int(bad[0])
+        raise OptimizerError(
+            f"the objective returned {_fmt_num(float(fitness[i]))} for candidate {i} of batch "
+            f"{generation} (evaluation {evaluations + i + 1}); expected a finite number "
+            "(return a large finite penalty for a failed evaluation)"
+        )
+    return fitness
