@@ -182,6 +182,25 @@ def test_same_seed_gives_bit_identical_asks(name):
     assert any(x.tobytes() != z.tobytes() for x, z in zip(a, c))
 
 
+def test_other_threads_are_refused():
+    import threading
+
+    opt = gfsclik.Optimizer("ga", [(-1, 1)], seed=0)
+    errors = []
+
+    def use():
+        try:
+            opt.ask()
+        except OptimizerError as e:
+            errors.append(str(e))
+
+    t = threading.Thread(target=use)
+    t.start()
+    t.join()
+    assert errors and "created on another thread" in errors[0]
+    assert opt.ask().shape == (20, 1)  # still fine on its own thread
+
+
 def test_ask_returns_fresh_arrays():
     opt = gfsclik.Optimizer("random", [(0, 1)] * 2, seed=0)
     X = opt.ask()
