@@ -636,11 +636,16 @@ def run(
                     "improved": bool(improved),
                     "status": optimizer.status(),
                 }
-                if callback(record) is True:
-                    stop_reason = "interrupted"
-                    break
+                stop_requested = callback(record) is True
+            else:
+                stop_requested = False
+            # As in the driver: a cut batch ends the run as budget_exhausted even if the
+            # callback asked to stop; otherwise a stop request ends it as interrupted.
             if truncated:
                 stop_reason = "budget_exhausted"
+                break
+            if stop_requested:
+                stop_reason = "interrupted"
                 break
     except KeyboardInterrupt:
         if best_x is None:
