@@ -37,7 +37,8 @@ from gfsclik._core import (
 # (envs work package)
 
 # --- vector environments ---------------------------------------------------------------------
-# (vector work package)
+# (vector work package; the SB3 adapter lives in gfsclik.sb3, which needs stable-baselines3)
+from gfsclik.vector import GfsClikScheduleVectorEnv, GfsClikVectorEnv
 
 from gfsclik._registration import register_envs
 
@@ -61,4 +62,6 @@ __all__ = [
     # optimizers
     # environments
     # vector environments
+    "GfsClikScheduleVectorEnv",
+    "GfsClikVectorEnv",
 ]

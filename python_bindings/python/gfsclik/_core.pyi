@@ -34,6 +34,79 @@ class PluginError(OptimizerError): ...
 
 # ===== vector (the native vector environments) ===========================================
 
+from typing import final as _vector_final
+
+@_vector_final
+class GenomeVectorCore:
+    def __new__(
+        cls,
+        num_envs: int,
+        scenario: Optional[Any] = None,
+        reward: str = "neg_j",
+        config: Optional[str] = None,
+        autoreset: str = "next_step",
+    ) -> GenomeVectorCore: ...
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def observation_dim(self) -> int: ...
+    @property
+    def action_dim(self) -> int: ...
+    @property
+    def action_range(self) -> tuple[float, float]: ...
+    @property
+    def autoreset(self) -> str: ...
+    def reset(
+        self, seeds: Optional[Sequence[Optional[int]]] = None, mask: Optional[Sequence[bool]] = None
+    ) -> npt.NDArray[np.float32]: ...
+    def step(
+        self, actions: Any
+    ) -> tuple[
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        dict[str, Any],
+        list[tuple[int, dict[str, Any], Optional[npt.NDArray[np.float32]]]],
+    ]: ...
+    def scenarios(self) -> list[Optional[str]]: ...
+
+@_vector_final
+class ScheduleVectorCore:
+    def __new__(
+        cls,
+        num_envs: int,
+        scenario: Optional[Any] = None,
+        decision_interval: int = 1,
+        end_on_violation: bool = True,
+        config: Optional[str] = None,
+        autoreset: str = "next_step",
+    ) -> ScheduleVectorCore: ...
+    @property
+    def num_envs(self) -> int: ...
+    @property
+    def observation_dim(self) -> int: ...
+    @property
+    def action_dim(self) -> int: ...
+    @property
+    def action_range(self) -> tuple[float, float]: ...
+    @property
+    def autoreset(self) -> str: ...
+    def reset(
+        self, seeds: Optional[Sequence[Optional[int]]] = None, mask: Optional[Sequence[bool]] = None
+    ) -> npt.NDArray[np.float32]: ...
+    def step(
+        self, actions: Any
+    ) -> tuple[
+        npt.NDArray[np.float32],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        dict[str, Any],
+        list[tuple[int, dict[str, Any], Optional[npt.NDArray[np.float32]]]],
+    ]: ...
+    def scenarios(self) -> list[Optional[str]]: ...
+
 # ===== end vector ========================================================================
 
 
