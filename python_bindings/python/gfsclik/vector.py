@@ -18,7 +18,8 @@ over the sub-envs with a boolean ``_key`` mask; keys present in no sub-env are a
 schedule env has ``effort``, ``penalty``, ``time_s``, ``kp``, ``kd`` for every sub-env that
 stepped, and on terminal steps ``fitness`` and ``episode`` (a dict of arrays of the episode
 metrics); the genome env has the episode metrics at the top level on the steps that ran
-episodes.
+episodes. Optional metrics that did not happen (``None`` in a single env's info: no joint-limit
+violation, no divergence, ...) are left out, their mask False.
 """
 
 from __future__ import annotations
@@ -61,6 +62,17 @@ def native_sub_env_seeds(seed: SeedLike, num_envs: int) -> List[Optional[int]]:
             f"sub-env ({num_envs}), an int or None"
         )
     return [None if s is None else native_seed(seeding.np_random(int(s))[0]) for s in seeds]
+
+
+def _without_none(info: Dict[str, Any]) -> Dict[str, Any]:
+    """``info`` without its ``None`` entries (recursively), for gymnasium's vector-info merge.
+
+    An episode's optional metrics (``joint_limit``, ``divergence``, the violation times) are
+    ``None`` when they did not happen. gymnasium's ``VectorEnv._add_info`` cannot merge ``None``
+    in one sub-env with a dict in another (it crashes or corrupts the dict), so the vector info
+    leaves such entries out and their ``_key`` mask says which sub-envs have them.
+    """
+    return {k: _without_none(v) if isinstance(v, dict) else v for k, v in info.items() if v is not None}
 
 
 def _check_render_mode(render_mode: Optional[str]) -> None:
@@ -226,7 +238,7 @@ class GfsClikVectorEnv(_NativeVectorEnv):
         self._setup(core, *single)
 
     def _episode_info(self, episode: Dict[str, Any]) -> Dict[str, Any]:
-        return episode
+        return _without_none(episode)
 
 
 class GfsClikScheduleVectorEnv(_NativeVectorEnv):
@@ -293,4 +305,4 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
 
     def _episode_info(self, episode: Dict[str, Any]) -> Dict[str, Any]:
         # As the single env's terminal info: J at the top level, the metrics under `episode`.
-        return {"fitness": episode["fitness"], "episode": episode}
+        return {"fitness": episode["fitness"], "episode": _without_none(episode)}
