@@ -37,7 +37,8 @@ from gfsclik.optimize import Optimizer, RunResult, available_optimizers, genome_
 # (envs work package)
 
 # --- vector environments ---------------------------------------------------------------------
-# (vector work package)
+# (vector work package; the SB3 adapter lives in gfsclik.sb3, which needs stable-baselines3)
+from gfsclik.vector import GfsClikScheduleVectorEnv, GfsClikVectorEnv
 
 from gfsclik._registration import register_envs
 
@@ -66,4 +67,6 @@ __all__ = [
     "run",
     # environments
     # vector environments
+    "GfsClikScheduleVectorEnv",
+    "GfsClikVectorEnv",
 ]
