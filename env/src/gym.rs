@@ -71,6 +71,8 @@ struct ScenarioPicker {
     source: ScenarioSource,
     rng: ChaCha8Rng,
     fixed: Option<PreparedScenario>,
+    /// The last fixed scenario asked for by a per-reset override, kept to skip re-preparing it.
+    override_cache: Option<(ScenarioId, PreparedScenario)>,
 }
 
 impl ScenarioPicker {
@@ -88,16 +90,36 @@ impl ScenarioPicker {
             source,
             rng: ChaCha8Rng::seed_from_u64(0),
             fixed,
+            override_cache: None,
         })
     }
 
-    fn next(&mut self, seed: Option<u64>) -> Result<PreparedScenario> {
+    /// The next episode's scenario: from `source` when given (this reset only), else from the
+    /// environment's own source. The seed, when given, reseeds the stream first; only random
+    /// Monte Carlo scenarios draw from it.
+    fn next(
+        &mut self,
+        seed: Option<u64>,
+        source: Option<ScenarioSource>,
+    ) -> Result<PreparedScenario> {
         if let Some(seed) = seed {
             self.rng = ChaCha8Rng::seed_from_u64(seed);
         }
-        match (&self.fixed, self.source) {
-            (Some(p), _) => Ok(p.clone()),
-            _ => {
+        let source = source.unwrap_or(self.source);
+        match (source, &self.fixed) {
+            (ScenarioSource::Fixed(_), Some(p)) if self.source == source => Ok(p.clone()),
+            (ScenarioSource::Fixed(id), _) => {
+                if let Some((cached, p)) = &self.override_cache {
+                    if *cached == id {
+                        return Ok(p.clone());
+                    }
+                }
+                let scenario = id.build(&self.cfg.arm, &self.cfg.monte_carlo)?;
+                let p = PreparedScenario::new(&self.cfg, &scenario)?;
+                self.override_cache = Some((id, p.clone()));
+                Ok(p)
+            }
+            (ScenarioSource::RandomMonteCarlo, _) => {
                 let mc = MonteCarloConfig {
                     // 63 bits: seeds stay writable as TOML integers.
                     seed: self.rng.next_u64() >> 1,
@@ -136,7 +158,11 @@ pub fn scenario_observation(prepared: &PreparedScenario) -> Vec<f64> {
 pub struct GenomeEnv {
     picker: ScenarioPicker,
     reward: RewardTransform,
+    /// The scenario of the current (or just finished) episode.
     current: Option<PreparedScenario>,
+    /// Whether the current episode still awaits its one step.
+    open: bool,
+    record_trace: bool,
 }
 
 impl GenomeEnv {
@@ -149,40 +175,63 @@ impl GenomeEnv {
             picker: ScenarioPicker::new(cfg, source)?,
             reward,
             current: None,
+            open: false,
+            record_trace: false,
         })
+    }
+
+    /// Whether `step` records the per-step trace into its result (for rendering the path).
+    pub fn set_record_trace(&mut self, record: bool) {
+        self.record_trace = record;
     }
 
     /// Starts an episode; returns the scenario observation.
     pub fn reset(&mut self, seed: Option<u64>) -> Result<Vec<f64>> {
-        let prepared = self.picker.next(seed)?;
+        self.reset_from(seed, None)
+    }
+
+    /// Starts an episode on a scenario from `source` (this episode only; `None` = the
+    /// environment's own source); returns the scenario observation.
+    pub fn reset_from(
+        &mut self,
+        seed: Option<u64>,
+        source: Option<ScenarioSource>,
+    ) -> Result<Vec<f64>> {
+        let prepared = self.picker.next(seed, source)?;
         let obs = scenario_observation(&prepared);
         self.current = Some(prepared);
+        self.open = true;
         Ok(obs)
     }
 
-    /// The scenario of the current episode.
+    /// The scenario of the current episode (still available after its step).
     pub fn scenario(&self) -> Option<&Scenario> {
         self.current.as_ref().map(|p| p.scenario())
     }
 
+    /// The prepared scenario of the current episode (still available after its step).
+    pub fn prepared(&self) -> Option<&PreparedScenario> {
+        self.current.as_ref()
+    }
+
     /// Runs the episode with the GFS decoded from the normalized genome `action`.
     pub fn step(&mut self, action: &[f64]) -> Result<StepResult<EpisodeResult>> {
-        let prepared = self
-            .current
-            .take()
-            .ok_or_else(|| EnvError::NeedsReset("GenomeEnv episodes last one step".into()))?;
-        let genome = match Genome::from_normalized(action) {
-            Ok(g) => g,
-            Err(e) => {
-                self.current = Some(prepared);
-                return Err(e);
+        let prepared = match (&self.current, self.open) {
+            (Some(p), true) => p,
+            _ => {
+                return Err(EnvError::NeedsReset(
+                    "GenomeEnv episodes last one step".into(),
+                ))
             }
         };
+        // A rejected action leaves the episode open.
+        let genome = Genome::from_normalized(action)?;
         let mut scheduler =
             crate::control::FuzzyScheduler::new(genome, prepared.scheduler_config().gain_scale);
-        let result = crate::episode::run(&prepared, &mut scheduler, false);
+        let result = crate::episode::run(prepared, &mut scheduler, self.record_trace);
+        self.open = false;
         Ok(StepResult {
-            observation: scenario_observation(&prepared),
+            observation: scenario_observation(prepared),
             reward: self.reward.apply(result.fitness),
             terminated: true,
             truncated: false,
@@ -233,8 +282,13 @@ pub struct ScheduleInfo {
 pub struct ScheduleEnv {
     picker: ScenarioPicker,
     opts: ScheduleEnvConfig,
+    /// The current (or just finished) episode.
     episode: Option<Episode>,
+    /// Whether the current episode has ended (kept for rendering until the next reset).
+    ended: bool,
     scheduler: ExternalScheduler,
+    /// The plant's end-effector positions at every control step so far, when recording.
+    path: Option<Vec<[f64; 2]>>,
 }
 
 impl ScheduleEnv {
@@ -255,7 +309,9 @@ impl ScheduleEnv {
             picker: ScenarioPicker::new(cfg, source)?,
             opts,
             episode: None,
+            ended: false,
             scheduler: ExternalScheduler::new(max),
+            path: None,
         })
     }
 
@@ -264,45 +320,113 @@ impl ScheduleEnv {
         self.scheduler.range()
     }
 
+    /// The options the environment was built with.
+    pub fn options(&self) -> &ScheduleEnvConfig {
+        &self.opts
+    }
+
+    /// Whether to record the end-effector path at every control step (for rendering), from the
+    /// next reset on.
+    pub fn set_record_path(&mut self, record: bool) {
+        self.path = record.then(Vec::new);
+    }
+
+    /// The end-effector path recorded so far in this episode (empty when not recording).
+    pub fn path(&self) -> &[[f64; 2]] {
+        self.path.as_deref().unwrap_or(&[])
+    }
+
     /// Starts an episode at the scenario's start pose; returns the first observation.
     pub fn reset(&mut self, seed: Option<u64>) -> Result<Vec<f64>> {
-        let prepared = self.picker.next(seed)?;
+        self.reset_from(seed, None)
+    }
+
+    /// Starts an episode on a scenario from `source` (this episode only; `None` = the
+    /// environment's own source); returns the first observation.
+    pub fn reset_from(
+        &mut self,
+        seed: Option<u64>,
+        source: Option<ScenarioSource>,
+    ) -> Result<Vec<f64>> {
+        let prepared = self.picker.next(seed, source)?;
         let episode = Episode::new(&prepared, false);
         let obs = Self::observation(&episode);
+        if let Some(path) = self.path.as_mut() {
+            path.clear();
+            path.push(Self::end_effector(&episode));
+        }
         self.episode = Some(episode);
+        self.ended = false;
         Ok(obs)
     }
 
-    /// The scenario of the current episode.
+    /// The scenario of the current episode (still available after it ended).
     pub fn scenario(&self) -> Option<&Scenario> {
         self.episode.as_ref().map(|e| e.prepared().scenario())
     }
 
+    /// The current episode (still available after it ended, until the next reset).
+    pub fn episode(&self) -> Option<&Episode> {
+        self.episode.as_ref()
+    }
+
+    /// The plant's end-effector position now (m).
+    fn end_effector(episode: &Episode) -> [f64; 2] {
+        let r = episode
+            .prepared()
+            .plant()
+            .forward_kinematics(&episode.state().q);
+        [r[2].x, r[2].y]
+    }
+
     /// The observation: normalised error e/e_norm (2), its rate ė/ė_norm (2), the two FIS inputs
-    /// (2), q (3, rad), q̇ (3, rad/s) and the time fraction t/T (1).
+    /// (2), q (3, rad), q̇ (3, rad/s) and the time fraction t/T (1). (`step` reports non-finite
+    /// entries, possible only on the last step of a diverged episode, as 0.)
     pub fn observation(episode: &Episode) -> Vec<f64> {
+        let mut obs = Vec::with_capacity(SCHEDULE_OBS_DIM);
+        Self::write_observation(episode, &mut obs);
+        obs
+    }
+
+    /// Appends the [observation](Self::observation) to `out` (no allocation when it has room).
+    pub fn write_observation(episode: &Episode, out: &mut Vec<f64>) {
         let cfg = episode.prepared().scheduler_config();
         let (e, edot) = episode.tracking_error();
         let (e_in, edot_in) = cfg.fis_inputs(&e, &edot);
         let s = episode.state();
-        let mut obs = Vec::with_capacity(SCHEDULE_OBS_DIM);
-        obs.extend_from_slice(&[e.x / cfg.e_norm_m, e.y / cfg.e_norm_m]);
-        obs.extend_from_slice(&[edot.x / cfg.edot_norm_mps, edot.y / cfg.edot_norm_mps]);
-        obs.extend_from_slice(&[e_in, edot_in]);
-        obs.extend(s.q.iter().chain(s.dq.iter()));
-        obs.push(episode.step_index() as f64 / episode.prepared().steps() as f64);
-        obs
+        out.extend_from_slice(&[e.x / cfg.e_norm_m, e.y / cfg.e_norm_m]);
+        out.extend_from_slice(&[edot.x / cfg.edot_norm_mps, edot.y / cfg.edot_norm_mps]);
+        out.extend_from_slice(&[e_in, edot_in]);
+        out.extend(s.q.iter().chain(s.dq.iter()));
+        out.push(episode.step_index() as f64 / episode.prepared().steps() as f64);
     }
 
     /// Applies the multipliers for the next decision interval.
     pub fn step(&mut self, action: &[f64]) -> Result<StepResult<ScheduleInfo>> {
-        let episode = self
-            .episode
-            .as_mut()
-            .ok_or_else(|| EnvError::NeedsReset("call reset before step".into()))?;
-        if episode.is_done() {
-            return Err(EnvError::NeedsReset("the episode has ended".into()));
-        }
+        let mut observation = Vec::with_capacity(SCHEDULE_OBS_DIM);
+        let out = self.step_into(action, &mut observation)?;
+        let StepCore {
+            reward,
+            terminated,
+            info,
+        } = out;
+        Ok(StepResult {
+            observation,
+            reward,
+            terminated,
+            truncated: false,
+            info,
+        })
+    }
+
+    /// [`step`](Self::step) writing the observation into `observation` (cleared first), so a
+    /// caller can reuse one buffer.
+    pub fn step_into(&mut self, action: &[f64], observation: &mut Vec<f64>) -> Result<StepCore> {
+        let episode = match (self.episode.as_mut(), self.ended) {
+            (Some(e), false) => e,
+            (Some(_), true) => return Err(EnvError::NeedsReset("the episode has ended".into())),
+            (None, _) => return Err(EnvError::NeedsReset("call reset before step".into())),
+        };
         if action.len() != Self::ACTION_DIM {
             return Err(EnvError::InvalidAction {
                 problem: format!("{} values", action.len()),
@@ -317,22 +441,28 @@ impl ScheduleEnv {
             effort += out.effort;
             penalty += out.new_penalty;
             gains = out.gains;
+            if let Some(path) = self.path.as_mut() {
+                path.push(Self::end_effector(episode));
+            }
             if out.done || (self.opts.end_on_violation && penalty > 0.0) {
                 break;
             }
         }
         let terminated = episode.is_done() || (self.opts.end_on_violation && penalty > 0.0);
-        let observation = Self::observation(episode);
+        observation.clear();
+        Self::write_observation(episode, observation);
+        if episode.is_done() {
+            // After a divergence the state may be non-finite: such entries read 0.
+            for v in observation.iter_mut().filter(|v| !v.is_finite()) {
+                *v = 0.0;
+            }
+        }
         let time_s = episode.time_s();
         let result = terminated.then(|| episode.result());
-        if terminated {
-            self.episode = None;
-        }
-        Ok(StepResult {
-            observation,
+        self.ended = terminated;
+        Ok(StepCore {
             reward: -(effort + penalty),
             terminated,
-            truncated: false,
             info: ScheduleInfo {
                 effort,
                 penalty,
@@ -342,4 +472,16 @@ impl ScheduleEnv {
             },
         })
     }
+}
+
+/// What [`ScheduleEnv::step_into`] returns besides the observation (never truncated).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepCore {
+    /// Reward of the step: −(effort + penalty).
+    pub reward: f64,
+    /// Whether the episode ended (trajectory finished, diverged, or a violation with
+    /// `end_on_violation`).
+    pub terminated: bool,
+    /// Step information.
+    pub info: ScheduleInfo,
 }

@@ -1,7 +1,614 @@
-//! (filled in by the envs work package)
+//! The native cores of the two single environments, `GenomeEnvCore` (one step = one closed-loop
+//! episode) and `ScheduleEnvCore` (the agent is the gain scheduler). The gymnasium classes in
+//! `gfsclik/envs/` wrap them; these classes do the work and the validation, so the Python
+//! `step` is a single call.
+//!
+//! Semantics shared with the native vector env (which must match these step for step):
+//! observations are fresh float32 arrays; rewards Python floats; `reset(seed)` reseeds the
+//! core's ChaCha8 stream when a seed is given and continues it otherwise.
 
+use crate::convert;
+use crate::errors::{action_error, Error, Result};
+use gfsclik_env::config::Config;
+use gfsclik_env::episode::{EpisodeResult, PreparedScenario, MAX_STEPS};
+use gfsclik_env::gym::{
+    GenomeEnv, RewardTransform, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, StepCore,
+    GENOME_OBS_DIM, SCHEDULE_OBS_DIM,
+};
+use gfsclik_env::plant::PlantState;
+use gfsclik_env::scenario::ScenarioId;
+use gfsclik_env::EnvError;
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
+use pyo3::intern;
 use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
 
-pub(crate) fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+/// The accepted scenario names, for error messages.
+const SCENARIO_FORMS: &str =
+    "`train`, `test`, `mc:<index>` (index below monte_carlo.count, default 200) or `random`";
+
+/// Most points of the reference path handed to the renderer.
+const RENDER_REFERENCE_POINTS: usize = 400;
+
+/// Parses a scenario name: `train`, `test`, `mc:<i>` or `random` (a fresh seeded Monte Carlo
+/// scenario per reset).
+pub(crate) fn scenario_source(name: &str) -> Result<ScenarioSource> {
+    if name == "random" {
+        return Ok(ScenarioSource::RandomMonteCarlo);
+    }
+    name.parse::<ScenarioId>()
+        .map(ScenarioSource::Fixed)
+        .map_err(|_| {
+            Error::Env(EnvError::UnknownScenario {
+                name: name.to_string(),
+                expected: SCENARIO_FORMS.into(),
+            })
+        })
+}
+
+/// Parses a reward transform name: `neg_j` (−J) or `neg_log_j` (−ln max(J, 1)).
+pub(crate) fn reward_transform(name: &str) -> Result<RewardTransform> {
+    match name {
+        "neg_j" => Ok(RewardTransform::NegJ),
+        "neg_log_j" => Ok(RewardTransform::NegLogJ),
+        _ => Err(crate::errors::config_error(
+            "reward",
+            format!("{name:?}"),
+            "\"neg_j\" (reward −J) or \"neg_log_j\" (reward −ln max(J, 1))",
+        )),
+    }
+}
+
+/// Bounds of every observation entry, (low, high).
+pub(crate) type Bounds<const N: usize> = ([f64; N], [f64; N]);
+
+/// Angles are reported within ±4π rad (a joint that far out has long left its limits).
+const ANGLE_BOUND_RAD: f64 = 4.0 * std::f64::consts::PI;
+
+/// Bounds of the `GenomeEnv` observation: start angles ±4π rad, reference positions within
+/// ±1.5 × the arm's reach (m), duration in [0, the longest episode] (s). They hold for every
+/// scenario the environments build.
+pub(crate) fn genome_observation_bounds(cfg: &Config) -> Bounds<GENOME_OBS_DIM> {
+    let (mut lo, mut hi) = ([0.0; GENOME_OBS_DIM], [0.0; GENOME_OBS_DIM]);
+    let pos = 1.5 * cfg.arm.reach_m();
+    for i in 0..GENOME_OBS_DIM {
+        let b = match i {
+            0..=2 => ANGLE_BOUND_RAD,
+            3..=12 => pos,
+            _ => 0.0,
+        };
+        (lo[i], hi[i]) = (-b, b);
+    }
+    hi[13] = MAX_STEPS as f64 * cfg.simulation.dt_s;
+    (lo, hi)
+}
+
+/// Bounds of the `ScheduleEnv` observation, entry by entry: e/e_norm within ±2.5 L/e_norm
+/// (|x_d| ≤ 1.5 L, |r₃| ≤ L, L the reach); ė/ė_norm within ±4 L·ω_div/ė_norm (ω_div the
+/// divergence joint speed); FIS inputs [0, 1] and [−1, 1]; angles ±4π rad; joint speeds
+/// ±ω_div rad/s; t/T in [0, 1]. Only a state that already failed (a joint beyond 4π, or
+/// faster than ω_div on the last step of a diverged episode) can exceed them, and is clipped.
+pub(crate) fn schedule_observation_bounds(cfg: &Config) -> Bounds<SCHEDULE_OBS_DIM> {
+    let reach = cfg.arm.reach_m();
+    let speed = cfg.fitness.divergence_joint_speed_radps;
+    let e = 2.5 * reach / cfg.scheduler.e_norm_m;
+    let edot = 4.0 * reach * speed / cfg.scheduler.edot_norm_mps;
+    let hi = [
+        e,
+        e,
+        edot,
+        edot,
+        1.0,
+        1.0,
+        ANGLE_BOUND_RAD,
+        ANGLE_BOUND_RAD,
+        ANGLE_BOUND_RAD,
+        speed,
+        speed,
+        speed,
+        1.0,
+    ];
+    let mut lo = hi.map(|v| -v);
+    lo[4] = 0.0;
+    lo[12] = 0.0;
+    (lo, hi)
+}
+
+/// A fresh float32 observation array, each entry clipped to its bounds (which bind only in
+/// failed states, see the bounds functions).
+fn observation<'py, const N: usize>(
+    py: Python<'py>,
+    obs: &[f64],
+    bounds: &Bounds<N>,
+) -> Bound<'py, PyArray1<f32>> {
+    let mut out = [0.0f32; N];
+    for (o, ((&v, &lo), &hi)) in out.iter_mut().zip(obs.iter().zip(&bounds.0).zip(&bounds.1)) {
+        *o = v.clamp(lo, hi) as f32;
+    }
+    PyArray1::from_slice(py, &out)
+}
+
+/// The bounds as float32 arrays (low, high), for the gymnasium Box.
+fn bounds_arrays<'py, const N: usize>(
+    py: Python<'py>,
+    bounds: &Bounds<N>,
+) -> (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
+    (
+        PyArray1::from_iter(py, bounds.0.iter().map(|&v| v as f32)),
+        PyArray1::from_iter(py, bounds.1.iter().map(|&v| v as f32)),
+    )
+}
+
+/// An (n, 2) float64 array of points.
+fn points<'py>(py: Python<'py>, pts: &[[f64; 2]]) -> Result<Bound<'py, PyArray2<f64>>> {
+    let flat: Vec<f64> = pts.iter().flatten().copied().collect();
+    Ok(PyArray1::from_vec(py, flat).reshape([pts.len(), 2])?)
+}
+
+/// The arm's joints as points: base, elbow, wrist, end effector (m).
+fn arm_points(prepared: &PreparedScenario, q: [f64; 3]) -> [[f64; 2]; 4] {
+    let r = prepared
+        .plant()
+        .forward_kinematics(&PlantState::at_rest(q).q);
+    [
+        [0.0, 0.0],
+        [r[0].x, r[0].y],
+        [r[1].x, r[1].y],
+        [r[2].x, r[2].y],
+    ]
+}
+
+/// The reference path, subsampled to at most [`RENDER_REFERENCE_POINTS`] (always with its end).
+fn reference_points(prepared: &PreparedScenario) -> Vec<[f64; 2]> {
+    let n = prepared.steps();
+    let stride = n.div_ceil(RENDER_REFERENCE_POINTS).max(1);
+    let mut pts: Vec<[f64; 2]> = (0..=n)
+        .step_by(stride)
+        .map(|k| {
+            let r = prepared.reference(k);
+            [r.x.x, r.x.y]
+        })
+        .collect();
+    if n % stride != 0 {
+        let r = prepared.reference(n);
+        pts.push([r.x.x, r.x.y]);
+    }
+    pts
+}
+
+/// The render data tuple `(arm (4, 2), path (n, 2), reference (m, 2), target (2,), reach, t, T)`.
+type RenderData<'py> = (
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    f64,
+    f64,
+    f64,
+);
+
+fn render_data<'py>(
+    py: Python<'py>,
+    prepared: &PreparedScenario,
+    q: [f64; 3],
+    path: &[[f64; 2]],
+    time_s: f64,
+) -> Result<RenderData<'py>> {
+    let k = ((time_s / prepared.dt_s()).round() as usize).min(prepared.steps());
+    let target = prepared.reference(k).x;
+    Ok((
+        points(py, &arm_points(prepared, q))?,
+        points(py, path)?,
+        points(py, &reference_points(prepared))?,
+        PyArray1::from_slice(py, &[target.x, target.y]),
+        prepared.plant().reach_m(),
+        time_s,
+        prepared.scenario().trajectory.duration_s,
+    ))
+}
+
+/// Native core of `GfsClik-v0`: one step is one whole closed-loop episode with the genetic
+/// fuzzy system decoded from a normalized 62-gene action.
+#[pyclass(module = "gfsclik._core", name = "GenomeEnvCore")]
+pub struct PyGenomeEnvCore {
+    env: GenomeEnv,
+    scenario: String,
+    reward: String,
+    record_trace: bool,
+    bounds: Bounds<GENOME_OBS_DIM>,
+    /// End-effector path and final pose of the last step (when recording).
+    last: Option<(Vec<[f64; 2]>, [f64; 3], f64)>,
+}
+
+#[pymethods]
+impl PyGenomeEnvCore {
+    /// GenomeEnvCore(config_json=None, scenario="train", reward="neg_j", record_trace=False)
+    #[new]
+    #[pyo3(signature = (config_json=None, scenario="train", reward="neg_j", record_trace=false))]
+    fn new(
+        config_json: Option<&str>,
+        scenario: &str,
+        reward: &str,
+        record_trace: bool,
+    ) -> Result<Self> {
+        let cfg = convert::config(config_json)?;
+        let source = scenario_source(scenario)?;
+        let transform = reward_transform(reward)?;
+        let bounds = genome_observation_bounds(&cfg);
+        let mut env = GenomeEnv::new(cfg, source, transform)?;
+        env.set_record_trace(record_trace);
+        Ok(Self {
+            env,
+            scenario: scenario.to_string(),
+            reward: reward.to_string(),
+            record_trace,
+            bounds,
+            last: None,
+        })
+    }
+
+    /// Observation length (14).
+    #[classattr]
+    fn obs_dim() -> usize {
+        GENOME_OBS_DIM
+    }
+
+    /// Action length (62).
+    #[classattr]
+    fn action_dim() -> usize {
+        GenomeEnv::ACTION_DIM
+    }
+
+    /// The scenario name the environment was built with.
+    #[getter]
+    fn scenario(&self) -> &str {
+        &self.scenario
+    }
+
+    /// The reward transform name.
+    #[getter]
+    fn reward(&self) -> &str {
+        &self.reward
+    }
+
+    /// Bounds (low, high) of the observation entries, as float32 arrays; observations are
+    /// clipped to them (they bind only for failed states).
+    #[getter]
+    fn observation_bounds<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
+        bounds_arrays(py, &self.bounds)
+    }
+
+    /// Whether steps record the trace (for rendering).
+    #[getter]
+    fn record_trace(&self) -> bool {
+        self.record_trace
+    }
+
+    /// Name of the current episode's scenario (`train`, `mc:17`, `mc-seed:<seed>`), or None.
+    #[getter]
+    fn scenario_name(&self) -> Option<String> {
+        self.env.scenario().map(|s| s.name.clone())
+    }
+
+    /// Starts an episode and returns its float32 observation. `seed` reseeds the stream of
+    /// random scenarios; `scenario` overrides the scenario for this episode only.
+    #[pyo3(signature = (seed=None, scenario=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+        scenario: Option<&str>,
+    ) -> Result<Bound<'py, PyArray1<f32>>> {
+        let source = scenario.map(scenario_source).transpose()?;
+        let obs = py.detach(|| self.env.reset_from(seed, source))?;
+        self.last = None;
+        Ok(observation(py, &obs, &self.bounds))
+    }
+
+    /// Runs the episode: returns (obs, reward, terminated=True, truncated=False, info).
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: &Bound<'py, PyAny>,
+    ) -> Result<Bound<'py, PyTuple>> {
+        const EXPECTED: &str = "a float32/float64 array of shape (62,) in [-1, 1]";
+        let action = convert::float_vector(action, GenomeEnv::ACTION_DIM, "action", EXPECTED)?;
+        let out = py.detach(|| self.env.step(&action)).map_err(|e| match e {
+            EnvError::InvalidGene { sigma, .. } => {
+                action_error(format!("action[{}] (gene {e})", sigma - 1), EXPECTED)
+            }
+            EnvError::GenomeLength { got, .. } => {
+                action_error(format!("action has {got} values"), EXPECTED)
+            }
+            e => Error::Env(e),
+        })?;
+        let mut result: EpisodeResult = out.info;
+        if let Some(trace) = result.trace.take() {
+            let path = trace.iter().map(|row| row.x).collect();
+            let (q, t) = trace.last().map_or(([0.0; 3], 0.0), |row| (row.q, row.t));
+            self.last = Some((path, q, t));
+        }
+        let info = convert::episode_info(py, &result)?;
+        Ok((
+            observation(py, &out.observation, &self.bounds),
+            out.reward,
+            out.terminated,
+            out.truncated,
+            info,
+        )
+            .into_pyobject(py)?)
+    }
+
+    /// What the renderer draws: (arm joints (4, 2), end-effector path (n, 2), reference path
+    /// (m, 2), current target (2,), reach, time, duration) in m and s. Before the step the arm is at the
+    /// start pose and the path empty; after it, the whole path and the last pose. None before
+    /// the first reset.
+    fn render_data<'py>(&self, py: Python<'py>) -> Result<Option<RenderData<'py>>> {
+        let Some(prepared) = self.env.prepared() else {
+            return Ok(None);
+        };
+        let (path, q, t): (&[[f64; 2]], [f64; 3], f64) = match &self.last {
+            Some((path, q, t)) => (path, *q, *t),
+            None => (&[], prepared.scenario().q0_rad, 0.0),
+        };
+        render_data(py, prepared, q, path, t).map(Some)
+    }
+}
+
+/// Native core of `GfsClikSchedule-v0`: the agent sets the K_p and K_d multipliers every
+/// `decision_interval_steps` control steps.
+#[pyclass(module = "gfsclik._core", name = "ScheduleEnvCore")]
+pub struct PyScheduleEnvCore {
+    env: ScheduleEnv,
+    scenario: String,
+    record_path: bool,
+    /// Whether actions are normalized to [−1, 1] (m = (a + 1)·gain_scale/2) instead of raw
+    /// multipliers in [0, gain_scale].
+    normalize_actions: bool,
+    bounds: Bounds<SCHEDULE_OBS_DIM>,
+    obs: Vec<f64>,
+}
+
+impl PyScheduleEnvCore {
+    /// The per-step info dict: effort, penalty, time_s, kp, kd; on the terminal step also
+    /// `fitness` (J) and `episode` (the episode's metrics, as `GenomeEnvCore`'s info).
+    fn info<'py>(py: Python<'py>, out: &StepCore) -> Result<Bound<'py, PyDict>> {
+        let info = PyDict::new(py);
+        let i = &out.info;
+        info.set_item(intern!(py, "effort"), i.effort)?;
+        info.set_item(intern!(py, "penalty"), i.penalty)?;
+        info.set_item(intern!(py, "time_s"), i.time_s)?;
+        info.set_item(intern!(py, "kp"), i.gains.kp_scale)?;
+        info.set_item(intern!(py, "kd"), i.gains.kd_scale)?;
+        if let Some(result) = &i.result {
+            info.set_item(intern!(py, "fitness"), result.fitness)?;
+            info.set_item(intern!(py, "episode"), convert::episode_info(py, result)?)?;
+        }
+        Ok(info)
+    }
+
+    /// Reads the two multipliers: fast path for 1-D float32/float64 arrays of length 2, else
+    /// the shared conversion (which names bad shapes and dtypes).
+    fn action(action: &Bound<'_, PyAny>) -> Result<[f64; 2]> {
+        if let Ok(a) = action.cast::<PyArray1<f32>>() {
+            if let (2, Some(x), Some(y)) = (a.len(), a.get_owned([0]), a.get_owned([1])) {
+                return Ok([f64::from(x), f64::from(y)]);
+            }
+        } else if let Ok(a) = action.cast::<PyArray1<f64>>() {
+            if let (2, Some(x), Some(y)) = (a.len(), a.get_owned([0]), a.get_owned([1])) {
+                return Ok([x, y]);
+            }
+        }
+        let v = convert::float_vector(
+            action,
+            ScheduleEnv::ACTION_DIM,
+            "action",
+            "a float32/float64 array [kp multiplier, kd multiplier] of shape (2,)",
+        )?;
+        Ok([v[0], v[1]])
+    }
+}
+
+#[pymethods]
+impl PyScheduleEnvCore {
+    /// ScheduleEnvCore(config_json=None, scenario="train", decision_interval_steps=1,
+    /// end_on_violation=True, record_path=False, normalize_actions=False)
+    #[new]
+    #[pyo3(signature = (config_json=None, scenario="train", decision_interval_steps=1, end_on_violation=true, record_path=false, normalize_actions=false))]
+    fn new(
+        config_json: Option<&str>,
+        scenario: &str,
+        decision_interval_steps: i64,
+        end_on_violation: bool,
+        record_path: bool,
+        normalize_actions: bool,
+    ) -> Result<Self> {
+        let cfg = convert::config(config_json)?;
+        let source = scenario_source(scenario)?;
+        let interval = usize::try_from(decision_interval_steps)
+            .ok()
+            .filter(|n| (1..=1_000_000).contains(n))
+            .ok_or_else(|| {
+                crate::errors::config_error(
+                    "decision_interval",
+                    decision_interval_steps,
+                    "an integer in 1..=1000000 (control steps per action)",
+                )
+            })?;
+        let opts = ScheduleEnvConfig {
+            decision_interval_steps: interval,
+            end_on_violation,
+        };
+        let bounds = schedule_observation_bounds(&cfg);
+        let mut env = ScheduleEnv::new(cfg, source, opts)?;
+        env.set_record_path(record_path);
+        Ok(Self {
+            env,
+            scenario: scenario.to_string(),
+            record_path,
+            normalize_actions,
+            bounds,
+            obs: Vec::with_capacity(SCHEDULE_OBS_DIM),
+        })
+    }
+
+    /// Observation length (13).
+    #[classattr]
+    fn obs_dim() -> usize {
+        SCHEDULE_OBS_DIM
+    }
+
+    /// Action length (2).
+    #[classattr]
+    fn action_dim() -> usize {
+        ScheduleEnv::ACTION_DIM
+    }
+
+    /// The accepted range (low, high) of each multiplier: (0, scheduler.gain_scale).
+    #[getter]
+    fn action_range(&self) -> (f64, f64) {
+        self.env.action_range()
+    }
+
+    /// Whether actions are normalized: a ∈ [−1, 1] means the multiplier (a + 1)·gain_scale/2.
+    #[getter]
+    fn normalize_actions(&self) -> bool {
+        self.normalize_actions
+    }
+
+    /// Bounds (low, high) of each action entry: (−1, 1) when normalized, else `action_range`.
+    #[getter]
+    fn action_bounds(&self) -> (f64, f64) {
+        if self.normalize_actions {
+            (-1.0, 1.0)
+        } else {
+            self.env.action_range()
+        }
+    }
+
+    /// Control steps per action.
+    #[getter]
+    fn decision_interval_steps(&self) -> usize {
+        self.env.options().decision_interval_steps
+    }
+
+    /// Whether a limit violation ends the episode.
+    #[getter]
+    fn end_on_violation(&self) -> bool {
+        self.env.options().end_on_violation
+    }
+
+    /// The scenario name the environment was built with.
+    #[getter]
+    fn scenario(&self) -> &str {
+        &self.scenario
+    }
+
+    /// Bounds (low, high) of the observation entries, as float32 arrays; observations are
+    /// clipped to them (they bind only for failed states).
+    #[getter]
+    fn observation_bounds<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
+        bounds_arrays(py, &self.bounds)
+    }
+
+    /// Whether the end-effector path is recorded (for rendering).
+    #[getter]
+    fn record_path(&self) -> bool {
+        self.record_path
+    }
+
+    /// Name of the current episode's scenario, or None before the first reset.
+    #[getter]
+    fn scenario_name(&self) -> Option<String> {
+        self.env.scenario().map(|s| s.name.clone())
+    }
+
+    /// Decision steps of a full episode of the current scenario (None before the first reset).
+    #[getter]
+    fn episode_decisions(&self) -> Option<usize> {
+        self.env.episode().map(|e| {
+            e.prepared()
+                .steps()
+                .div_ceil(self.env.options().decision_interval_steps)
+        })
+    }
+
+    /// Starts an episode and returns its float32 observation. `seed` reseeds the stream of
+    /// random scenarios; `scenario` overrides the scenario for this episode only.
+    #[pyo3(signature = (seed=None, scenario=None))]
+    fn reset<'py>(
+        &mut self,
+        py: Python<'py>,
+        seed: Option<u64>,
+        scenario: Option<&str>,
+    ) -> Result<Bound<'py, PyArray1<f32>>> {
+        let source = scenario.map(scenario_source).transpose()?;
+        let obs = self.env.reset_from(seed, source)?;
+        Ok(observation(py, &obs, &self.bounds))
+    }
+
+    /// Applies [kp, kd] multipliers for one decision interval: returns (obs, reward,
+    /// terminated, truncated=False, info).
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        action: &Bound<'py, PyAny>,
+    ) -> Result<Bound<'py, PyTuple>> {
+        let mut action = Self::action(action)?;
+        if self.normalize_actions {
+            let scale = 0.5 * self.env.action_range().1;
+            for (name, a) in ["kp", "kd"].iter().zip(action.iter_mut()) {
+                if !(a.is_finite() && (-1.0..=1.0).contains(a)) {
+                    return Err(action_error(
+                        format!("normalized {name} multiplier = {a}"),
+                        "a finite number in [-1, 1] (multiplier (a + 1)·gain_scale/2)",
+                    ));
+                }
+                *a = (*a + 1.0) * scale;
+            }
+        }
+        let out = if self.env.options().decision_interval_steps > 64 {
+            let (env, obs) = (&mut self.env, &mut self.obs);
+            py.detach(|| env.step_into(&action, obs))?
+        } else {
+            self.env.step_into(&action, &mut self.obs)?
+        };
+        let info = Self::info(py, &out)?;
+        Ok((
+            observation(py, &self.obs, &self.bounds),
+            out.reward,
+            out.terminated,
+            false,
+            info,
+        )
+            .into_pyobject(py)?)
+    }
+
+    /// What the renderer draws: (arm joints (4, 2), end-effector path so far (n, 2), reference
+    /// path (m, 2), current target (2,), reach, time, duration) in m and s; None before the first reset.
+    fn render_data<'py>(&self, py: Python<'py>) -> Result<Option<RenderData<'py>>> {
+        let Some(episode) = self.env.episode() else {
+            return Ok(None);
+        };
+        render_data(
+            py,
+            episode.prepared(),
+            episode.state().q.into(),
+            self.env.path(),
+            episode.time_s(),
+        )
+        .map(Some)
+    }
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyGenomeEnvCore>()?;
+    m.add_class::<PyScheduleEnvCore>()?;
     Ok(())
 }

@@ -34,7 +34,7 @@ from gfsclik._core import (
 # (optimizer work package)
 
 # --- environments ----------------------------------------------------------------------------
-# (envs work package)
+from gfsclik.envs import GfsClikEnv, GfsClikScheduleEnv
 
 # --- vector environments ---------------------------------------------------------------------
 # (vector work package)
@@ -60,5 +60,7 @@ __all__ = [
     # model
     # optimizers
     # environments
+    "GfsClikEnv",
+    "GfsClikScheduleEnv",
     # vector environments
 ]

@@ -28,6 +28,84 @@ class PluginError(OptimizerError): ...
 
 # ===== envs (the single environments' native cores) ======================================
 
+_RenderData = tuple[
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
+    float,
+    float,
+    float,
+]
+
+class GenomeEnvCore:
+    obs_dim: int
+    action_dim: int
+    def __init__(
+        self,
+        config_json: Optional[str] = None,
+        scenario: str = "train",
+        reward: str = "neg_j",
+        record_trace: bool = False,
+    ) -> None: ...
+    @property
+    def scenario(self) -> str: ...
+    @property
+    def reward(self) -> str: ...
+    @property
+    def record_trace(self) -> bool: ...
+    @property
+    def observation_bounds(self) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]: ...
+    @property
+    def scenario_name(self) -> Optional[str]: ...
+    def reset(
+        self, seed: Optional[int] = None, scenario: Optional[str] = None
+    ) -> npt.NDArray[np.float32]: ...
+    def step(
+        self, action: Any
+    ) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]: ...
+    def render_data(self) -> Optional[_RenderData]: ...
+
+class ScheduleEnvCore:
+    obs_dim: int
+    action_dim: int
+    def __init__(
+        self,
+        config_json: Optional[str] = None,
+        scenario: str = "train",
+        decision_interval_steps: int = 1,
+        end_on_violation: bool = True,
+        record_path: bool = False,
+        normalize_actions: bool = False,
+    ) -> None: ...
+    @property
+    def action_range(self) -> tuple[float, float]: ...
+    @property
+    def normalize_actions(self) -> bool: ...
+    @property
+    def action_bounds(self) -> tuple[float, float]: ...
+    @property
+    def decision_interval_steps(self) -> int: ...
+    @property
+    def end_on_violation(self) -> bool: ...
+    @property
+    def scenario(self) -> str: ...
+    @property
+    def record_path(self) -> bool: ...
+    @property
+    def observation_bounds(self) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]: ...
+    @property
+    def scenario_name(self) -> Optional[str]: ...
+    @property
+    def episode_decisions(self) -> Optional[int]: ...
+    def reset(
+        self, seed: Optional[int] = None, scenario: Optional[str] = None
+    ) -> npt.NDArray[np.float32]: ...
+    def step(
+        self, action: Any
+    ) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]: ...
+    def render_data(self) -> Optional[_RenderData]: ...
+
 # ===== end envs ==========================================================================
 
 

@@ -1,0 +1,271 @@
+"""``GfsClikSchedule-v0``: the agent is the gain scheduler, one step per decision interval."""
+
+from __future__ import annotations
+
+from typing import Any, Dict, Optional, Tuple
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from gfsclik._config import ConfigLike, config_json
+from gfsclik._core import ConfigError, ScheduleEnvCore
+from gfsclik._seeding import native_seed
+from gfsclik.envs.genome_env import _own_spec, _reset_scenario
+from gfsclik.envs.rendering import ArmRenderer, check_render_mode
+
+
+def _float32_at_most(x: float) -> np.float32:
+    """The largest float32 not above ``x`` (so a Box bound never exceeds the core's range)."""
+    f = np.float32(x)
+    return np.nextafter(f, np.float32(-np.inf)) if float(f) > x else f
+
+
+def _float32_at_least(x: float) -> np.float32:
+    """The smallest float32 not below ``x``."""
+    f = np.float32(x)
+    return np.nextafter(f, np.float32(np.inf)) if float(f) < x else f
+
+
+class GfsClikScheduleEnv(gym.Env[np.ndarray, np.ndarray]):
+    """
+    ## Description
+
+    A redundant planar 3-DOF arm tracks an end-effector reference under closed-loop inverse
+    kinematics (CLIK), as in "Improving Redundant Manipulator Control with Genetic Fuzzy
+    Systems"; here the **agent is the gain scheduler**: every ``decision_interval`` control
+    steps (1 ms each) it sets the multipliers of the CLIK controller's PD gains,
+    K_p = m_p·K_p⁰ and K_d = m_d·K_d⁰, in place of the paper's two fuzzy systems. The per-step
+    reward is minus the control effort of the interval, and a limit violation ends the
+    episode with the paper's penalty, so the return of an episode is exactly −J of the same
+    fitness (eq. 15) as ``GfsClik-v0`` and the optimizers.
+
+    ## Action Space
+
+    ``Box(0.0, gain_scale, (2,), float32)``, ``gain_scale = scheduler.gain_scale`` (paper: 2):
+
+    | Num | Action                        | Min | Max        | Unit          |
+    |-----|-------------------------------|-----|------------|---------------|
+    | 0   | m_p, the K_p multiplier       | 0   | gain_scale | dimensionless |
+    | 1   | m_d, the K_d multiplier       | 0   | gain_scale | dimensionless |
+
+    ``[1, 1]`` is plain CLIK (the hand-tuned K_p⁰, K_d⁰). The action is held for the whole
+    decision interval.
+
+    With ``normalize_actions=True`` the space is ``Box(-1.0, 1.0, (2,), float32)`` instead and
+    entry a means the multiplier m = (a + 1)·gain_scale/2 (so a = 0 is m = 1, plain CLIK, with
+    the default gain_scale 2). This is the space stable-baselines3 and gymnasium's checkers
+    recommend (both warn about [0, gain_scale]); the mapping is done in the core, exactly.
+
+    ## Observation Space
+
+    ``Box(low, high, (13,), float32)``. L is the arm's reach (0.9 m by default), e_norm =
+    ``scheduler.e_norm_m`` (0.2 m), ė_norm = ``scheduler.edot_norm_mps`` (1 m/s), ω_div =
+    ``fitness.divergence_joint_speed_radps`` (100 rad/s, above which a run counts as diverged).
+
+    | Num | Observation                                           | Min          | Max         | Unit  |
+    |-----|-------------------------------------------------------|--------------|-------------|-------|
+    | 0   | e_x / e_norm, task-space error x_d − r₃ (x)           | -2.5 L/e_norm| 2.5 L/e_norm| 1     |
+    | 1   | e_y / e_norm                                          | -2.5 L/e_norm| 2.5 L/e_norm| 1     |
+    | 2   | ė_x / ė_norm, error rate (x)                          | -4 L ω_div/ė_norm | 4 L ω_div/ė_norm | 1 |
+    | 3   | ė_y / ė_norm                                          | -4 L ω_div/ė_norm | 4 L ω_div/ė_norm | 1 |
+    | 4   | FIS input e = ‖e‖ / e_norm, clamped                   | 0            | 1           | 1     |
+    | 5   | FIS input ė = (d/dt)‖e‖ / ė_norm, clamped             | -1           | 1           | 1     |
+    | 6   | θ1, joint 1 angle                                     | -4π          | 4π          | rad   |
+    | 7   | θ2                                                    | -4π          | 4π          | rad   |
+    | 8   | θ3                                                    | -4π          | 4π          | rad   |
+    | 9   | θ̇1, joint 1 velocity                                  | -ω_div       | ω_div       | rad/s |
+    | 10  | θ̇2                                                    | -ω_div       | ω_div       | rad/s |
+    | 11  | θ̇3                                                    | -ω_div       | ω_div       | rad/s |
+    | 12  | t / T, time fraction of the trajectory                | 0            | 1           | 1     |
+
+    The errors are those the controller sees (its model's kinematics, which differ from the
+    plant's under Monte Carlo mismatch). The bounds hold by construction except in states that
+    already failed (a joint beyond ±4π, or faster than ω_div on the last step of a diverged
+    episode); those entries are clipped to the bounds and non-finite ones read 0.
+
+    ## Rewards
+
+    ``reward = −(Σ τᵀτ·dt + penalty)`` over the decision interval: the control effort
+    (N²·m²·s) plus the penalties first incurred in it (joint limit Δ_JL = 10¹⁰, position and
+    velocity tracking Δ_P = Δ_V = 10¹⁵, divergence; each paid at most once). The undiscounted
+    return of a complete episode is therefore −J.
+
+    ## Starting State
+
+    The scenario's start pose, at rest, off the reference path (t = 0). ``scenario`` picks it
+    as in ``GfsClik-v0``: ``"train"``, ``"test"``, ``"mc:<i>"`` or ``"random"`` (a fresh seeded
+    Monte Carlo scenario per reset).
+
+    ## Episode End
+
+    ``terminated=True`` when the trajectory is finished (t = T: 6000 control steps for the
+    training scenario, i.e. ⌈6000 / decision_interval⌉ steps), when the simulation diverges,
+    or, with ``end_on_violation=True`` (default), at the first limit violation (its penalty is
+    the last reward). ``truncated`` is always False: time is part of the task (add a
+    ``TimeLimit`` for shorter episodes). A ``step`` after the end raises
+    :class:`gfsclik.ResetNeeded`.
+
+    ## Info
+
+    Every step (cheap: five floats): ``effort`` (N²·m²·s, this interval), ``penalty`` (this
+    interval), ``time_s`` (simulated time after the step, s), ``kp``, ``kd`` (the multipliers
+    applied). On the terminal step also ``fitness`` (the episode's J) and ``episode``: the
+    episode's metrics, the same dict as ``GfsClik-v0``'s info (fitness, effort, rmse, max
+    errors, violations, penalties, steps, duration, scenario id). ``reset`` returns ``{}``.
+
+    ## Seeding
+
+    As ``GfsClik-v0``: ``reset(seed=s)`` seeds ``self.np_random`` and reseeds the core with
+    ``native_seed(self.np_random)``; ``reset()`` continues the core's stream (seed 0 if never
+    seeded). The dynamics are deterministic; only ``scenario="random"`` draws from the stream.
+    The native vector env applies the same rule to sub-env *i* with seed ``s + i``.
+
+    ## Arguments
+
+    ```python
+    import gymnasium as gym
+    env = gym.make("gfsclik:GfsClikSchedule-v0", decision_interval=1, end_on_violation=True,
+                   scenario="train", config=None, render_mode=None)
+    ```
+
+    * ``decision_interval``: control steps (1 ms) per action, 1 … 1 000 000 (default 1).
+    * ``end_on_violation``: end the episode at the first violation (default True). When
+      False the episode always runs to t = T and each penalty is paid once when incurred.
+    * ``scenario``: ``"train"`` (default), ``"test"``, ``"mc:<i>"`` or ``"random"``;
+      ``reset(options={"scenario": ...})`` overrides it for one episode.
+    * ``config``: None, a dict of config sections, or a ``.toml`` / ``.json`` path.
+    * ``render_mode``: None, ``"rgb_array"`` or ``"human"`` (pygame). Rendering records the
+      end-effector path at every control step.
+    * ``normalize_actions``: actions in [-1, 1] instead of raw multipliers (default False).
+
+    Invalid actions (wrong shape, integer/boolean dtype, NaN, outside the action space) raise
+    :class:`gfsclik.ActionError` naming the value; nothing is clipped. ``step`` is a single
+    call into the Rust core (about 1-2 µs per 1 ms control step through ``gymnasium.make``).
+
+    ## Version History
+
+    * v0: initial version (fitness version ``gfsclik.FITNESS_VERSION``).
+    """
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+
+    #: The native core (``gfsclik._core.ScheduleEnvCore``).
+    _core: ScheduleEnvCore
+
+    def __init__(
+        self,
+        decision_interval: int = 1,
+        end_on_violation: bool = True,
+        scenario: str = "train",
+        config: ConfigLike = None,
+        render_mode: Optional[str] = None,
+        normalize_actions: bool = False,
+    ) -> None:
+        check_render_mode(render_mode, self.metadata["render_modes"])
+        self._kwargs: Dict[str, Any] = {
+            "decision_interval": decision_interval,
+            "end_on_violation": end_on_violation,
+            "scenario": scenario,
+            "config": config,
+            "render_mode": render_mode,
+            "normalize_actions": normalize_actions,
+        }
+        self.render_mode = render_mode
+        self.spec = _own_spec("GfsClikSchedule-v0", self._kwargs)
+        if isinstance(decision_interval, bool) or not isinstance(
+            decision_interval, (int, np.integer)
+        ):
+            raise ConfigError(
+                f"invalid parameter `decision_interval` = {decision_interval!r}: expected an "
+                "integer in 1..=1000000 (control steps per action)"
+            )
+        self._core = ScheduleEnvCore(
+            config_json(config),
+            scenario,
+            int(decision_interval),
+            bool(end_on_violation),
+            record_path=render_mode is not None,
+            normalize_actions=bool(normalize_actions),
+        )
+        low, high = self._core.action_bounds
+        self.action_space = spaces.Box(
+            _float32_at_least(low), _float32_at_most(high), (2,), np.float32
+        )
+        obs_low, obs_high = self._core.observation_bounds
+        self.observation_space = spaces.Box(obs_low, obs_high, dtype=np.float32)
+        self._renderer: Optional[ArmRenderer] = None
+        if render_mode != "human":
+            # The fast path: `env.step` is the native method itself (it validates the action,
+            # refuses a step before reset and builds the fresh observation and info), so a
+            # step through gymnasium.make costs the wrappers and one call.
+            self.step = self._core.step  # type: ignore[method-assign]
+
+    @property
+    def scenario_name(self) -> Optional[str]:
+        """The current episode's scenario id (``train``, ``mc:17``, ``mc-seed:<seed>``)."""
+        return self._core.scenario_name
+
+    @property
+    def decision_interval(self) -> int:
+        """Control steps per action."""
+        return int(self._core.decision_interval_steps)
+
+    def reset(
+        self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None
+    ) -> Tuple[np.ndarray, Dict[str, Any]]:
+        """Starts an episode at the scenario's start pose: returns (observation, {}).
+
+        ``options={"scenario": name}`` runs this episode on another scenario.
+        """
+        super().reset(seed=seed)
+        scenario = _reset_scenario(options)
+        obs = self._core.reset(
+            native_seed(self.np_random) if seed is not None else None, scenario
+        )
+        if self.render_mode == "human":
+            self.render()
+        return obs, {}
+
+    def step(  # type: ignore[override]
+        self, action: np.ndarray
+    ) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
+        """Applies the multipliers ``action`` for one decision interval; see the class docstring.
+
+        (Without ``render_mode="human"`` this method is replaced per instance by the native
+        ``ScheduleEnvCore.step``, which does the same.)
+        """
+        out = self._core.step(action)
+        if self.render_mode == "human":
+            self.render()
+        return out
+
+    def render(self) -> Optional[np.ndarray]:
+        """The frame (``rgb_array``), or shows it (``human``); None without a render mode."""
+        if self.render_mode is None:
+            gym.logger.warn(
+                "You are calling render method without specifying any render mode. "
+                'Pass render_mode="rgb_array" or "human" to the constructor.'
+            )
+            return None
+        if self._renderer is None:
+            self._renderer = ArmRenderer(render_fps=self.metadata["render_fps"])
+        frame = self._renderer.frame(self._core.render_data())
+        if self.render_mode == "human":
+            self._renderer.show(frame, "GfsClikSchedule-v0")
+            return None
+        return frame
+
+    def close(self) -> None:
+        """Closes the render window, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self) -> Dict[str, Any]:
+        """Pickles the constructor arguments only: an unpickled env is fresh (needs reset)."""
+        return dict(self._kwargs)
+
+    def __setstate__(self, state: Dict[str, Any]) -> None:
+        """Rebuilds the env from its constructor arguments."""
+        self.__init__(**state)  # type: ignore[misc]

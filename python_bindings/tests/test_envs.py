@@ -1,0 +1,479 @@
+"""The single environments GfsClik-v0 and GfsClikSchedule-v0: the checkers, seeding, bad
+actions, reward = −J, rendering, pickling, AsyncVectorEnv and short SB3 PPO runs."""
+
+from __future__ import annotations
+
+import math
+import os
+import pickle
+import warnings
+
+os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
+os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
+
+import gymnasium
+import numpy as np
+import pytest
+
+import gfsclik
+from gfsclik import ActionError, ConfigError, GfsClikEnv, GfsClikScheduleEnv, ResetNeeded
+
+NEUTRAL = np.zeros(62, dtype=np.float32)  # the neutral genome: plain CLIK
+PLAIN = np.array([1.0, 1.0], dtype=np.float32)  # unit multipliers: plain CLIK
+
+#: The one warning both checkers give about the raw [0, gain_scale] multiplier space.
+NORMALIZED_SPACE_ADVICE = r"symmetric and normalized"
+
+
+def run_schedule_episode(env, action=PLAIN, seed=0):
+    """Runs a whole episode with a constant action: (return, steps, last info)."""
+    env.reset(seed=seed)
+    ret, steps = 0.0, 0
+    while True:
+        _, r, terminated, truncated, info = env.step(action)
+        ret += r
+        steps += 1
+        if terminated or truncated:
+            return ret, steps, info
+
+
+# --- the checkers ---------------------------------------------------------------------------
+
+
+def _no_warnings(check, env):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check(env)
+    assert [str(w.message) for w in caught] == []
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: GfsClikEnv(),
+        lambda: GfsClikEnv(scenario="random", reward="neg_log_j"),
+        lambda: gymnasium.make("GfsClik-v0").unwrapped,
+        lambda: GfsClikScheduleEnv(normalize_actions=True),
+        lambda: GfsClikScheduleEnv(decision_interval=50, scenario="random", normalize_actions=True),
+        lambda: gymnasium.make("GfsClikSchedule-v0", normalize_actions=True).unwrapped,
+    ],
+)
+def test_gymnasium_and_sb3_checkers_pass_without_warnings(make):
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    _no_warnings(check_env, make())
+    _no_warnings(sb3_check_env, make())
+
+
+def test_checkers_pass_through_gymnasium_make():
+    # The wrapped env: gymnasium's checker only notes it is wrapped; SB3's has nothing to say.
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    for env_id, kwargs in [("GfsClik-v0", {}), ("GfsClikSchedule-v0", {"normalize_actions": True})]:
+        _no_warnings(sb3_check_env, gymnasium.make(env_id, **kwargs))
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            check_env(gymnasium.make(env_id, **kwargs))
+        assert all("different from the unwrapped version" in str(w.message) for w in caught)
+
+
+def test_raw_multiplier_space_only_draws_the_normalization_advice():
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    for check in (check_env, sb3_check_env):
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            check(GfsClikScheduleEnv())
+        messages = [str(w.message) for w in caught]
+        assert len(messages) == 1 and NORMALIZED_SPACE_ADVICE in messages[0], messages
+
+
+def test_spaces_match_the_documentation():
+    env = GfsClikEnv()
+    assert env.action_space == gymnasium.spaces.Box(-1.0, 1.0, (62,), np.float32)
+    assert env.observation_space.shape == (14,) and env.observation_space.dtype == np.float32
+    s = GfsClikScheduleEnv()
+    assert s.action_space == gymnasium.spaces.Box(0.0, 2.0, (2,), np.float32)
+    assert s.observation_space.shape == (13,)
+    assert s.observation_space.low[4] == 0.0 and s.observation_space.high[12] == 1.0
+    n = GfsClikScheduleEnv(normalize_actions=True)
+    assert n.action_space == gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float32)
+    scaled = GfsClikScheduleEnv(config={"scheduler": {"gain_scale": 3.0}})
+    assert scaled.action_space.high[0] == 3.0
+
+
+def test_observations_describe_the_scenario():
+    env = GfsClikEnv()
+    obs, info = env.reset(seed=0)
+    assert info == {}
+    assert obs.dtype == np.float32 and obs.shape == (14,)
+    np.testing.assert_allclose(obs[:3], [0.1311, -0.5174, 1.5273], rtol=1e-6)
+    assert obs[13] == pytest.approx(6.0)
+    obs2, _, terminated, truncated, info = env.step(NEUTRAL)
+    np.testing.assert_array_equal(obs, obs2)
+    assert obs2 is not obs
+    assert terminated is True and truncated is False
+    assert info["scenario"] == "train"
+    for key in ("effort", "rmse", "max_position_error", "max_velocity_error", "fitness"):
+        assert isinstance(info[key], float) and math.isfinite(info[key])
+    assert info["position_violated"] is False and info["joint_limit_violated"] is False
+
+
+# --- seeding and determinism ----------------------------------------------------------------
+
+
+def _rollout(env, seed, actions):
+    out = [env.reset(seed=seed)[0]]
+    for a in actions:
+        obs, r, term, trunc, info = env.step(a)
+        out.append((obs, r, term, trunc, info))
+        if term:
+            out.append(env.reset()[0])
+    return out
+
+
+def _assert_same(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        assert gymnasium.utils.env_checker.data_equivalence(x, y), (x, y)
+
+
+def test_genome_env_is_deterministic_under_a_seed():
+    rng = np.random.default_rng(1)
+    actions = [rng.uniform(-1, 1, 62).astype(np.float32) for _ in range(3)]
+    for scenario in ("train", "mc:3", "random"):
+        a = _rollout(GfsClikEnv(scenario=scenario), 7, actions)
+        b = _rollout(GfsClikEnv(scenario=scenario), 7, actions)
+        _assert_same(a, b)
+
+
+def test_random_scenarios_follow_the_seed():
+    env = GfsClikEnv(scenario="random")
+    obs = {s: env.reset(seed=s)[0] for s in (0, 1, 2)}
+    assert not np.array_equal(obs[0], obs[1]) and not np.array_equal(obs[1], obs[2])
+    np.testing.assert_array_equal(env.reset(seed=1)[0], obs[1])
+    assert env.scenario_name.startswith("mc-seed:")
+    # Without a seed the stream continues: the next scenario is a new one.
+    assert not np.array_equal(env.reset()[0], obs[1])
+    # Fixed scenarios do not depend on the seed.
+    fixed = GfsClikEnv(scenario="mc:5")
+    np.testing.assert_array_equal(fixed.reset(seed=0)[0], fixed.reset(seed=99)[0])
+
+
+def test_seed_rule_is_gfsclik_seeding():
+    from gymnasium.utils import seeding
+
+    from gfsclik._core import GenomeEnvCore
+    from gfsclik._seeding import native_seed
+
+    env = GfsClikEnv(scenario="random")
+    obs, _ = env.reset(seed=42)
+    core = GenomeEnvCore(None, "random")
+    np.testing.assert_array_equal(obs, core.reset(native_seed(seeding.np_random(42)[0])))
+    # An env that is never seeded starts from the core's own seed-0 stream.
+    np.testing.assert_array_equal(GfsClikEnv(scenario="random").reset()[0], GenomeEnvCore(None, "random").reset(None))
+
+
+def test_schedule_env_is_deterministic_under_a_seed():
+    rng = np.random.default_rng(3)
+    actions = [rng.uniform(0, 2, 2).astype(np.float32) for _ in range(200)]
+    for scenario in ("train", "random"):
+        a = _rollout(GfsClikScheduleEnv(decision_interval=5, scenario=scenario), 11, actions)
+        b = _rollout(GfsClikScheduleEnv(decision_interval=5, scenario=scenario), 11, actions)
+        _assert_same(a, b)
+    r0 = GfsClikScheduleEnv(scenario="random").reset(seed=0)[0]
+    r1 = GfsClikScheduleEnv(scenario="random").reset(seed=1)[0]
+    assert not np.array_equal(r0, r1)
+
+
+def test_reset_options_override_the_scenario_for_one_episode():
+    env = GfsClikEnv()
+    env.reset(seed=0, options={"scenario": "test"})
+    assert env.scenario_name == "test"
+    env.reset()
+    assert env.scenario_name == "train"
+    s = GfsClikScheduleEnv()
+    s.reset(options={"scenario": "mc:4"})
+    assert s.scenario_name == "mc:4"
+    with pytest.raises(ConfigError, match="'colour'"):
+        env.reset(options={"colour": "red"})
+    with pytest.raises(ConfigError, match="mc:999"):
+        env.reset(options={"scenario": "mc:999"})
+
+
+# --- reward = −J ----------------------------------------------------------------------------
+
+
+def test_genome_env_reward_is_minus_j_and_the_log_transform_only_changes_the_reward():
+    a, b = GfsClikEnv(), GfsClikEnv(reward="neg_log_j")
+    a.reset(seed=0)
+    b.reset(seed=0)
+    _, ra, *_, ia = a.step(NEUTRAL)
+    _, rb, *_, ib = b.step(NEUTRAL)
+    assert ra == -ia["fitness"]
+    assert rb == pytest.approx(-math.log(max(ia["fitness"], 1.0)), rel=1e-12)
+    assert ia == ib
+
+
+@pytest.mark.parametrize("interval", [1, 50])
+def test_schedule_return_with_unit_multipliers_is_minus_j_of_plain_clik(interval):
+    # Plain CLIK's J on the same scenario, from the genome env with the neutral genome (whose
+    # gains are exactly the hand-tuned ones).
+    clik = GfsClikEnv(scenario="test")
+    clik.reset(seed=0)
+    j = clik.step(NEUTRAL)[4]["fitness"]
+    env = GfsClikScheduleEnv(decision_interval=interval, scenario="test")
+    ret, steps, info = run_schedule_episode(env)
+    assert steps == math.ceil(6500 / interval)
+    assert ret == pytest.approx(-j, rel=1e-9)
+    assert info["fitness"] == pytest.approx(j, rel=1e-12)
+    assert info["episode"]["fitness"] == info["fitness"]
+    assert info["episode"]["scenario"] == "test"
+    # The normalized space: a = 0 is the unit multiplier.
+    norm = GfsClikScheduleEnv(decision_interval=interval, scenario="test", normalize_actions=True)
+    ret_n, _, _ = run_schedule_episode(norm, np.zeros(2, np.float32))
+    assert ret_n == ret
+
+
+def test_schedule_info_is_small_per_step_and_complete_at_the_end():
+    env = GfsClikScheduleEnv(decision_interval=1000)
+    env.reset(seed=0)
+    _, r, term, trunc, info = env.step(np.array([1.5, 0.5], np.float32))
+    assert not term and trunc is False
+    assert set(info) == {"effort", "penalty", "time_s", "kp", "kd"}
+    assert info["kp"] == 1.5 and info["kd"] == 0.5 and info["time_s"] == pytest.approx(1.0)
+    assert r == -(info["effort"] + info["penalty"])
+
+
+def test_a_violation_ends_the_schedule_episode_with_its_penalty():
+    cfg = {"fitness": {"position_error_limit_m": 0.1}}  # the test start error is 0.188 m
+    env = GfsClikScheduleEnv(scenario="test", config=cfg)
+    env.reset(seed=0)
+    _, r, term, _, info = env.step(PLAIN)
+    assert term and info["penalty"] >= 1e15 and r <= -1e15
+    assert info["episode"]["position_violated"] is True
+    with pytest.raises(ResetNeeded):
+        env.step(PLAIN)
+    keep_going = GfsClikScheduleEnv(scenario="test", config=cfg, end_on_violation=False, decision_interval=500)
+    ret, steps, info = run_schedule_episode(keep_going)
+    assert steps == 13 and ret == pytest.approx(-info["fitness"], rel=1e-12)
+
+
+# --- bad input ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "action, match",
+    [
+        (np.zeros(61, np.float32), r"shape \[61\]"),
+        (np.zeros((2, 31), np.float32), r"shape \[2, 31\]"),
+        (np.zeros(62, np.int64), "dtype int64"),
+        (np.zeros(62, bool), "dtype bool"),
+        (np.where(np.arange(62) == 4, np.nan, 0.0), r"action\[4\].*NaN"),
+        (np.where(np.arange(62) == 7, 1.5, 0.0).astype(np.float32), r"action\[7\].*1\.5"),
+        ([0.0] * 61, "61 values"),
+        ("genome", "str"),
+    ],
+)
+def test_genome_env_refuses_bad_actions(action, match):
+    env = GfsClikEnv()
+    env.reset(seed=0)
+    with pytest.raises(ActionError, match=match):
+        env.step(action)
+    env.step(NEUTRAL)  # a refused action leaves the episode open
+
+
+@pytest.mark.parametrize("normalize", [False, True])
+@pytest.mark.parametrize(
+    "action, match",
+    [
+        (np.ones(3, np.float32), r"shape \[3\]"),
+        (np.ones((1, 2), np.float32), r"shape \[1, 2\]"),
+        (np.ones(2, np.int32), "dtype int32"),
+        (np.ones(2, bool), "dtype bool"),
+        (np.array([np.nan, 1.0]), "kp multiplier = NaN"),
+        (np.array([1.0, 2.5], np.float32), "kd multiplier = 2.5"),
+        (np.array([-0.5, 0.0], np.float32), "kp multiplier = -0.5"),
+        ([1.0], "1 values"),
+        ([1.0, 1.0, 1.0], "3 values"),
+        (None, "NoneType"),
+    ],
+)
+def test_schedule_env_refuses_bad_actions(action, match, normalize):
+    env = GfsClikScheduleEnv(normalize_actions=normalize)
+    env.reset(seed=0)
+    if normalize and match.startswith("kd multiplier = 2.5"):
+        match = "normalized kd multiplier = 2.5"
+    if normalize and match.startswith("kp multiplier = -0.5"):
+        action, match = np.array([-1.5, 0.0], np.float32), r"normalized kp multiplier = -1.5.*\[-1, 1\]"
+    with pytest.raises(ActionError, match=match) as err:
+        env.step(action)
+    assert "expected" in str(err.value)
+    env.step(np.zeros(2, np.float32) if normalize else PLAIN)
+
+
+def test_lists_and_float64_arrays_are_accepted():
+    env = GfsClikScheduleEnv()
+    env.reset(seed=0)
+    a = env.step([1.0, 1.0])
+    env.reset(seed=0)
+    b = env.step(np.array([1.0, 1.0]))
+    assert gymnasium.utils.env_checker.data_equivalence(a, b)
+
+
+def test_step_before_reset_and_after_the_end_raises_resetneeded():
+    # (Through gymnasium.make, the OrderEnforcing wrapper refuses first, with its own error.)
+    for env, action in [
+        (GfsClikEnv(), NEUTRAL),
+        (GfsClikScheduleEnv(), PLAIN),
+        (gymnasium.make("GfsClik-v0").unwrapped, NEUTRAL),
+        (gymnasium.make("GfsClikSchedule-v0").unwrapped, PLAIN),
+    ]:
+        with pytest.raises(ResetNeeded, match="reset"):
+            env.step(action)
+    env = GfsClikEnv()
+    env.reset(seed=0)
+    env.step(NEUTRAL)
+    with pytest.raises(ResetNeeded, match="one step"):
+        env.step(NEUTRAL)
+
+
+def test_bad_constructor_arguments_are_config_errors():
+    with pytest.raises(ConfigError, match="`nowhere`.*random"):
+        GfsClikEnv(scenario="nowhere")
+    with pytest.raises(ConfigError, match="neg_j"):
+        GfsClikEnv(reward="j")
+    with pytest.raises(ConfigError, match="render_mode"):
+        GfsClikEnv(render_mode="ascii")
+    with pytest.raises(ConfigError, match="decision_interval"):
+        GfsClikScheduleEnv(decision_interval=0)
+    with pytest.raises(ConfigError, match="decision_interval"):
+        GfsClikScheduleEnv(decision_interval=2.5)
+    with pytest.raises(ConfigError, match="controller.kp0"):
+        GfsClikScheduleEnv(config={"controller": {"kp0": -1.0}})
+
+
+# --- rendering ------------------------------------------------------------------------------
+
+
+def test_rgb_array_frames_show_the_arm_and_change_as_it_moves():
+    env = GfsClikScheduleEnv(decision_interval=100, render_mode="rgb_array")
+    env.reset(seed=0)
+    first = env.render()
+    assert first.shape == (500, 500, 3) and first.dtype == np.uint8
+    for _ in range(10):
+        env.step(PLAIN)
+    later = env.render()
+    assert later.shape == first.shape and not np.array_equal(first, later)
+    g = GfsClikEnv(render_mode="rgb_array")
+    g.reset(seed=0)
+    before = g.render()
+    g.step(NEUTRAL)
+    after = g.render()  # with the whole end-effector path
+    assert before.shape == (500, 500, 3) and not np.array_equal(before, after)
+
+
+def test_render_without_a_mode_warns_and_returns_none():
+    env = GfsClikEnv()
+    env.reset(seed=0)
+    with pytest.warns(UserWarning, match="render mode"):
+        assert env.render() is None
+
+
+def test_human_mode_opens_a_pygame_window(monkeypatch):
+    pytest.importorskip("pygame")
+    for env in (GfsClikEnv(render_mode="human"), GfsClikScheduleEnv(decision_interval=500, render_mode="human")):
+        env.metadata = dict(env.metadata, render_fps=1000)
+        env.reset(seed=0)
+        env.step(env.action_space.sample() if isinstance(env, GfsClikEnv) else PLAIN)
+        assert env._renderer is not None and env._renderer._window is not None
+        env.close()
+        assert env._renderer is None
+
+
+def test_human_mode_without_pygame_is_a_clear_error(monkeypatch):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_pygame(name, *args, **kwargs):
+        if name == "pygame":
+            raise ImportError("No module named 'pygame'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_pygame)
+    env = GfsClikEnv(render_mode="human")
+    with pytest.raises(ConfigError, match="pip install"):
+        env.reset(seed=0)
+
+
+# --- pickling and vector envs ---------------------------------------------------------------
+
+
+def test_envs_pickle_as_their_constructor_arguments():
+    for env in (
+        GfsClikEnv(scenario="mc:2", reward="neg_log_j", config={"simulation": {"dt_s": 0.002}}),
+        GfsClikScheduleEnv(decision_interval=25, end_on_violation=False, scenario="test", normalize_actions=True),
+    ):
+        env.reset(seed=3)
+        clone = pickle.loads(pickle.dumps(env))
+        assert clone._kwargs == env._kwargs
+        assert clone.action_space == env.action_space
+        assert clone.observation_space == env.observation_space
+        a = env.action_space.sample()
+        _assert_same(_rollout(env, 5, [a, a]), _rollout(clone, 5, [a, a]))
+
+
+@pytest.mark.parametrize(
+    "env_id, kwargs",
+    [("GfsClik-v0", {"scenario": "random"}), ("GfsClikSchedule-v0", {"decision_interval": 100})],
+)
+def test_async_vector_env_runs_the_envs_in_subprocesses(env_id, kwargs):
+    envs = gymnasium.vector.AsyncVectorEnv(
+        [lambda: gymnasium.make(env_id, **kwargs) for _ in range(2)]
+    )
+    try:
+        obs, _ = envs.reset(seed=[0, 1])
+        assert obs.shape[0] == 2 and obs.dtype == np.float32
+        actions = envs.action_space.sample()
+        if env_id == "GfsClikSchedule-v0":
+            actions = np.ones((2, 2), np.float32)
+        obs, rewards, terminated, truncated, info = envs.step(actions)
+        assert np.all(np.isfinite(rewards)) and rewards.shape == (2,)
+        # The same as two serial envs with the same seeds.
+        for i in range(2):
+            single = gymnasium.make(env_id, **kwargs)
+            o, _ = single.reset(seed=i)
+            o2, r, *_ = single.step(actions[i])
+            np.testing.assert_array_equal(o2, obs[i])
+            assert r == rewards[i]
+    finally:
+        envs.close()
+
+
+# --- learning with stable-baselines3 ---------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: gymnasium.make("GfsClik-v0", scenario="random"),
+        lambda: gymnasium.make("GfsClikSchedule-v0", decision_interval=50, normalize_actions=True),
+    ],
+)
+def test_sb3_ppo_learns_for_a_few_hundred_steps(make):
+    torch = pytest.importorskip("torch")
+    from stable_baselines3 import PPO
+
+    torch.set_num_threads(1)
+    env = make()
+    model = PPO("MlpPolicy", env, n_steps=64, batch_size=32, n_epochs=2, seed=0, device="cpu")
+    model.learn(256)
+    obs, _ = env.reset(seed=0)
+    action, _ = model.predict(obs, deterministic=True)
+    _, reward, *_ = env.step(action)
+    assert math.isfinite(reward)
+    assert model.num_timesteps >= 256
