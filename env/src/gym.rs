@@ -485,3 +485,85 @@ pub struct StepCore {
     /// Step information.
     pub info: ScheduleInfo,
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[test]
+    fn reset_can_override_the_scenario_for_one_episode() {
+        let cfg = Config::default();
+        let mut env = GenomeEnv::new(
+            cfg.clone(),
+            ScenarioSource::Fixed(ScenarioId::Train),
+            RewardTransform::NegJ,
+        )
+        .unwrap();
+        env.reset_from(None, Some(ScenarioSource::Fixed(ScenarioId::Test)))
+            .unwrap();
+        assert_eq!(env.scenario().unwrap().name, "test");
+        env.reset(None).unwrap();
+        assert_eq!(env.scenario().unwrap().name, "train");
+        // A random override draws from the seeded stream like a random env.
+        let mut random =
+            GenomeEnv::new(cfg, ScenarioSource::RandomMonteCarlo, RewardTransform::NegJ).unwrap();
+        let a = random.reset(Some(5)).unwrap();
+        let b = env
+            .reset_from(Some(5), Some(ScenarioSource::RandomMonteCarlo))
+            .unwrap();
+        assert_eq!(a, b);
+        assert!(env
+            .reset_from(
+                None,
+                Some(ScenarioSource::Fixed(ScenarioId::MonteCarlo(999)))
+            )
+            .is_err());
+    }
+
+    #[test]
+    fn genome_env_records_the_trace_and_keeps_the_scenario_after_its_step() {
+        let mut env = GenomeEnv::new(
+            Config::default(),
+            ScenarioSource::Fixed(ScenarioId::Train),
+            RewardTransform::NegJ,
+        )
+        .unwrap();
+        env.set_record_trace(true);
+        env.reset(Some(0)).unwrap();
+        let out = env.step(&Genome::neutral().to_normalized()).unwrap();
+        assert_eq!(out.info.trace.unwrap().len(), out.info.steps);
+        assert!(env.prepared().is_some());
+        assert!(matches!(env.step(&[0.0; 62]), Err(EnvError::NeedsReset(_))));
+    }
+
+    #[test]
+    fn schedule_env_records_the_path_and_keeps_the_ended_episode() {
+        let mut env = ScheduleEnv::new(
+            Config::default(),
+            ScenarioSource::Fixed(ScenarioId::Train),
+            ScheduleEnvConfig {
+                decision_interval_steps: 1000,
+                end_on_violation: true,
+            },
+        )
+        .unwrap();
+        env.set_record_path(true);
+        env.reset(Some(0)).unwrap();
+        let mut buf = Vec::new();
+        let mut steps = 0;
+        while !env.step_into(&[1.0, 1.0], &mut buf).unwrap().terminated {
+            steps += 1;
+        }
+        assert_eq!(steps + 1, 6);
+        assert_eq!(buf.len(), SCHEDULE_OBS_DIM);
+        assert_eq!(env.path().len(), 6001);
+        assert!(env.episode().unwrap().is_done());
+        assert!(matches!(
+            env.step(&[1.0, 1.0]),
+            Err(EnvError::NeedsReset(_))
+        ));
+        env.reset(None).unwrap();
+        assert_eq!(env.path().len(), 1);
+    }
+}

@@ -28,6 +28,8 @@ class PluginError(OptimizerError): ...
 
 # ===== envs (the single environments' native cores) ======================================
 
+from typing import final as _envs_final
+
 _RenderData = tuple[
     npt.NDArray[np.float64],
     npt.NDArray[np.float64],
@@ -38,16 +40,17 @@ _RenderData = tuple[
     float,
 ]
 
+@_envs_final
 class GenomeEnvCore:
     obs_dim: int
     action_dim: int
-    def __init__(
-        self,
+    def __new__(
+        cls,
         config_json: Optional[str] = None,
         scenario: str = "train",
         reward: str = "neg_j",
         record_trace: bool = False,
-    ) -> None: ...
+    ) -> GenomeEnvCore: ...
     @property
     def scenario(self) -> str: ...
     @property
@@ -66,18 +69,19 @@ class GenomeEnvCore:
     ) -> tuple[npt.NDArray[np.float32], float, bool, bool, dict[str, Any]]: ...
     def render_data(self) -> Optional[_RenderData]: ...
 
+@_envs_final
 class ScheduleEnvCore:
     obs_dim: int
     action_dim: int
-    def __init__(
-        self,
+    def __new__(
+        cls,
         config_json: Optional[str] = None,
         scenario: str = "train",
         decision_interval_steps: int = 1,
         end_on_violation: bool = True,
         record_path: bool = False,
         normalize_actions: bool = False,
-    ) -> None: ...
+    ) -> ScheduleEnvCore: ...
     @property
     def action_range(self) -> tuple[float, float]: ...
     @property

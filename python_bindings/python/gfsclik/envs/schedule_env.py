@@ -126,7 +126,7 @@ class GfsClikScheduleEnv(gym.Env[np.ndarray, np.ndarray]):
     ```python
     import gymnasium as gym
     env = gym.make("gfsclik:GfsClikSchedule-v0", decision_interval=1, end_on_violation=True,
-                   scenario="train", config=None, render_mode=None)
+                   scenario="train", config=None, render_mode=None, normalize_actions=False)
     ```
 
     * ``decision_interval``: control steps (1 ms) per action, 1 … 1 000 000 (default 1).
