@@ -154,6 +154,69 @@ pub fn scenario_observation(prepared: &PreparedScenario) -> Vec<f64> {
     obs
 }
 
+/// Bounds of every observation entry, (low, high).
+pub type Bounds<const N: usize> = ([f64; N], [f64; N]);
+
+/// Angles are reported within ±4π rad (a joint that far out has long left its limits).
+const ANGLE_BOUND_RAD: f64 = 4.0 * std::f64::consts::PI;
+
+/// Bounds of the [`GenomeEnv`] observation: start angles ±4π rad, reference positions within
+/// ±1.5 × the arm's reach (m), duration in [0, the longest episode] (s). They hold for every
+/// scenario the environments build.
+pub fn genome_observation_bounds(cfg: &Config) -> Bounds<GENOME_OBS_DIM> {
+    let (mut lo, mut hi) = ([0.0; GENOME_OBS_DIM], [0.0; GENOME_OBS_DIM]);
+    let pos = 1.5 * cfg.arm.reach_m();
+    for i in 0..GENOME_OBS_DIM {
+        let b = match i {
+            0..=2 => ANGLE_BOUND_RAD,
+            3..=12 => pos,
+            _ => 0.0,
+        };
+        (lo[i], hi[i]) = (-b, b);
+    }
+    hi[13] = crate::episode::MAX_STEPS as f64 * cfg.simulation.dt_s;
+    (lo, hi)
+}
+
+/// Bounds of the [`ScheduleEnv`] observation, entry by entry: e/e_norm within ±2.5 L/e_norm
+/// (|x_d| ≤ 1.5 L, |r₃| ≤ L, L the reach); ė/ė_norm within ±4 L·ω_div/ė_norm (ω_div the
+/// divergence joint speed); FIS inputs [0, 1] and [−1, 1]; angles ±4π rad; joint speeds
+/// ±ω_div rad/s; t/T in [0, 1]. Only a state that already failed (a joint beyond 4π, or
+/// faster than ω_div on the last step of a diverged episode) can exceed them, and is clipped.
+pub fn schedule_observation_bounds(cfg: &Config) -> Bounds<SCHEDULE_OBS_DIM> {
+    let reach = cfg.arm.reach_m();
+    let speed = cfg.fitness.divergence_joint_speed_radps;
+    let e = 2.5 * reach / cfg.scheduler.e_norm_m;
+    let edot = 4.0 * reach * speed / cfg.scheduler.edot_norm_mps;
+    let hi = [
+        e,
+        e,
+        edot,
+        edot,
+        1.0,
+        1.0,
+        ANGLE_BOUND_RAD,
+        ANGLE_BOUND_RAD,
+        ANGLE_BOUND_RAD,
+        speed,
+        speed,
+        speed,
+        1.0,
+    ];
+    let mut lo = hi.map(|v| -v);
+    lo[4] = 0.0;
+    lo[12] = 0.0;
+    (lo, hi)
+}
+
+/// Clips `obs` into `bounds` entry by entry; a non-finite entry (possible only after a
+/// divergence) reads 0.
+fn clip_observation(obs: &mut [f64], bounds: &(impl AsRef<[f64]>, impl AsRef<[f64]>)) {
+    for ((v, &lo), &hi) in obs.iter_mut().zip(bounds.0.as_ref()).zip(bounds.1.as_ref()) {
+        *v = if v.is_finite() { v.clamp(lo, hi) } else { 0.0 };
+    }
+}
+
 /// One step = one closed-loop episode with the GFS built from the action.
 pub struct GenomeEnv {
     picker: ScenarioPicker,
@@ -163,6 +226,7 @@ pub struct GenomeEnv {
     /// Whether the current episode still awaits its one step.
     open: bool,
     record_trace: bool,
+    bounds: Bounds<GENOME_OBS_DIM>,
 }
 
 impl GenomeEnv {
@@ -171,13 +235,21 @@ impl GenomeEnv {
 
     /// An environment over `cfg` taking scenarios from `source`.
     pub fn new(cfg: Config, source: ScenarioSource, reward: RewardTransform) -> Result<Self> {
+        let bounds = genome_observation_bounds(&cfg);
         Ok(Self {
+            bounds,
             picker: ScenarioPicker::new(cfg, source)?,
             reward,
             current: None,
             open: false,
             record_trace: false,
         })
+    }
+
+    /// Bounds (low, high) of the observation entries ([`genome_observation_bounds`]);
+    /// observations are clipped to them (they hold for every scenario the env builds).
+    pub fn observation_bounds(&self) -> Bounds<GENOME_OBS_DIM> {
+        self.bounds
     }
 
     /// Whether `step` records the per-step trace into its result (for rendering the path).
@@ -198,7 +270,8 @@ impl GenomeEnv {
         source: Option<ScenarioSource>,
     ) -> Result<Vec<f64>> {
         let prepared = self.picker.next(seed, source)?;
-        let obs = scenario_observation(&prepared);
+        let mut obs = scenario_observation(&prepared);
+        clip_observation(&mut obs, &self.bounds);
         self.current = Some(prepared);
         self.open = true;
         Ok(obs)
@@ -230,8 +303,10 @@ impl GenomeEnv {
             crate::control::FuzzyScheduler::new(genome, prepared.scheduler_config().gain_scale);
         let result = crate::episode::run(prepared, &mut scheduler, self.record_trace);
         self.open = false;
+        let mut observation = scenario_observation(prepared);
+        clip_observation(&mut observation, &self.bounds);
         Ok(StepResult {
-            observation: scenario_observation(prepared),
+            observation,
             reward: self.reward.apply(result.fitness),
             terminated: true,
             truncated: false,
@@ -289,6 +364,7 @@ pub struct ScheduleEnv {
     scheduler: ExternalScheduler,
     /// The plant's end-effector positions at every control step so far, when recording.
     path: Option<Vec<[f64; 2]>>,
+    bounds: Bounds<SCHEDULE_OBS_DIM>,
 }
 
 impl ScheduleEnv {
@@ -305,7 +381,9 @@ impl ScheduleEnv {
             });
         }
         let max = cfg.scheduler.gain_scale;
+        let bounds = schedule_observation_bounds(&cfg);
         Ok(Self {
+            bounds,
             picker: ScenarioPicker::new(cfg, source)?,
             opts,
             episode: None,
@@ -318,6 +396,12 @@ impl ScheduleEnv {
     /// The accepted range of each multiplier.
     pub fn action_range(&self) -> (f64, f64) {
         self.scheduler.range()
+    }
+
+    /// Bounds (low, high) of the observation entries ([`schedule_observation_bounds`]);
+    /// `reset` and `step` clip observations to them (they bind only in failed states).
+    pub fn observation_bounds(&self) -> Bounds<SCHEDULE_OBS_DIM> {
+        self.bounds
     }
 
     /// The options the environment was built with.
@@ -350,7 +434,8 @@ impl ScheduleEnv {
     ) -> Result<Vec<f64>> {
         let prepared = self.picker.next(seed, source)?;
         let episode = Episode::new(&prepared, false);
-        let obs = Self::observation(&episode);
+        let mut obs = Self::observation(&episode);
+        clip_observation(&mut obs, &self.bounds);
         if let Some(path) = self.path.as_mut() {
             path.clear();
             path.push(Self::end_effector(&episode));
@@ -380,8 +465,8 @@ impl ScheduleEnv {
     }
 
     /// The observation: normalised error e/e_norm (2), its rate ė/ė_norm (2), the two FIS inputs
-    /// (2), q (3, rad), q̇ (3, rad/s) and the time fraction t/T (1). (`step` reports non-finite
-    /// entries, possible only on the last step of a diverged episode, as 0.)
+    /// (2), q (3, rad), q̇ (3, rad/s) and the time fraction t/T (1), unclipped (`reset` and
+    /// `step` clip it to [`ScheduleEnv::observation_bounds`]).
     pub fn observation(episode: &Episode) -> Vec<f64> {
         let mut obs = Vec::with_capacity(SCHEDULE_OBS_DIM);
         Self::write_observation(episode, &mut obs);
@@ -451,12 +536,7 @@ impl ScheduleEnv {
         let terminated = episode.is_done() || (self.opts.end_on_violation && penalty > 0.0);
         observation.clear();
         Self::write_observation(episode, observation);
-        if episode.is_done() {
-            // After a divergence the state may be non-finite: such entries read 0.
-            for v in observation.iter_mut().filter(|v| !v.is_finite()) {
-                *v = 0.0;
-            }
-        }
+        clip_observation(observation, &self.bounds);
         let time_s = episode.time_s();
         let result = terminated.then(|| episode.result());
         self.ended = terminated;

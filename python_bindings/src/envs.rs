@@ -9,10 +9,9 @@
 
 use crate::convert;
 use crate::errors::{action_error, Error, Result};
-use gfsclik_env::config::Config;
-use gfsclik_env::episode::{EpisodeResult, PreparedScenario, MAX_STEPS};
+use gfsclik_env::episode::{EpisodeResult, PreparedScenario};
 use gfsclik_env::gym::{
-    GenomeEnv, RewardTransform, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, StepCore,
+    Bounds, GenomeEnv, RewardTransform, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, StepCore,
     GENOME_OBS_DIM, SCHEDULE_OBS_DIM,
 };
 use gfsclik_env::plant::PlantState;
@@ -59,71 +58,11 @@ pub(crate) fn reward_transform(name: &str) -> Result<RewardTransform> {
     }
 }
 
-/// Bounds of every observation entry, (low, high).
-pub(crate) type Bounds<const N: usize> = ([f64; N], [f64; N]);
-
-/// Angles are reported within ±4π rad (a joint that far out has long left its limits).
-const ANGLE_BOUND_RAD: f64 = 4.0 * std::f64::consts::PI;
-
-/// Bounds of the `GenomeEnv` observation: start angles ±4π rad, reference positions within
-/// ±1.5 × the arm's reach (m), duration in [0, the longest episode] (s). They hold for every
-/// scenario the environments build.
-pub(crate) fn genome_observation_bounds(cfg: &Config) -> Bounds<GENOME_OBS_DIM> {
-    let (mut lo, mut hi) = ([0.0; GENOME_OBS_DIM], [0.0; GENOME_OBS_DIM]);
-    let pos = 1.5 * cfg.arm.reach_m();
-    for i in 0..GENOME_OBS_DIM {
-        let b = match i {
-            0..=2 => ANGLE_BOUND_RAD,
-            3..=12 => pos,
-            _ => 0.0,
-        };
-        (lo[i], hi[i]) = (-b, b);
-    }
-    hi[13] = MAX_STEPS as f64 * cfg.simulation.dt_s;
-    (lo, hi)
-}
-
-/// Bounds of the `ScheduleEnv` observation, entry by entry: e/e_norm within ±2.5 L/e_norm
-/// (|x_d| ≤ 1.5 L, |r₃| ≤ L, L the reach); ė/ė_norm within ±4 L·ω_div/ė_norm (ω_div the
-/// divergence joint speed); FIS inputs [0, 1] and [−1, 1]; angles ±4π rad; joint speeds
-/// ±ω_div rad/s; t/T in [0, 1]. Only a state that already failed (a joint beyond 4π, or
-/// faster than ω_div on the last step of a diverged episode) can exceed them, and is clipped.
-pub(crate) fn schedule_observation_bounds(cfg: &Config) -> Bounds<SCHEDULE_OBS_DIM> {
-    let reach = cfg.arm.reach_m();
-    let speed = cfg.fitness.divergence_joint_speed_radps;
-    let e = 2.5 * reach / cfg.scheduler.e_norm_m;
-    let edot = 4.0 * reach * speed / cfg.scheduler.edot_norm_mps;
-    let hi = [
-        e,
-        e,
-        edot,
-        edot,
-        1.0,
-        1.0,
-        ANGLE_BOUND_RAD,
-        ANGLE_BOUND_RAD,
-        ANGLE_BOUND_RAD,
-        speed,
-        speed,
-        speed,
-        1.0,
-    ];
-    let mut lo = hi.map(|v| -v);
-    lo[4] = 0.0;
-    lo[12] = 0.0;
-    (lo, hi)
-}
-
-/// A fresh float32 observation array, each entry clipped to its bounds (which bind only in
-/// failed states, see the bounds functions).
-fn observation<'py, const N: usize>(
-    py: Python<'py>,
-    obs: &[f64],
-    bounds: &Bounds<N>,
-) -> Bound<'py, PyArray1<f32>> {
+/// A fresh float32 observation array (the core has clipped it to its bounds).
+fn observation<'py, const N: usize>(py: Python<'py>, obs: &[f64]) -> Bound<'py, PyArray1<f32>> {
     let mut out = [0.0f32; N];
-    for (o, ((&v, &lo), &hi)) in out.iter_mut().zip(obs.iter().zip(&bounds.0).zip(&bounds.1)) {
-        *o = v.clamp(lo, hi) as f32;
+    for (o, &v) in out.iter_mut().zip(obs) {
+        *o = v as f32;
     }
     PyArray1::from_slice(py, &out)
 }
@@ -234,9 +173,9 @@ impl PyGenomeEnvCore {
         let cfg = convert::config(config_json)?;
         let source = scenario_source(scenario)?;
         let transform = reward_transform(reward)?;
-        let bounds = genome_observation_bounds(&cfg);
         let mut env = GenomeEnv::new(cfg, source, transform)?;
         env.set_record_trace(record_trace);
+        let bounds = env.observation_bounds();
         Ok(Self {
             env,
             scenario: scenario.to_string(),
@@ -305,7 +244,7 @@ impl PyGenomeEnvCore {
         let source = scenario.map(scenario_source).transpose()?;
         let obs = py.detach(|| self.env.reset_from(seed, source))?;
         self.last = None;
-        Ok(observation(py, &obs, &self.bounds))
+        Ok(observation::<GENOME_OBS_DIM>(py, &obs))
     }
 
     /// Runs the episode: returns (obs, reward, terminated=True, truncated=False, info).
@@ -333,7 +272,7 @@ impl PyGenomeEnvCore {
         }
         let info = convert::episode_info(py, &result)?;
         Ok((
-            observation(py, &out.observation, &self.bounds),
+            observation::<GENOME_OBS_DIM>(py, &out.observation),
             out.reward,
             out.terminated,
             out.truncated,
@@ -442,9 +381,9 @@ impl PyScheduleEnvCore {
             decision_interval_steps: interval,
             end_on_violation,
         };
-        let bounds = schedule_observation_bounds(&cfg);
         let mut env = ScheduleEnv::new(cfg, source, opts)?;
         env.set_record_path(record_path);
+        let bounds = env.observation_bounds();
         Ok(Self {
             env,
             scenario: scenario.to_string(),
@@ -550,7 +489,7 @@ impl PyScheduleEnvCore {
     ) -> Result<Bound<'py, PyArray1<f32>>> {
         let source = scenario.map(scenario_source).transpose()?;
         let obs = self.env.reset_from(seed, source)?;
-        Ok(observation(py, &obs, &self.bounds))
+        Ok(observation::<SCHEDULE_OBS_DIM>(py, &obs))
     }
 
     /// Applies [kp, kd] multipliers for one decision interval: returns (obs, reward,
@@ -581,7 +520,7 @@ impl PyScheduleEnvCore {
         };
         let info = Self::info(py, &out)?;
         Ok((
-            observation(py, &self.obs, &self.bounds),
+            observation::<SCHEDULE_OBS_DIM>(py, &self.obs),
             out.reward,
             out.terminated,
             false,
