@@ -34,7 +34,7 @@ from gfsclik._core import (
 from gfsclik.optimize import Optimizer, RunResult, available_optimizers, genome_space, run
 
 # --- environments ----------------------------------------------------------------------------
-# (envs work package)
+from gfsclik.envs import GfsClikEnv, GfsClikScheduleEnv
 
 # --- vector environments ---------------------------------------------------------------------
 # (vector work package; the SB3 adapter lives in gfsclik.sb3, which needs stable-baselines3)
@@ -66,6 +66,8 @@ __all__ = [
     "genome_space",
     "run",
     # environments
+    "GfsClikEnv",
+    "GfsClikScheduleEnv",
     # vector environments
     "GfsClikScheduleVectorEnv",
     "GfsClikVectorEnv",
