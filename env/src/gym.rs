@@ -13,7 +13,7 @@
 use crate::config::Config;
 use crate::control::{ExternalScheduler, Gains};
 use crate::episode::{Episode, EpisodeResult, PreparedScenario};
-use crate::error::{EnvError, Result};
+use crate::error::{fmt_num, EnvError, Result};
 use crate::genome::Genome;
 use crate::scenario::{monte_carlo, MonteCarloConfig, Scenario, ScenarioId};
 use rand::{RngCore, SeedableRng};
@@ -324,6 +324,11 @@ pub struct ScheduleEnvConfig {
     /// End the episode at the first limit violation (with its penalty as reward). When false
     /// the episode always runs to the end and each penalty is paid once, so the return is −J.
     pub end_on_violation: bool,
+    /// Actions in [−1, 1], mapped to the multipliers m = (a + 1)·gain_scale/2 (a = 0 is plain
+    /// CLIK), instead of raw multipliers in [0, gain_scale]. Default false here (the core's
+    /// natural unit); the Python environments default to true, the space RL libraries and
+    /// gymnasium's checker expect.
+    pub normalize_actions: bool,
 }
 
 impl Default for ScheduleEnvConfig {
@@ -331,6 +336,7 @@ impl Default for ScheduleEnvConfig {
         Self {
             decision_interval_steps: 1,
             end_on_violation: true,
+            normalize_actions: false,
         }
     }
 }
@@ -396,6 +402,43 @@ impl ScheduleEnv {
     /// The accepted range of each multiplier.
     pub fn action_range(&self) -> (f64, f64) {
         self.scheduler.range()
+    }
+
+    /// Bounds (low, high) of each action entry: (−1, 1) when actions are normalized, else
+    /// [`action_range`](Self::action_range).
+    pub fn action_bounds(&self) -> (f64, f64) {
+        if self.opts.normalize_actions {
+            (-1.0, 1.0)
+        } else {
+            self.action_range()
+        }
+    }
+
+    /// The [K_p, K_d] multipliers an action means, after checking it fits the action space
+    /// (length 2, finite, within [`action_bounds`](Self::action_bounds)); nothing is clamped.
+    pub fn multipliers(&self, action: &[f64]) -> Result<[f64; 2]> {
+        if action.len() != Self::ACTION_DIM {
+            return Err(EnvError::InvalidAction {
+                problem: format!("{} values", action.len()),
+                expected: "2 values [kp multiplier, kd multiplier]".into(),
+            });
+        }
+        let mut m = [action[0], action[1]];
+        if self.opts.normalize_actions {
+            let scale = 0.5 * self.action_range().1;
+            for (name, a) in ["kp", "kd"].iter().zip(m.iter_mut()) {
+                if !(a.is_finite() && (-1.0..=1.0).contains(a)) {
+                    return Err(EnvError::InvalidAction {
+                        problem: format!("normalized {name} multiplier = {}", fmt_num(*a)),
+                        expected: "a finite number in [-1, 1] (multiplier (a + 1)·gain_scale/2)"
+                            .into(),
+                    });
+                }
+                *a = (*a + 1.0) * scale;
+            }
+        }
+        self.scheduler.check(m[0], m[1])?;
+        Ok(m)
     }
 
     /// Bounds (low, high) of the observation entries ([`schedule_observation_bounds`]);
@@ -507,18 +550,16 @@ impl ScheduleEnv {
     /// [`step`](Self::step) writing the observation into `observation` (cleared first), so a
     /// caller can reuse one buffer.
     pub fn step_into(&mut self, action: &[f64], observation: &mut Vec<f64>) -> Result<StepCore> {
-        let episode = match (self.episode.as_mut(), self.ended) {
-            (Some(e), false) => e,
-            (Some(_), true) => return Err(EnvError::NeedsReset("the episode has ended".into())),
-            (None, _) => return Err(EnvError::NeedsReset("call reset before step".into())),
-        };
-        if action.len() != Self::ACTION_DIM {
-            return Err(EnvError::InvalidAction {
-                problem: format!("{} values", action.len()),
-                expected: "2 values [kp multiplier, kd multiplier]".into(),
-            });
+        match (self.episode.is_some(), self.ended) {
+            (true, false) => {}
+            (true, true) => return Err(EnvError::NeedsReset("the episode has ended".into())),
+            (false, _) => return Err(EnvError::NeedsReset("call reset before step".into())),
         }
-        self.scheduler.set(action[0], action[1])?;
+        let [kp, kd] = self.multipliers(action)?;
+        self.scheduler.set(kp, kd)?;
+        let Some(episode) = self.episode.as_mut() else {
+            return Err(EnvError::NeedsReset("call reset before step".into()));
+        };
         let (mut effort, mut penalty) = (0.0, 0.0);
         let mut gains = Gains::UNIT;
         for _ in 0..self.opts.decision_interval_steps {

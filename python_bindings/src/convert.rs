@@ -52,17 +52,16 @@ pub fn float_vector(
             a.as_array().to_vec()
         } else {
             let dtype = arr.dtype();
-            return Err(action_error(
-                format!("{what} has dtype {dtype}"),
-                expected,
-            ));
+            return Err(action_error(format!("{what} has dtype {dtype}"), expected));
         }
     } else {
         let v: Vec<f64> = obj.extract().map_err(|_| {
             action_error(
                 format!(
                     "{what} is a {}",
-                    obj.get_type().name().map_or_else(|_| "?".into(), |n| n.to_string())
+                    obj.get_type()
+                        .name()
+                        .map_or_else(|_| "?".into(), |n| n.to_string())
                 ),
                 expected,
             )
@@ -112,7 +111,9 @@ pub fn json_to_py<'py>(py: Python<'py>, v: &serde_json::Value) -> PyResult<Bound
 
 /// The `info` dict of an episode: every field of [`EpisodeResult`]'s JSON document (scenario,
 /// fitness, effort, rmse, max errors, violations, penalties, steps, duration) plus the flags
-/// `position_violated` / `velocity_violated`. Floats stay floats (J = 0.0 is not an int).
+/// `position_violated` / `velocity_violated`; the optional fields (`joint_limit`,
+/// `divergence`, `position_violation_time_s`, `velocity_violation_time_s`) only when present.
+/// Floats stay floats (J = 21.0 is not an int).
 pub fn episode_info<'py>(
     py: Python<'py>,
     result: &gfsclik_env::episode::EpisodeResult,
@@ -123,7 +124,17 @@ pub fn episode_info<'py>(
             "cannot serialize an episode result: {e}"
         )))
     })?;
-    let dict = json_to_py(py, &value)?.cast_into::<pyo3::types::PyDict>().map_err(PyErr::from)?;
+    // Optional fields (joint_limit, divergence, the violation times) are left out when absent
+    // rather than set to None: gymnasium's vector envs cannot batch None beside a dict.
+    let value = match value {
+        serde_json::Value::Object(map) => {
+            serde_json::Value::Object(map.into_iter().filter(|(_, v)| !v.is_null()).collect())
+        }
+        other => other,
+    };
+    let dict = json_to_py(py, &value)?
+        .cast_into::<pyo3::types::PyDict>()
+        .map_err(PyErr::from)?;
     // A float that happens to be integral (J = 21.0) must stay a Python float.
     for (key, value) in [
         ("effort", result.effort),
@@ -135,7 +146,13 @@ pub fn episode_info<'py>(
     ] {
         dict.set_item(key, value)?;
     }
-    dict.set_item("position_violated", result.position_violation_time_s.is_some())?;
-    dict.set_item("velocity_violated", result.velocity_violation_time_s.is_some())?;
+    dict.set_item(
+        "position_violated",
+        result.position_violation_time_s.is_some(),
+    )?;
+    dict.set_item(
+        "velocity_violated",
+        result.velocity_violation_time_s.is_some(),
+    )?;
     Ok(dict)
 }

@@ -306,7 +306,6 @@ pub struct PyScheduleEnvCore {
     record_path: bool,
     /// Whether actions are normalized to [−1, 1] (m = (a + 1)·gain_scale/2) instead of raw
     /// multipliers in [0, gain_scale].
-    normalize_actions: bool,
     bounds: Bounds<SCHEDULE_OBS_DIM>,
     obs: Vec<f64>,
 }
@@ -354,9 +353,9 @@ impl PyScheduleEnvCore {
 #[pymethods]
 impl PyScheduleEnvCore {
     /// ScheduleEnvCore(config_json=None, scenario="train", decision_interval_steps=1,
-    /// end_on_violation=True, record_path=False, normalize_actions=False)
+    /// end_on_violation=True, record_path=False, normalize_actions=True)
     #[new]
-    #[pyo3(signature = (config_json=None, scenario="train", decision_interval_steps=1, end_on_violation=true, record_path=false, normalize_actions=false))]
+    #[pyo3(signature = (config_json=None, scenario="train", decision_interval_steps=1, end_on_violation=true, record_path=false, normalize_actions=true))]
     fn new(
         config_json: Option<&str>,
         scenario: &str,
@@ -380,6 +379,7 @@ impl PyScheduleEnvCore {
         let opts = ScheduleEnvConfig {
             decision_interval_steps: interval,
             end_on_violation,
+            normalize_actions,
         };
         let mut env = ScheduleEnv::new(cfg, source, opts)?;
         env.set_record_path(record_path);
@@ -388,7 +388,6 @@ impl PyScheduleEnvCore {
             env,
             scenario: scenario.to_string(),
             record_path,
-            normalize_actions,
             bounds,
             obs: Vec::with_capacity(SCHEDULE_OBS_DIM),
         })
@@ -415,17 +414,13 @@ impl PyScheduleEnvCore {
     /// Whether actions are normalized: a ∈ [−1, 1] means the multiplier (a + 1)·gain_scale/2.
     #[getter]
     fn normalize_actions(&self) -> bool {
-        self.normalize_actions
+        self.env.options().normalize_actions
     }
 
     /// Bounds (low, high) of each action entry: (−1, 1) when normalized, else `action_range`.
     #[getter]
     fn action_bounds(&self) -> (f64, f64) {
-        if self.normalize_actions {
-            (-1.0, 1.0)
-        } else {
-            self.env.action_range()
-        }
+        self.env.action_bounds()
     }
 
     /// Control steps per action.
@@ -499,19 +494,7 @@ impl PyScheduleEnvCore {
         py: Python<'py>,
         action: &Bound<'py, PyAny>,
     ) -> Result<Bound<'py, PyTuple>> {
-        let mut action = Self::action(action)?;
-        if self.normalize_actions {
-            let scale = 0.5 * self.env.action_range().1;
-            for (name, a) in ["kp", "kd"].iter().zip(action.iter_mut()) {
-                if !(a.is_finite() && (-1.0..=1.0).contains(a)) {
-                    return Err(action_error(
-                        format!("normalized {name} multiplier = {a}"),
-                        "a finite number in [-1, 1] (multiplier (a + 1)·gain_scale/2)",
-                    ));
-                }
-                *a = (*a + 1.0) * scale;
-            }
-        }
+        let action = Self::action(action)?;
         let out = if self.env.options().decision_interval_steps > 64 {
             let (env, obs) = (&mut self.env, &mut self.obs);
             py.detach(|| env.step_into(&action, obs))?

@@ -98,9 +98,8 @@ impl From<Error> for PyErr {
             Error::Optimizer(e) => {
                 let msg = e.to_string();
                 match e {
-                    CoreOptimizerError::PluginLoad { .. } | CoreOptimizerError::UnknownOptimizer { .. } => {
-                        PluginError::new_err(msg)
-                    }
+                    CoreOptimizerError::PluginLoad { .. }
+                    | CoreOptimizerError::UnknownOptimizer { .. } => PluginError::new_err(msg),
                     _ => OptimizerError::new_err(msg),
                 }
             }

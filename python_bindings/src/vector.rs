@@ -22,7 +22,6 @@
 use crate::convert;
 use crate::errors::{config_error, ActionError, Error, ResetNeeded, Result};
 use gfsclik_env::config::Config;
-use gfsclik_env::control::ExternalScheduler;
 use gfsclik_env::episode::EpisodeResult;
 use gfsclik_env::genome::decode_normalized;
 use gfsclik_env::gym::{
@@ -123,8 +122,8 @@ impl SubEnv for ScheduleEnv {
         ScheduleEnv::step(self, action)
     }
     fn check_action(&self, action: &[f64]) -> CoreResult<()> {
-        // The same check as the core's scheduler, on a scratch copy.
-        ExternalScheduler::new(self.action_range().1).set(action[0], action[1])
+        // The core's own check (and normalized mapping), without stepping.
+        self.multipliers(action).map(|_| ())
     }
     fn result(info: &ScheduleInfo) -> Option<&EpisodeResult> {
         info.result.as_ref()
@@ -725,7 +724,8 @@ impl PyScheduleVectorCore {
     /// ends an episode at its first limit violation; `config` JSON text; `autoreset`
     /// `"next_step"` or `"same_step"`.
     #[new]
-    #[pyo3(signature = (num_envs, scenario = None, decision_interval = 1, end_on_violation = true, config = None, autoreset = "next_step"))]
+    #[pyo3(signature = (num_envs, scenario = None, decision_interval = 1, end_on_violation = true, config = None, autoreset = "next_step", normalize_actions = true))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         num_envs: i64,
@@ -734,6 +734,7 @@ impl PyScheduleVectorCore {
         end_on_violation: bool,
         config: Option<&str>,
         autoreset: &str,
+        normalize_actions: bool,
     ) -> Result<Self> {
         let n = read_num_envs(num_envs)?;
         let cfg = convert::config(config)?;
@@ -751,6 +752,7 @@ impl PyScheduleVectorCore {
         let opts = ScheduleEnvConfig {
             decision_interval_steps,
             end_on_violation,
+            normalize_actions,
         };
         let default = pyo3::types::PyString::new(py, "train").into_any();
         let sources = read_sources(&cfg, scenario.unwrap_or(&default), n)?;
@@ -760,7 +762,7 @@ impl PyScheduleVectorCore {
             .collect::<CoreResult<Vec<_>>>()?;
         let (lo, hi) = envs
             .first()
-            .map_or((0.0, cfg.scheduler.gain_scale), ScheduleEnv::action_range);
+            .map_or((0.0, cfg.scheduler.gain_scale), ScheduleEnv::action_bounds);
         Ok(Self {
             core: VecCore::new(envs, mode, lo, hi),
         })
@@ -784,9 +786,10 @@ impl PyScheduleVectorCore {
         ScheduleEnv::ACTION_DIM
     }
 
-    /// Bounds of each multiplier, `(0.0, gain_scale)`.
+    /// Bounds of each action entry: `(-1.0, 1.0)` when actions are normalized, else the raw
+    /// multiplier range `(0.0, gain_scale)`.
     #[getter]
-    fn action_range(&self) -> (f64, f64) {
+    fn action_bounds(&self) -> (f64, f64) {
         (self.core.action_low, self.core.action_high)
     }
 

@@ -86,7 +86,7 @@ def test_raw_multiplier_space_only_draws_the_normalization_advice():
     for check in (check_env, sb3_check_env):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            check(GfsClikScheduleEnv())
+            check(GfsClikScheduleEnv(normalize_actions=False))
         messages = [str(w.message) for w in caught]
         assert len(messages) == 1 and NORMALIZED_SPACE_ADVICE in messages[0], messages
 
@@ -95,13 +95,13 @@ def test_spaces_match_the_documentation():
     env = GfsClikEnv()
     assert env.action_space == gymnasium.spaces.Box(-1.0, 1.0, (62,), np.float32)
     assert env.observation_space.shape == (14,) and env.observation_space.dtype == np.float32
-    s = GfsClikScheduleEnv()
+    s = GfsClikScheduleEnv(normalize_actions=False)
     assert s.action_space == gymnasium.spaces.Box(0.0, 2.0, (2,), np.float32)
     assert s.observation_space.shape == (13,)
     assert s.observation_space.low[4] == 0.0 and s.observation_space.high[12] == 1.0
     n = GfsClikScheduleEnv(normalize_actions=True)
     assert n.action_space == gymnasium.spaces.Box(-1.0, 1.0, (2,), np.float32)
-    scaled = GfsClikScheduleEnv(config={"scheduler": {"gain_scale": 3.0}})
+    scaled = GfsClikScheduleEnv(config={"scheduler": {"gain_scale": 3.0}}, normalize_actions=False)
     assert scaled.action_space.high[0] == 3.0
 
 
@@ -179,7 +179,7 @@ def test_seed_rule_is_gfsclik_seeding():
 
 def test_schedule_env_is_deterministic_under_a_seed():
     rng = np.random.default_rng(3)
-    actions = [rng.uniform(0, 2, 2).astype(np.float32) for _ in range(200)]
+    actions = [rng.uniform(-1, 1, 2).astype(np.float32) for _ in range(200)]
     for scenario in ("train", "random"):
         a = _rollout(GfsClikScheduleEnv(decision_interval=5, scenario=scenario), 11, actions)
         b = _rollout(GfsClikScheduleEnv(decision_interval=5, scenario=scenario), 11, actions)
@@ -225,21 +225,21 @@ def test_schedule_return_with_unit_multipliers_is_minus_j_of_plain_clik(interval
     clik = GfsClikEnv(scenario="test")
     clik.reset(seed=0)
     j = clik.step(NEUTRAL)[4]["fitness"]
-    env = GfsClikScheduleEnv(decision_interval=interval, scenario="test")
+    env = GfsClikScheduleEnv(decision_interval=interval, scenario="test", normalize_actions=False)
     ret, steps, info = run_schedule_episode(env)
     assert steps == math.ceil(6500 / interval)
     assert ret == pytest.approx(-j, rel=1e-9)
     assert info["fitness"] == pytest.approx(j, rel=1e-12)
     assert info["episode"]["fitness"] == info["fitness"]
     assert info["episode"]["scenario"] == "test"
-    # The normalized space: a = 0 is the unit multiplier.
-    norm = GfsClikScheduleEnv(decision_interval=interval, scenario="test", normalize_actions=True)
+    # The normalized space (the default): a = 0 is the unit multiplier.
+    norm = GfsClikScheduleEnv(decision_interval=interval, scenario="test")
     ret_n, _, _ = run_schedule_episode(norm, np.zeros(2, np.float32))
     assert ret_n == ret
 
 
 def test_schedule_info_is_small_per_step_and_complete_at_the_end():
-    env = GfsClikScheduleEnv(decision_interval=1000)
+    env = GfsClikScheduleEnv(decision_interval=1000, normalize_actions=False)
     env.reset(seed=0)
     _, r, term, trunc, info = env.step(np.array([1.5, 0.5], np.float32))
     assert not term and trunc is False

@@ -140,6 +140,7 @@ def test_make_vec_passes_kwargs() -> None:
         scenario="test",
         decision_interval=250,
         config={"scheduler": {"gain_scale": 3.0}},
+        normalize_actions=False,
     )
     env.reset(seed=0)
     assert env.scenarios() == ["test"] * 3
@@ -342,7 +343,7 @@ def test_bad_action_shape_or_dtype(make_action: Any, needle: str) -> None:
     assert "(4, 2)" in str(e.value)
 
 
-@pytest.mark.parametrize("value,needle", [(np.nan, "NaN"), (np.inf, "inf"), (2.5, "2.5"), (-0.1, "-0.1")])
+@pytest.mark.parametrize("value,needle", [(np.nan, "NaN"), (np.inf, "inf"), (2.5, "2.5"), (-1.5, "-1.5")])
 def test_bad_action_value_names_the_sub_env(value: float, needle: str) -> None:
     env = _fresh_schedule()
     action = np.ones((4, 2), np.float64)
@@ -428,7 +429,7 @@ def test_sb3_adapter_equals_dummy_vec_env() -> None:
     rng = np.random.default_rng(0)
     dones_seen = 0
     for _ in range(40):
-        action = rng.uniform(0, 2, (3, 2)).astype(np.float32)
+        action = rng.uniform(-1, 1, (3, 2)).astype(np.float32)
         native.step_async(action)
         dummy.step_async(action)
         a, b = native.step_wait(), dummy.step_wait()

@@ -163,6 +163,13 @@ impl ExternalScheduler {
     /// Sets the multipliers for the next step(s). Non-finite or out-of-range values are refused
     /// with an error naming them; nothing is clamped.
     pub fn set(&mut self, kp_scale: f64, kd_scale: f64) -> Result<()> {
+        self.check(kp_scale, kd_scale)?;
+        self.current = Gains { kp_scale, kd_scale };
+        Ok(())
+    }
+
+    /// Checks multipliers as [`set`](Self::set) does, without applying them.
+    pub fn check(&self, kp_scale: f64, kd_scale: f64) -> Result<()> {
         for (name, v) in [("kp multiplier", kp_scale), ("kd multiplier", kd_scale)] {
             if !(v.is_finite() && (0.0..=self.max).contains(&v)) {
                 return Err(EnvError::InvalidAction {
@@ -171,7 +178,6 @@ impl ExternalScheduler {
                 });
             }
         }
-        self.current = Gains { kp_scale, kd_scale };
         Ok(())
     }
 }

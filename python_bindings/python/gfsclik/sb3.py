@@ -78,6 +78,7 @@ class GfsClikSb3VecEnv(VecEnv):
                 bool(kwargs.pop("end_on_violation", True)),
                 config,
                 "same_step",
+                bool(kwargs.pop("normalize_actions", True)),
             )
         self._schedule = name != "GfsClik-v0"
         self._spec = gymnasium.spec(name)

@@ -249,7 +249,9 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
     stepped by Rust in parallel with the interpreter released (about 0.5 µs per sub-env step).
 
     ## Action Space
-    ``Box(0, gain_scale, (num_envs, 2), float32)``: the K_p and K_d multipliers of each sub-env.
+    ``Box(-1, 1, (num_envs, 2), float32)``: each sub-env's normalized K_p and K_d multipliers,
+    m = (a + 1)·gain_scale/2 (``normalize_actions=False``: the raw multipliers in
+    ``[0, gain_scale]``), as the single env.
 
     ## Observation Space
     ``(num_envs, 13)`` float32: normalized tracking error and its rate, the two FIS inputs, the
@@ -266,7 +268,8 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
     ## Arguments
     ``num_envs``; ``scenario`` (``"train"``, ``"test"``, ``"mc:<i>"``, ``"random"``, or a list of
     one per sub-env); ``decision_interval`` (control steps per action, default 1);
-    ``end_on_violation`` (default True); ``config``; ``render_mode`` must be None.
+    ``end_on_violation`` (default True); ``normalize_actions`` (default True); ``config``;
+    ``render_mode`` must be None.
     """
 
     def __init__(
@@ -277,11 +280,18 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
         end_on_violation: bool = True,
         config: ConfigLike = None,
         render_mode: Optional[str] = None,
+        normalize_actions: bool = True,
     ) -> None:
         _check_render_mode(render_mode)
         text = config_json(config)
         core = ScheduleVectorCore(
-            num_envs, scenario, decision_interval, bool(end_on_violation), text, "next_step"
+            num_envs,
+            scenario,
+            decision_interval,
+            bool(end_on_violation),
+            text,
+            "next_step",
+            bool(normalize_actions),
         )
         single = None
         if isinstance(scenario, str):
@@ -293,10 +303,11 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
                     "decision_interval": decision_interval,
                     "end_on_violation": end_on_violation,
                     "config": config,
+                    "normalize_actions": normalize_actions,
                 },
             )
         if single is None:
-            low, high = core.action_range
+            low, high = core.action_bounds
             single = (
                 spaces.Box(-np.inf, np.inf, (int(core.observation_dim),), np.float32),
                 spaces.Box(np.float32(low), np.float32(high), (2,), np.float32),

@@ -42,20 +42,19 @@ class GfsClikScheduleEnv(gym.Env[np.ndarray, np.ndarray]):
 
     ## Action Space
 
-    ``Box(0.0, gain_scale, (2,), float32)``, ``gain_scale = scheduler.gain_scale`` (paper: 2):
+    ``Box(-1.0, 1.0, (2,), float32)`` (default, ``normalize_actions=True``): entry a means the
+    multiplier m = (a + 1)·gain_scale/2, ``gain_scale = scheduler.gain_scale`` (paper: 2), so
+    a = 0 is m = 1, plain CLIK, and the whole range is m ∈ [0, gain_scale]. This is the space
+    stable-baselines3 and both env checkers expect; the mapping is done in the core, exactly.
 
-    | Num | Action                        | Min | Max        | Unit          |
-    |-----|-------------------------------|-----|------------|---------------|
-    | 0   | m_p, the K_p multiplier       | 0   | gain_scale | dimensionless |
-    | 1   | m_d, the K_d multiplier       | 0   | gain_scale | dimensionless |
+    | Num | Action                        | Min | Max | Unit          | Multiplier              |
+    |-----|-------------------------------|-----|-----|---------------|-------------------------|
+    | 0   | a_p, sets K_p = m_p·K_p⁰      | -1  | 1   | dimensionless | m_p = (a_p + 1)·gain_scale/2 |
+    | 1   | a_d, sets K_d = m_d·K_d⁰      | -1  | 1   | dimensionless | m_d = (a_d + 1)·gain_scale/2 |
 
-    ``[1, 1]`` is plain CLIK (the hand-tuned K_p⁰, K_d⁰). The action is held for the whole
-    decision interval.
-
-    With ``normalize_actions=True`` the space is ``Box(-1.0, 1.0, (2,), float32)`` instead and
-    entry a means the multiplier m = (a + 1)·gain_scale/2 (so a = 0 is m = 1, plain CLIK, with
-    the default gain_scale 2). This is the space stable-baselines3 and gymnasium's checkers
-    recommend (both warn about [0, gain_scale]); the mapping is done in the core, exactly.
+    With ``normalize_actions=False`` the action is the raw multipliers,
+    ``Box(0.0, gain_scale, (2,), float32)``, and ``[1, 1]`` is plain CLIK (both checkers then
+    warn that the space is not normalized). The action is held for the whole decision interval.
 
     ## Observation Space
 
@@ -126,7 +125,7 @@ class GfsClikScheduleEnv(gym.Env[np.ndarray, np.ndarray]):
     ```python
     import gymnasium as gym
     env = gym.make("gfsclik:GfsClikSchedule-v0", decision_interval=1, end_on_violation=True,
-                   scenario="train", config=None, render_mode=None, normalize_actions=False)
+                   scenario="train", config=None, render_mode=None, normalize_actions=True)
     ```
 
     * ``decision_interval``: control steps (1 ms) per action, 1 … 1 000 000 (default 1).
@@ -137,7 +136,8 @@ class GfsClikScheduleEnv(gym.Env[np.ndarray, np.ndarray]):
     * ``config``: None, a dict of config sections, or a ``.toml`` / ``.json`` path.
     * ``render_mode``: None, ``"rgb_array"`` or ``"human"`` (pygame). Rendering records the
       end-effector path at every control step.
-    * ``normalize_actions``: actions in [-1, 1] instead of raw multipliers (default False).
+    * ``normalize_actions``: actions in [-1, 1] (default True) or raw multipliers in
+      [0, gain_scale] (False).
 
     Invalid actions (wrong shape, integer/boolean dtype, NaN, outside the action space) raise
     :class:`gfsclik.ActionError` naming the value; nothing is clipped. ``step`` is a single
@@ -160,7 +160,7 @@ class GfsClikScheduleEnv(gym.Env[np.ndarray, np.ndarray]):
         scenario: str = "train",
         config: ConfigLike = None,
         render_mode: Optional[str] = None,
-        normalize_actions: bool = False,
+        normalize_actions: bool = True,
     ) -> None:
         check_render_mode(render_mode, self.metadata["render_modes"])
         self._kwargs: Dict[str, Any] = {
