@@ -666,6 +666,7 @@ mod tests {
             ScheduleEnvConfig {
                 decision_interval_steps: 1000,
                 end_on_violation: true,
+                normalize_actions: false,
             },
         )
         .unwrap();
@@ -686,5 +687,40 @@ mod tests {
         ));
         env.reset(None).unwrap();
         assert_eq!(env.path().len(), 1);
+    }
+
+    #[test]
+    fn normalized_actions_map_exactly_and_refuse_out_of_range_values() {
+        let make = |normalize_actions| {
+            ScheduleEnv::new(
+                Config::default(),
+                ScenarioSource::Fixed(ScenarioId::Train),
+                ScheduleEnvConfig {
+                    decision_interval_steps: 100,
+                    normalize_actions,
+                    ..Default::default()
+                },
+            )
+            .unwrap()
+        };
+        let (mut raw, mut norm) = (make(false), make(true));
+        assert_eq!(norm.action_bounds(), (-1.0, 1.0));
+        assert_eq!(raw.action_bounds(), raw.action_range());
+        assert_eq!(norm.multipliers(&[0.0, -1.0]).unwrap(), [1.0, 0.0]);
+        assert_eq!(norm.multipliers(&[1.0, 0.5]).unwrap(), [2.0, 1.5]);
+        raw.reset(Some(0)).unwrap();
+        norm.reset(Some(0)).unwrap();
+        for _ in 0..5 {
+            assert_eq!(
+                raw.step(&[1.0, 1.0]).unwrap(),
+                norm.step(&[0.0, 0.0]).unwrap()
+            );
+        }
+        for bad in [1.5, -1.01, f64::NAN] {
+            let err = norm.step(&[bad, 0.0]).unwrap_err().to_string();
+            assert!(err.contains("normalized kp multiplier"), "{err}");
+        }
+        let err = raw.step(&[-0.5, 1.0]).unwrap_err().to_string();
+        assert!(err.contains("kp multiplier = -0.5"), "{err}");
     }
 }

@@ -326,6 +326,7 @@ fn schedule_env_return_is_minus_j() {
         let opts = ScheduleEnvConfig {
             decision_interval_steps: interval,
             end_on_violation: false,
+            normalize_actions: false,
         };
         let mut env =
             ScheduleEnv::new(cfg.clone(), ScenarioSource::Fixed(ScenarioId::Test), opts).unwrap();
