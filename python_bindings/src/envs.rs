@@ -312,7 +312,8 @@ pub struct PyScheduleEnvCore {
 
 impl PyScheduleEnvCore {
     /// The per-step info dict: effort, penalty, time_s, kp, kd; on the terminal step also
-    /// `fitness` (J) and `episode` (the episode's metrics, as `GenomeEnvCore`'s info).
+    /// `fitness` (J) and `episode_result` (the episode's metrics, as `GenomeEnvCore`'s info; not
+    /// `episode`, which gymnasium's RecordEpisodeStatistics and SB3's Monitor write).
     fn info<'py>(py: Python<'py>, out: &StepCore) -> Result<Bound<'py, PyDict>> {
         let info = PyDict::new(py);
         let i = &out.info;
@@ -323,7 +324,10 @@ impl PyScheduleEnvCore {
         info.set_item(intern!(py, "kd"), i.gains.kd_scale)?;
         if let Some(result) = &i.result {
             info.set_item(intern!(py, "fitness"), result.fitness)?;
-            info.set_item(intern!(py, "episode"), convert::episode_info(py, result)?)?;
+            info.set_item(
+                intern!(py, "episode_result"),
+                convert::episode_info(py, result)?,
+            )?;
         }
         Ok(info)
     }

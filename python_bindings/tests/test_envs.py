@@ -230,8 +230,8 @@ def test_schedule_return_with_unit_multipliers_is_minus_j_of_plain_clik(interval
     assert steps == math.ceil(6500 / interval)
     assert ret == pytest.approx(-j, rel=1e-9)
     assert info["fitness"] == pytest.approx(j, rel=1e-12)
-    assert info["episode"]["fitness"] == info["fitness"]
-    assert info["episode"]["scenario"] == "test"
+    assert info["episode_result"]["fitness"] == info["fitness"]
+    assert info["episode_result"]["scenario"] == "test"
     # The normalized space (the default): a = 0 is the unit multiplier.
     norm = GfsClikScheduleEnv(decision_interval=interval, scenario="test")
     ret_n, _, _ = run_schedule_episode(norm, np.zeros(2, np.float32))
@@ -254,7 +254,7 @@ def test_a_violation_ends_the_schedule_episode_with_its_penalty():
     env.reset(seed=0)
     _, r, term, _, info = env.step(PLAIN)
     assert term and info["penalty"] >= 1e15 and r <= -1e15
-    assert info["episode"]["position_violated"] is True
+    assert info["episode_result"]["position_violated"] is True
     with pytest.raises(ResetNeeded):
         env.step(PLAIN)
     keep_going = GfsClikScheduleEnv(scenario="test", config=cfg, end_on_violation=False, decision_interval=500)
@@ -477,3 +477,18 @@ def test_sb3_ppo_learns_for_a_few_hundred_steps(make):
     _, reward, *_ = env.step(action)
     assert math.isfinite(reward)
     assert model.num_timesteps >= 256
+
+
+@pytest.mark.parametrize(
+    "env_id,kwargs",
+    [("GfsClik-v0", {}), ("GfsClikSchedule-v0", {"decision_interval": 500})],
+)
+def test_record_episode_statistics_wraps_both_envs(env_id, kwargs):
+    # `episode` belongs to RecordEpisodeStatistics (and SB3's Monitor): the envs must not use it.
+    env = gymnasium.wrappers.RecordEpisodeStatistics(gymnasium.make(env_id, **kwargs))
+    env.reset(seed=0)
+    while True:
+        _, _, term, trunc, info = env.step(np.zeros(env.action_space.shape, np.float32))
+        if term or trunc:
+            break
+    assert info["episode"]["r"] == pytest.approx(-info["fitness"], rel=1e-9)

@@ -59,7 +59,7 @@ class _LocalEnv(gymnasium.Env):
                 single.update(episode)
             else:
                 single["fitness"] = episode["fitness"]
-                single["episode"] = episode
+                single["episode_result"] = episode
         return obs[0], float(rew[0]), bool(term[0]), bool(trunc[0]), single
 
 
@@ -443,7 +443,7 @@ def test_sb3_adapter_equals_dummy_vec_env() -> None:
             if "terminal_observation" in ia:
                 np.testing.assert_array_equal(ia["terminal_observation"], ib["terminal_observation"])
                 assert ia["fitness"] == ib["fitness"]
-                assert _without_none(ia["episode_result"]) == ib["episode"]
+                assert _without_none(ia["episode_result"]) == ib["episode_result"]
                 dones_seen += 1
             for key in ("effort", "penalty", "time_s", "kp", "kd"):
                 assert ia[key] == ib[key]

@@ -16,9 +16,9 @@ Every sub-env is independent, so the results are identical whatever the number o
 ``info`` follows gymnasium's vector-info layout: every key present in some sub-env is an array
 over the sub-envs with a boolean ``_key`` mask; keys present in no sub-env are absent. The
 schedule env has ``effort``, ``penalty``, ``time_s``, ``kp``, ``kd`` for every sub-env that
-stepped, and on terminal steps ``fitness`` and ``episode`` (a dict of arrays of the episode
+stepped, and on terminal steps ``fitness`` and ``episode_result`` (a dict of arrays of the episode
 metrics); the genome env has the episode metrics at the top level on the steps that ran
-episodes. Optional metrics that did not happen (``None`` in a single env's info: no joint-limit
+episodes. Optional metrics that did not happen (absent from a single env's info: no joint-limit
 violation, no divergence, ...) are left out, their mask False.
 """
 
@@ -315,5 +315,6 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
         self._setup(core, *single)
 
     def _episode_info(self, episode: Dict[str, Any]) -> Dict[str, Any]:
-        # As the single env's terminal info: J at the top level, the metrics under `episode`.
-        return {"fitness": episode["fitness"], "episode": _without_none(episode)}
+        # As the single env's terminal info: J at the top level, the metrics under
+        # `episode_result` (not `episode`, which RecordEpisodeStatistics and SB3's Monitor own).
+        return {"fitness": episode["fitness"], "episode_result": _without_none(episode)}

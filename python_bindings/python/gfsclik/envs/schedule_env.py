@@ -109,7 +109,7 @@ class GfsClikScheduleEnv(gym.Env[np.ndarray, np.ndarray]):
 
     Every step (cheap: five floats): ``effort`` (N²·m²·s, this interval), ``penalty`` (this
     interval), ``time_s`` (simulated time after the step, s), ``kp``, ``kd`` (the multipliers
-    applied). On the terminal step also ``fitness`` (the episode's J) and ``episode``: the
+    applied). On the terminal step also ``fitness`` (the episode's J) and ``episode_result``: the
     episode's metrics, the same dict as ``GfsClik-v0``'s info (fitness, effort, rmse, max
     errors, violations, penalties, steps, duration, scenario id). ``reset`` returns ``{}``.
 
