@@ -28,7 +28,14 @@ from gfsclik._core import (
 )
 
 # --- model: Arm, Genome, simulate, evaluate_batch -------------------------------------------
-# (model work package)
+from gfsclik._core import (
+    TRACE_COLUMNS,
+    Arm,
+    Genome,
+    SimulationResult,
+    evaluate_batch,
+    simulate,
+)
 
 # --- optimizers ------------------------------------------------------------------------------
 # (optimizer work package)
@@ -58,6 +65,12 @@ __all__ = [
     "__version__",
     "register_envs",
     # model
+    "Arm",
+    "Genome",
+    "SimulationResult",
+    "TRACE_COLUMNS",
+    "evaluate_batch",
+    "simulate",
     # optimizers
     # environments
     # vector environments
