@@ -15,7 +15,7 @@ sits exactly on coincident vertices of a partition (a zero-width triangle: fuzzy
 touching triangles membership 1 there, gfsclik only one) are skipped and counted.
 
 Exit status 0 when every compared row is within tolerance, 1 otherwise, 2 on bad input.
-This is a standalone script for now; the Python package will turn it into a pytest.
+The test suite runs it too (tests/test_references.py, on exports by the CLI and `Genome.to_fll`).
 """
 
 from __future__ import annotations
