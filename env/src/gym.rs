@@ -690,6 +690,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::float_cmp)] // the mapping is exact in binary floating point
     fn normalized_actions_map_exactly_and_refuse_out_of_range_values() {
         let make = |normalize_actions| {
             ScheduleEnv::new(
