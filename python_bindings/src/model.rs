@@ -763,9 +763,26 @@ impl PySimulationResult {
     /// core's result, plus ``controller``, ``dt_s``, ``env_version``, ``fitness_version``), as
     /// plain Python values.
     fn to_dict<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyDict>> {
+        // Absent optional fields stay `None` here, as in the CLI's JSON.
         let dict = convert::episode_info(py, &self.result)?;
         dict.del_item("position_violated")?;
         dict.del_item("velocity_violated")?;
+        for (key, absent) in [
+            ("joint_limit", self.result.joint_limit.is_none()),
+            ("divergence", self.result.divergence.is_none()),
+            (
+                "position_violation_time_s",
+                self.result.position_violation_time_s.is_none(),
+            ),
+            (
+                "velocity_violation_time_s",
+                self.result.velocity_violation_time_s.is_none(),
+            ),
+        ] {
+            if absent {
+                dict.set_item(key, py.None())?;
+            }
+        }
         dict.set_item("controller", &self.controller)?;
         dict.set_item("dt_s", self.dt_s)?;
         dict.set_item("env_version", gfsclik_env::ENV_VERSION)?;

@@ -235,10 +235,6 @@ def test_first_batch_equals_the_cli_train_candidates(cli, tmp_path, name):
     assert not any(row.tobytes() == best.tobytes() for row in other)
 
 
-@pytest.mark.skipif(
-    not hasattr(gfsclik, "evaluate_batch"),
-    reason="gfsclik.evaluate_batch is not in this tree (model work package)",
-)
 @pytest.mark.parametrize("seed,budget", [(3, 60), (5, 80)])
 def test_python_ga_on_the_real_fitness_equals_cli_train(cli, tmp_path, seed, budget):
     out = subprocess.run(

@@ -3,8 +3,7 @@
 The step-for-step tests compare the native vector env with gymnasium's SyncVectorEnv of single
 envs. Two kinds of single env are used: `_LocalEnv`, a minimal gymnasium env over a one-sub-env
 core that follows the single envs' documented conventions (seeding rule, info layout), so the
-comparison is meaningful on its own; and the real `gymnasium.make(id)` envs of the envs work
-package, skipped while `gfsclik.envs` is not importable.
+comparison is meaningful on its own; and the real `gymnasium.make(id)` envs.
 """
 
 from __future__ import annotations
@@ -252,10 +251,8 @@ def test_list_of_seeds_and_reset_mask() -> None:
         native.reset(options={"scenario": "test"})
 
 
-_envs_available = importlib.util.find_spec("gfsclik.envs") is not None
 
 
-@pytest.mark.skipif(not _envs_available, reason="gfsclik.envs (the single envs) not in this tree yet")
 @pytest.mark.parametrize(
     "env_id,kwargs,steps",
     [
