@@ -25,8 +25,8 @@ use gfsclik_env::config::Config;
 use gfsclik_env::episode::EpisodeResult;
 use gfsclik_env::genome::decode_normalized;
 use gfsclik_env::gym::{
-    GenomeEnv, RewardTransform, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, ScheduleInfo,
-    StepResult, GENOME_OBS_DIM, SCHEDULE_OBS_DIM,
+    GenomeEnv, RewardTransform, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, GENOME_OBS_DIM,
+    SCHEDULE_OBS_DIM,
 };
 use gfsclik_env::EnvError;
 use numpy::{
@@ -35,6 +35,23 @@ use numpy::{
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple};
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// How long the pool's workers stay awake (spinning) after a step of cheap control steps, so
+/// the next step finds them running: on a virtual machine, waking a parked thread costs tens
+/// of microseconds, more than a whole 64-env step. Bounded, so an idle env burns at most this.
+const WARM_SPIN: Duration = Duration::from_micros(500);
+
+/// Keeps one pool worker busy until `epoch` moves on (the next step has queued its chunks) or
+/// [`WARM_SPIN`] has passed.
+fn stay_warm(epoch: &AtomicU64, seen: u64) {
+    let start = Instant::now();
+    while epoch.load(Ordering::Acquire) == seen && start.elapsed() < WARM_SPIN {
+        std::hint::spin_loop();
+    }
+}
 
 /// Most sub-envs one vector env may own.
 const MAX_ENVS: usize = 1 << 20;
@@ -80,7 +97,13 @@ trait SubEnv: Send {
     /// Work units per rayon task: a schedule step is ~0.5 µs, a genome step a whole episode.
     const MIN_TASK: usize;
     fn reset(&mut self, seed: Option<u64>) -> CoreResult<Vec<f64>>;
-    fn step(&mut self, action: &[f64]) -> CoreResult<StepResult<Self::Info>>;
+    /// Steps, writing the observation into `obs` (reused: no allocation per step); returns
+    /// (reward, terminated, truncated, info).
+    fn step_into(
+        &mut self,
+        action: &[f64],
+        obs: &mut Vec<f64>,
+    ) -> CoreResult<(f64, bool, bool, Self::Info)>;
     /// Checks an action exactly as `step` would, without stepping.
     fn check_action(&self, action: &[f64]) -> CoreResult<()>;
     /// The episode's result, when the step ended it.
@@ -89,20 +112,26 @@ trait SubEnv: Send {
 }
 
 impl SubEnv for GenomeEnv {
-    type Info = EpisodeResult;
+    type Info = Box<EpisodeResult>;
     const OBS_DIM: usize = GENOME_OBS_DIM;
     const ACTION_DIM: usize = GenomeEnv::ACTION_DIM;
     const MIN_TASK: usize = 1;
     fn reset(&mut self, seed: Option<u64>) -> CoreResult<Vec<f64>> {
         GenomeEnv::reset(self, seed)
     }
-    fn step(&mut self, action: &[f64]) -> CoreResult<StepResult<EpisodeResult>> {
-        GenomeEnv::step(self, action)
+    fn step_into(
+        &mut self,
+        action: &[f64],
+        obs: &mut Vec<f64>,
+    ) -> CoreResult<(f64, bool, bool, Box<EpisodeResult>)> {
+        let r = GenomeEnv::step(self, action)?;
+        *obs = r.observation;
+        Ok((r.reward, r.terminated, r.truncated, Box::new(r.info)))
     }
     fn check_action(&self, action: &[f64]) -> CoreResult<()> {
         decode_normalized(action).map(|_| ())
     }
-    fn result(info: &EpisodeResult) -> Option<&EpisodeResult> {
+    fn result(info: &Box<EpisodeResult>) -> Option<&EpisodeResult> {
         Some(info)
     }
     fn scenario_name(&self) -> Option<String> {
@@ -110,23 +139,48 @@ impl SubEnv for GenomeEnv {
     }
 }
 
+/// A schedule step's info, compact (the episode result boxed): the outcomes cross from the
+/// stepping threads to the calling thread every step, so they should span few cache lines.
+struct StepInfo {
+    /// [`SCHEDULE_INFO_KEYS`] in order.
+    values: [f64; 5],
+    /// The episode's result, on its last step.
+    result: Option<Box<EpisodeResult>>,
+}
+
 impl SubEnv for ScheduleEnv {
-    type Info = ScheduleInfo;
+    type Info = StepInfo;
     const OBS_DIM: usize = SCHEDULE_OBS_DIM;
     const ACTION_DIM: usize = ScheduleEnv::ACTION_DIM;
     const MIN_TASK: usize = 8;
     fn reset(&mut self, seed: Option<u64>) -> CoreResult<Vec<f64>> {
         ScheduleEnv::reset(self, seed)
     }
-    fn step(&mut self, action: &[f64]) -> CoreResult<StepResult<ScheduleInfo>> {
-        ScheduleEnv::step(self, action)
+    fn step_into(
+        &mut self,
+        action: &[f64],
+        obs: &mut Vec<f64>,
+    ) -> CoreResult<(f64, bool, bool, StepInfo)> {
+        let c = ScheduleEnv::step_into(self, action, obs)?;
+        let i = c.info;
+        let info = StepInfo {
+            values: [
+                i.effort,
+                i.penalty,
+                i.time_s,
+                i.gains.kp_scale,
+                i.gains.kd_scale,
+            ],
+            result: i.result.map(Box::new),
+        };
+        Ok((c.reward, c.terminated, false, info))
     }
     fn check_action(&self, action: &[f64]) -> CoreResult<()> {
         // The core's own check (and normalized mapping), without stepping.
         self.multipliers(action).map(|_| ())
     }
-    fn result(info: &ScheduleInfo) -> Option<&EpisodeResult> {
-        info.result.as_ref()
+    fn result(info: &StepInfo) -> Option<&EpisodeResult> {
+        info.result.as_deref()
     }
     fn scenario_name(&self) -> Option<String> {
         self.scenario().map(|s| s.name.clone())
@@ -144,10 +198,12 @@ enum State {
     Ended,
 }
 
+/// A sub-env and its observation buffer: touched only by the thread that steps it (the
+/// states live in [`VecCore::states`], written by the calling thread alone, so no cache line
+/// is written by two cores during a step).
 struct Slot<E> {
     env: E,
     obs: Vec<f64>,
-    state: State,
 }
 
 /// What one sub-env's step produced (its observation is left in the slot).
@@ -159,46 +215,46 @@ struct Outcome<I> {
     info: Option<I>,
     /// The terminal observation, in `same_step` mode when the episode ended.
     final_obs: Option<Vec<f64>>,
+    /// The sub-env's state after the step.
+    next: State,
 }
 
 fn step_slot<E: SubEnv>(
     slot: &mut Slot<E>,
+    state: State,
     action: &[f64],
     mode: Autoreset,
 ) -> CoreResult<Outcome<E::Info>> {
-    if slot.state == State::Ended {
+    if state == State::Ended {
         slot.obs = slot.env.reset(None)?;
-        slot.state = State::Running;
         return Ok(Outcome {
             reward: 0.0,
             terminated: false,
             truncated: false,
             info: None,
             final_obs: None,
+            next: State::Running,
         });
     }
-    let r = slot.env.step(action)?;
+    let (reward, terminated, truncated, info) = slot.env.step_into(action, &mut slot.obs)?;
     let mut final_obs = None;
-    if r.terminated || r.truncated {
+    let mut next = State::Running;
+    if terminated || truncated {
         match mode {
-            Autoreset::NextStep => {
-                slot.obs = r.observation;
-                slot.state = State::Ended;
-            }
+            Autoreset::NextStep => next = State::Ended,
             Autoreset::SameStep => {
-                final_obs = Some(r.observation);
+                final_obs = Some(slot.obs.clone());
                 slot.obs = slot.env.reset(None)?;
             }
         }
-    } else {
-        slot.obs = r.observation;
     }
     Ok(Outcome {
-        reward: r.reward,
-        terminated: r.terminated,
-        truncated: r.truncated,
-        info: Some(r.info),
+        reward,
+        terminated,
+        truncated,
+        info: Some(info),
         final_obs,
+        next,
     })
 }
 
@@ -216,25 +272,34 @@ fn sub_env_error(py: Python<'_>, index: usize, err: Error) -> Error {
 /// N sub-envs of one kind, and the logic shared by both vector cores.
 struct VecCore<E: SubEnv> {
     slots: Vec<Slot<E>>,
+    /// Episode state of each sub-env (written only by the calling thread).
+    states: Vec<State>,
+    /// A spare env built like the others, used only to check actions before a step, so the
+    /// check does not read the cache lines the stepping threads write.
+    checker: E,
     mode: Autoreset,
     action_low: f64,
     action_high: f64,
+    /// Bumped at every chunked step; releases the workers kept warm by [`stay_warm`].
+    epoch: Arc<AtomicU64>,
 }
 
 impl<E: SubEnv> VecCore<E> {
-    fn new(envs: Vec<E>, mode: Autoreset, action_low: f64, action_high: f64) -> Self {
+    fn new(envs: Vec<E>, checker: E, mode: Autoreset, action_low: f64, action_high: f64) -> Self {
         Self {
+            states: vec![State::Fresh; envs.len()],
             slots: envs
                 .into_iter()
                 .map(|env| Slot {
                     env,
                     obs: vec![0.0; E::OBS_DIM],
-                    state: State::Fresh,
                 })
                 .collect(),
+            checker,
             mode,
             action_low,
             action_high,
+            epoch: Arc::new(AtomicU64::new(0)),
         }
     }
 
@@ -275,14 +340,26 @@ impl<E: SubEnv> VecCore<E> {
                 .map(|((slot, &seed), &reset)| {
                     if reset {
                         slot.obs = slot.env.reset(seed)?;
-                        slot.state = State::Running;
                     }
                     Ok(())
                 })
                 .collect()
         });
         for (i, r) in results.into_iter().enumerate() {
-            r.map_err(|e| sub_env_error(py, i, e.into()))?;
+            if let Err(e) = r {
+                // The others were reset: record that before reporting this one.
+                for (j, state) in self.states.iter_mut().enumerate() {
+                    if mask[j] && j != i {
+                        *state = State::Running;
+                    }
+                }
+                return Err(sub_env_error(py, i, e.into()));
+            }
+        }
+        for (state, &reset) in self.states.iter_mut().zip(&mask) {
+            if reset {
+                *state = State::Running;
+            }
         }
         self.obs_array(py)
     }
@@ -296,8 +373,8 @@ impl<E: SubEnv> VecCore<E> {
             self.action_low, self.action_high
         );
         let flat = read_matrix(actions, n, a, &expected)?;
-        for (i, (slot, row)) in self.slots.iter().zip(flat.chunks_exact(a)).enumerate() {
-            match slot.state {
+        for (i, (state, row)) in self.states.iter().zip(flat.chunks_exact(a)).enumerate() {
+            match state {
                 State::Fresh => {
                     return Err(Error::Py(ResetNeeded::new_err(format!(
                         "sub-env {i} was never reset: call reset before step"
@@ -305,7 +382,7 @@ impl<E: SubEnv> VecCore<E> {
                 }
                 State::Ended => {}
                 State::Running => {
-                    if let Err(e) = slot.env.check_action(row) {
+                    if let Err(e) = self.checker.check_action(row) {
                         return Err(Error::Py(ActionError::new_err(format!("sub-env {i}: {e}"))));
                     }
                 }
@@ -324,46 +401,86 @@ impl<E: SubEnv> VecCore<E> {
         let mode = self.mode;
         let a = E::ACTION_DIM;
         let slots = &mut self.slots;
+        let states = &self.states;
+        let epoch = &self.epoch;
         let results: Vec<CoreResult<Outcome<E::Info>>> = py.detach(|| {
-            let run =
-                |slots: &mut [Slot<E>], actions: &[f64]| -> Vec<CoreResult<Outcome<E::Info>>> {
-                    slots
-                        .iter_mut()
-                        .zip(actions.chunks_exact(a))
-                        .map(|(slot, action)| step_slot(slot, action, mode))
-                        .collect()
-                };
+            let run = |slots: &mut [Slot<E>],
+                       states: &[State],
+                       actions: &[f64]|
+             -> Vec<CoreResult<Outcome<E::Info>>> {
+                slots
+                    .iter_mut()
+                    .zip(states)
+                    .zip(actions.chunks_exact(a))
+                    .map(|((slot, &state), action)| step_slot(slot, state, action, mode))
+                    .collect()
+            };
             if E::MIN_TASK <= 1 {
                 return slots
                     .par_iter_mut()
+                    .zip(states.par_iter())
                     .zip(flat.par_chunks_exact(a))
-                    .map(|(slot, action)| step_slot(slot, action, mode))
+                    .map(|((slot, &state), action)| step_slot(slot, state, action, mode))
                     .collect();
             }
             let threads = rayon::current_num_threads().max(1);
             let chunk = slots.len().div_ceil(threads).max(E::MIN_TASK);
             let mut outs: Vec<Vec<CoreResult<Outcome<E::Info>>>> = Vec::new();
             outs.resize_with(slots.len().div_ceil(chunk), Vec::new);
+            let spawned = outs.len().saturating_sub(1);
+            let remaining = AtomicUsize::new(spawned);
+            let remaining = &remaining;
             rayon::in_place_scope(|scope| {
                 let mut pieces = slots
                     .chunks_mut(chunk)
+                    .zip(states.chunks(chunk))
                     .zip(flat.chunks(chunk * a))
                     .zip(outs.iter_mut());
                 let first = pieces.next();
-                for ((s, act), out) in pieces {
-                    scope.spawn(move |_| *out = run(s, act));
+                for (((s, st), act), out) in pieces {
+                    scope.spawn(move |_| {
+                        *out = run(s, st, act);
+                        remaining.fetch_sub(1, Ordering::AcqRel);
+                    });
                 }
-                if let Some(((s, act), out)) = first {
-                    *out = run(s, act);
+                // The chunks are queued: let the warm workers go and take them.
+                epoch.fetch_add(1, Ordering::AcqRel);
+                if let Some((((s, st), act), out)) = first {
+                    *out = run(s, st, act);
+                }
+                // Spin (briefly) for the other chunks rather than letting the scope park this
+                // thread: being woken again costs more than a chunk on a virtual machine.
+                let start = Instant::now();
+                while remaining.load(Ordering::Acquire) > 0 && start.elapsed() < WARM_SPIN {
+                    std::hint::spin_loop();
                 }
             });
+            if spawned > 0 {
+                let seen = epoch.load(Ordering::Acquire);
+                for _ in 0..spawned {
+                    let epoch = Arc::clone(epoch);
+                    rayon::spawn(move || stay_warm(&epoch, seen));
+                }
+            }
             outs.into_iter().flatten().collect()
         });
         let mut outcomes = Vec::with_capacity(results.len());
+        let mut first_error = None;
         for (i, r) in results.into_iter().enumerate() {
-            outcomes.push(r.map_err(|e| sub_env_error(py, i, e.into()))?);
+            match r {
+                Ok(o) => {
+                    self.states[i] = o.next;
+                    outcomes.push(o);
+                }
+                Err(e) => {
+                    first_error.get_or_insert((i, e));
+                }
+            }
         }
-        Ok(outcomes)
+        match first_error {
+            Some((i, e)) => Err(sub_env_error(py, i, e.into())),
+            None => Ok(outcomes),
+        }
     }
 
     /// The common part of the step tuple: observations, rewards, flags and `finished`.
@@ -635,8 +752,9 @@ impl PyGenomeVectorCore {
             .into_iter()
             .map(|s| GenomeEnv::new(cfg.clone(), s, reward))
             .collect::<CoreResult<Vec<_>>>()?;
+        let checker = GenomeEnv::new(cfg, ScenarioSource::RandomMonteCarlo, reward)?;
         Ok(Self {
-            core: VecCore::new(envs, mode, -1.0, 1.0),
+            core: VecCore::new(envs, checker, mode, -1.0, 1.0),
         })
     }
 
@@ -760,11 +878,10 @@ impl PyScheduleVectorCore {
             .into_iter()
             .map(|s| ScheduleEnv::new(cfg.clone(), s, opts.clone()))
             .collect::<CoreResult<Vec<_>>>()?;
-        let (lo, hi) = envs
-            .first()
-            .map_or((0.0, cfg.scheduler.gain_scale), ScheduleEnv::action_bounds);
+        let checker = ScheduleEnv::new(cfg, ScenarioSource::RandomMonteCarlo, opts)?;
+        let (lo, hi) = checker.action_bounds();
         Ok(Self {
-            core: VecCore::new(envs, mode, lo, hi),
+            core: VecCore::new(envs, checker, mode, lo, hi),
         })
     }
 
@@ -828,16 +945,7 @@ impl PyScheduleVectorCore {
             let mut mask = Vec::with_capacity(n);
             for o in &outcomes {
                 let (v, present) = match &o.info {
-                    Some(i) => (
-                        [
-                            i.effort,
-                            i.penalty,
-                            i.time_s,
-                            i.gains.kp_scale,
-                            i.gains.kd_scale,
-                        ],
-                        true,
-                    ),
+                    Some(i) => (i.values, true),
                     None => ([0.0; 5], false),
                 };
                 for (col, x) in cols.iter_mut().zip(v) {
@@ -845,9 +953,15 @@ impl PyScheduleVectorCore {
                 }
                 mask.push(present);
             }
-            for (key, col) in SCHEDULE_INFO_KEYS.iter().zip(cols) {
+            // The five keys are present in the same sub-envs: one mask array serves them all.
+            let mask = PyArray1::from_slice(py, &mask);
+            for ((key, mask_key), col) in SCHEDULE_INFO_KEYS
+                .iter()
+                .zip(SCHEDULE_INFO_MASK_KEYS)
+                .zip(cols)
+            {
                 info.set_item(key, vector_f64(py, &col))?;
-                info.set_item(format!("_{key}"), PyArray1::from_slice(py, &mask))?;
+                info.set_item(mask_key, &mask)?;
             }
         }
         Ok(PyTuple::new(
@@ -871,6 +985,8 @@ impl PyScheduleVectorCore {
 
 /// The per-step info keys of the schedule env, in order.
 const SCHEDULE_INFO_KEYS: [&str; 5] = ["effort", "penalty", "time_s", "kp", "kd"];
+/// Their gymnasium vector-info masks.
+const SCHEDULE_INFO_MASK_KEYS: [&str; 5] = ["_effort", "_penalty", "_time_s", "_kp", "_kd"];
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyGenomeVectorCore>()?;
