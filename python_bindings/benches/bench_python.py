@@ -95,7 +95,7 @@ def part_a(args: argparse.Namespace, results: Dict[str, Any]) -> None:
         results["a_schedule_step_us"] = None
         return
     ours = single_step_us(
-        lambda: gymnasium.make("GfsClikSchedule-v0"), np.ones(2, np.float32), steps, args.repeats
+        lambda: gymnasium.make("GfsClikSchedule-v0"), np.zeros(2, np.float32), steps, args.repeats
     )
     results["a_schedule_step_us"] = ours
 
@@ -111,7 +111,7 @@ def part_b(args: argparse.Namespace, results: Dict[str, Any]) -> None:
         lambda: gymnasium.make_vec(
             "GfsClikSchedule-v0", num_envs=n, vectorization_mode="vector_entry_point"
         ),
-        np.ones((n, 2), np.float32),
+        np.zeros((n, 2), np.float32),
         steps,
         args.repeats,
     )

@@ -125,7 +125,8 @@ impl SubEnv for GenomeEnv {
         obs: &mut Vec<f64>,
     ) -> CoreResult<(f64, bool, bool, Box<EpisodeResult>)> {
         let r = GenomeEnv::step(self, action)?;
-        *obs = r.observation;
+        obs.clear();
+        obs.extend_from_slice(&r.observation);
         Ok((r.reward, r.terminated, r.truncated, Box::new(r.info)))
     }
     fn check_action(&self, action: &[f64]) -> CoreResult<()> {
@@ -201,9 +202,23 @@ enum State {
 /// A sub-env and its observation buffer: touched only by the thread that steps it (the
 /// states live in [`VecCore::states`], written by the calling thread alone, so no cache line
 /// is written by two cores during a step).
+///
+/// Aligned to a cache line, and the observation buffer is the one allocated (in slot order, by
+/// the calling thread) when the core was built and is only ever overwritten, so neighbouring
+/// sub-envs stepped by different threads never share a line (false sharing made a worker's
+/// chunk ~1.6x slower than the caller's).
+#[repr(align(64))]
 struct Slot<E> {
     env: E,
     obs: Vec<f64>,
+}
+
+impl<E> Slot<E> {
+    /// Overwrites the observation buffer in place (no reallocation: see above).
+    fn set_obs(&mut self, obs: &[f64]) {
+        self.obs.clear();
+        self.obs.extend_from_slice(obs);
+    }
 }
 
 /// What one sub-env's step produced (its observation is left in the slot).
@@ -226,7 +241,8 @@ fn step_slot<E: SubEnv>(
     mode: Autoreset,
 ) -> CoreResult<Outcome<E::Info>> {
     if state == State::Ended {
-        slot.obs = slot.env.reset(None)?;
+        let obs = slot.env.reset(None)?;
+        slot.set_obs(&obs);
         return Ok(Outcome {
             reward: 0.0,
             terminated: false,
@@ -244,7 +260,8 @@ fn step_slot<E: SubEnv>(
             Autoreset::NextStep => next = State::Ended,
             Autoreset::SameStep => {
                 final_obs = Some(slot.obs.clone());
-                slot.obs = slot.env.reset(None)?;
+                let obs = slot.env.reset(None)?;
+                slot.set_obs(&obs);
             }
         }
     }
@@ -339,7 +356,8 @@ impl<E: SubEnv> VecCore<E> {
                 .zip(mask.par_iter())
                 .map(|((slot, &seed), &reset)| {
                     if reset {
-                        slot.obs = slot.env.reset(seed)?;
+                        let obs = slot.env.reset(seed)?;
+                        slot.set_obs(&obs);
                     }
                     Ok(())
                 })
