@@ -168,25 +168,31 @@ def part_c(args: argparse.Namespace, results: Dict[str, Any]) -> None:
         "--seed", "1", "--out", out_dir, "--no-progress", "--json",
     ]
 
+    inner_times: List[float] = []
+
     def cli_run() -> float:
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-        return time.perf_counter() - t0
+        wall = time.perf_counter() - t0
+        # The CLI's own measure of the same work (the batch of 20 episodes, without process
+        # start-up and file writing): `elapsed_s` of its last log line.
+        log = pathlib.Path(out_dir) / "log.jsonl"
+        lines = log.read_text().splitlines() if log.is_file() else []
+        if lines and json.loads(lines[-1]).get("elapsed_s") is not None:
+            inner_times.append(float(json.loads(lines[-1])["elapsed_s"]))
+        return wall
 
     cli_run()
+    inner_times.clear()
     cli_s = best_of(repeats, cli_run)
-    inner = None
-    log = pathlib.Path(out_dir) / "log.jsonl"
-    if log.is_file():
-        lines = log.read_text().splitlines()
-        if lines:
-            inner = json.loads(lines[-1]).get("elapsed_s")
+    inner = min(inner_times) if inner_times else None
     shutil.rmtree(out_dir, ignore_errors=True)
     results["c_evaluate_batch_s"] = py_s
     results["c_cli_wall_s"] = cli_s
     results["c_cli_reported_elapsed_s"] = inner
-    results["c_ratio_python_over_cli"] = py_s / cli_s
-    results["c_cli_command"] = " ".join(cmd[:-5] + ["--out", "<tmp>", "--no-progress", "--json"])
+    results["c_ratio_python_over_cli"] = py_s / inner if inner else None
+    results["c_ratio_python_over_cli_wall"] = py_s / cli_s
+    results["c_cli_command"] = " ".join(cmd[:-3] + ["<tmp>", "--no-progress", "--json"])
 
 
 def rayon_threads() -> Optional[int]:
@@ -215,8 +221,9 @@ def table(results: Dict[str, Any]) -> str:
             "",
         ],
         ["(c) evaluate_batch(20 genomes, train)", fmt(results.get("c_evaluate_batch_s"), ".4f") + unit(results.get("c_evaluate_batch_s"), " s"), ""],
-        ["(c) CLI train --optimizer random --budget 20", fmt(results.get("c_cli_wall_s"), ".4f") + unit(results.get("c_cli_wall_s"), " s"), ""],
-        ["(c) ratio Python / CLI", fmt(results.get("c_ratio_python_over_cli"), ".3f"), "≤ 1.10"],
+        ["(c) CLI train --optimizer random --budget 20 (its elapsed_s)", fmt(results.get("c_cli_reported_elapsed_s"), ".4f") + unit(results.get("c_cli_reported_elapsed_s"), " s"), ""],
+        ["(c) same, whole process wall time", fmt(results.get("c_cli_wall_s"), ".4f") + unit(results.get("c_cli_wall_s"), " s"), ""],
+        ["(c) ratio Python / CLI (same work)", fmt(results.get("c_ratio_python_over_cli"), ".3f"), "≤ 1.10"],
     ]
     width = max(len(r[0]) for r in rows)
     lines = [f"{'measure'.ljust(width)}  {'value':>24}  target", "-" * (width + 36)]
