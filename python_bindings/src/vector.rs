@@ -796,7 +796,7 @@ impl PyGenomeVectorCore {
 
     /// Bounds of every action component, `(-1.0, 1.0)`.
     #[getter]
-    fn action_range(&self) -> (f64, f64) {
+    fn action_bounds(&self) -> (f64, f64) {
         (self.core.action_low, self.core.action_high)
     }
 
