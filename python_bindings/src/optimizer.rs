@@ -9,12 +9,13 @@
 //! defaults one level deep, as `gfsclik train --optimizer-config` does, so the same seed and
 //! configuration give the same candidates from Python and from the CLI.
 //!
-//! `Instance` holds a raw plugin handle and is not `Send`, so the class is `unsendable`: use an
-//! optimizer from the thread that created it. `ask` and `tell` are short (the objective is the
-//! expensive part) and run with the interpreter held.
+//! The plugin instance sits behind a mutex, so an optimizer may be used (and dropped) from any
+//! Python thread, one call at a time, as the ABI allows. `ask` and `tell` are short (the
+//! objective is the expensive part) and run with the interpreter held.
 
 use std::ffi::CString;
 use std::path::PathBuf;
+use std::sync::Mutex;
 
 use crate::convert::json_to_py;
 use crate::errors::{Error, OptimizerError as PyOptimizerError, Result};
@@ -232,10 +233,14 @@ fn search_space(lower: &[f64], upper: &[f64], integer: Option<&[bool]>) -> Resul
 /// One running optimizer: a bundled optimizer or a plugin library, created over a search space
 /// with a seed and a configuration, driven by `ask` / `tell`. The public wrapper is
 /// `gfsclik.Optimizer`.
-#[pyclass(unsendable, module = "gfsclik._core", name = "OptimizerCore")]
+#[pyclass(module = "gfsclik._core", name = "OptimizerCore")]
 pub struct PyOptimizerCore {
     plugin: Plugin,
-    instance: Instance,
+    /// Behind a mutex so the class is `Sync` (an optimizer may be used from any thread, one at
+    /// a time, as the ABI allows); `ask`/`tell` take `&mut self` and do not lock.
+    instance: Mutex<Instance>,
+    /// The instance's search space (for the getters, without locking).
+    space: SearchSpace,
     config: Value,
     seed: u64,
     finished: bool,
@@ -273,7 +278,8 @@ impl PyOptimizerCore {
         let instance = plugin.create(&space, seed, &config.to_string())?;
         Ok(Self {
             plugin,
-            instance,
+            space: instance.space().clone(),
+            instance: Mutex::new(instance),
             config,
             seed,
             finished: false,
@@ -285,8 +291,9 @@ impl PyOptimizerCore {
     /// The next batch of candidates as a fresh `(batch, dimension)` float64 array; an empty
     /// `(0, dimension)` batch means the optimizer has finished.
     fn ask<'py>(&mut self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f64>>> {
-        let batch = self.instance.ask()?;
-        let n = self.instance.space().len();
+        let instance = self.instance.get_mut().map_err(|_| poisoned())?;
+        let batch = instance.ask()?;
+        let n = self.space.len();
         let rows = batch.len();
         if rows == 0 {
             self.finished = true;
@@ -304,14 +311,21 @@ impl PyOptimizerCore {
     /// array of exactly that many finite values.
     fn tell(&mut self, fitness: &Bound<'_, PyAny>) -> Result<()> {
         let values = number_vector(fitness, "fitness")?;
-        self.instance.tell(&values)?;
+        self.instance
+            .get_mut()
+            .map_err(|_| poisoned())?
+            .tell(&values)?;
         self.pending = None;
         Ok(())
     }
 
     /// The optimizer's internal state (its `status_json`) as a dict.
     fn status<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
-        let status = self.instance.status_json()?;
+        let status = self
+            .instance
+            .lock()
+            .map_err(|_| poisoned())?
+            .status_json()?;
         Ok(json_to_py(py, &status)?)
     }
 
@@ -348,7 +362,7 @@ impl PyOptimizerCore {
     /// Number of variables of the search space.
     #[getter]
     fn dimension(&self) -> usize {
-        self.instance.space().len()
+        self.space.len()
     }
 
     /// The run seed.
@@ -393,26 +407,14 @@ impl PyOptimizerCore {
     /// Lower bounds of the search space, a fresh float64 array.
     #[getter]
     fn lower<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        let v: Vec<f64> = self
-            .instance
-            .space()
-            .variables()
-            .iter()
-            .map(Variable::lower)
-            .collect();
+        let v: Vec<f64> = self.space.variables().iter().map(Variable::lower).collect();
         v.into_pyarray(py)
     }
 
     /// Upper bounds of the search space, a fresh float64 array.
     #[getter]
     fn upper<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
-        let v: Vec<f64> = self
-            .instance
-            .space()
-            .variables()
-            .iter()
-            .map(Variable::upper)
-            .collect();
+        let v: Vec<f64> = self.space.variables().iter().map(Variable::upper).collect();
         v.into_pyarray(py)
     }
 
@@ -420,8 +422,7 @@ impl PyOptimizerCore {
     #[getter]
     fn integer<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
         let v: Vec<bool> = self
-            .instance
-            .space()
+            .space
             .variables()
             .iter()
             .map(Variable::is_integer)
@@ -438,7 +439,7 @@ impl PyOptimizerCore {
             "OptimizerCore(name={:?}, source={:?}, dimension={}, seed={})",
             self.plugin.name(),
             source,
-            self.instance.space().len(),
+            self.space.len(),
             self.seed
         )
     }
@@ -523,4 +524,10 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
         gfsclik_optimizer::registry::PLUGIN_PATH_ENV,
     )?;
     Ok(())
+}
+
+/// The error of a call after a panic while the instance was locked (cannot happen: every call
+/// into the plugin catches its panics), reported rather than unwrapped.
+fn poisoned() -> Error {
+    optimizer_error("the optimizer instance is unusable after an earlier panic".to_string())
 }

@@ -182,23 +182,32 @@ def test_same_seed_gives_bit_identical_asks(name):
     assert any(x.tobytes() != z.tobytes() for x, z in zip(a, c))
 
 
-def test_other_threads_are_refused():
+def test_an_optimizer_moves_between_threads():
+    import gc
     import threading
 
     opt = gfsclik.Optimizer("ga", [(-1, 1)], seed=0)
-    errors = []
+    same = gfsclik.Optimizer("ga", [(-1, 1)], seed=0)
+    out = {}
 
     def use():
-        try:
-            opt.ask()
-        except OptimizerError as e:
-            errors.append(str(e))
+        X = opt.ask()
+        opt.tell(X[:, 0] ** 2)
+        out["second"] = opt.ask()
 
     t = threading.Thread(target=use)
     t.start()
     t.join()
-    assert errors and "created on another thread" in errors[0]
-    assert opt.ask().shape == (20, 1)  # still fine on its own thread
+    X = same.ask()
+    same.tell(X[:, 0] ** 2)
+    assert out["second"].tobytes() == same.ask().tobytes()
+
+    # The last reference dropped on another thread: no unraisable error (warnings are errors).
+    holder = [gfsclik.Optimizer("cmaes", [(-1, 1)] * 2, seed=1)]
+    t = threading.Thread(target=holder.clear)
+    t.start()
+    t.join()
+    gc.collect()
 
 
 def test_ask_returns_fresh_arrays():

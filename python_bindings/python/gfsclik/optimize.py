@@ -33,7 +33,6 @@ import math
 import operator
 import os
 import sys
-import threading
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
@@ -259,10 +258,9 @@ class Optimizer:
         OptimizerError: bad bounds, mask or seed, or a configuration the optimizer refuses
             (naming the field and its valid range).
 
-    An optimizer is used from the thread that created it (the native plugin handle is not
-    thread-safe): calls from another thread raise :class:`OptimizerError`, and the last
-    reference should also be dropped on that thread. It is driven by strict ask/tell: :meth:`ask` once, then :meth:`tell` exactly
-    that many finite fitness values, and so on, until :meth:`ask` returns an empty batch.
+    An optimizer may be used from any thread, one call at a time (the native instance is behind
+    a lock). It is driven by strict ask/tell: :meth:`ask` once, then :meth:`tell` exactly that
+    many finite fitness values, and so on, until :meth:`ask` returns an empty batch.
     """
 
     def __init__(
@@ -279,7 +277,6 @@ class Optimizer:
         name = _optimizer_arg(name_or_path)
         lower, upper, mask = _space_arrays(bounds, space, integer)
         paths = None if plugin_paths is None else [os.fspath(p) for p in _as_list(plugin_paths)]
-        self._thread = threading.get_ident()
         self._native = OptimizerCore(
             name, lower, upper, mask, _seed_arg(seed), _config_arg(config), paths
         )
@@ -287,13 +284,6 @@ class Optimizer:
 
     @property
     def _core(self) -> OptimizerCore:
-        # The native object holds a plugin handle that must stay on its thread; refuse other
-        # threads with a clear error instead of the native module's panic.
-        if threading.get_ident() != self._thread:
-            raise OptimizerError(
-                f"optimizer `{self._name}` was created on another thread: an Optimizer "
-                "is used only from the thread that created it"
-            )
         return self._native
 
     def ask(self) -> npt.NDArray[np.float64]:
