@@ -77,3 +77,16 @@ def test_stubs_match_the_built_module():
         text=True,
     )
     assert out.returncode == 0, out.stdout + out.stderr
+
+
+def test_the_package_type_checks():
+    pytest.importorskip("mypy")
+    import gfsclik as package
+
+    src = pathlib.Path(package.__file__).parent
+    out = subprocess.run(
+        [sys.executable, "-m", "mypy", str(src), "--ignore-missing-imports", "--no-incremental"],
+        capture_output=True,
+        text=True,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr

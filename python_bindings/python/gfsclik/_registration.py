@@ -6,10 +6,12 @@ gymnasium 1.x has no entry-point auto-registration, so ``import gfsclik`` regist
 
 from __future__ import annotations
 
+from typing import Any, Dict, Tuple
+
 import gymnasium
 
 #: (id, entry point, vector entry point, extra registration kwargs)
-ENVS = (
+ENVS: Tuple[Tuple[str, str, str, Dict[str, Any]], ...] = (
     (
         "GfsClik-v0",
         "gfsclik.envs.genome_env:GfsClikEnv",

@@ -2,51 +2,18 @@
 
 from __future__ import annotations
 
-import dataclasses
-from typing import Any, Dict, Optional, Tuple
+from typing import Any, Dict, Optional
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
-from gymnasium.envs.registration import EnvSpec
 
 from gfsclik._config import ConfigLike, config_json
-from gfsclik._core import ConfigError, GenomeEnvCore
-from gfsclik._seeding import native_seed
+from gfsclik._core import GenomeEnvCore
+from gfsclik.envs._native import NativeEnv, _own_spec
 from gfsclik.envs.rendering import ArmRenderer, check_render_mode
 
 
-def _own_spec(env_id: str, kwargs: Dict[str, Any]) -> Optional[EnvSpec]:
-    """The registered spec of ``env_id`` with these constructor arguments, so that an env built
-    directly (not through ``gymnasium.make``, which sets its own) still knows how to rebuild
-    itself, e.g. for the checker's test of the other render modes."""
-    registered = gym.registry.get(env_id)
-    if registered is None:
-        return None
-    own = {k: v for k, v in kwargs.items() if k != "render_mode"}
-    return dataclasses.replace(registered, kwargs=own)
-
-
-def _reset_scenario(options: Optional[Dict[str, Any]]) -> Optional[str]:
-    """The per-episode scenario override of ``reset(options=...)`` (None = the env's own)."""
-    if not options:
-        return None
-    unknown = sorted(set(options) - {"scenario"})
-    if unknown:
-        raise ConfigError(
-            f"invalid reset options {unknown}: the only option is 'scenario' "
-            "(`train`, `test`, `mc:<index>` or `random`)"
-        )
-    scenario = options["scenario"]
-    if scenario is not None and not isinstance(scenario, str):
-        raise ConfigError(
-            f"invalid reset option `scenario` = {scenario!r}: expected a scenario name "
-            "(`train`, `test`, `mc:<index>` or `random`)"
-        )
-    return scenario
-
-
-class GfsClikEnv(gym.Env[np.ndarray, np.ndarray]):
+class GfsClikEnv(NativeEnv):
     """
     ## Description
 
@@ -169,6 +136,7 @@ class GfsClikEnv(gym.Env[np.ndarray, np.ndarray]):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
+    _env_id = "GfsClik-v0"
 
     def __init__(
         self,
@@ -198,58 +166,3 @@ class GfsClikEnv(gym.Env[np.ndarray, np.ndarray]):
     def scenario_name(self) -> Optional[str]:
         """The current episode's scenario id (``train``, ``mc:17``, ``mc-seed:<seed>``)."""
         return self._core.scenario_name
-
-    def reset(
-        self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None
-    ) -> Tuple[np.ndarray, Dict[str, Any]]:
-        """Starts an episode: returns the scenario observation and an empty info dict.
-
-        ``options={"scenario": name}`` runs this episode on another scenario.
-        """
-        super().reset(seed=seed)
-        scenario = _reset_scenario(options)
-        obs = self._core.reset(
-            native_seed(self.np_random) if seed is not None else None, scenario
-        )
-        if self.render_mode == "human":
-            self.render()
-        return obs, {}
-
-    def step(
-        self, action: np.ndarray
-    ) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
-        """Runs the closed-loop episode with the genome ``action``; see the class docstring."""
-        out = self._core.step(action)
-        if self.render_mode == "human":
-            self.render()
-        return out
-
-    def render(self) -> Optional[np.ndarray]:
-        """The frame (``rgb_array``), or shows it (``human``); None without a render mode."""
-        if self.render_mode is None:
-            gym.logger.warn(
-                "You are calling render method without specifying any render mode. "
-                'Pass render_mode="rgb_array" or "human" to the constructor.'
-            )
-            return None
-        if self._renderer is None:
-            self._renderer = ArmRenderer(render_fps=self.metadata["render_fps"])
-        frame = self._renderer.frame(self._core.render_data())
-        if self.render_mode == "human":
-            self._renderer.show(frame, "GfsClik-v0")
-            return None
-        return frame
-
-    def close(self) -> None:
-        """Closes the render window, if any."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __getstate__(self) -> Dict[str, Any]:
-        """Pickles the constructor arguments only: an unpickled env is fresh (needs reset)."""
-        return dict(self._kwargs)
-
-    def __setstate__(self, state: Dict[str, Any]) -> None:
-        """Rebuilds the env from its constructor arguments."""
-        self.__init__(**state)  # type: ignore[misc]

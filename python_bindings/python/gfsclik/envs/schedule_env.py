@@ -2,16 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Any, Dict, Optional, Tuple
+from typing import Any, Dict, Optional
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from gfsclik._config import ConfigLike, config_json
 from gfsclik._core import ConfigError, ScheduleEnvCore
-from gfsclik._seeding import native_seed
-from gfsclik.envs.genome_env import _own_spec, _reset_scenario
+from gfsclik.envs._native import NativeEnv, _own_spec
 from gfsclik.envs.rendering import ArmRenderer, check_render_mode
 
 
@@ -27,7 +25,7 @@ def _float32_at_least(x: float) -> np.float32:
     return np.nextafter(f, np.float32(np.inf)) if float(f) < x else f
 
 
-class GfsClikScheduleEnv(gym.Env[np.ndarray, np.ndarray]):
+class GfsClikScheduleEnv(NativeEnv):
     """
     ## Description
 
@@ -149,6 +147,7 @@ class GfsClikScheduleEnv(gym.Env[np.ndarray, np.ndarray]):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+    _env_id = "GfsClikSchedule-v0"
 
     #: The native core (``gfsclik._core.ScheduleEnvCore``).
     _core: ScheduleEnvCore
@@ -210,62 +209,3 @@ class GfsClikScheduleEnv(gym.Env[np.ndarray, np.ndarray]):
     def decision_interval(self) -> int:
         """Control steps per action."""
         return int(self._core.decision_interval_steps)
-
-    def reset(
-        self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None
-    ) -> Tuple[np.ndarray, Dict[str, Any]]:
-        """Starts an episode at the scenario's start pose: returns (observation, {}).
-
-        ``options={"scenario": name}`` runs this episode on another scenario.
-        """
-        super().reset(seed=seed)
-        scenario = _reset_scenario(options)
-        obs = self._core.reset(
-            native_seed(self.np_random) if seed is not None else None, scenario
-        )
-        if self.render_mode == "human":
-            self.render()
-        return obs, {}
-
-    def step(  # type: ignore[override]
-        self, action: np.ndarray
-    ) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
-        """Applies the multipliers ``action`` for one decision interval; see the class docstring.
-
-        (Without ``render_mode="human"`` this method is replaced per instance by the native
-        ``ScheduleEnvCore.step``, which does the same.)
-        """
-        out = self._core.step(action)
-        if self.render_mode == "human":
-            self.render()
-        return out
-
-    def render(self) -> Optional[np.ndarray]:
-        """The frame (``rgb_array``), or shows it (``human``); None without a render mode."""
-        if self.render_mode is None:
-            gym.logger.warn(
-                "You are calling render method without specifying any render mode. "
-                'Pass render_mode="rgb_array" or "human" to the constructor.'
-            )
-            return None
-        if self._renderer is None:
-            self._renderer = ArmRenderer(render_fps=self.metadata["render_fps"])
-        frame = self._renderer.frame(self._core.render_data())
-        if self.render_mode == "human":
-            self._renderer.show(frame, "GfsClikSchedule-v0")
-            return None
-        return frame
-
-    def close(self) -> None:
-        """Closes the render window, if any."""
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __getstate__(self) -> Dict[str, Any]:
-        """Pickles the constructor arguments only: an unpickled env is fresh (needs reset)."""
-        return dict(self._kwargs)
-
-    def __setstate__(self, state: Dict[str, Any]) -> None:
-        """Rebuilds the env from its constructor arguments."""
-        self.__init__(**state)  # type: ignore[misc]
