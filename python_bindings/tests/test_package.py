@@ -79,14 +79,15 @@ def test_stubs_match_the_built_module():
     assert out.returncode == 0, out.stdout + out.stderr
 
 
-def test_the_package_type_checks():
+def test_the_package_type_checks(repo_root):
     pytest.importorskip("mypy")
-    import gfsclik as package
-
-    src = pathlib.Path(package.__file__).parent
+    # The sources in the tree (what `pip install` installs); mypy refuses paths inside
+    # site-packages.
+    src = repo_root / "python_bindings" / "python" / "gfsclik"
     out = subprocess.run(
         [sys.executable, "-m", "mypy", str(src), "--ignore-missing-imports", "--no-incremental"],
         capture_output=True,
         text=True,
+        cwd=repo_root,
     )
     assert out.returncode == 0, out.stdout + out.stderr
