@@ -66,7 +66,71 @@ pub enum Command {
     /// List the available optimizers: bundled ones and plugins on the search path.
     #[command(long_about = OPTIMIZERS_LONG_ABOUT)]
     Optimizers(OptimizersArgs),
+    /// Run a comparison study (optimizers × seeds × scenarios at one budget of episodes) from a
+    /// study file and write its leaderboard.
+    #[command(long_about = BENCH_LONG_ABOUT)]
+    Bench(BenchArgs),
 }
+
+const BENCH_LONG_ABOUT: &str = "\
+Run a comparison study and write its leaderboard. A study is optimizers × seeds × training \
+scenarios at one budget counted in closed-loop episodes (one GA evaluation = one episode); each \
+run's best solution is re-scored on its training scenario, tested on the testing scenario and \
+compared with plain CLIK on the Monte Carlo set.
+
+This command runs the `plugin` entries (bundled GA, CMA-ES, random search, or any plugin \
+library). `sb3` (stable-baselines3 agents) and `python` (Python ask/tell optimizers such as \
+pycma) entries are run by `python -m gfsclik.bench --config FILE`, which runs the plugin entries \
+too, with identical results; both write to the same output directory.
+
+Output directory (the study's `out`, or --out):
+  runs.jsonl        one JSON record per finished run: entry, effective config, seed, versions, \
+anytime curve, best genome, evaluation, wall time. Rewritten atomically after each run; a killed \
+study resumes where it stopped (finished runs, found by key, are not redone).
+  leaderboard.json  every metric: median and quartiles over seeds, rank-sum test, anytime curves
+  LEADERBOARD.md    the board, with provenance (env/fitness version, config hash, commit)
+  convergence.svg   median best J against episodes
+
+The study file (TOML):
+  name = \"leaderboard\"        # names the study (default: the file stem)
+  description = \"...\"         # optional, shown on the board
+  out = \"../leaderboard\"      # output directory, relative to the file (default <name>-study)
+  seeds = 10                  # seeds 1..=10, or a list: seeds = [1, 5, 9]
+  budget = 2000               # closed-loop episodes per run
+  scenarios = [\"train\"]       # training scenarios (default [\"train\"])
+  test_scenario = \"test\"      # default \"test\"
+  monte_carlo = 200           # Monte Carlo trajectories per evaluation (0: none)
+  reference = \"ga\"            # the entry the rank-sum test compares against (default \"ga\")
+  [config]                    # optional environment settings (keys of `gfsclik config`)
+
+  [[optimizers]]              # one per row
+  id = \"ga\"                   # row name
+  kind = \"plugin\"             # plugin | sb3 | python
+  plugin = \"ga\"               # bundled name, search-path name, or library path (default: id)
+  config = { population = 20 }  # hyperparameters over the plugin's defaults
+
+  [[optimizers]]
+  id = \"ppo-schedule\"
+  kind = \"sb3\"
+  algorithm = \"PPO\"           # PPO, A2C, SAC, TD3, DDPG
+  env = \"GfsClikSchedule-v0\"  # or GfsClik-v0
+  decision_interval_ms = 50   # GfsClikSchedule-v0 only
+  hyperparameters = { n_steps = 1024 }
+
+  [[optimizers]]
+  id = \"pycma\"
+  kind = \"python\"
+  factory = \"gfsclik.bench.optimizers:PyCma\"
+  config = { popsize = 20 }
+
+Every random draw comes from the run seed: the same study gives the same records and board \
+(except wall times) whatever the thread count. docs/STUDIES.md has a worked example.
+
+Examples:
+  gfsclik bench --config studies/ci.toml --out target/study-ci
+  gfsclik bench --config studies/leaderboard.toml --only ga --only cmaes
+  gfsclik bench --config studies/leaderboard.toml --check
+  gfsclik bench --config studies/ci.toml --out target/b --compare target/a";
 
 const GENOME_LONG_ABOUT: &str = "\
 Print a genome as labelled JSON (the format `simulate --genome` reads): for each FIS the free \
@@ -344,6 +408,45 @@ random) and every plugin library found in the directories of GFSCLIK_PLUGIN_PATH
 Examples:
   gfsclik optimizers
   GFSCLIK_PLUGIN_PATH=./plugins gfsclik optimizers --json";
+
+/// Arguments of `gfsclik bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// The study file (TOML); see above.
+    #[arg(long, value_name = "FILE")]
+    pub config: PathBuf,
+
+    /// Output directory (default: the study's `out`).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+
+    /// Run only this entry (repeatable); the board still shows every entry.
+    #[arg(long, value_name = "ID")]
+    pub only: Vec<String>,
+
+    /// Do not run anything: rebuild the board from the records there are.
+    #[arg(long)]
+    pub report_only: bool,
+
+    /// Do not run anything: fail unless the committed board was made by this code (env and
+    /// fitness versions) from this study file (config hash), with every run recorded.
+    #[arg(long, conflicts_with_all = ["report_only", "compare", "only"])]
+    pub check: bool,
+
+    /// After running, fail unless the records and the board equal those in DIR (wall times
+    /// and commit aside): the determinism check of CI.
+    #[arg(long, value_name = "DIR")]
+    pub compare: Option<PathBuf>,
+
+    /// Worker threads for evaluation (default: RAYON_NUM_THREADS, else one per core). Results do
+    /// not depend on it.
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+
+    /// Do not show progress on stderr.
+    #[arg(long)]
+    pub no_progress: bool,
+}
 
 /// Arguments of `gfsclik train`.
 #[derive(Debug, Args)]

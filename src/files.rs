@@ -95,7 +95,7 @@ pub fn check_output_path(path: &Path, what: &str) -> Result<()> {
 }
 
 /// The directory a file is written in (`.` for a bare file name).
-fn parent_dir(path: &Path) -> PathBuf {
+pub fn parent_dir(path: &Path) -> PathBuf {
     match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),

@@ -49,6 +49,13 @@ pyo3::create_exception!(
     "An optimizer plugin that cannot be found or loaded (missing file or symbol, wrong ABI)."
 );
 
+pyo3::create_exception!(
+    gfsclik,
+    StudyError,
+    GfsClikError,
+    "A study file, run record or leaderboard that is invalid, stale or inconsistent; the message names it."
+);
+
 /// The error every binding returns: converts into the matching Python exception.
 #[derive(Debug)]
 pub enum Error {
@@ -131,5 +138,6 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("ResetNeeded", py.get_type::<ResetNeeded>())?;
     m.add("OptimizerError", py.get_type::<OptimizerError>())?;
     m.add("PluginError", py.get_type::<PluginError>())?;
+    m.add("StudyError", py.get_type::<StudyError>())?;
     Ok(())
 }

@@ -7,13 +7,14 @@
 //! Developer map: `errors.rs` the exception tree and the local wrapper error; `convert.rs`
 //! configs, scenarios and arrays; `model.rs` `Arm`, `Genome`, `simulate`, `evaluate_batch`;
 //! `envs.rs` the two single environments; `vector.rs` the native vector environment;
-//! `optimizer.rs` the optimizer plugins.
+//! `optimizer.rs` the optimizer plugins; `study.rs` the study runner shared with `gfsclik bench`.
 
 mod convert;
 mod envs;
 mod errors;
 mod model;
 mod optimizer;
+mod study;
 mod vector;
 
 use pyo3::prelude::*;
@@ -30,5 +31,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     envs::register(m)?;
     vector::register(m)?;
     optimizer::register(m)?;
+    study::register(m)?;
     Ok(())
 }

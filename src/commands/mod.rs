@@ -1,5 +1,6 @@
 //! One module per subcommand; each returns the text for stdout.
 
+pub mod bench;
 pub mod config;
 pub mod evaluate;
 pub mod export;

@@ -24,37 +24,45 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// What the paper reports for one controller on one scenario.
-struct PaperRow {
-    rmse_m: f64,
-    effort: f64,
-    joint_limit: &'static str,
+pub struct PaperRow {
+    /// RMSE (m).
+    pub rmse_m: f64,
+    /// Effort ∫τᵀτ dt.
+    pub effort: f64,
+    /// Joint-limit outcome, as the paper states it.
+    pub joint_limit: &'static str,
 }
 
 /// Section 4 of the paper (Fig. 3–6 captions and text).
-const PAPER_TRAIN_CLIK: PaperRow = PaperRow {
+pub const PAPER_TRAIN_CLIK: PaperRow = PaperRow {
     rmse_m: 0.0072,
     effort: 73.01,
     joint_limit: "none",
 };
-const PAPER_TRAIN_GFS: PaperRow = PaperRow {
+/// Training scenario, the paper's GFS.
+pub const PAPER_TRAIN_GFS: PaperRow = PaperRow {
     rmse_m: 0.0131,
     effort: 72.54,
     joint_limit: "none",
 };
-const PAPER_TEST_CLIK: PaperRow = PaperRow {
+/// Testing scenario, plain CLIK.
+pub const PAPER_TEST_CLIK: PaperRow = PaperRow {
     rmse_m: 0.0247,
     effort: 67.69,
     joint_limit: "θ1 > π",
 };
-const PAPER_TEST_GFS: PaperRow = PaperRow {
+/// Testing scenario, the paper's GFS.
+pub const PAPER_TEST_GFS: PaperRow = PaperRow {
     rmse_m: 0.0157,
     effort: 60.65,
     joint_limit: "none",
 };
-/// Monte Carlo: GFS effort lower in 200/200, RMSE better in 127/200.
-const PAPER_MC_EFFORT_LOWER: usize = 200;
-const PAPER_MC_RMSE_BETTER: usize = 127;
-const PAPER_MC_COUNT: usize = 200;
+/// Monte Carlo: GFS effort lower in 200/200 …
+pub const PAPER_MC_EFFORT_LOWER: usize = 200;
+/// … RMSE better in 127/200 …
+pub const PAPER_MC_RMSE_BETTER: usize = 127;
+/// … of 200 trajectories.
+pub const PAPER_MC_COUNT: usize = 200;
 
 /// Runs the command and returns what goes to stdout.
 pub fn run(args: &ReproduceArgs) -> Result<String> {

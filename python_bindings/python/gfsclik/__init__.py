@@ -7,7 +7,8 @@ The Rust core simulates the arm, its CLIK controller and the two fuzzy gain sche
   episode; the action is a normalized 62-gene genome) and ``GfsClikSchedule-v0`` (the agent is
   the gain scheduler, one step per decision interval), each with a native vector env;
 - the model: :class:`Arm`, :class:`Genome`, :func:`simulate`, :func:`evaluate_batch`;
-- the Rust optimizers (GA, CMA-ES, random search, any plugin) behind :class:`Optimizer`.
+- the Rust optimizers (GA, CMA-ES, random search, any plugin) behind :class:`Optimizer`;
+- comparison studies and leaderboards in :mod:`gfsclik.bench` (``python -m gfsclik.bench``).
 
 Every error raised by the package is a :class:`GfsClikError`.
 """
@@ -24,6 +25,7 @@ from gfsclik._core import (
     OptimizerError,
     PluginError,
     ResetNeeded,
+    StudyError,
     __version__,
 )
 
@@ -63,6 +65,7 @@ __all__ = [
     "OptimizerError",
     "PluginError",
     "ResetNeeded",
+    "StudyError",
     "__version__",
     "register_envs",
     # model

@@ -1,0 +1,174 @@
+"""``python -m gfsclik.bench``: run a comparison study and write its leaderboard."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import List, Optional
+
+from gfsclik._core import GfsClikError
+
+from ._study import StudyInterrupted, check_study, compare_studies, run_study
+
+DESCRIPTION = """\
+Run a comparison study and write its leaderboard. A study is optimizers x seeds x training
+scenarios at one budget counted in closed-loop episodes: one GA or CMA-ES evaluation, one RL
+step on GfsClik-v0 (one step is one episode), or one whole episode of GfsClikSchedule-v0 each
+cost one unit, so evolution and RL compare at equal cost (wall time is reported too). Each
+run's solution (best genome, or the RL agent's final deterministic policy) is re-scored on its
+training scenario, tested on the testing scenario and compared with plain CLIK on the Monte
+Carlo set.
+
+This runs every entry: `plugin` entries (GA, CMA-ES, random search, plugin libraries; the same
+code and results as `gfsclik bench`), `sb3` entries (stable-baselines3 agents) and `python`
+entries (Python ask/tell optimizers such as pycma)."""
+
+EPILOG = """\
+output directory (the study's `out`, or --out):
+  runs.jsonl        one JSON record per finished run (entry, effective config, seed, env and
+                    fitness versions, anytime curve, best genome or policy, evaluation, wall
+                    time); rewritten atomically after each run. A killed study resumes where it
+                    stopped: finished runs (found by key) are not redone.
+  leaderboard.json  every metric: median and quartiles over seeds, rank-sum test against the
+                    reference entry, anytime curves, per-seed results
+  LEADERBOARD.md    the board with provenance (env/fitness version, config hash, commit)
+  convergence.svg   median best J against episodes
+  policies/         the RL agents trained on GfsClikSchedule-v0 (SB3 .zip)
+
+study file (TOML):
+  name = "leaderboard"          # names the study (default: the file stem)
+  description = "..."           # optional, shown on the board
+  out = "../leaderboard"        # output directory, relative to the file
+  seeds = 10                    # seeds 1..=10, or a list: seeds = [1, 5, 9]
+  budget = 2000                 # closed-loop episodes per run
+  scenarios = ["train"]         # training scenarios (default ["train"])
+  test_scenario = "test"        # default "test"
+  monte_carlo = 200             # Monte Carlo trajectories per evaluation (0: none)
+  reference = "ga"              # entry the rank-sum test compares against
+  [config]                      # optional environment settings (keys of `gfsclik config`)
+
+  [[optimizers]]                # one table per row of the board
+  id = "ga"
+  kind = "plugin"               # bundled name, search-path name or library path:
+  plugin = "ga"
+  config = { population_size = 20 }
+
+  [[optimizers]]
+  id = "ppo-schedule"
+  kind = "sb3"
+  algorithm = "PPO"             # PPO, A2C, SAC, TD3, DDPG
+  env = "GfsClikSchedule-v0"    # or "GfsClik-v0"
+  decision_interval_ms = 50     # GfsClikSchedule-v0 only: time between decisions
+  reward = "signed_log"         # schedule env: signed_log | raw; GfsClik-v0: neg_log_j | neg_j
+  hyperparameters = { n_steps = 1024, batch_size = 64 }
+
+  [[optimizers]]
+  id = "pycma"
+  kind = "python"
+  factory = "gfsclik.bench.optimizers:PyCma"   # factory(lower, upper, integer, seed, config)
+  config = { popsize = 20, sigma0 = 0.3 }
+
+Every random draw comes from the run seed: the same study gives the same records and board
+(wall times aside). docs/STUDIES.md has a worked example of adding an optimizer.
+
+examples:
+  python -m gfsclik.bench --config studies/leaderboard.toml
+  python -m gfsclik.bench --config studies/ci.toml --out target/a --only pycma
+  python -m gfsclik.bench --config studies/leaderboard.toml --check
+  python -m gfsclik.bench --config studies/ci.toml --out target/b --compare target/a
+"""
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m gfsclik.bench",
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--config", required=True, metavar="FILE", help="the study file (TOML)")
+    p.add_argument("--out", metavar="DIR", help="output directory (default: the study's `out`)")
+    p.add_argument(
+        "--only", action="append", default=[], metavar="ID",
+        help="run only this entry (repeatable); the board still shows every entry",
+    )
+    p.add_argument(
+        "--report-only", action="store_true",
+        help="run nothing: rebuild the board from the records there are",
+    )
+    p.add_argument(
+        "--check", action="store_true",
+        help="run nothing: fail unless the board was made by this code (env and fitness "
+        "versions) from this study file (config hash), with every run recorded",
+    )
+    p.add_argument(
+        "--compare", metavar="DIR",
+        help="after running, fail unless the records and board equal those in DIR (wall times "
+        "and commit aside): the determinism check",
+    )
+    p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
+    p.add_argument(
+        "--no-policies", action="store_true",
+        help="do not save the RL agents of GfsClikSchedule-v0 runs to <out>/policies/",
+    )
+    return p
+
+
+def _board_text(board: dict) -> str:  # type: ignore[type-arg]
+    lines = []
+    for scenario, clik in board["plain_clik"]["train"]:
+        lines.append(f"{'on ' + scenario:<16} {'runs':>6}  {'train J':>12}  {'IQR':>10}  "
+                     f"{'test J':>11}  {'p vs ref':>8}")
+        lines.append(f"{'plain CLIK':<16} {'-':>6}  {clik['fitness']:>12.6g}  {'-':>10}  "
+                     f"{board['plain_clik']['test']['fitness']:>11.6g}  {'-':>8}")
+        for r in board["rows"]:
+            if r["scenario"] != scenario:
+                continue
+            t = r["train_j"]
+            med = f"{t['median']:.6g}" if t else "-"
+            iqr = f"{t['q3'] - t['q1']:.3g}" if t else "-"
+            test = f"{r['test_j']['median']:.6g}" if r["test_j"] else "-"
+            p = f"{r['rank_sum']['p_value']:.3f}" if r["rank_sum"] else "-"
+            runs = f"{r['runs']}/{r['runs'] + len(r['missing_seeds'])}"
+            lines.append(f"{r['id']:<16} {runs:>6}  {med:>12}  {iqr:>10}  {test:>11}  {p:>8}")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.check:
+            if args.only or args.report_only or args.compare:
+                _parser().error("--check runs nothing: it takes only --config and --out")
+            sys.stdout.write(check_study(args.config, args.out))
+            return 0
+        try:
+            board = run_study(
+                args.config,
+                out=args.out,
+                only=args.only,
+                report_only=args.report_only,
+                progress=False if args.no_progress else None,
+                save_policies=not args.no_policies,
+            )
+        except StudyInterrupted as e:
+            sys.stdout.write(_board_text(e.board))
+            sys.stderr.write(f"{e}\n")
+            return 130
+        sys.stdout.write(_board_text(board))
+        out = args.out
+        if out is None:
+            from gfsclik._core import StudyCore
+
+            out = StudyCore(args.config).out
+        sys.stdout.write(f"\nleaderboard.json, LEADERBOARD.md and convergence.svg in {out}\n")
+        if args.compare:
+            sys.stdout.write(compare_studies(args.config, out, args.compare))
+        return 0
+    except GfsClikError as e:
+        sys.stderr.write(f"error: {e}\n")
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,153 @@
+"""Runs a whole study: the plan, the resume logic, the record file, the evaluation and the
+leaderboard come from the Rust study runner (``gfsclik bench``, through
+:class:`gfsclik._core.StudyCore`); this module only dispatches each run to its runner — plugin
+runs back into Rust, ``sb3`` and ``python`` entries to :mod:`gfsclik.bench._runners` — and
+hands their output back to Rust to be evaluated and recorded.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence
+
+from gfsclik._core import StudyCore, StudyError
+
+from ._runners import RunOutput, run_python_optimizer, run_sb3
+
+PathLike = "os.PathLike[str] | str"
+
+
+class StudyInterrupted(Exception):
+    """Ctrl-C during a study: the finished runs are recorded and the board was written."""
+
+    def __init__(self, board: Dict[str, Any], message: str) -> None:
+        super().__init__(message)
+        self.board = board
+
+
+def _output_json(output: RunOutput) -> str:
+    d = asdict(output)
+    d["threads"] = int(d.pop("threads", 1) or 1)
+    return json.dumps(d, allow_nan=False)
+
+
+def _say(enabled: bool, text: str) -> None:
+    if enabled:
+        sys.stderr.write(text + "\n")
+        sys.stderr.flush()
+
+
+def run_study(
+    config: "os.PathLike[str] | str",
+    *,
+    out: "Optional[os.PathLike[str] | str]" = None,
+    only: Sequence[str] = (),
+    report_only: bool = False,
+    progress: Optional[bool] = None,
+    save_policies: bool = True,
+) -> Dict[str, Any]:
+    """Runs every unfinished run of the study file ``config`` and writes its leaderboard.
+
+    Args:
+        config: the study file (TOML; see ``gfsclik bench --help`` and docs/STUDIES.md).
+        out: output directory (default: the study's ``out``).
+        only: run only these entry ids (the board still shows every entry).
+        report_only: run nothing; rebuild the board from the records.
+        progress: progress bars on stderr (default: if stderr is a terminal).
+        save_policies: save each RL agent on the per-step env to ``<out>/policies/``.
+
+    Returns:
+        The leaderboard (the content of ``leaderboard.json``).
+
+    Raises:
+        StudyError: a bad study file, a corrupt record file, a failed run.
+        ConfigError: a bad ``sb3`` or ``python`` entry (found when its first run starts).
+        StudyInterrupted: Ctrl-C; finished runs are kept and the board is written.
+    """
+    if progress is None:
+        progress = sys.stderr.isatty()
+    core = StudyCore(os.fspath(config), None if out is None else os.fspath(out))
+    entries = {e["id"]: e for e in core.entries()}
+    for o in only:
+        if o not in entries:
+            raise StudyError(
+                f"only = {o!r}: no such entry; expected one of {', '.join(entries)}"
+            )
+    foreign = core.foreign_records()
+    if foreign:
+        _say(True, f"note: {foreign} record(s) in {core.out}/runs.jsonl belong to no run of this "
+             "study (an older study file?): kept, but left off the board")
+    env_config = json.loads(core.config_json)
+    plan: List[Dict[str, Any]] = core.plan()
+    todo = [p for p in plan if not p["done"] and (not only or p["optimizer"] in only)]
+    done = sum(1 for p in plan if p["done"])
+    if done and not report_only:
+        _say(progress, f"resuming: {done} of {len(plan)} runs already recorded")
+    policy_dir = Path(core.out) / "policies" if save_policies else None
+    interrupted = False
+    if not report_only:
+        try:
+            for i, p in enumerate(todo):
+                entry = entries[p["optimizer"]]
+                _say(progress, f"[{i + 1}/{len(todo)}] {p['optimizer']} on {p['scenario']} "
+                     f"seed {p['seed']}")
+                if p["kind"] == "plugin":
+                    core.run_plugin(p["run_key"], progress)
+                    continue
+                if p["kind"] == "sb3":
+                    output = run_sb3(
+                        entry["table"],
+                        scenario=p["scenario"],
+                        seed=p["seed"],
+                        budget=core.budget,
+                        config=env_config,
+                        test_scenario=core.test_scenario,
+                        monte_carlo_count=core.monte_carlo,
+                        progress=progress,
+                        policy_dir=policy_dir,
+                    )
+                elif p["kind"] == "python":
+                    output = run_python_optimizer(
+                        entry["table"],
+                        scenario=p["scenario"],
+                        seed=p["seed"],
+                        budget=core.budget,
+                        config=env_config,
+                        progress=progress,
+                    )
+                else:  # pragma: no cover - the Rust side knows only these kinds
+                    raise StudyError(f"entry {p['optimizer']!r} has unknown kind {p['kind']!r}")
+                if output.stop_reason == "interrupted":
+                    interrupted = True
+                    break
+                core.finish_run(p["run_key"], _output_json(output), progress)
+        except KeyboardInterrupt:
+            interrupted = True
+    board: Dict[str, Any] = json.loads(core.report())
+    if interrupted:
+        raise StudyInterrupted(
+            board,
+            f"interrupted: finished runs are recorded in {core.out}/runs.jsonl and the board "
+            "was written; run the same command again to resume",
+        )
+    return board
+
+
+def check_study(config: "os.PathLike[str] | str", out: "Optional[os.PathLike[str] | str]" = None) -> str:
+    """Fails with StudyError unless the board in the output directory is current."""
+    core = StudyCore(os.fspath(config), None if out is None else os.fspath(out))
+    return str(core.check())
+
+
+def compare_studies(
+    config: "os.PathLike[str] | str",
+    out: "os.PathLike[str] | str",
+    other: "os.PathLike[str] | str",
+) -> str:
+    """Fails with StudyError unless the records and board in ``out`` equal those in ``other``."""
+    core = StudyCore(os.fspath(config), os.fspath(out))
+    return str(core.compare(os.fspath(other)))

@@ -1,0 +1,241 @@
+//! `StudyCore`: the study runner of the CLI (`gfsclik bench`, the `gfsclik::study` module),
+//! for `python -m gfsclik.bench`. Rust parses and checks the study file, plans the runs and
+//! their keys, runs plugin entries, evaluates every solution, keeps the record file and writes
+//! the leaderboard; Python runs only the SB3 and Python ask/tell entries and hands their output
+//! back as JSON ([`gfsclik::study::RunOutput`]).
+
+use crate::convert::json_to_py;
+use crate::errors::StudyError;
+use gfsclik::study::{self, leaderboard, EntryKind, Evaluator, PlannedRun, RecordFile, Study};
+use gfsclik_env::scenario::ScenarioId;
+use pyo3::prelude::*;
+use pyo3::types::PyList;
+use serde_json::{json, Value};
+use std::path::PathBuf;
+use std::sync::atomic::AtomicBool;
+
+fn err(e: anyhow::Error) -> PyErr {
+    StudyError::new_err(format!("{e:#}"))
+}
+
+/// A parsed, checked study file and its output directory.
+#[pyclass(module = "gfsclik._core", name = "StudyCore", frozen)]
+pub struct StudyCore {
+    study: Study,
+}
+
+impl StudyCore {
+    fn planned(&self, run_key: &str) -> PyResult<(PlannedRun, &study::Entry, ScenarioId)> {
+        let run = self
+            .study
+            .plan()
+            .into_iter()
+            .find(|p| p.run_key == run_key)
+            .ok_or_else(|| {
+                StudyError::new_err(format!("run key {run_key:?} is not a run of this study"))
+            })?;
+        let entry = self
+            .study
+            .entry(&run.optimizer)
+            .ok_or_else(|| StudyError::new_err("plan names no entry (a bug)"))?;
+        let scenario: ScenarioId = run
+            .scenario
+            .parse()
+            .map_err(|e: gfsclik_env::EnvError| StudyError::new_err(e.to_string()))?;
+        Ok((run, entry, scenario))
+    }
+}
+
+#[pymethods]
+impl StudyCore {
+    /// Loads the study file at `path`; `out` overrides its output directory.
+    #[new]
+    #[pyo3(signature = (path, out=None))]
+    fn new(path: PathBuf, out: Option<PathBuf>) -> PyResult<Self> {
+        let mut study = Study::load(&path).map_err(err)?;
+        if let Some(out) = out {
+            study.out = out;
+        }
+        Ok(Self { study })
+    }
+
+    /// The study's name.
+    #[getter]
+    fn name(&self) -> &str {
+        &self.study.name
+    }
+
+    /// The study file.
+    #[getter]
+    fn path(&self) -> String {
+        self.study.path.display().to_string()
+    }
+
+    /// The output directory.
+    #[getter]
+    fn out(&self) -> String {
+        self.study.out.display().to_string()
+    }
+
+    /// Closed-loop episodes per run.
+    #[getter]
+    fn budget(&self) -> u64 {
+        self.study.budget
+    }
+
+    /// Monte Carlo trajectories per evaluation.
+    #[getter]
+    fn monte_carlo(&self) -> usize {
+        self.study.monte_carlo
+    }
+
+    /// The testing scenario.
+    #[getter]
+    fn test_scenario(&self) -> String {
+        self.study.test_scenario.to_string()
+    }
+
+    /// The hash recorded on the leaderboard.
+    #[getter]
+    fn config_hash(&self) -> String {
+        self.study.config_hash()
+    }
+
+    /// The environment configuration as JSON (what the envs' `config` accepts).
+    #[getter]
+    fn config_json(&self) -> PyResult<String> {
+        serde_json::to_string(&self.study.config).map_err(|e| err(e.into()))
+    }
+
+    /// Every entry: `id`, `kind`, `description`, `table` (as written), `effective_config`.
+    fn entries<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for e in &self.study.entries {
+            let v = json!({
+                "id": e.id,
+                "kind": e.kind.name(),
+                "description": e.describe(),
+                "table": e.table,
+                "effective_config": e.effective_config,
+            });
+            list.append(json_to_py(py, &v)?)?;
+        }
+        Ok(list)
+    }
+
+    /// Every planned run: `run_key`, `optimizer`, `kind`, `scenario`, `seed` and `done`
+    /// (recorded in the output directory's `runs.jsonl`).
+    fn plan<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let file = RecordFile::open(&self.study.out).map_err(err)?;
+        let list = PyList::empty(py);
+        for p in self.study.plan() {
+            let v = json!({
+                "run_key": p.run_key,
+                "optimizer": p.optimizer,
+                "kind": p.kind.name(),
+                "scenario": p.scenario,
+                "seed": p.seed,
+                "done": file.get(&p.run_key).is_some(),
+            });
+            list.append(json_to_py(py, &v)?)?;
+        }
+        Ok(list)
+    }
+
+    /// Records in `runs.jsonl` that belong to no run of this study.
+    fn foreign_records(&self) -> PyResult<usize> {
+        let file = RecordFile::open(&self.study.out).map_err(err)?;
+        Ok(study::foreign_records(&self.study, &file))
+    }
+
+    /// Runs plugin run `run_key` (the interpreter is released) and records it. Returns the
+    /// record as JSON text.
+    #[pyo3(signature = (run_key, progress=false))]
+    fn run_plugin(&self, py: Python<'_>, run_key: &str, progress: bool) -> PyResult<String> {
+        let (run, entry, scenario) = self.planned(run_key)?;
+        if run.kind != EntryKind::Plugin {
+            return Err(StudyError::new_err(format!(
+                "run {run_key} is of a {} entry, not a plugin",
+                run.kind.name()
+            )));
+        }
+        let study = &self.study;
+        py.detach(|| {
+            std::fs::create_dir_all(&study.out)?;
+            let mut file = RecordFile::open(&study.out)?;
+            let evaluator = Evaluator::new(study);
+            let stop = AtomicBool::new(false);
+            let record = study
+                .run_plugin(&evaluator, entry, &scenario, run.seed, progress, &stop)?
+                .ok_or_else(|| anyhow::anyhow!("the run was interrupted"))?;
+            let text = serde_json::to_string(&record)?;
+            file.append(record)?;
+            Ok(text)
+        })
+        .map_err(err)
+    }
+
+    /// Evaluates a Python runner's output (JSON of `RunOutput`, see docs/STUDIES.md) for run
+    /// `run_key` and records it. Returns the record as JSON text.
+    #[pyo3(signature = (run_key, output_json, progress=false))]
+    fn finish_run(
+        &self,
+        py: Python<'_>,
+        run_key: &str,
+        output_json: &str,
+        progress: bool,
+    ) -> PyResult<String> {
+        let (run, entry, scenario) = self.planned(run_key)?;
+        let output: study::RunOutput = serde_json::from_str(output_json).map_err(|e| {
+            StudyError::new_err(format!("the output of run {run_key} is invalid: {e}"))
+        })?;
+        let study = &self.study;
+        py.detach(|| {
+            std::fs::create_dir_all(&study.out)?;
+            let mut file = RecordFile::open(&study.out)?;
+            let evaluator = Evaluator::new(study);
+            let record =
+                study.finish_run(&evaluator, entry, &scenario, run.seed, output, progress)?;
+            let text = serde_json::to_string(&record)?;
+            file.append(record)?;
+            Ok(text)
+        })
+        .map_err(err)
+    }
+
+    /// Builds the leaderboard from the records, writes `leaderboard.json`, `LEADERBOARD.md` and
+    /// `convergence.svg` atomically, and returns the board as JSON text.
+    fn report(&self, py: Python<'_>) -> PyResult<String> {
+        let study = &self.study;
+        py.detach(|| {
+            std::fs::create_dir_all(&study.out)?;
+            let file = RecordFile::open(&study.out)?;
+            let evaluator = Evaluator::new(study);
+            let board = leaderboard::build(study, &file, &evaluator)?;
+            leaderboard::write(study, &board)?;
+            Ok(serde_json::to_string(&board)?)
+        })
+        .map_err(err)
+    }
+
+    /// Fails (StudyError) unless the board in the output directory is current.
+    fn check(&self) -> PyResult<String> {
+        leaderboard::check(&self.study).map_err(err)
+    }
+
+    /// Fails (StudyError) unless records and board equal those in `other` (wall times aside).
+    fn compare(&self, other: PathBuf) -> PyResult<String> {
+        study::compare_outputs(&self.study, &other).map_err(err)
+    }
+
+    /// The study's whole identity (what the config hash covers), as JSON text.
+    fn identity(&self) -> String {
+        let v: Value = self.study.identity();
+        v.to_string()
+    }
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<StudyCore>()?;
+    Ok(())
+}

@@ -1,0 +1,165 @@
+//! `gfsclik bench`: run a study's plugin entries (resuming where it stopped) and write its
+//! leaderboard; or check that a committed leaderboard is current.
+
+use crate::cli::BenchArgs;
+use crate::commands::train::{install_ctrlc, STOP};
+use crate::report::num;
+use crate::study::{self, leaderboard, EntryKind, Evaluator, RecordFile, Study};
+use crate::Interrupted;
+use anyhow::{bail, Context, Result};
+use gfsclik_env::scenario::ScenarioId;
+use std::sync::atomic::Ordering;
+
+/// Loads the study with `--out` applied.
+fn load(args: &BenchArgs) -> Result<Study> {
+    let mut study = Study::load(&args.config)?;
+    if let Some(out) = &args.out {
+        study.out.clone_from(out);
+    }
+    for id in &args.only {
+        if study.entry(id).is_none() {
+            bail!(
+                "--only {id}: no such entry; expected one of {}",
+                study
+                    .entries
+                    .iter()
+                    .map(|e| e.id.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+    }
+    Ok(study)
+}
+
+/// A short text board for the terminal.
+fn board_text(board: &leaderboard::Leaderboard) -> String {
+    let mut out = String::new();
+    for (scenario, clik) in &board.plain_clik.train {
+        out.push_str(&format!(
+            "{:<16} {:>5}  {:>12}  {:>10}  {:>11}  {:>8}\n",
+            format!("on {scenario}"),
+            "runs",
+            "train J",
+            "IQR",
+            "test J",
+            "p vs ref"
+        ));
+        out.push_str(&format!(
+            "{:<16} {:>5}  {:>12}  {:>10}  {:>11}  {:>8}\n",
+            "plain CLIK",
+            "-",
+            num(clik.fitness),
+            "-",
+            num(board.plain_clik.test.fitness),
+            "-"
+        ));
+        for r in board.rows.iter().filter(|r| &r.scenario == scenario) {
+            let (med, iqr) = r
+                .train_j
+                .map_or(("-".into(), "-".into()), |s| (num(s.median), num(s.iqr())));
+            out.push_str(&format!(
+                "{:<16} {:>5}  {:>12}  {:>10}  {:>11}  {:>8}\n",
+                r.id,
+                format!("{}/{}", r.runs, r.runs + r.missing_seeds.len()),
+                med,
+                iqr,
+                r.test_j.map_or("-".into(), |s| num(s.median)),
+                r.rank_sum
+                    .as_ref()
+                    .map_or("-".into(), |t| format!("{:.3}", t.p_value)),
+            ));
+        }
+    }
+    out
+}
+
+/// Runs the command and returns what goes to stdout.
+pub fn run(args: &BenchArgs) -> Result<String> {
+    let study = load(args)?;
+    if args.check {
+        return leaderboard::check(&study);
+    }
+    crate::set_threads(args.threads)?;
+    std::fs::create_dir_all(&study.out)
+        .with_context(|| format!("cannot create output directory `{}`", study.out.display()))?;
+    let mut file = RecordFile::open(&study.out)?;
+    let foreign = study::foreign_records(&study, &file);
+    if foreign > 0 {
+        eprintln!(
+            "note: {foreign} record(s) in `{}` belong to no run of this study (an older study file?): kept, but left off the board",
+            file.path().display()
+        );
+    }
+    let progress = !args.no_progress;
+    let evaluator = Evaluator::new(&study);
+    let plan = study.plan();
+    let selected = |id: &str| args.only.is_empty() || args.only.iter().any(|o| o == id);
+    let mut interrupted = false;
+    let mut ran = 0usize;
+    let mut skipped_python = 0usize;
+    if !args.report_only {
+        let todo: Vec<_> = plan
+            .iter()
+            .filter(|p| selected(&p.optimizer) && file.get(&p.run_key).is_none())
+            .collect();
+        let (plugin_runs, other): (Vec<_>, Vec<_>) =
+            todo.into_iter().partition(|p| p.kind == EntryKind::Plugin);
+        skipped_python = other.len();
+        let done = plan.len() - plugin_runs.len() - skipped_python;
+        if done > 0 {
+            eprintln!("resuming: {done} of {} runs already recorded", plan.len());
+        }
+        install_ctrlc(&STOP);
+        for (i, p) in plugin_runs.iter().enumerate() {
+            let entry = study
+                .entry(&p.optimizer)
+                .context("plan names no entry (a bug)")?;
+            let scenario: ScenarioId = p.scenario.parse().map_err(anyhow::Error::msg)?;
+            if progress {
+                eprintln!(
+                    "[{}/{}] {} on {} seed {}",
+                    i + 1,
+                    plugin_runs.len(),
+                    p.optimizer,
+                    p.scenario,
+                    p.seed
+                );
+            }
+            match study.run_plugin(&evaluator, entry, &scenario, p.seed, progress, &STOP)? {
+                Some(record) => {
+                    file.append(record)?;
+                    ran += 1;
+                }
+                None => {
+                    interrupted = true;
+                    break;
+                }
+            }
+            if STOP.load(Ordering::SeqCst) {
+                interrupted = true;
+                break;
+            }
+        }
+    }
+    let board = leaderboard::build(&study, &file, &evaluator)?;
+    leaderboard::write(&study, &board)?;
+    let mut text = board_text(&board);
+    text.push_str(&format!(
+        "\n{ran} run(s) done now; records, leaderboard.json, LEADERBOARD.md and convergence.svg in `{}`\n",
+        study.out.display()
+    ));
+    if skipped_python > 0 {
+        text.push_str(&format!(
+            "{skipped_python} run(s) of sb3/python entries left for `python -m gfsclik.bench --config {}`\n",
+            args.config.display()
+        ));
+    }
+    if interrupted {
+        return Err(Interrupted { output: text }.into());
+    }
+    if let Some(other) = &args.compare {
+        text.push_str(&study::compare_outputs(&study, other)?);
+    }
+    Ok(text)
+}

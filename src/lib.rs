@@ -1,0 +1,92 @@
+//! `gfsclik`: the command-line front end of the gfsclik reproduction, as a library (the binary
+//! `src/main.rs` only calls [`run_cli`]; the Python bindings reuse the study runner). Argument
+//! parsing, progress, files, plots and studies; every computation of the model lives in the
+//! `gfsclik-env` crate.
+
+pub mod cli;
+pub mod commands;
+pub mod files;
+pub mod objective;
+pub mod optimizers;
+pub mod plot;
+pub mod progress;
+pub mod protocol;
+pub mod report;
+pub mod study;
+pub mod trace;
+
+use std::io::Write;
+use std::process::ExitCode;
+
+/// Runs the command line `cli` and returns the process exit code.
+pub fn run_cli(cli: &cli::Cli) -> ExitCode {
+    let result = match &cli.command {
+        cli::Command::Simulate(args) => commands::simulate::run(args),
+        cli::Command::Scenarios(args) => commands::scenarios::run(args),
+        cli::Command::Config(args) => commands::config::run(args),
+        cli::Command::Genome(args) => commands::genome::run(args),
+        cli::Command::Export(args) => commands::export::run(args),
+        cli::Command::Train(args) => commands::train::run(args),
+        cli::Command::Evaluate(args) => commands::evaluate::run(args),
+        cli::Command::Reproduce(args) => commands::reproduce::run(args),
+        cli::Command::Optimizers(args) => commands::optimizers::run(args),
+        cli::Command::Bench(args) => commands::bench::run(args),
+    };
+    match result {
+        Ok(text) => {
+            let mut out = std::io::stdout().lock();
+            match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+                Ok(()) => ExitCode::SUCCESS,
+                // A closed pipe (`gfsclik scenarios --all | head`) is not an error.
+                Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("error: cannot write to stdout: {e}");
+                    ExitCode::FAILURE
+                }
+            }
+        }
+        Err(err) => match err.downcast::<Interrupted>() {
+            Ok(interrupted) => {
+                print!("{}", interrupted.output);
+                let _ = std::io::stdout().flush();
+                eprintln!("interrupted: a partial result was written");
+                ExitCode::from(130)
+            }
+            Err(err) => {
+                eprintln!("error: {err:#}");
+                ExitCode::FAILURE
+            }
+        },
+    }
+}
+
+/// A long run stopped by Ctrl-C after writing a valid partial result: `output` goes to stdout
+/// and the process exits with status 130, as shells expect after SIGINT.
+#[derive(Debug)]
+pub struct Interrupted {
+    /// The report of the partial run.
+    pub output: String,
+}
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("interrupted")
+    }
+}
+
+impl std::error::Error for Interrupted {}
+
+/// Sizes rayon's global pool when `--threads` is given (otherwise rayon reads
+/// RAYON_NUM_THREADS, else uses one thread per core).
+pub fn set_threads(threads: Option<usize>) -> anyhow::Result<()> {
+    if let Some(n) = threads {
+        if n == 0 {
+            anyhow::bail!("--threads 0: expected at least 1");
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .map_err(|e| anyhow::anyhow!("cannot start {n} worker threads: {e}"))?;
+    }
+    Ok(())
+}

@@ -1,0 +1,312 @@
+//! The record of one finished run (one JSON line of `runs.jsonl`), and the record file: read
+//! whole, checked line by line, and only ever replaced atomically (a killed study leaves either
+//! the old file or the old file plus one complete line, never a torn one).
+
+use crate::files;
+use anyhow::{bail, Context, Result};
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// The `schema` of every record.
+pub const RECORD_SCHEMA: &str = "gfsclik.study.run/1";
+
+/// One episode's numbers, as the study keeps them.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EpisodeMetrics {
+    /// Fitness J (eq. 15).
+    pub fitness: f64,
+    /// Effort ∫τᵀτ dt.
+    pub effort: f64,
+    /// Tracking RMSE (m).
+    pub rmse: f64,
+    /// Whether a joint left its limits.
+    pub joint_limit_violated: bool,
+    /// Whether a tracking limit was exceeded or the run diverged.
+    pub tracking_limit_exceeded: bool,
+}
+
+impl EpisodeMetrics {
+    /// Checks that the numbers are finite and non-negative.
+    pub fn check(&self, what: &str) -> Result<()> {
+        for (name, v) in [
+            ("fitness", self.fitness),
+            ("effort", self.effort),
+            ("rmse", self.rmse),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                bail!("{what}: `{name}` = {v}: expected a finite number >= 0");
+            }
+        }
+        Ok(())
+    }
+}
+
+impl From<&gfsclik_env::episode::EpisodeResult> for EpisodeMetrics {
+    fn from(r: &gfsclik_env::episode::EpisodeResult) -> Self {
+        let m = crate::protocol::Metrics::from(r);
+        Self {
+            fitness: m.fitness,
+            effort: m.effort,
+            rmse: m.rmse,
+            joint_limit_violated: m.joint_limit_violated,
+            tracking_limit_exceeded: m.tracking_limit_exceeded,
+        }
+    }
+}
+
+/// A solution against plain CLIK on the Monte Carlo set.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MonteCarloWins {
+    /// Trajectories compared.
+    pub count: usize,
+    /// Generator seed of the set.
+    pub seed: u64,
+    /// Trajectories on which the solution's effort is strictly lower than plain CLIK's.
+    pub effort_lower: usize,
+    /// Trajectories on which its RMSE is strictly lower.
+    pub rmse_better: usize,
+    /// Trajectories on which its J is strictly lower.
+    pub fitness_better: usize,
+    /// Trajectories on which a joint left its limits under the solution.
+    pub joint_limit_violations: usize,
+    /// Trajectories with a tracking violation or divergence under the solution.
+    pub tracking_violations: usize,
+    /// Median effort of the solution.
+    pub median_effort: f64,
+    /// Median RMSE of the solution (m).
+    pub median_rmse: f64,
+}
+
+/// How a run's solution did: J on the training scenario (re-evaluated), the testing scenario,
+/// and the Monte Carlo comparison (None when the study has `monte_carlo = 0`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Evaluation {
+    /// Training scenario.
+    pub train: EpisodeMetrics,
+    /// Testing scenario.
+    pub test: EpisodeMetrics,
+    /// Monte Carlo comparison against plain CLIK.
+    pub monte_carlo: Option<MonteCarloWins>,
+}
+
+/// Wall-clock figures: the only part of a record that differs between identical runs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Timing {
+    /// Wall time of the optimization (s).
+    pub wall_s: f64,
+    /// Wall time of the evaluation of its solution (s).
+    pub evaluation_s: f64,
+    /// Worker threads (rayon for Rust runs; torch/rayon for Python runs, see the runner).
+    pub threads: usize,
+}
+
+/// One finished run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunRecord {
+    /// [`RECORD_SCHEMA`].
+    pub schema: String,
+    /// Study name.
+    pub study: String,
+    /// The planned run's key.
+    pub run_key: String,
+    /// Entry id.
+    pub optimizer: String,
+    /// Entry kind (`plugin`, `sb3`, `python`).
+    pub kind: String,
+    /// The entry table as in the study.
+    pub entry: Value,
+    /// The effective configuration of the optimizer.
+    pub optimizer_config: Value,
+    /// Training scenario.
+    pub scenario: String,
+    /// Run seed.
+    pub seed: u64,
+    /// Budget (closed-loop episodes).
+    pub budget: u64,
+    /// Episodes spent (≤ budget).
+    pub episodes: u64,
+    /// Why the run ended (`budget_exhausted`, `optimizer_finished`).
+    pub stop_reason: String,
+    /// Version of the software that made it.
+    pub gfsclik_version: String,
+    /// Environment version.
+    pub env_version: String,
+    /// Fitness version.
+    pub fitness_version: String,
+    /// The anytime curve: (episodes spent, best training J so far), at every improvement and
+    /// at the end.
+    pub curve: Vec<(u64, f64)>,
+    /// What the run produced: `{"kind": "genome", "genome_raw": [...]}` or
+    /// `{"kind": "policy", ...}`.
+    pub solution: Value,
+    /// The solution's evaluation.
+    pub evaluation: Evaluation,
+    /// Runner-specific details (e.g. env steps of an RL agent).
+    #[serde(default)]
+    pub extra: Value,
+    /// Wall-clock figures.
+    pub timing: Timing,
+}
+
+impl RunRecord {
+    /// Checks the record's invariants (the same checks for every runner).
+    pub fn check(&self) -> Result<()> {
+        if self.schema != RECORD_SCHEMA {
+            bail!(
+                "`schema` = {:?}: expected {RECORD_SCHEMA:?} (written by another gfsclik version?)",
+                self.schema
+            );
+        }
+        if self.episodes == 0 || self.episodes > self.budget {
+            bail!(
+                "`episodes` = {} with `budget` = {}: expected 1..=budget",
+                self.episodes,
+                self.budget
+            );
+        }
+        if self.curve.is_empty() {
+            bail!("`curve` is empty: expected at least the final point");
+        }
+        let mut last = (0u64, f64::INFINITY);
+        for &(e, j) in &self.curve {
+            if !(j.is_finite() && j >= 0.0) {
+                bail!("`curve` has J = {j} at {e} episodes: expected a finite number >= 0");
+            }
+            if e < last.0 || e > self.episodes || j > last.1 {
+                bail!(
+                    "`curve` point ({e}, {j}) after ({}, {}): expected episodes increasing up to {} and J not increasing",
+                    last.0,
+                    last.1,
+                    self.episodes
+                );
+            }
+            last = (e, j);
+        }
+        if last.0 != self.episodes {
+            bail!(
+                "`curve` ends at {} episodes: expected it to end at `episodes` = {}",
+                last.0,
+                self.episodes
+            );
+        }
+        match self.solution.get("kind").and_then(Value::as_str) {
+            Some("genome") => {
+                let raw = self.solution.get("genome_raw").and_then(Value::as_array);
+                if raw.map(Vec::len) != Some(gfsclik_env::genome::GENOME_LEN) {
+                    bail!(
+                        "`solution.genome_raw` must hold {} numbers",
+                        gfsclik_env::genome::GENOME_LEN
+                    );
+                }
+            }
+            Some("policy") => {}
+            _ => bail!("`solution.kind` must be \"genome\" or \"policy\""),
+        }
+        self.evaluation.train.check("`evaluation.train`")?;
+        self.evaluation.test.check("`evaluation.test`")?;
+        Ok(())
+    }
+
+    /// Best training J of the run's anytime curve.
+    pub fn best_seen(&self) -> f64 {
+        self.curve.last().map_or(f64::NAN, |p| p.1)
+    }
+
+    /// The record without its wall-clock figures, for comparing two runs of a study.
+    pub fn without_timing(&self) -> Self {
+        let mut r = self.clone();
+        r.timing = Timing {
+            wall_s: 0.0,
+            evaluation_s: 0.0,
+            threads: 0,
+        };
+        r
+    }
+}
+
+/// The record file of a study's output directory.
+#[derive(Debug)]
+pub struct RecordFile {
+    path: PathBuf,
+    records: Vec<RunRecord>,
+}
+
+impl RecordFile {
+    /// The file name inside the output directory.
+    pub const NAME: &'static str = "runs.jsonl";
+
+    /// Opens `dir/runs.jsonl` (an absent file is an empty study). A line that is not a valid
+    /// record is an error naming the line: the file is then left alone, never rewritten.
+    pub fn open(dir: &Path) -> Result<Self> {
+        let path = dir.join(Self::NAME);
+        let records = match std::fs::read_to_string(&path) {
+            Ok(text) => parse_lines(&text, &path)?,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
+            Err(e) => {
+                return Err(e).with_context(|| format!("cannot read `{}`", path.display()));
+            }
+        };
+        Ok(Self { path, records })
+    }
+
+    /// The path of the file.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Every record, in file order.
+    pub fn records(&self) -> &[RunRecord] {
+        &self.records
+    }
+
+    /// The record of run `key`, if finished.
+    pub fn get(&self, key: &str) -> Option<&RunRecord> {
+        self.records.iter().find(|r| r.run_key == key)
+    }
+
+    /// Adds a record (replacing any earlier record of the same run key) and rewrites the file
+    /// atomically. The directory must exist.
+    pub fn append(&mut self, record: RunRecord) -> Result<()> {
+        record
+            .check()
+            .with_context(|| format!("invalid record of run {}", record.run_key))?;
+        let mut records = self.records.clone();
+        records.retain(|r| r.run_key != record.run_key);
+        records.push(record);
+        let mut text = String::new();
+        for r in &records {
+            text.push_str(&serde_json::to_string(r)?);
+            text.push('\n');
+        }
+        files::write_all_atomic(&[(&self.path, text.as_bytes())])?;
+        self.records = records;
+        Ok(())
+    }
+}
+
+fn parse_lines(text: &str, path: &Path) -> Result<Vec<RunRecord>> {
+    let mut records = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let at = || format!("`{}` line {}", path.display(), i + 1);
+        let record: RunRecord = serde_json::from_str(line).with_context(|| {
+            format!("{} is not a run record (the file was left unchanged)", at())
+        })?;
+        record.check().with_context(|| {
+            format!(
+                "{} is not a valid run record (the file was left unchanged)",
+                at()
+            )
+        })?;
+        records.push(record);
+    }
+    Ok(records)
+}
