@@ -189,6 +189,9 @@ pub struct RunOutput {
     /// Worker threads the runner used.
     #[serde(default)]
     pub threads: usize,
+    /// Wall time of building the optimizer or agent (s), if the runner measured it apart.
+    #[serde(default)]
+    pub setup_s: Option<f64>,
 }
 
 /// A policy's episodes, run by the Python runner.
@@ -310,6 +313,7 @@ impl Study {
                 wall_s: output.wall_s,
                 evaluation_s: start.elapsed().as_secs_f64(),
                 threads: output.threads,
+                setup_s: output.setup_s,
             },
         };
         record
@@ -373,6 +377,7 @@ impl Study {
             }),
             wall_s: run.wall_s,
             threads: rayon::current_num_threads(),
+            setup_s: None,
         };
         self.finish_run(evaluator, entry, scenario, seed, output, progress)
             .map(Some)

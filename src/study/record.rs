@@ -103,6 +103,9 @@ pub struct Timing {
     pub evaluation_s: f64,
     /// Worker threads (rayon for Rust runs; torch/rayon for Python runs, see the runner).
     pub threads: usize,
+    /// Wall time of building the optimizer or agent (s), when measured apart.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub setup_s: Option<f64>,
 }
 
 /// One finished run.
@@ -225,6 +228,7 @@ impl RunRecord {
             wall_s: 0.0,
             evaluation_s: 0.0,
             threads: 0,
+            setup_s: None,
         };
         r
     }

@@ -35,7 +35,19 @@ import os
 import sys
 import time
 from dataclasses import dataclass, field
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import (
+    Any,
+    Callable,
+    Dict,
+    List,
+    Mapping,
+    Optional,
+    Protocol,
+    Sequence,
+    Tuple,
+    Union,
+    runtime_checkable,
+)
 
 import numpy as np
 import numpy.typing as npt
@@ -44,7 +56,14 @@ from gfsclik._core import ConfigError, OptimizerCore, OptimizerError
 from gfsclik._core import available_optimizers as _available_optimizers
 from gfsclik._core import genome_space as _genome_space
 
-__all__ = ["Optimizer", "RunResult", "run", "available_optimizers", "genome_space"]
+__all__ = [
+    "AskTellOptimizer",
+    "Optimizer",
+    "RunResult",
+    "run",
+    "available_optimizers",
+    "genome_space",
+]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
@@ -505,8 +524,86 @@ def _progress_bar(enabled: Optional[bool], total: int, desc: str) -> Any:
     return tqdm(total=total, desc=desc, unit="eval", file=sys.stderr, dynamic_ncols=True)
 
 
+@runtime_checkable
+class AskTellOptimizer(Protocol):
+    """What :func:`run` drives: any object with ``ask()`` and ``tell(fitness)``.
+
+    :class:`Optimizer` is one; so is any Python optimizer written to this protocol (e.g. a
+    pycma wrapper). ``ask()`` returns the next batch as a ``(k, dimension)`` array of real
+    numbers (an empty batch means the optimizer has finished); ``tell(fitness)`` receives a 1-D
+    float64 array with the fitness (minimised) of each of those ``k`` candidates, in order.
+    Optional attributes used when present: ``name`` (the progress bar label and
+    :attr:`RunResult.optimizer`; default: the class name), ``seed`` (an int, for
+    :attr:`RunResult.seed`; default 0) and ``status()`` (a dict for the callback's records;
+    default ``{}``).
+    """
+
+    def ask(self) -> Any: ...
+
+    def tell(self, fitness: Any) -> Any: ...
+
+
+def _is_ask_tell(obj: Any) -> bool:
+    return callable(getattr(obj, "ask", None)) and callable(getattr(obj, "tell", None))
+
+
+def _optimizer_name(optimizer: Any) -> str:
+    if isinstance(optimizer, Optimizer):
+        return optimizer.name
+    name = getattr(optimizer, "name", None)
+    if isinstance(name, str) and name:
+        return name
+    return type(optimizer).__name__
+
+
+def _optimizer_seed(optimizer: Any) -> int:
+    if isinstance(optimizer, Optimizer):
+        return optimizer.seed
+    seed = getattr(optimizer, "seed", None)
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+        return int(seed)
+    return 0
+
+
+def _optimizer_status(optimizer: Any) -> Dict[str, Any]:
+    if isinstance(optimizer, Optimizer):
+        return optimizer.status()
+    status = getattr(optimizer, "status", None)
+    if callable(status):
+        value = status()
+        return dict(value) if isinstance(value, Mapping) else {"status": value}
+    return {}
+
+
+def _ask_batch(optimizer: Any, dimension: Optional[int]) -> npt.NDArray[np.float64]:
+    """``optimizer.ask()`` as a ``(k, n)`` float64 array (checked for Python optimizers)."""
+    if isinstance(optimizer, Optimizer):
+        return optimizer.ask()
+    name = _optimizer_name(optimizer)
+    X = _float_array(optimizer.ask(), f"the batch asked from optimizer {name!r}")
+    if X.size == 0:
+        return X.reshape(0, dimension if dimension is not None else 0)
+    if X.ndim != 2:
+        raise OptimizerError(
+            f"optimizer {name!r} asked a batch of shape {X.shape}: expected a 2-D "
+            "(candidates, dimension) array"
+        )
+    if dimension is not None and X.shape[1] != dimension:
+        raise OptimizerError(
+            f"optimizer {name!r} asked a batch of shape {X.shape}: expected {dimension} "
+            "columns, as in its earlier batches"
+        )
+    bad = np.flatnonzero(~np.isfinite(X).all(axis=1))
+    if bad.size:
+        raise OptimizerError(
+            f"optimizer {name!r} asked candidate {int(bad[0])} with a non-finite value: "
+            "expected finite numbers"
+        )
+    return X
+
+
 def run(
-    optimizer: Optimizer,
+    optimizer: Union[Optimizer, AskTellOptimizer],
     objective: Callable[..., Any],
     budget: int,
     *,
@@ -526,7 +623,10 @@ def run(
     equal the CLI's.
 
     Args:
-        optimizer: a fresh :class:`Optimizer` (or one to continue).
+        optimizer: a fresh :class:`Optimizer` (or one to continue), or any object with
+            ``ask()`` and ``tell(fitness)`` methods (:class:`AskTellOptimizer`), driven the same
+            way; its batches are checked (a 2-D array of finite numbers, the same width every
+            time) and its ``name`` labels the progress bar (default: its class name).
         objective: ``f(x) -> float`` called once per candidate with a fresh 1-D float64 array;
             with ``batch=True``, ``f(X) -> array`` called once per batch with a fresh
             ``(k, dimension)`` float64 array, returning ``k`` values (e.g.
@@ -555,9 +655,10 @@ def run(
     is dropped and not told), like ``gfsclik train``; if no batch had been completed, the
     ``KeyboardInterrupt`` propagates.
     """
-    if not isinstance(optimizer, Optimizer):
+    if not isinstance(optimizer, Optimizer) and not _is_ask_tell(optimizer):
         raise OptimizerError(
-            f"optimizer is a {type(optimizer).__name__}: expected a gfsclik.Optimizer"
+            f"optimizer is a {type(optimizer).__name__}: expected a gfsclik.Optimizer "
+            "(or an object with ask() and tell() methods)"
         )
     if not callable(objective):
         raise OptimizerError(f"objective is a {type(objective).__name__}: expected a callable")
@@ -577,7 +678,9 @@ def run(
     evaluations = 0
     generations = 0
     curve: List[Tuple[int, float]] = []
-    bar = _progress_bar(progress, budget, f"{optimizer.name}")
+    name = _optimizer_name(optimizer)
+    dimension: Optional[int] = None
+    bar = _progress_bar(progress, budget, name)
     start = time.perf_counter()
     stop_reason = "budget_exhausted"
     try:
@@ -585,7 +688,8 @@ def run(
             if evaluations >= budget:
                 stop_reason = "budget_exhausted"
                 break
-            X = optimizer.ask()
+            X = _ask_batch(optimizer, dimension)
+            dimension = int(X.shape[1])
             if X.shape[0] == 0:
                 stop_reason = "optimizer_finished"
                 break
@@ -624,7 +728,7 @@ def run(
                     "batch_mean": total / len(fitness),
                     "best_fitness": best_fitness,
                     "improved": bool(improved),
-                    "status": optimizer.status(),
+                    "status": _optimizer_status(optimizer),
                 }
                 stop_requested = callback(record) is True
             else:
@@ -656,8 +760,8 @@ def run(
         generations=generations,
         stop_reason=stop_reason,
         curve=curve,
-        optimizer=optimizer.name,
-        seed=optimizer.seed,
+        optimizer=name,
+        seed=_optimizer_seed(optimizer),
         wall_s=time.perf_counter() - start,
     )
 

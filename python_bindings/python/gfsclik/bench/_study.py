@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import os
 import sys
-from dataclasses import asdict
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence
 
@@ -30,9 +29,7 @@ class StudyInterrupted(Exception):
 
 
 def _output_json(output: RunOutput) -> str:
-    d = asdict(output)
-    d["threads"] = int(d.pop("threads", 1) or 1)
-    return json.dumps(d, allow_nan=False)
+    return json.dumps(output.to_dict(), allow_nan=False)
 
 
 def _say(enabled: bool, text: str) -> None:

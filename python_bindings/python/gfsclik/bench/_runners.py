@@ -1,0 +1,859 @@
+"""The Python side of the study runner: ``kind = "sb3"`` and ``kind = "python"`` entries.
+
+Every run has a budget in closed-loop **episodes**: one genome evaluation (a step of
+``GfsClik-v0``, a candidate of an ask/tell optimizer) is one episode, and so is one whole episode
+of ``GfsClikSchedule-v0`` (ended early by a violation or not). :func:`run_sb3` trains a
+stable-baselines3 agent and :func:`run_python_optimizer` drives a Python ask/tell optimizer, each
+for exactly ``budget`` episodes (fewer only if the optimizer finishes or the run is
+interrupted), and returns a :class:`RunOutput`: the best-so-far curve of the TRUE fitness J
+(``info["fitness"]``, whatever reward the agent is trained on), the solution (a genome, or the
+trained policy) and, for a policy, its deterministic evaluation on the training, testing and
+Monte Carlo scenarios.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import math
+import operator
+import os
+import re
+import sys
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Dict, List, Mapping, Optional, Tuple
+
+import numpy as np
+import numpy.typing as npt
+
+from gfsclik._config import ConfigLike
+from gfsclik._core import ConfigError, Genome, evaluate_batch
+
+__all__ = [
+    "RunOutput",
+    "run_sb3",
+    "run_python_optimizer",
+    "SB3_ALGORITHMS",
+    "SB3_ENVS",
+    "SB3_ENTRY_KEYS",
+    "PYTHON_ENTRY_KEYS",
+]
+
+#: The stable-baselines3 algorithms an ``sb3`` entry may name (as SB3 spells them).
+SB3_ALGORITHMS: Tuple[str, ...] = ("PPO", "A2C", "SAC", "TD3", "DDPG")
+#: The envs an ``sb3`` entry may train on, with their reward options (the first is the default).
+SB3_ENVS: Dict[str, Tuple[str, ...]] = {
+    "GfsClik-v0": ("neg_log_j", "neg_j"),
+    "GfsClikSchedule-v0": ("signed_log", "raw"),
+}
+#: The keys an ``sb3`` entry may have (the Rust study parser's ``SB3_KEYS``).
+SB3_ENTRY_KEYS: Tuple[str, ...] = (
+    "id",
+    "kind",
+    "algorithm",
+    "env",
+    "decision_interval_ms",
+    "reward",
+    "policy",
+    "hyperparameters",
+)
+#: The keys a ``python`` entry may have (the Rust study parser's ``PYTHON_KEYS``).
+PYTHON_ENTRY_KEYS: Tuple[str, ...] = ("id", "kind", "factory", "config")
+#: Constructor arguments the runner sets itself.
+_RESERVED_HYPERPARAMETERS = ("policy", "env", "seed", "device", "verbose", "_init_setup_model")
+
+
+@dataclass
+class RunOutput:
+    """What one (entry, seed) run produced.
+
+    Attributes:
+        episodes: closed-loop episodes spent (``<= budget``).
+        stop_reason: ``"budget_exhausted"``, ``"optimizer_finished"`` or ``"interrupted"``.
+        curve: ``(episodes so far, best training J so far)``: a point at every improvement
+            (the first episode is one), plus the final point at ``episodes``.
+        solution: ``{"kind": "genome", "genome_raw": [62 floats]}`` or ``{"kind": "policy",
+            "algorithm", "env", "decision_interval_steps", "path"}``.
+        evaluation: policies only: ``{"train": m, "test": m, "monte_carlo": [m, ...]}`` with
+            ``m = {"fitness", "effort", "rmse", "joint_limit_violated",
+            "tracking_limit_exceeded"}`` (whole trajectories, ``end_on_violation=False``).
+            ``None`` for genomes.
+        extra: JSON-able details (env steps, versions, the final deterministic policy's J...).
+        wall_s: wall time of the training (not of the evaluation), s.
+        setup_s: wall time of building the agent or optimizer (torch's one-off imports land
+            here, not in ``wall_s``), s.
+        threads: worker threads of the training: 1 for SB3 (one torch thread); the rayon
+            pool's size for ``evaluate_batch`` in Python optimizers.
+    """
+
+    episodes: int
+    stop_reason: str
+    curve: List[Tuple[int, float]]
+    solution: Dict[str, Any]
+    evaluation: Optional[Dict[str, Any]]
+    extra: Dict[str, Any] = field(default_factory=dict)
+    wall_s: float = 0.0
+    setup_s: float = 0.0
+    threads: int = 1
+
+    def to_dict(self) -> Dict[str, Any]:
+        """Plain Python values (JSON-serializable)."""
+        d = asdict(self)
+        d["curve"] = [[int(e), float(j)] for e, j in self.curve]
+        return d
+
+
+# --- shared helpers --------------------------------------------------------------------------
+
+
+def _check_int(value: Any, what: str, minimum: int, maximum: Optional[int] = None) -> int:
+    expected = f"an integer >= {minimum}" if maximum is None else (
+        f"an integer in {minimum}..={maximum}"
+    )
+    if isinstance(value, bool):
+        raise ConfigError(f"invalid {what} = {value!r}: expected {expected}")
+    try:
+        v = operator.index(value)
+    except TypeError:
+        raise ConfigError(
+            f"invalid {what} = {value!r} (a {type(value).__name__}): expected {expected}"
+        ) from None
+    if v < minimum or (maximum is not None and v > maximum):
+        raise ConfigError(f"invalid {what} = {v}: expected {expected}")
+    return v
+
+
+def _entry_id(entry: Mapping[str, Any]) -> str:
+    eid = entry.get("id")
+    if not isinstance(eid, str) or not eid:
+        raise ConfigError(f"invalid optimizer entry key `id` = {eid!r}: expected a non-empty string")
+    return eid
+
+
+def _check_entry_keys(entry: Mapping[str, Any], allowed: Tuple[str, ...], kind: str) -> None:
+    if not isinstance(entry, Mapping):
+        raise ConfigError(f"optimizer entry is a {type(entry).__name__}: expected a table")
+    unknown = sorted(set(entry) - set(allowed))
+    if unknown:
+        raise ConfigError(
+            f"optimizer {entry.get('id')!r}: unknown key(s) {unknown} for kind = {kind!r}: "
+            f"expected only {list(allowed)}"
+        )
+    if entry.get("kind", kind) != kind:
+        raise ConfigError(
+            f"optimizer {entry.get('id')!r}: key `kind` = {entry.get('kind')!r}: expected {kind!r}"
+        )
+
+
+class _Progress:
+    """A tqdm bar on stderr counting episodes, best J in the postfix (or nothing)."""
+
+    def __init__(
+        self, enabled: bool, total: int, desc: str, unit: str = "ep", label: str = "best J"
+    ) -> None:
+        self.label = label
+        self.bar: Any = None
+        self.text: Any = None
+        if not enabled:
+            return
+        try:
+            from tqdm.auto import tqdm  # type: ignore[import-untyped]
+        except ImportError:  # pragma: no cover - tqdm is in the dev env
+            from gfsclik.optimize import _TextProgress
+
+            self.text = _TextProgress(total, desc)
+            return
+        self.bar = tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, dynamic_ncols=True)
+
+    def update(self, k: int, best: float) -> None:
+        postfix = f"{self.label} {best:.6g}"
+        if self.bar is not None:
+            self.bar.set_postfix_str(postfix, refresh=False)
+            self.bar.update(k)
+        elif self.text is not None:
+            self.text.update(k, postfix)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+        elif self.text is not None:
+            self.text.close()
+
+
+class _Curve:
+    """The best-so-far curve of the true J, one point per improvement."""
+
+    def __init__(self) -> None:
+        self.episodes = 0
+        self.best = math.inf
+        self.points: List[Tuple[int, float]] = []
+
+    def record(self, j: float) -> bool:
+        self.episodes += 1
+        if not self.points or j < self.best:
+            self.best = j
+            self.points.append((self.episodes, j))
+            return True
+        return False
+
+    def final(self) -> List[Tuple[int, float]]:
+        out = list(self.points)
+        if out and out[-1][0] != self.episodes:
+            out.append((self.episodes, self.best))
+        return out
+
+
+def _metrics(result: Mapping[str, Any]) -> Dict[str, Any]:
+    """The leaderboard's metrics of an episode's ``episode_result`` / ``GfsClik-v0`` info."""
+    penalties = result.get("penalties") or {}
+    diverged = result.get("divergence") is not None or float(penalties.get("divergence", 0.0)) > 0
+    return {
+        "fitness": float(result["fitness"]),
+        "effort": float(result["effort"]),
+        "rmse": float(result["rmse"]),
+        "joint_limit_violated": bool(result["joint_limit_violated"]),
+        "tracking_limit_exceeded": bool(
+            result.get("position_violated", False)
+            or result.get("velocity_violated", False)
+            or diverged
+        ),
+    }
+
+
+# --- sb3 entries -----------------------------------------------------------------------------
+
+
+@dataclass
+class _Sb3Spec:
+    eid: str
+    algorithm: str
+    env: str
+    reward: str
+    policy: str
+    decision_interval_ms: Optional[float]
+    hyperparameters: Dict[str, Any]
+
+
+def _parse_sb3_entry(entry: Mapping[str, Any]) -> _Sb3Spec:
+    _check_entry_keys(entry, SB3_ENTRY_KEYS, "sb3")
+    eid = _entry_id(entry)
+    where = f"optimizer {eid!r}"
+    algorithm = entry.get("algorithm")
+    if algorithm not in SB3_ALGORITHMS:
+        raise ConfigError(
+            f"{where}: key `algorithm` = {algorithm!r} is unknown: expected one of "
+            f"{list(SB3_ALGORITHMS)} (case-sensitive, as stable-baselines3 names them)"
+        )
+    env = entry.get("env")
+    if env not in SB3_ENVS:
+        raise ConfigError(
+            f"{where}: key `env` = {env!r} is unknown: expected one of {list(SB3_ENVS)}"
+        )
+    rewards = SB3_ENVS[env]
+    reward = entry.get("reward", rewards[0])
+    if reward not in rewards:
+        raise ConfigError(
+            f"{where}: key `reward` = {reward!r} is unknown for env {env!r}: expected one of "
+            f"{list(rewards)} (default {rewards[0]!r})"
+        )
+    policy = entry.get("policy", "MlpPolicy")
+    if not isinstance(policy, str) or not policy:
+        raise ConfigError(
+            f"{where}: key `policy` = {policy!r}: expected a stable-baselines3 policy name such "
+            "as 'MlpPolicy'"
+        )
+    interval = entry.get("decision_interval_ms")
+    if env == "GfsClik-v0":
+        if interval is not None:
+            raise ConfigError(
+                f"{where}: key `decision_interval_ms` = {interval!r} is not allowed with env "
+                "'GfsClik-v0' (one step is a whole episode): expected no such key"
+            )
+        interval_ms = None
+    else:
+        if interval is None:
+            raise ConfigError(
+                f"{where}: key `decision_interval_ms` is missing: expected a positive number of "
+                "milliseconds per decision for env 'GfsClikSchedule-v0'"
+            )
+        if (
+            isinstance(interval, bool)
+            or not isinstance(interval, (int, float))
+            or not math.isfinite(interval)
+            or interval <= 0
+        ):
+            raise ConfigError(
+                f"{where}: key `decision_interval_ms` = {interval!r}: expected a positive number "
+                "of milliseconds (a multiple of the control step dt)"
+            )
+        interval_ms = float(interval)
+    hp = entry.get("hyperparameters", {})
+    if not isinstance(hp, Mapping):
+        raise ConfigError(
+            f"{where}: key `hyperparameters` = {hp!r}: expected a table of constructor "
+            f"arguments of stable_baselines3.{algorithm}"
+        )
+    return _Sb3Spec(eid, algorithm, env, reward, policy, interval_ms, dict(hp))
+
+
+def _control_dt(config: ConfigLike) -> float:
+    """The control step dt (s) of this configuration, read from the env itself."""
+    import gymnasium as gym
+
+    env = gym.make(
+        "GfsClikSchedule-v0", decision_interval=1, config=config, disable_env_checker=True
+    )
+    try:
+        env.reset(seed=0)
+        _, _, _, _, info = env.step(np.zeros(2, dtype=np.float32))
+        return float(info["time_s"])
+    finally:
+        env.close()
+
+
+def _decision_interval_steps(spec: _Sb3Spec, config: ConfigLike) -> int:
+    assert spec.decision_interval_ms is not None
+    dt = _control_dt(config)
+    steps = spec.decision_interval_ms * 1e-3 / dt
+    k = int(round(steps))
+    if k < 1 or abs(steps - k) > 1e-6 * max(1.0, steps):
+        raise ConfigError(
+            f"optimizer {spec.eid!r}: key `decision_interval_ms` = {spec.decision_interval_ms!r} "
+            f"is not a whole number of control steps of dt = {dt * 1e3:g} ms: expected a "
+            f"positive multiple of {dt * 1e3:g}"
+        )
+    return k
+
+
+def _torch_module_attr(value: Any, module: Any, what: str, eid: str) -> Any:
+    if not isinstance(value, str):
+        return value
+    obj = getattr(module, value, None)
+    if obj is None or not inspect.isclass(obj):
+        raise ConfigError(
+            f"optimizer {eid!r}: hyperparameter `policy_kwargs.{what}` = {value!r} is unknown: "
+            f"expected a class name of {module.__name__} (e.g. 'ReLU', 'Tanh' or 'Adam')"
+        )
+    return obj
+
+
+def _sb3_kwargs(spec: _Sb3Spec, algo_cls: Any, action_dim: int) -> Dict[str, Any]:
+    """The entry's hyperparameters as constructor arguments (TOML values converted)."""
+    import torch
+
+    where = f"optimizer {spec.eid!r}"
+    params = inspect.signature(algo_cls.__init__).parameters
+    valid = [p for p in params if p not in ("self",) + _RESERVED_HYPERPARAMETERS]
+    kwargs: Dict[str, Any] = {}
+    for key, value in spec.hyperparameters.items():
+        if key in _RESERVED_HYPERPARAMETERS:
+            raise ConfigError(
+                f"{where}: hyperparameter `{key}` = {value!r} is set by the runner: remove it "
+                "(the seed comes from the study, the device is the CPU)"
+            )
+        if key not in params:
+            raise ConfigError(
+                f"{where}: hyperparameter `{key}` = {value!r} is unknown for "
+                f"stable_baselines3.{spec.algorithm}: expected one of {valid}"
+            )
+        if key == "policy_kwargs":
+            if not isinstance(value, Mapping):
+                raise ConfigError(
+                    f"{where}: hyperparameter `policy_kwargs` = {value!r}: expected a table"
+                )
+            pk = dict(value)
+            if "activation_fn" in pk:
+                pk["activation_fn"] = _torch_module_attr(
+                    pk["activation_fn"], torch.nn, "activation_fn", spec.eid
+                )
+            if "optimizer_class" in pk:
+                pk["optimizer_class"] = _torch_module_attr(
+                    pk["optimizer_class"], torch.optim, "optimizer_class", spec.eid
+                )
+            value = pk
+        elif key == "train_freq" and isinstance(value, list):
+            value = tuple(value)
+        elif key == "action_noise" and value is not None:
+            value = _action_noise(value, action_dim, spec.eid)
+        kwargs[key] = value
+    return kwargs
+
+
+def _action_noise(value: Any, dim: int, eid: str) -> Any:
+    """``action_noise = {type = "normal" | "ornstein_uhlenbeck", sigma = 0.1}`` (or a sigma)."""
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    kinds = {"normal": NormalActionNoise, "ornstein_uhlenbeck": OrnsteinUhlenbeckActionNoise}
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        value = {"type": "normal", "sigma": value}
+    ok = isinstance(value, Mapping) and set(value) <= {"type", "sigma"}
+    kind = value.get("type", "normal") if ok else None
+    sigma = value.get("sigma", 0.1) if ok else None
+    if (
+        not ok
+        or kind not in kinds
+        or isinstance(sigma, bool)
+        or not isinstance(sigma, (int, float))
+        or not sigma >= 0
+    ):
+        raise ConfigError(
+            f"optimizer {eid!r}: hyperparameter `action_noise` = {value!r}: expected a sigma "
+            f">= 0 or a table {{ type = {' | '.join(repr(k) for k in kinds)}, sigma = <float> }}"
+        )
+    return kinds[kind](mean=np.zeros(dim), sigma=float(sigma) * np.ones(dim))
+
+
+def _policy_file_name(eid: str, scenario: str, seed: int) -> str:
+    safe = re.sub(r"[^A-Za-z0-9._-]", "_", f"{eid}-{scenario}-seed{seed}")
+    return safe + ".zip"
+
+
+def _save_model_atomically(model: Any, directory: Path, name: str) -> str:
+    directory.mkdir(parents=True, exist_ok=True)
+    final = directory / name
+    fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp.zip", dir=directory)
+    os.close(fd)
+    try:
+        model.save(tmp)
+        os.replace(tmp, final)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return str(final)
+
+
+def _make_env(
+    env_id: str,
+    *,
+    scenario: str,
+    config: ConfigLike,
+    reward: str,
+    decision_interval: Optional[int] = None,
+    end_on_violation: bool = True,
+) -> Any:
+    import gymnasium as gym
+
+    if env_id == "GfsClik-v0":
+        return gym.make(
+            env_id, scenario=scenario, reward=reward, config=config, disable_env_checker=True
+        )
+    return gym.make(
+        env_id,
+        scenario=scenario,
+        decision_interval=decision_interval,
+        end_on_violation=end_on_violation,
+        config=config,
+        disable_env_checker=True,
+    )
+
+
+def _wrappers() -> Tuple[Any, Any]:
+    """The two small gymnasium wrappers (built lazily: gymnasium is imported on demand)."""
+    import gymnasium as gym
+
+    class ActionRecorder(gym.Wrapper):  # type: ignore[type-arg]
+        """Remembers the action actually passed to ``step`` (after SB3's clipping/scaling)."""
+
+        last_action: Optional[npt.NDArray[Any]] = None
+
+        def step(self, action: Any) -> Any:
+            self.last_action = np.array(action, copy=True)
+            return self.env.step(action)
+
+    class SignedLogReward(gym.RewardWrapper):  # type: ignore[type-arg]
+        """reward r -> sign(r)·log1p(|r|): the 1e10-1e16 penalties become ~23-37."""
+
+        def reward(self, reward: Any) -> float:
+            r = float(reward)
+            return math.copysign(math.log1p(abs(r)), r)
+
+    return ActionRecorder, SignedLogReward
+
+
+def _rollout(model: Any, env: Any, scenario: str, seed: int) -> Dict[str, Any]:
+    obs, _ = env.reset(seed=seed, options={"scenario": scenario})
+    while True:
+        action, _ = model.predict(obs, deterministic=True)
+        obs, _, terminated, truncated, info = env.step(action)
+        if terminated or truncated:
+            return dict(info["episode_result"])
+
+
+def run_sb3(
+    entry: Mapping[str, Any],
+    *,
+    scenario: str,
+    seed: int,
+    budget: int,
+    config: ConfigLike = None,
+    test_scenario: str = "test",
+    monte_carlo_count: int = 200,
+    progress: bool = False,
+    policy_dir: Optional[Path] = None,
+) -> RunOutput:
+    """Train the ``kind = "sb3"`` entry for exactly ``budget`` episodes on ``scenario``.
+
+    One env (no vectorization), ``device="cpu"``, ``seed=seed`` on the model and one torch
+    thread for the run (restored after), so the same seed gives bit-identical results. A
+    callback counts finished episodes (every step of ``GfsClik-v0``; every ended episode of
+    ``GfsClikSchedule-v0``), records each one's true J (``info["fitness"]``) and stops training
+    exactly at ``budget``.
+
+    ``GfsClik-v0``: the solution is the genome of the best episode (the action actually passed
+    to the env, decoded by ``Genome.from_normalized``); ``extra`` has the final deterministic
+    policy's genome and J. ``GfsClikSchedule-v0`` (trained with ``end_on_violation=True``): the
+    solution is the final policy, evaluated deterministically with ``end_on_violation=False`` on
+    ``scenario``, ``test_scenario`` and ``mc:0 .. mc:<monte_carlo_count - 1>``, and saved to
+    ``policy_dir / "<id>-<scenario>-seed<seed>.zip"`` (atomically) when ``policy_dir`` is given.
+
+    Raises:
+        ConfigError: a bad entry (unknown algorithm, env, reward, policy or hyperparameter; a
+            missing, misplaced or non-multiple-of-dt ``decision_interval_ms``; an algorithm that
+            cannot handle the action space), budget, seed or Monte Carlo count.
+    """
+    spec = _parse_sb3_entry(entry)
+    budget = _check_int(budget, "budget", 1)
+    seed = _check_int(seed, "seed", 0, 2**32 - 1)
+    monte_carlo_count = _check_int(monte_carlo_count, "monte_carlo_count", 0)
+
+    import stable_baselines3 as sb3
+    import torch
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    k = _decision_interval_steps(spec, config) if spec.env == "GfsClikSchedule-v0" else None
+    algo_cls = getattr(sb3, spec.algorithm)
+    ActionRecorder, SignedLogReward = _wrappers()
+
+    base = _make_env(
+        spec.env, scenario=scenario, config=config, reward=spec.reward, decision_interval=k
+    )
+    recorder = None
+    if spec.env == "GfsClik-v0":
+        recorder = ActionRecorder(base)
+        env: Any = recorder
+        total_timesteps = budget
+    else:
+        env = SignedLogReward(base) if spec.reward == "signed_log" else base
+        env.reset(seed=seed)
+        decisions = base.unwrapped._core.episode_decisions
+        total_timesteps = budget * int(decisions)
+    action_dim = int(np.prod(env.action_space.shape))
+    kwargs = _sb3_kwargs(spec, algo_cls, action_dim)
+
+    curve = _Curve()
+    best_action: List[Optional[npt.NDArray[Any]]] = [None]
+    bar: _Progress
+
+    class EpisodeBudget(BaseCallback):  # type: ignore[misc]
+        def _on_step(self) -> bool:
+            infos = self.locals["infos"]
+            dones = self.locals["dones"]
+            for done, info in zip(dones, infos):
+                if not done:
+                    continue
+                improved = curve.record(float(info["fitness"]))
+                if improved and recorder is not None:
+                    assert recorder.last_action is not None
+                    best_action[0] = recorder.last_action.copy()
+                bar.update(1, curve.best)
+            return curve.episodes < budget
+
+    old_threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    stop_reason = "budget_exhausted"
+    try:
+        setup_start = time.perf_counter()
+        try:
+            model = algo_cls(
+                spec.policy, env, seed=seed, device="cpu", verbose=0, **kwargs
+            )
+        except AssertionError as e:
+            if "action space" in str(e):
+                raise ConfigError(
+                    f"optimizer {spec.eid!r}: key `algorithm` = {spec.algorithm!r} cannot handle "
+                    f"the action space {env.action_space} of {spec.env}: {e}"
+                ) from None
+            raise ConfigError(
+                f"optimizer {spec.eid!r}: invalid hyperparameters {spec.hyperparameters!r} "
+                f"for stable_baselines3.{spec.algorithm}: {e}"
+            ) from None
+        except (TypeError, ValueError, KeyError) as e:
+            raise ConfigError(
+                f"optimizer {spec.eid!r}: invalid `policy` = {spec.policy!r} or hyperparameters "
+                f"{spec.hyperparameters!r} for stable_baselines3.{spec.algorithm}: {e}"
+            ) from None
+        setup_s = time.perf_counter() - setup_start
+        bar = _Progress(progress, budget, f"{spec.eid} seed {seed}")
+        # The training time: model.learn only (building the model costs little, except for
+        # torch's one-off imports on the first model of a process, kept out of wall_s).
+        start = time.perf_counter()
+        try:
+            model.learn(total_timesteps=total_timesteps, callback=EpisodeBudget())
+        except KeyboardInterrupt:
+            if curve.episodes == 0:
+                raise
+            stop_reason = "interrupted"
+        finally:
+            bar.close()
+        wall_s = time.perf_counter() - start
+        if stop_reason != "interrupted" and curve.episodes != budget:
+            raise RuntimeError(  # pragma: no cover - total_timesteps always covers the budget
+                f"training ended after {curve.episodes} of {budget} episodes"
+            )
+
+        extra: Dict[str, Any] = {
+            "env_steps": int(model.num_timesteps),
+            "algorithm": spec.algorithm,
+            "policy": spec.policy,
+            "reward": spec.reward,
+            "hyperparameters": spec.hyperparameters,
+            "sb3_version": str(sb3.__version__),
+            "torch_version": str(torch.__version__),
+            "best_training_fitness": curve.best,
+        }
+        evaluation: Optional[Dict[str, Any]]
+        if spec.env == "GfsClik-v0":
+            assert best_action[0] is not None
+            genome = Genome.from_normalized(best_action[0].astype(np.float64)).to_vector()
+            solution: Dict[str, Any] = {
+                "kind": "genome",
+                "genome_raw": [float(v) for v in genome],
+            }
+            obs, _ = env.reset(seed=seed)
+            action, _ = model.predict(obs, deterministic=True)
+            z = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+            final = Genome.from_normalized(z).to_vector()
+            extra["final_policy_genome_raw"] = [float(v) for v in final]
+            extra["final_policy_fitness"] = float(
+                evaluate_batch(final[None, :], scenario, config=config)[0]
+            )
+            evaluation = None
+        else:
+            assert k is not None
+            path = None
+            if policy_dir is not None:
+                path = _save_model_atomically(
+                    model, Path(policy_dir), _policy_file_name(spec.eid, scenario, seed)
+                )
+            solution = {
+                "kind": "policy",
+                "algorithm": spec.algorithm,
+                "env": spec.env,
+                "decision_interval_steps": k,
+                "path": path,
+            }
+            extra["decision_interval_steps"] = k
+            evaluation = _evaluate_policy(
+                model,
+                spec=spec,
+                k=k,
+                scenario=scenario,
+                test_scenario=test_scenario,
+                monte_carlo_count=monte_carlo_count,
+                config=config,
+                seed=seed,
+                progress=progress,
+            )
+            extra["final_policy_fitness"] = evaluation["train"]["fitness"]
+    finally:
+        torch.set_num_threads(old_threads)
+        env.close()
+
+    return RunOutput(
+        episodes=curve.episodes,
+        stop_reason=stop_reason,
+        curve=curve.final(),
+        solution=solution,
+        evaluation=evaluation,
+        extra=extra,
+        wall_s=wall_s,
+        setup_s=setup_s,
+        threads=1,
+    )
+
+
+def _evaluate_policy(
+    model: Any,
+    *,
+    spec: _Sb3Spec,
+    k: int,
+    scenario: str,
+    test_scenario: str,
+    monte_carlo_count: int,
+    config: ConfigLike,
+    seed: int,
+    progress: bool,
+) -> Dict[str, Any]:
+    """The deterministic policy on whole trajectories (``end_on_violation=False``)."""
+    env = _make_env(
+        spec.env,
+        scenario=scenario,
+        config=config,
+        reward=spec.reward,
+        decision_interval=k,
+        end_on_violation=False,
+    )
+    scenarios = [scenario, test_scenario] + [f"mc:{i}" for i in range(monte_carlo_count)]
+    bar = _Progress(
+        progress, len(scenarios), f"{spec.eid} seed {seed} evaluation", "scenario", "J"
+    )
+    results: List[Dict[str, Any]] = []
+    try:
+        for name in scenarios:
+            m = _metrics(_rollout(model, env, name, seed))
+            results.append(m)
+            bar.update(1, m["fitness"])
+    finally:
+        bar.close()
+        env.close()
+    return {"train": results[0], "test": results[1], "monte_carlo": results[2:]}
+
+
+# --- python entries --------------------------------------------------------------------------
+
+
+def _load_factory(entry: Mapping[str, Any], eid: str) -> Callable[..., Any]:
+    factory = entry.get("factory")
+    if not isinstance(factory, str) or factory.count(":") != 1:
+        raise ConfigError(
+            f"optimizer {eid!r}: key `factory` = {factory!r}: expected \"module:attribute\", "
+            "e.g. \"gfsclik.bench.optimizers:PyCma\""
+        )
+    module_name, attr = factory.split(":")
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as e:
+        raise ConfigError(
+            f"optimizer {eid!r}: key `factory` = {factory!r}: cannot import module "
+            f"{module_name!r}: {e}"
+        ) from None
+    obj = module
+    for part in attr.split("."):
+        if not hasattr(obj, part):
+            raise ConfigError(
+                f"optimizer {eid!r}: key `factory` = {factory!r}: module {module_name!r} has no "
+                f"attribute {attr!r}"
+            )
+        obj = getattr(obj, part)
+    if not callable(obj):
+        raise ConfigError(
+            f"optimizer {eid!r}: key `factory` = {factory!r} is a {type(obj).__name__}: "
+            "expected a callable factory(lower, upper, integer, seed, config)"
+        )
+    return obj  # type: ignore[no-any-return]
+
+
+def run_python_optimizer(
+    entry: Mapping[str, Any],
+    *,
+    scenario: str,
+    seed: int,
+    budget: int,
+    config: ConfigLike = None,
+    progress: bool = False,
+) -> RunOutput:
+    """Drive the ``kind = "python"`` entry's ask/tell optimizer for at most ``budget`` episodes.
+
+    The factory is called as ``factory(lower, upper, integer, seed, config)`` with the raw
+    genome space of :func:`gfsclik.optimize.genome_space`; the optimizer is driven by
+    :func:`gfsclik.optimize.run` with ``batch=True`` and the objective
+    ``evaluate_batch(X, scenario, config=config)``, the Rust driver's budget semantics (a batch
+    the budget cuts is evaluated in part and not told). The curve has a point at every
+    improving episode (candidates count in batch order) plus the final point.
+
+    Raises:
+        ConfigError: a bad entry (factory not ``module:attribute``, not importable, not
+            callable, not returning an ask/tell object; a config the optimizer refuses).
+    """
+    from gfsclik.optimize import genome_space, run
+
+    _check_entry_keys(entry, PYTHON_ENTRY_KEYS, "python")
+    eid = _entry_id(entry)
+    budget = _check_int(budget, "budget", 1)
+    seed = _check_int(seed, "seed", 0)
+    factory = _load_factory(entry, eid)
+    opt_config = entry.get("config", {})
+    if not isinstance(opt_config, Mapping):
+        raise ConfigError(
+            f"optimizer {eid!r}: key `config` = {opt_config!r}: expected a table"
+        )
+    lower, upper, integer = genome_space()
+    try:
+        optimizer = factory(lower, upper, integer, seed, dict(opt_config))
+    except TypeError as e:
+        raise ConfigError(
+            f"optimizer {eid!r}: key `factory` = {entry['factory']!r} cannot be called as "
+            f"factory(lower, upper, integer, seed, config): {e}"
+        ) from e
+    if not (callable(getattr(optimizer, "ask", None)) and callable(getattr(optimizer, "tell", None))):
+        raise ConfigError(
+            f"optimizer {eid!r}: factory {entry['factory']!r} returned a "
+            f"{type(optimizer).__name__}: expected an object with ask() and tell(fitness)"
+        )
+
+    values: List[float] = []
+
+    def objective(X: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+        j = evaluate_batch(X, scenario, config=config)
+        values.extend(float(v) for v in j)
+        return j
+
+    result = run(optimizer, objective, budget, batch=True, progress=progress)
+    curve = _Curve()
+    for j in values[: result.evaluations]:
+        curve.record(j)
+    assert curve.best == result.best_fitness
+    extra: Dict[str, Any] = {
+        "optimizer": result.optimizer,
+        "generations": result.generations,
+        "factory": entry["factory"],
+        "config": dict(opt_config),
+    }
+    status = getattr(optimizer, "status", None)
+    if callable(status):
+        try:
+            extra["status"] = _jsonable(status())
+        except Exception:  # noqa: BLE001 - status is informational only
+            pass
+    return RunOutput(
+        episodes=result.evaluations,
+        stop_reason=result.stop_reason,
+        curve=curve.final(),
+        solution={"kind": "genome", "genome_raw": [float(v) for v in result.best_x]},
+        evaluation=None,
+        extra=extra,
+        wall_s=result.wall_s,
+        threads=_rayon_threads(),
+    )
+
+
+def _rayon_threads() -> int:
+    """The size of rayon's global pool: RAYON_NUM_THREADS, else one per available core."""
+    try:
+        n = int(os.environ.get("RAYON_NUM_THREADS", "0"))
+    except ValueError:
+        n = 0
+    if n > 0:
+        return n
+    try:
+        return len(os.sched_getaffinity(0))  # type: ignore[attr-defined,unused-ignore]
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (np.integer, np.floating, np.bool_)):
+        return value.item()
+    if value is None or isinstance(value, (str, int, float, bool)):
+        return value
+    return str(value)

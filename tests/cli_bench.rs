@@ -1,0 +1,397 @@
+//! End-to-end tests of `gfsclik bench`: study files, resumable records, the leaderboard, the
+//! determinism and staleness checks, and the errors, run as a user would.
+
+#![allow(clippy::unwrap_used)]
+
+use serde_json::Value;
+use std::fs;
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn gfsclik(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gfsclik"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .unwrap()
+}
+
+fn ok(args: &[&str], cwd: &Path) -> String {
+    let out = gfsclik(args, cwd);
+    assert!(
+        out.status.success(),
+        "gfsclik {args:?} failed:\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
+fn fails(args: &[&str], cwd: &Path) -> String {
+    let out = gfsclik(args, cwd);
+    assert_eq!(out.status.code(), Some(1), "gfsclik {args:?} should fail");
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert!(!err.contains("panicked"), "{err}");
+    err
+}
+
+const STUDY: &str = r#"
+name = "tiny"
+out = "results"
+seeds = 2
+budget = 30
+monte_carlo = 4
+
+[[optimizers]]
+id = "ga"
+kind = "plugin"
+plugin = "ga"
+config = { population_size = 10 }
+
+[[optimizers]]
+id = "random"
+kind = "plugin"
+
+[[optimizers]]
+id = "pycma"
+kind = "python"
+factory = "gfsclik.bench.optimizers:PyCma"
+"#;
+
+fn study_dir(text: &str) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(dir.path().join("study.toml"), text).unwrap();
+    dir
+}
+
+fn records(dir: &Path) -> Vec<Value> {
+    fs::read_to_string(dir.join("runs.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+#[test]
+fn runs_plugins_writes_the_board_and_resumes() {
+    let dir = study_dir(STUDY);
+    let out = ok(
+        &["bench", "--config", "study.toml", "--no-progress"],
+        dir.path(),
+    );
+    assert!(
+        out.contains("plain CLIK") && out.contains("4 run(s) done now"),
+        "{out}"
+    );
+    assert!(out.contains("2 run(s) of sb3/python entries left"), "{out}");
+    let res = dir.path().join("results");
+    let recs = records(&res);
+    assert_eq!(recs.len(), 4);
+    for r in &recs {
+        assert_eq!(r["schema"], "gfsclik.study.run/1");
+        assert_eq!(r["budget"], 30);
+        assert!(r["episodes"].as_u64().unwrap() <= 30);
+        assert_eq!(r["solution"]["genome_raw"].as_array().unwrap().len(), 62);
+        assert_eq!(r["evaluation"]["monte_carlo"]["count"], 4);
+        assert_eq!(r["env_version"], "1");
+        // The re-evaluated training J is the curve's best.
+        let best = r["curve"].as_array().unwrap().last().unwrap()[1]
+            .as_f64()
+            .unwrap();
+        assert_eq!(
+            r["evaluation"]["train"]["fitness"]
+                .as_f64()
+                .unwrap()
+                .to_bits(),
+            best.to_bits()
+        );
+    }
+    let board: Value =
+        serde_json::from_str(&fs::read_to_string(res.join("leaderboard.json")).unwrap()).unwrap();
+    assert_eq!(board["rows"].as_array().unwrap().len(), 3);
+    assert_eq!(board["rows"][0]["runs"], 2);
+    assert_eq!(board["rows"][2]["missing_seeds"], serde_json::json!([1, 2]));
+    assert!(board["rows"][1]["rank_sum"]["p_value"].as_f64().is_some());
+    assert!(board["reported"]["source"]
+        .as_str()
+        .unwrap()
+        .contains("not measured"));
+    let md = fs::read_to_string(res.join("LEADERBOARD.md")).unwrap();
+    for needle in [
+        "config hash",
+        "env version",
+        "plain CLIK",
+        "reported, not measured",
+        "Incomplete",
+    ] {
+        assert!(
+            md.contains(needle),
+            "LEADERBOARD.md lacks {needle:?}:\n{md}"
+        );
+    }
+    assert!(fs::read_to_string(res.join("convergence.svg"))
+        .unwrap()
+        .starts_with("<svg"));
+
+    // Resuming redoes nothing and keeps the records byte for byte.
+    let before = fs::read(res.join("runs.jsonl")).unwrap();
+    let again = gfsclik(
+        &["bench", "--config", "study.toml", "--no-progress"],
+        dir.path(),
+    );
+    assert!(again.status.success());
+    assert!(
+        String::from_utf8_lossy(&again.stderr).contains("resuming: 4 of 6 runs already recorded")
+    );
+    assert_eq!(fs::read(res.join("runs.jsonl")).unwrap(), before);
+}
+
+#[test]
+fn results_do_not_depend_on_the_thread_count() {
+    let dir = study_dir(STUDY);
+    ok(
+        &[
+            "bench",
+            "--config",
+            "study.toml",
+            "--out",
+            "one",
+            "--threads",
+            "1",
+            "--no-progress",
+        ],
+        dir.path(),
+    );
+    let out = ok(
+        &[
+            "bench",
+            "--config",
+            "study.toml",
+            "--out",
+            "three",
+            "--threads",
+            "3",
+            "--no-progress",
+            "--compare",
+            "one",
+        ],
+        dir.path(),
+    );
+    assert!(out.contains("identical: 4 records"), "{out}");
+    // A changed record is caught.
+    let path = dir.path().join("one").join("runs.jsonl");
+    let text = fs::read_to_string(&path).unwrap();
+    let mut first: Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+    first["evaluation"]["test"]["rmse"] = serde_json::json!(0.5);
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    lines[0] = first.to_string();
+    fs::write(&path, lines.join("\n") + "\n").unwrap();
+    let err = fails(
+        &[
+            "bench",
+            "--config",
+            "study.toml",
+            "--out",
+            "three",
+            "--report-only",
+            "--no-progress",
+            "--compare",
+            "one",
+        ],
+        dir.path(),
+    );
+    assert!(
+        err.contains("differs") && err.contains("evaluation"),
+        "{err}"
+    );
+}
+
+#[test]
+fn check_detects_a_stale_board() {
+    let dir = study_dir(&STUDY.replace(
+        "[[optimizers]]\nid = \"pycma\"\nkind = \"python\"\nfactory = \"gfsclik.bench.optimizers:PyCma\"\n",
+        "",
+    ));
+    let err = fails(&["bench", "--config", "study.toml", "--check"], dir.path());
+    assert!(err.contains("leaderboard.json"), "{err}");
+    ok(
+        &["bench", "--config", "study.toml", "--no-progress"],
+        dir.path(),
+    );
+    let out = ok(&["bench", "--config", "study.toml", "--check"], dir.path());
+    assert!(out.contains("is current"), "{out}");
+    // The description does not change results; the budget does.
+    let path = dir.path().join("study.toml");
+    let text = fs::read_to_string(&path).unwrap();
+    fs::write(&path, format!("description = \"same runs\"\n{text}")).unwrap();
+    ok(&["bench", "--config", "study.toml", "--check"], dir.path());
+    fs::write(&path, text.replace("budget = 30", "budget = 31")).unwrap();
+    let err = fails(&["bench", "--config", "study.toml", "--check"], dir.path());
+    assert!(
+        err.contains("config hash") && err.contains("regenerate"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_corrupt_record_file_is_reported_and_left_alone() {
+    let dir = study_dir(STUDY);
+    let res = dir.path().join("results");
+    fs::create_dir_all(&res).unwrap();
+    fs::write(
+        res.join("runs.jsonl"),
+        "{\"schema\": \"gfsclik.study.run/1\"}\n",
+    )
+    .unwrap();
+    let err = fails(
+        &["bench", "--config", "study.toml", "--no-progress"],
+        dir.path(),
+    );
+    assert!(err.contains("runs.jsonl` line 1"), "{err}");
+    assert_eq!(
+        fs::read_to_string(res.join("runs.jsonl")).unwrap(),
+        "{\"schema\": \"gfsclik.study.run/1\"}\n"
+    );
+}
+
+#[test]
+fn bad_study_files_name_the_bad_value() {
+    let cases: &[(&str, &str, &[&str])] = &[
+        ("budget = 30", "budget = 0", &["budget", "1..="]),
+        ("seeds = 2", "seeds = [3, 3]", &["seed 3 twice"]),
+        ("seeds = 2", "sedes = 2", &["unknown key `sedes`"]),
+        (
+            "kind = \"python\"",
+            "kind = \"julia\"",
+            &["julia", "plugin"],
+        ),
+        ("plugin = \"ga\"", "plugin = \"gaa\"", &["gaa"]),
+        (
+            "population_size = 10",
+            "population_size = -3",
+            &["population_size"],
+        ),
+        ("id = \"random\"", "id = \"ga\"", &["`ga`", "unique"]),
+        (
+            "monte_carlo = 4",
+            "monte_carlo = 4\nreference = \"nope\"",
+            &["nope", "ga, random"],
+        ),
+        (
+            "monte_carlo = 4",
+            "monte_carlo = 4\nscenarios = [\"mc:999\"]",
+            &["mc:999"],
+        ),
+        (
+            "factory = \"gfsclik.bench.optimizers:PyCma\"",
+            "factory = \"no_colon\"",
+            &["module:attribute"],
+        ),
+    ];
+    for (from, to, needles) in cases {
+        let text = STUDY.replacen(from, to, 1);
+        assert_ne!(text, STUDY, "{from}");
+        let dir = study_dir(&text);
+        let err = fails(&["bench", "--config", "study.toml"], dir.path());
+        for n in *needles {
+            assert!(err.contains(n), "{to}: {err} lacks {n}");
+        }
+        assert!(!dir.path().join("results").exists(), "{to}: wrote output");
+    }
+    let sb3 = "\n[[optimizers]]\nid = \"ppo\"\nkind = \"sb3\"\nalgorithm = \"PPO\"\nenv = \"GfsClikSchedule-v0\"\n";
+    let dir = study_dir(&format!("{STUDY}{sb3}"));
+    let err = fails(&["bench", "--config", "study.toml"], dir.path());
+    assert!(err.contains("decision_interval_ms"), "{err}");
+    let dir = study_dir(&format!("{STUDY}{}", sb3.replace("PPO", "DQN")));
+    let err = fails(&["bench", "--config", "study.toml"], dir.path());
+    assert!(
+        err.contains("DQN") && err.contains("PPO, A2C, SAC, TD3, DDPG"),
+        "{err}"
+    );
+    let err = fails(&["bench", "--config", "missing.toml"], dir.path());
+    assert!(err.contains("missing.toml"), "{err}");
+    let dir = study_dir(STUDY);
+    let err = fails(
+        &["bench", "--config", "study.toml", "--only", "zzz"],
+        dir.path(),
+    );
+    assert!(err.contains("--only zzz"), "{err}");
+}
+
+#[test]
+fn a_killed_study_keeps_whole_records_and_resumes() {
+    let dir = study_dir(
+        &STUDY
+            .replace("seeds = 2", "seeds = 6")
+            .replace("budget = 30", "budget = 200")
+            .replace("monte_carlo = 4", "monte_carlo = 0"),
+    );
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gfsclik"))
+        .args([
+            "bench",
+            "--config",
+            "study.toml",
+            "--no-progress",
+            "--only",
+            "random",
+        ])
+        .current_dir(dir.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let path = dir.path().join("results").join("runs.jsonl");
+    let start = Instant::now();
+    loop {
+        let n = fs::read_to_string(&path).map_or(0, |t| t.lines().count());
+        if n >= 1 || start.elapsed() > Duration::from_secs(120) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let recs = records(&dir.path().join("results"));
+    assert!(!recs.is_empty() && recs.len() < 6, "{} records", recs.len());
+    let out = gfsclik(
+        &[
+            "bench",
+            "--config",
+            "study.toml",
+            "--no-progress",
+            "--only",
+            "random",
+        ],
+        dir.path(),
+    );
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(&format!("resuming: {} of", recs.len())),
+        "{err}"
+    );
+    assert_eq!(records(&dir.path().join("results")).len(), 6);
+    // No temporary files are left behind by the atomic rewrites that finished.
+    let stray: Vec<_> = fs::read_dir(dir.path().join("results"))
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().starts_with(".runs.jsonl"))
+        .collect();
+    assert!(stray.len() <= 1, "{stray:?}");
+}
+
+#[test]
+fn help_explains_the_study_file() {
+    let out = ok(&["bench", "--help"], Path::new("."));
+    for needle in [
+        "[[optimizers]]",
+        "budget",
+        "closed-loop episodes",
+        "runs.jsonl",
+        "python -m gfsclik.bench",
+        "decision_interval_ms",
+        "resumes",
+    ] {
+        assert!(out.contains(needle), "--help lacks {needle:?}");
+    }
+}
