@@ -235,7 +235,21 @@ impl StudyCore {
     }
 }
 
+/// The leaderboard's two-sided rank-sum test of `x` against `y`: `{"u", "p_value", "method"}`
+/// (exact without ties, else the normal approximation with tie and continuity corrections).
+#[pyfunction]
+fn rank_sum<'py>(py: Python<'py>, x: Vec<f64>, y: Vec<f64>) -> PyResult<Bound<'py, PyAny>> {
+    if x.iter().chain(&y).any(|v| !v.is_finite()) {
+        return Err(StudyError::new_err("rank_sum: the samples must be finite"));
+    }
+    let t = gfsclik::study::stats::rank_sum(&x, &y)
+        .ok_or_else(|| StudyError::new_err("rank_sum: both samples must be non-empty"))?;
+    let v = json!({"u": t.u, "p_value": t.p_value, "method": t.method});
+    Ok(json_to_py(py, &v)?)
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<StudyCore>()?;
+    m.add_function(wrap_pyfunction!(rank_sum, m)?)?;
     Ok(())
 }

@@ -106,7 +106,10 @@ pub fn run(args: &BenchArgs) -> Result<String> {
         let (plugin_runs, other): (Vec<_>, Vec<_>) =
             todo.into_iter().partition(|p| p.kind == EntryKind::Plugin);
         skipped_python = other.len();
-        let done = plan.iter().filter(|p| file.get(&p.run_key).is_some()).count();
+        let done = plan
+            .iter()
+            .filter(|p| file.get(&p.run_key).is_some())
+            .count();
         if done > 0 {
             eprintln!("resuming: {done} of {} runs already recorded", plan.len());
         }

@@ -75,7 +75,7 @@ pub struct RankSum {
     pub n: (usize, usize),
 }
 
-/// Mid-ranks (1-based) of the pooled sample and the tie groups' sizes.
+/// Mid-ranks (1-based) of the pooled sample and the tie groups' sizes (−0 ties with +0).
 fn ranks(pooled: &[f64]) -> (Vec<f64>, Vec<usize>) {
     let mut idx: Vec<usize> = (0..pooled.len()).collect();
     idx.sort_by(|&a, &b| pooled[a].total_cmp(&pooled[b]));
@@ -84,7 +84,9 @@ fn ranks(pooled: &[f64]) -> (Vec<f64>, Vec<usize>) {
     let mut i = 0;
     while i < idx.len() {
         let mut j = i + 1;
-        while j < idx.len() && pooled[idx[j]].total_cmp(&pooled[idx[i]]).is_eq() {
+        while j < idx.len()
+            && pooled[idx[j]].partial_cmp(&pooled[idx[i]]) == Some(std::cmp::Ordering::Equal)
+        {
             j += 1;
         }
         let mid = (i + j + 1) as f64 / 2.0;

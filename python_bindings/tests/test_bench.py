@@ -1,0 +1,244 @@
+"""The study runner from Python: `python -m gfsclik.bench` and `gfsclik.bench.run_study` run
+every kind of entry into one record file, resume, agree with `gfsclik bench` on plugin runs,
+stop cleanly on Ctrl-C, and check their leaderboard; the rank-sum test matches scipy."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import subprocess
+import sys
+from typing import Any, List
+
+import numpy as np
+import pytest
+import scipy.stats
+
+import gfsclik
+from gfsclik._core import StudyCore, rank_sum
+from gfsclik.bench import StudyInterrupted, check_study, compare_studies, run_study
+
+STUDY = """
+name = "pytiny"
+out = "results"
+seeds = 2
+budget = {budget}
+monte_carlo = 3
+
+[[optimizers]]
+id = "ga"
+kind = "plugin"
+plugin = "ga"
+config = {{ population_size = 6 }}
+
+[[optimizers]]
+id = "pycma"
+kind = "python"
+factory = "gfsclik.bench.optimizers:PyCma"
+config = {{ popsize = 6 }}
+
+[[optimizers]]
+id = "local"
+kind = "python"
+factory = "test_bench:LocalSearch"
+config = {{ step = 0.2 }}
+
+[[optimizers]]
+id = "ppo-genome"
+kind = "sb3"
+algorithm = "PPO"
+env = "GfsClik-v0"
+hyperparameters = {{ n_steps = 8, batch_size = 8, n_epochs = 1 }}
+
+[[optimizers]]
+id = "ppo-schedule"
+kind = "sb3"
+algorithm = "PPO"
+env = "GfsClikSchedule-v0"
+decision_interval_ms = 500
+hyperparameters = {{ n_steps = 32, batch_size = 16, n_epochs = 1 }}
+"""
+
+
+class LocalSearch:
+    """The worked example of docs/STUDIES.md: a (1+4) local search over the raw genome, as a
+    Python ask/tell optimizer."""
+
+    def __init__(self, lower: Any, upper: Any, integer: Any, seed: int, config: dict) -> None:
+        unknown = set(config) - {"step"}
+        if unknown:
+            raise gfsclik.ConfigError(f"unknown LocalSearch settings: {sorted(unknown)}")
+        self.lower, self.upper, self.integer = lower, upper, integer
+        self.step = float(config.get("step", 0.1))
+        self.rng = np.random.default_rng(seed)
+        self.best = gfsclik.Genome.neutral().to_vector()
+        self.best_j = np.inf
+        self.batch = None
+
+    def ask(self) -> Any:
+        span = self.upper - self.lower
+        x = self.best + self.step * span * self.rng.standard_normal((4, self.best.size))
+        x = np.clip(x, self.lower, self.upper)
+        x[:, self.integer] = np.round(x[:, self.integer])
+        self.batch = x
+        return x
+
+    def tell(self, fitness: Any) -> None:
+        i = int(np.argmin(fitness))
+        if fitness[i] < self.best_j:
+            self.best_j, self.best = float(fitness[i]), self.batch[i].copy()
+
+
+class Interrupting(LocalSearch):
+    """Raises KeyboardInterrupt at its third batch, as a Ctrl-C would."""
+
+    def ask(self) -> Any:
+        self.asked = getattr(self, "asked", 0) + 1
+        if self.asked == 3:
+            raise KeyboardInterrupt
+        return super().ask()
+
+
+def _study(tmp_path: pathlib.Path, budget: int = 12, extra: str = "") -> pathlib.Path:
+    path = tmp_path / "study.toml"
+    path.write_text(STUDY.format(budget=budget) + extra)
+    return path
+
+
+def _records(out: pathlib.Path) -> List[dict]:
+    return [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+
+
+@pytest.fixture(autouse=True)
+def _importable_tests(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.syspath_prepend(str(pathlib.Path(__file__).parent))
+
+
+def test_every_kind_runs_into_one_board_and_resumes(tmp_path: pathlib.Path) -> None:
+    path = _study(tmp_path)
+    board = run_study(path, progress=False)
+    out = tmp_path / "results"
+    recs = _records(out)
+    assert len(recs) == 10
+    assert {r["optimizer"] for r in recs} == {"ga", "pycma", "local", "ppo-genome", "ppo-schedule"}
+    for r in recs:
+        assert r["episodes"] <= 12 and r["budget"] == 12
+        assert r["env_version"] == gfsclik.ENV_VERSION
+        assert r["fitness_version"] == gfsclik.FITNESS_VERSION
+        assert r["evaluation"]["monte_carlo"]["count"] == 3
+        if r["optimizer"] == "ppo-schedule":
+            assert r["solution"]["kind"] == "policy"
+            assert pathlib.Path(r["solution"]["path"]).exists()
+        else:
+            raw = np.array(r["solution"]["genome_raw"])
+            # The recorded training J is that genome's J, exactly.
+            j = gfsclik.evaluate_batch(raw[None, :], "train")[0]
+            assert j == r["evaluation"]["train"]["fitness"]
+            assert j == r["curve"][-1][1]
+    assert [row["runs"] for row in board["rows"]] == [2] * 5
+    assert board["config_hash"] == StudyCore(str(path)).config_hash
+    assert "LEADERBOARD.md" in {p.name for p in out.iterdir()}
+    # Resuming runs nothing and leaves the records byte for byte.
+    before = (out / "runs.jsonl").read_bytes()
+    run_study(path, progress=False)
+    assert (out / "runs.jsonl").read_bytes() == before
+    assert "is current" in check_study(path)
+
+
+def test_python_runs_are_deterministic_and_equal_the_cli_on_plugins(
+    tmp_path: pathlib.Path, cli: pathlib.Path
+) -> None:
+    path = _study(tmp_path)
+    only = ["ga", "local", "ppo-genome"]
+    run_study(path, out=tmp_path / "a", only=only, progress=False)
+    run_study(path, out=tmp_path / "b", only=only, progress=False)
+    assert "identical: 6 records" in compare_studies(path, tmp_path / "b", tmp_path / "a")
+    # `gfsclik bench` (Rust) makes the same plugin records as the Python runner.
+    subprocess.run(
+        [str(cli), "bench", "--config", str(path), "--out", str(tmp_path / "c"),
+         "--only", "ga", "--no-progress"],
+        check=True, capture_output=True,
+    )
+    run_study(path, out=tmp_path / "d", only=["ga"], progress=False)
+    assert "identical: 2 records" in compare_studies(path, tmp_path / "c", tmp_path / "d")
+
+
+def test_ctrl_c_keeps_finished_runs_and_resumes(tmp_path: pathlib.Path) -> None:
+    extra = '\n[[optimizers]]\nid = "flaky"\nkind = "python"\nfactory = "test_bench:Interrupting"\n'
+    path = _study(tmp_path, extra=extra)
+    with pytest.raises(StudyInterrupted) as info:
+        run_study(path, only=["ga", "flaky"], progress=False)
+    out = tmp_path / "results"
+    assert {r["optimizer"] for r in _records(out)} == {"ga"}
+    assert info.value.board["rows"][0]["runs"] == 2
+    assert "resume" in str(info.value)
+    (tmp_path / "results" / "LEADERBOARD.md").read_text()  # the board was written
+
+
+def test_a_changed_study_makes_the_board_stale(tmp_path: pathlib.Path) -> None:
+    path = _study(tmp_path)
+    run_study(path, only=["ga"], progress=False)
+    with pytest.raises(gfsclik.StudyError, match="incomplete rows"):
+        check_study(path)
+    path.write_text(path.read_text().replace("budget = 12", "budget = 13"))
+    with pytest.raises(gfsclik.StudyError, match="config hash"):
+        check_study(path)
+
+
+def test_the_command_line(tmp_path: pathlib.Path) -> None:
+    run = lambda *a: subprocess.run(  # noqa: E731
+        [sys.executable, "-m", "gfsclik.bench", *a], capture_output=True, text=True, cwd=tmp_path
+    )
+    help_ = run("--help")
+    assert help_.returncode == 0
+    for needle in ["[[optimizers]]", "closed-loop episodes", "runs.jsonl", "decision_interval_ms",
+                   "factory", "resumes"]:
+        assert needle in help_.stdout, needle
+    path = _study(tmp_path)
+    done = run("--config", str(path), "--only", "ga", "--no-progress")
+    assert done.returncode == 0, done.stderr
+    assert "plain CLIK" in done.stdout and "ga" in done.stdout
+    bad = tmp_path / "bad.toml"
+    bad.write_text(STUDY.format(budget=0))
+    res = run("--config", str(bad))
+    assert res.returncode == 1
+    assert "budget" in res.stderr and "Traceback" not in res.stderr
+    res = run("--config", str(path), "--only", "nope")
+    assert res.returncode == 1 and "nope" in res.stderr
+
+
+def test_bad_python_entries_fail_with_a_clear_error(tmp_path: pathlib.Path) -> None:
+    extra = '\n[[optimizers]]\nid = "ghost"\nkind = "python"\nfactory = "no_such_module:Thing"\n'
+    path = _study(tmp_path, extra=extra)
+    with pytest.raises(gfsclik.ConfigError, match="no_such_module"):
+        run_study(path, only=["ghost"], progress=False)
+    extra = '\n[[optimizers]]\nid = "bad"\nkind = "python"\nfactory = "test_bench:LocalSearch"\nconfig = { stpe = 1 }\n'
+    path = _study(tmp_path, extra=extra)
+    with pytest.raises(gfsclik.ConfigError, match="stpe"):
+        run_study(path, only=["bad"], progress=False)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_rank_sum_matches_scipy(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=int(rng.integers(2, 12)))
+    y = rng.normal(0.5, size=int(rng.integers(2, 12)))
+    ours = rank_sum(list(x), list(y))
+    assert ours["method"] == "exact"
+    ref = scipy.stats.mannwhitneyu(x, y, alternative="two-sided", method="exact")
+    assert ours["u"] == pytest.approx(ref.statistic, abs=1e-12)
+    assert ours["p_value"] == pytest.approx(ref.pvalue, rel=1e-12)
+    # With ties: the normal approximation with tie and continuity corrections.
+    xt, yt = np.round(x, 0), np.round(y, 0)
+    ours = rank_sum(list(xt), list(yt))
+    assert ours["method"] == "asymptotic"
+    ref = scipy.stats.mannwhitneyu(xt, yt, alternative="two-sided", method="asymptotic")
+    assert ours["u"] == pytest.approx(ref.statistic, abs=1e-12)
+    assert ours["p_value"] == pytest.approx(ref.pvalue, rel=1e-6, abs=1e-12)
+
+
+def test_rank_sum_rejects_bad_samples() -> None:
+    with pytest.raises(gfsclik.StudyError, match="non-empty"):
+        rank_sum([], [1.0])
+    with pytest.raises(gfsclik.StudyError, match="finite"):
+        rank_sum([float("nan")], [1.0])
