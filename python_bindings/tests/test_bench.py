@@ -242,3 +242,13 @@ def test_rank_sum_rejects_bad_samples() -> None:
         rank_sum([], [1.0])
     with pytest.raises(gfsclik.StudyError, match="finite"):
         rank_sum([float("nan")], [1.0])
+
+
+def test_parallel_jobs_give_the_same_records(tmp_path: pathlib.Path) -> None:
+    path = _study(tmp_path)
+    only = ["ga", "pycma", "ppo-genome"]
+    run_study(path, out=tmp_path / "serial", only=only, progress=False)
+    run_study(path, out=tmp_path / "jobs", only=only, progress=False, jobs=2)
+    assert "identical: 6 records" in compare_studies(path, tmp_path / "jobs", tmp_path / "serial")
+    with pytest.raises(gfsclik.StudyError, match="jobs"):
+        run_study(path, out=tmp_path / "x", jobs=0)

@@ -106,6 +106,11 @@ def _parser() -> argparse.ArgumentParser:
         help="after running, fail unless the records and board equal those in DIR (wall times "
         "and commit aside): the determinism check",
     )
+    p.add_argument(
+        "--jobs", type=int, default=1, metavar="N",
+        help="train up to N sb3/python runs at once, each in its own process (default 1; "
+        "results do not depend on it)",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
     p.add_argument(
         "--no-policies", action="store_true",
@@ -150,6 +155,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                 report_only=args.report_only,
                 progress=False if args.no_progress else None,
                 save_policies=not args.no_policies,
+                jobs=args.jobs,
             )
         except StudyInterrupted as e:
             sys.stdout.write(_board_text(e.board))

@@ -38,6 +38,76 @@ def _say(enabled: bool, text: str) -> None:
         sys.stderr.flush()
 
 
+def _run_python(
+    entry: Dict[str, Any], p: Dict[str, Any], settings: Dict[str, Any], progress: bool
+) -> RunOutput:
+    """Trains one ``sb3`` or ``python`` run (in this process or a worker)."""
+    if p["kind"] == "sb3":
+        return run_sb3(
+            entry["table"],
+            scenario=p["scenario"],
+            seed=p["seed"],
+            progress=progress,
+            **settings,
+        )
+    if p["kind"] == "python":
+        return run_python_optimizer(
+            entry["table"],
+            scenario=p["scenario"],
+            seed=p["seed"],
+            budget=settings["budget"],
+            config=settings["config"],
+            progress=progress,
+        )
+    raise StudyError(  # pragma: no cover - the Rust side knows only these kinds
+        f"entry {p['optimizer']!r} has unknown kind {p['kind']!r}"
+    )
+
+
+def _run_parallel(
+    core: StudyCore,
+    entries: Dict[str, Dict[str, Any]],
+    todo: List[Dict[str, Any]],
+    settings: Dict[str, Any],
+    jobs: int,
+    progress: bool,
+) -> bool:
+    """Trains the Python runs in ``jobs`` worker processes while this process runs the plugin
+    runs; records every run here, as it finishes. Returns whether it was interrupted."""
+    import concurrent.futures as cf
+    import multiprocessing
+
+    python_runs = [p for p in todo if p["kind"] != "plugin"]
+    plugin_runs = [p for p in todo if p["kind"] == "plugin"]
+    total, finished = len(todo), 0
+    ctx = multiprocessing.get_context("spawn")
+    with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+        futures = {
+            pool.submit(_run_python, entries[p["optimizer"]], p, settings, False): p
+            for p in python_runs
+        }
+        try:
+            for p in plugin_runs:
+                core.run_plugin(p["run_key"], False)
+                finished += 1
+                _say(progress, f"[{finished}/{total}] done: {p['optimizer']} on {p['scenario']} "
+                     f"seed {p['seed']}")
+            for fut in cf.as_completed(futures):
+                p = futures[fut]
+                output = fut.result()
+                if output.stop_reason == "interrupted":
+                    raise KeyboardInterrupt
+                core.finish_run(p["run_key"], _output_json(output), False)
+                finished += 1
+                _say(progress, f"[{finished}/{total}] done: {p['optimizer']} on {p['scenario']} "
+                     f"seed {p['seed']}")
+        except BaseException:
+            for fut in futures:
+                fut.cancel()
+            raise
+    return False
+
+
 def run_study(
     config: "os.PathLike[str] | str",
     *,
@@ -46,6 +116,7 @@ def run_study(
     report_only: bool = False,
     progress: Optional[bool] = None,
     save_policies: bool = True,
+    jobs: int = 1,
 ) -> Dict[str, Any]:
     """Runs every unfinished run of the study file ``config`` and writes its leaderboard.
 
@@ -56,6 +127,9 @@ def run_study(
         report_only: run nothing; rebuild the board from the records.
         progress: progress bars on stderr (default: if stderr is a terminal).
         save_policies: save each RL agent on the per-step env to ``<out>/policies/``.
+        jobs: runs of ``sb3``/``python`` entries trained at once, each in its own process (SB3
+            agents use one thread each; plugin runs and every evaluation stay in this process,
+            which alone writes the records). Results do not depend on it.
 
     Returns:
         The leaderboard (the content of ``leaderboard.json``).
@@ -67,6 +141,8 @@ def run_study(
     """
     if progress is None:
         progress = sys.stderr.isatty()
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise StudyError(f"jobs = {jobs!r}: expected an integer >= 1")
     core = StudyCore(os.fspath(config), None if out is None else os.fspath(out))
     entries = {e["id"]: e for e in core.entries()}
     for o in only:
@@ -85,43 +161,30 @@ def run_study(
     if done and not report_only:
         _say(progress, f"resuming: {done} of {len(plan)} runs already recorded")
     policy_dir = Path(core.out) / "policies" if save_policies else None
+    settings = {
+        "budget": core.budget,
+        "config": env_config,
+        "test_scenario": core.test_scenario,
+        "monte_carlo_count": core.monte_carlo,
+        "policy_dir": policy_dir,
+    }
     interrupted = False
     if not report_only:
         try:
-            for i, p in enumerate(todo):
-                entry = entries[p["optimizer"]]
-                _say(progress, f"[{i + 1}/{len(todo)}] {p['optimizer']} on {p['scenario']} "
-                     f"seed {p['seed']}")
-                if p["kind"] == "plugin":
-                    core.run_plugin(p["run_key"], progress)
-                    continue
-                if p["kind"] == "sb3":
-                    output = run_sb3(
-                        entry["table"],
-                        scenario=p["scenario"],
-                        seed=p["seed"],
-                        budget=core.budget,
-                        config=env_config,
-                        test_scenario=core.test_scenario,
-                        monte_carlo_count=core.monte_carlo,
-                        progress=progress,
-                        policy_dir=policy_dir,
-                    )
-                elif p["kind"] == "python":
-                    output = run_python_optimizer(
-                        entry["table"],
-                        scenario=p["scenario"],
-                        seed=p["seed"],
-                        budget=core.budget,
-                        config=env_config,
-                        progress=progress,
-                    )
-                else:  # pragma: no cover - the Rust side knows only these kinds
-                    raise StudyError(f"entry {p['optimizer']!r} has unknown kind {p['kind']!r}")
-                if output.stop_reason == "interrupted":
-                    interrupted = True
-                    break
-                core.finish_run(p["run_key"], _output_json(output), progress)
+            if jobs <= 1:
+                for i, p in enumerate(todo):
+                    _say(progress, f"[{i + 1}/{len(todo)}] {p['optimizer']} on {p['scenario']} "
+                         f"seed {p['seed']}")
+                    if p["kind"] == "plugin":
+                        core.run_plugin(p["run_key"], progress)
+                        continue
+                    output = _run_python(entries[p["optimizer"]], p, settings, progress)
+                    if output.stop_reason == "interrupted":
+                        interrupted = True
+                        break
+                    core.finish_run(p["run_key"], _output_json(output), progress)
+            else:
+                interrupted = _run_parallel(core, entries, todo, settings, jobs, progress)
         except KeyboardInterrupt:
             interrupted = True
     board: Dict[str, Any] = json.loads(core.report())
