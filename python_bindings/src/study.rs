@@ -245,7 +245,7 @@ fn rank_sum<'py>(py: Python<'py>, x: Vec<f64>, y: Vec<f64>) -> PyResult<Bound<'p
     let t = gfsclik::study::stats::rank_sum(&x, &y)
         .ok_or_else(|| StudyError::new_err("rank_sum: both samples must be non-empty"))?;
     let v = json!({"u": t.u, "p_value": t.p_value, "method": t.method});
-    Ok(json_to_py(py, &v)?)
+    json_to_py(py, &v)
 }
 
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

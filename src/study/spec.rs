@@ -583,3 +583,52 @@ pub fn plugin_reference(plugin: &str, dir: &Path) -> String {
         plugin.to_string()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    #[test]
+    fn fnv1a64_matches_the_reference_vectors() {
+        assert_eq!(fnv1a64(b""), "cbf29ce484222325");
+        assert_eq!(fnv1a64(b"a"), "af63dc4c8601ec8c");
+        assert_eq!(fnv1a64(b"foobar"), "85944171f73967e8");
+    }
+
+    fn study(extra: &str) -> Study {
+        let text = format!(
+            "seeds = [3, 1]\nbudget = 10\nmonte_carlo = 0\n{extra}\n[[optimizers]]\nid = \"ga\"\n\n[[optimizers]]\nid = \"p\"\nkind = \"python\"\nfactory = \"m:f\"\n"
+        );
+        let value = serde_json::to_value(toml::from_str::<toml::Value>(&text).unwrap()).unwrap();
+        Study::from_value(Path::new("dir/s.toml"), &value).unwrap()
+    }
+
+    #[test]
+    fn the_plan_and_its_keys() {
+        let s = study("");
+        assert_eq!(s.name, "s");
+        assert_eq!(s.out, Path::new("dir/s-study"));
+        assert_eq!(s.reference.as_deref(), Some("ga"));
+        let plan = s.plan();
+        let seeds: Vec<_> = plan
+            .iter()
+            .map(|p| (p.optimizer.as_str(), p.seed))
+            .collect();
+        assert_eq!(seeds, [("ga", 3), ("ga", 1), ("p", 3), ("p", 1)]);
+        let mut keys: Vec<_> = plan.iter().map(|p| p.run_key.clone()).collect();
+        keys.sort();
+        keys.dedup();
+        assert_eq!(keys.len(), 4, "every run has its own key");
+        // Keys and the hash are stable, ignore the description and output directory, and
+        // follow everything that changes results.
+        let again = study("description = \"x\"\nout = \"elsewhere\"");
+        assert_eq!(again.plan()[0].run_key, plan[0].run_key);
+        assert_eq!(again.config_hash(), s.config_hash());
+        let cfg = study("[config]\nsimulation = { dt_s = 0.002 }");
+        assert_ne!(cfg.plan()[0].run_key, plan[0].run_key);
+        assert_ne!(cfg.config_hash(), s.config_hash());
+        // The GA's effective configuration (its defaults) is part of its entry.
+        assert_eq!(s.entries[0].effective_config["population_size"], 20);
+    }
+}
