@@ -89,7 +89,7 @@ anytime curve, best genome, evaluation, wall time. Rewritten atomically after ea
 study resumes where it stopped (finished runs, found by key, are not redone).
   leaderboard.json  every metric: median and quartiles over seeds, rank-sum test, anytime curves
   LEADERBOARD.md    the board, with provenance (env/fitness version, config hash, commit)
-  convergence.svg   median best J against episodes
+  convergence.svg   median best J against episodes (and convergence.png)
 
 The study file (TOML):
   name = \"leaderboard\"        # names the study (default: the file stem)

@@ -366,6 +366,7 @@ fn figures(
         &plot::ConvergencePlotInput {
             curves: &[(ga_label, &run.outcome.curve)],
             baseline: Some(("plain CLIK", run.baseline.fitness)),
+            title: None,
         },
     )
     .context("cannot draw convergence.png")?;

@@ -35,6 +35,8 @@ pub struct ConvergencePlotInput<'a> {
     pub curves: &'a [(&'a str, &'a [(u64, f64)])],
     /// A horizontal reference line, e.g. `("plain CLIK", 67.69)`.
     pub baseline: Option<(&'a str, f64)>,
+    /// The title (default: "training convergence: best J so far[, k runs]").
+    pub title: Option<&'a str>,
 }
 
 /// Renders the convergence figure in `format`. Fails, naming the curve, on no curves, an empty
@@ -47,6 +49,7 @@ pub fn render_convergence(format: PlotFormat, input: &ConvergencePlotInput<'_>) 
         &ConvergenceFigure {
             curves,
             baseline: input.baseline,
+            title: input.title,
         },
     )
 }
@@ -133,6 +136,7 @@ fn prepare(input: &ConvergencePlotInput<'_>) -> Result<Vec<Curve>> {
 struct ConvergenceFigure<'a> {
     curves: Vec<Curve>,
     baseline: Option<(&'a str, f64)>,
+    title: Option<&'a str>,
 }
 
 impl Figure for ConvergenceFigure<'_> {
@@ -151,9 +155,10 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
-    let title = match fig.curves.len() {
-        1 => "training convergence: best J so far".to_string(),
-        k => format!("training convergence: best J so far, {k} runs"),
+    let title = match (fig.title, fig.curves.len()) {
+        (Some(t), _) => t.to_string(),
+        (None, 1) => "training convergence: best J so far".to_string(),
+        (None, k) => format!("training convergence: best J so far, {k} runs"),
     };
     let body = root
         .margin(14, 0, 0, 0)
@@ -269,7 +274,7 @@ where
         .build_cartesian_2d(x_axis.clone(), y.clone())?;
     chart
         .configure_mesh()
-        .x_desc("evaluations")
+        .x_desc("evaluations (closed-loop episodes)")
         .y_desc("best J so far")
         .label_style((FAMILY, 15))
         .axis_desc_style((FAMILY, 17))

@@ -266,6 +266,7 @@ fn convergence_renders() {
     let input = ConvergencePlotInput {
         curves: &curves,
         baseline: Some(("plain CLIK", 67.69)),
+        title: None,
     };
     both("convergence", |f| render_convergence(f, &input));
     // Only converged values: one panel.
@@ -273,6 +274,7 @@ fn convergence_renders() {
     let input = ConvergencePlotInput {
         curves: &curves,
         baseline: Some(("plain CLIK", 67.69)),
+        title: None,
     };
     both("convergence_narrow", |f| render_convergence(f, &input));
 }
@@ -284,6 +286,7 @@ fn convergence_degenerate_and_bad_input() {
     let input = ConvergencePlotInput {
         curves: &curves,
         baseline: None,
+        title: None,
     };
     both("convergence_single", |f| render_convergence(f, &input));
     // Equal values, a zero-evaluation start, baseline equal to the curve.
@@ -292,6 +295,7 @@ fn convergence_degenerate_and_bad_input() {
     let input = ConvergencePlotInput {
         curves: &curves,
         baseline: Some(("plain CLIK", 60.0)),
+        title: None,
     };
     both("convergence_flat", |f| render_convergence(f, &input));
     // Only penalised values, J = 0, unsorted points.
@@ -300,6 +304,7 @@ fn convergence_degenerate_and_bad_input() {
     let input = ConvergencePlotInput {
         curves: &curves,
         baseline: Some(("plain CLIK", 67.0)),
+        title: None,
     };
     both("convergence_odd", |f| render_convergence(f, &input));
 
@@ -307,6 +312,7 @@ fn convergence_degenerate_and_bad_input() {
     let input = ConvergencePlotInput {
         curves: &none,
         baseline: None,
+        title: None,
     };
     let msg = error_of(render_convergence(PlotFormat::Png, &input));
     assert!(msg.contains("no curves"), "{msg}");
@@ -314,6 +320,7 @@ fn convergence_degenerate_and_bad_input() {
     let input = ConvergencePlotInput {
         curves: &curves,
         baseline: None,
+        title: None,
     };
     let msg = error_of(render_convergence(PlotFormat::Png, &input));
     assert!(msg.contains("(`CMA-ES`) has no points"), "{msg}");
@@ -322,6 +329,7 @@ fn convergence_degenerate_and_bad_input() {
     let input = ConvergencePlotInput {
         curves: &curves,
         baseline: None,
+        title: None,
     };
     let msg = error_of(render_convergence(PlotFormat::Svg, &input));
     assert!(
@@ -332,6 +340,7 @@ fn convergence_degenerate_and_bad_input() {
     let input = ConvergencePlotInput {
         curves: &curves,
         baseline: Some(("plain CLIK", f64::INFINITY)),
+        title: None,
     };
     let msg = error_of(render_convergence(PlotFormat::Svg, &input));
     assert!(msg.contains("baseline `plain CLIK` is inf"), "{msg}");

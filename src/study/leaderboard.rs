@@ -2,7 +2,8 @@
 //! of the solution's training J, its testing J, effort and RMSE, its Monte Carlo wins against
 //! plain CLIK, the anytime curve, wall time, a rank-sum test against the reference entry), beside
 //! plain CLIK (measured) and the paper's GFS (reported, not measured). Written as
-//! `leaderboard.json`, `LEADERBOARD.md` and `convergence.svg`, together and atomically.
+//! `leaderboard.json`, `LEADERBOARD.md` and `convergence.svg` (and `.png`), together and
+//! atomically.
 
 use super::execute::Evaluator;
 use super::record::{EpisodeMetrics, RecordFile, RunRecord};
@@ -486,8 +487,8 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
     md
 }
 
-/// The convergence figure: the median anytime curve of every entry with runs.
-pub fn convergence_svg(board: &Leaderboard) -> Result<Option<Vec<u8>>> {
+/// The convergence figure in `format`: the median anytime curve of every entry with runs.
+pub fn convergence_figure(board: &Leaderboard, format: PlotFormat) -> Result<Option<Vec<u8>>> {
     let labels: Vec<String> = board
         .rows
         .iter()
@@ -513,16 +514,22 @@ pub fn convergence_svg(board: &Leaderboard) -> Result<Option<Vec<u8>>> {
     if curves.is_empty() {
         return Ok(None);
     }
+    let title = format!(
+        "median best J so far over {} seeds, {} episodes per run",
+        board.seeds.len(),
+        board.budget
+    );
     let baseline = board
         .plain_clik
         .train
         .first()
         .map(|(_, m)| ("plain CLIK", m.fitness));
     render_convergence(
-        PlotFormat::Svg,
+        format,
         &ConvergencePlotInput {
             curves: &curves,
             baseline,
+            title: Some(&title),
         },
     )
     .map(Some)
@@ -534,6 +541,8 @@ pub const JSON_NAME: &str = "leaderboard.json";
 pub const MD_NAME: &str = "LEADERBOARD.md";
 /// The figure.
 pub const SVG_NAME: &str = "convergence.svg";
+/// The figure as a bitmap.
+pub const PNG_NAME: &str = "convergence.png";
 
 /// Writes the three files into the study's output directory, atomically together.
 pub fn write(study: &Study, board: &Leaderboard) -> Result<()> {
@@ -541,14 +550,19 @@ pub fn write(study: &Study, board: &Leaderboard) -> Result<()> {
     let mut json = serde_json::to_string_pretty(board)?;
     json.push('\n');
     let md = markdown(board, &regenerate);
-    let svg = convergence_svg(board)?;
+    let svg = convergence_figure(board, PlotFormat::Svg)?;
+    let png = convergence_figure(board, PlotFormat::Png)?;
     let json_path = study.out.join(JSON_NAME);
     let md_path = study.out.join(MD_NAME);
     let svg_path = study.out.join(SVG_NAME);
+    let png_path = study.out.join(PNG_NAME);
     let mut list: Vec<(&Path, &[u8])> =
         vec![(&json_path, json.as_bytes()), (&md_path, md.as_bytes())];
     if let Some(svg) = &svg {
         list.push((&svg_path, svg));
+    }
+    if let Some(png) = &png {
+        list.push((&png_path, png));
     }
     files::write_all_atomic(&list)
 }
