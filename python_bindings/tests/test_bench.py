@@ -128,7 +128,8 @@ def test_every_kind_runs_into_one_board_and_resumes(tmp_path: pathlib.Path) -> N
         assert r["evaluation"]["monte_carlo"]["count"] == 3
         if r["optimizer"] == "ppo-schedule":
             assert r["solution"]["kind"] == "policy"
-            assert pathlib.Path(r["solution"]["path"]).exists()
+            assert r["solution"]["path"].startswith("policies/")
+            assert (out / r["solution"]["path"]).exists()
         else:
             raw = np.array(r["solution"]["genome_raw"])
             # The recorded training J is that genome's J, exactly.

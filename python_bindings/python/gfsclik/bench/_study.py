@@ -28,8 +28,17 @@ class StudyInterrupted(Exception):
         self.board = board
 
 
-def _output_json(output: RunOutput) -> str:
-    return json.dumps(output.to_dict(), allow_nan=False)
+def _output_json(output: RunOutput, out: str) -> str:
+    """The output as JSON, with a saved policy's path relative to the output directory (so the
+    records stay valid when the directory is moved or merged)."""
+    d = output.to_dict()
+    path = d["solution"].get("path")
+    if path:
+        try:
+            d["solution"]["path"] = os.path.relpath(path, out)
+        except ValueError:  # pragma: no cover - another drive on Windows
+            pass
+    return json.dumps(d, allow_nan=False)
 
 
 def _say(enabled: bool, text: str) -> None:
@@ -97,7 +106,7 @@ def _run_parallel(
                 output = fut.result()
                 if output.stop_reason == "interrupted":
                     raise KeyboardInterrupt
-                core.finish_run(p["run_key"], _output_json(output), False)
+                core.finish_run(p["run_key"], _output_json(output, core.out), False)
                 finished += 1
                 _say(progress, f"[{finished}/{total}] done: {p['optimizer']} on {p['scenario']} "
                      f"seed {p['seed']}")
@@ -182,7 +191,7 @@ def run_study(
                     if output.stop_reason == "interrupted":
                         interrupted = True
                         break
-                    core.finish_run(p["run_key"], _output_json(output), progress)
+                    core.finish_run(p["run_key"], _output_json(output, core.out), progress)
             else:
                 interrupted = _run_parallel(core, entries, todo, settings, jobs, progress)
         except KeyboardInterrupt:
