@@ -19,8 +19,8 @@ use std::sync::Mutex;
 
 use crate::convert::json_to_py;
 use crate::errors::{Error, OptimizerError as PyOptimizerError, Result};
+use gfsclik::optimizers::bundled;
 use gfsclik_env::genome::{gene_specs, GeneKind};
-use gfsclik_optimizer::abi::OptimizerVTable;
 use gfsclik_optimizer::error::fmt_num;
 use gfsclik_optimizer::host::{Instance, Plugin, PluginSource};
 use gfsclik_optimizer::registry::Registry;
@@ -36,16 +36,6 @@ use serde_json::Value;
 
 /// Integer bounds beyond this magnitude are not exactly representable as `f64` (as in the API).
 const MAX_INTEGER_BOUND: f64 = 9_007_199_254_740_992.0; // 2^53
-
-/// The vtables of the optimizers bundled into the module (the same list as the CLI's
-/// `optimizers::bundled`).
-fn bundled() -> [&'static OptimizerVTable; 3] {
-    [
-        gfsclik_ga::optimizer_vtable(),
-        gfsclik_cmaes::optimizer_vtable(),
-        gfsclik_random::optimizer_vtable(),
-    ]
-}
 
 fn optimizer_error(message: String) -> Error {
     Error::Py(PyOptimizerError::new_err(message))
