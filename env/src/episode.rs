@@ -462,8 +462,20 @@ impl Episode {
         }
     }
 
-    /// The result of the episode so far (complete once [`Episode::is_done`]).
-    pub fn result(&mut self) -> EpisodeResult {
+    /// The result of the episode so far (complete once [`Episode::is_done`]), with a copy of
+    /// the trace when recording: the episode keeps its own, so every call gives the same result.
+    pub fn result(&self) -> EpisodeResult {
+        self.result_with(self.trace.clone())
+    }
+
+    /// The result, moving the trace out instead of copying it (the episode is used up, so no
+    /// later call can find the trace gone).
+    pub fn into_result(mut self) -> EpisodeResult {
+        let trace = self.trace.take();
+        self.result_with(trace)
+    }
+
+    fn result_with(&self, trace: Option<Vec<TraceRow>>) -> EpisodeResult {
         let t = &self.tally;
         let (j, penalties) = t.fitness(&self.prepared.0.fitness_cfg);
         EpisodeResult {
@@ -485,7 +497,7 @@ impl Episode {
             fitness: j,
             steps: self.k,
             duration_s: self.time_s(),
-            trace: self.trace.take(),
+            trace,
         }
     }
 }
@@ -500,5 +512,5 @@ pub fn run<S: GainScheduler + ?Sized>(
     while !ep.is_done() {
         ep.step(scheduler);
     }
-    ep.result()
+    ep.into_result()
 }

@@ -496,3 +496,20 @@ fn shared_types_can_cross_threads() {
     send::<GenomeEnv>();
     send::<ScheduleEnv>();
 }
+
+#[test]
+fn episode_result_can_be_read_twice_and_keeps_the_trace() {
+    let cfg = Config::default();
+    let p = prepared(&cfg, ScenarioId::Train);
+    let mut ep = episode::Episode::new(&p, true);
+    while !ep.is_done() {
+        ep.step(&mut ConstantScheduler);
+    }
+    let first = ep.result();
+    let second = ep.result();
+    assert_eq!(first.trace.as_ref().map(Vec::len), Some(first.steps));
+    assert_eq!(first, second);
+    // The consuming form gives the same result, trace included, and agrees with `run`.
+    assert_eq!(ep.into_result(), first);
+    assert_eq!(episode::run(&p, &mut ConstantScheduler, true), first);
+}
