@@ -58,6 +58,30 @@ pub enum EnvError {
     /// `step` called before `reset`, or after the episode ended.
     #[error("environment needs reset: {0}")]
     NeedsReset(String),
+    /// A sub-env of a vector env failed while resetting or stepping (the others were reset
+    /// or stepped all the same).
+    #[error("sub-env {index}: {source}")]
+    SubEnv {
+        /// Index of the sub-env.
+        index: usize,
+        /// What went wrong in it.
+        source: Box<EnvError>,
+    },
+    /// A vector env's action for one sub-env that does not fit the action space; refused
+    /// before any sub-env moved.
+    #[error("sub-env {index}: {source}")]
+    SubEnvAction {
+        /// Index of the sub-env.
+        index: usize,
+        /// Why its action was refused.
+        source: Box<EnvError>,
+    },
+    /// A vector env stepped before one of its sub-envs was ever reset (nothing moved).
+    #[error("sub-env {index} was never reset: call reset before step")]
+    SubEnvNotReset {
+        /// Index of the first such sub-env.
+        index: usize,
+    },
 }
 
 /// Formats a number for a message: plain when moderate, in scientific notation when huge or tiny

@@ -91,17 +91,7 @@ impl From<PyErr> for Error {
 impl From<Error> for PyErr {
     fn from(e: Error) -> Self {
         match e {
-            Error::Env(e) => {
-                let msg = e.to_string();
-                match e {
-                    EnvError::GenomeLength { .. }
-                    | EnvError::InvalidGene { .. }
-                    | EnvError::GenomeJson(_) => GenomeError::new_err(msg),
-                    EnvError::InvalidAction { .. } => ActionError::new_err(msg),
-                    EnvError::NeedsReset(_) => ResetNeeded::new_err(msg),
-                    _ => ConfigError::new_err(msg),
-                }
-            }
+            Error::Env(e) => env_exception(&e)(e.to_string()),
             Error::Optimizer(e) => {
                 let msg = e.to_string();
                 match e {
@@ -112,6 +102,21 @@ impl From<Error> for PyErr {
             }
             Error::Py(e) => e,
         }
+    }
+}
+
+/// The exception class of a core error. A vector env's sub-env error is raised as the class
+/// of its cause (its message names the sub-env); a refused sub-env action always as
+/// `ActionError`, even when the genome decoder refused it.
+fn env_exception(e: &EnvError) -> fn(String) -> PyErr {
+    match e {
+        EnvError::SubEnv { source, .. } => env_exception(source),
+        EnvError::SubEnvAction { .. } | EnvError::InvalidAction { .. } => ActionError::new_err,
+        EnvError::GenomeLength { .. } | EnvError::InvalidGene { .. } | EnvError::GenomeJson(_) => {
+            GenomeError::new_err
+        }
+        EnvError::NeedsReset(_) | EnvError::SubEnvNotReset { .. } => ResetNeeded::new_err,
+        _ => ConfigError::new_err,
     }
 }
 

@@ -9,6 +9,9 @@
 //! Both follow Gymnasium's conventions: `reset(seed)` reseeds when given a seed; `step` after the
 //! episode ended is an error until the next `reset`; randomness comes only from the seeded
 //! ChaCha8 stream of the environment.
+//!
+//! [`vector`] steps N of either kind together, in parallel, with gymnasium's and SB3's
+//! autoreset conventions.
 
 use crate::config::Config;
 use crate::control::{ExternalScheduler, Gains};
@@ -19,6 +22,8 @@ use crate::scenario::{monte_carlo, MonteCarloConfig, Scenario, ScenarioId};
 use rand::{RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+
+pub mod vector;
 
 /// Where each reset takes its scenario from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
