@@ -327,6 +327,7 @@ fn schedule_env_return_is_minus_j() {
             decision_interval_steps: interval,
             end_on_violation: false,
             normalize_actions: false,
+            reward: RewardTransform::NegJ,
         };
         let mut env =
             ScheduleEnv::new(cfg.clone(), ScenarioSource::Fixed(ScenarioId::Test), opts).unwrap();

@@ -26,6 +26,7 @@ fn coarse() -> ScheduleEnvConfig {
         decision_interval_steps: 1000,
         end_on_violation: true,
         normalize_actions: false,
+        reward: RewardTransform::NegJ,
     }
 }
 
@@ -35,6 +36,7 @@ fn fine() -> ScheduleEnvConfig {
         decision_interval_steps: 100,
         end_on_violation: true,
         normalize_actions: true,
+        reward: RewardTransform::NegJ,
     }
 }
 

@@ -45,17 +45,10 @@ pub(crate) fn scenario_source(name: &str) -> Result<ScenarioSource> {
         })
 }
 
-/// Parses a reward transform name: `neg_j` (−J) or `neg_log_j` (−ln max(J, 1)).
+/// Parses a reward transform name: `neg_j`, `neg_log_j` or `signed_log` (see
+/// [`RewardTransform`]; the schedule envs refuse `neg_log_j`).
 pub(crate) fn reward_transform(name: &str) -> Result<RewardTransform> {
-    match name {
-        "neg_j" => Ok(RewardTransform::NegJ),
-        "neg_log_j" => Ok(RewardTransform::NegLogJ),
-        _ => Err(crate::errors::config_error(
-            "reward",
-            format!("{name:?}"),
-            "\"neg_j\" (reward −J) or \"neg_log_j\" (reward −ln max(J, 1))",
-        )),
-    }
+    Ok(name.parse()?)
 }
 
 /// A fresh float32 observation array (the core has clipped it to its bounds).
@@ -357,9 +350,9 @@ impl PyScheduleEnvCore {
 #[pymethods]
 impl PyScheduleEnvCore {
     /// ScheduleEnvCore(config_json=None, scenario="train", decision_interval_steps=1,
-    /// end_on_violation=True, record_path=False, normalize_actions=True)
+    /// end_on_violation=True, record_path=False, normalize_actions=True, reward="neg_j")
     #[new]
-    #[pyo3(signature = (config_json=None, scenario="train", decision_interval_steps=1, end_on_violation=true, record_path=false, normalize_actions=true))]
+    #[pyo3(signature = (config_json=None, scenario="train", decision_interval_steps=1, end_on_violation=true, record_path=false, normalize_actions=true, reward="neg_j"))]
     fn new(
         config_json: Option<&str>,
         scenario: &str,
@@ -367,6 +360,7 @@ impl PyScheduleEnvCore {
         end_on_violation: bool,
         record_path: bool,
         normalize_actions: bool,
+        reward: &str,
     ) -> Result<Self> {
         let cfg = convert::config(config_json)?;
         let source = scenario_source(scenario)?;
@@ -384,6 +378,7 @@ impl PyScheduleEnvCore {
             decision_interval_steps: interval,
             end_on_violation,
             normalize_actions,
+            reward: reward_transform(reward)?,
         };
         let mut env = ScheduleEnv::new(cfg, source, opts)?;
         env.set_record_path(record_path);
@@ -437,6 +432,12 @@ impl PyScheduleEnvCore {
     #[getter]
     fn end_on_violation(&self) -> bool {
         self.env.options().end_on_violation
+    }
+
+    /// The reward transform name: `neg_j` (−(effort + penalty) per step) or `signed_log`.
+    #[getter]
+    fn reward(&self) -> &'static str {
+        self.env.options().reward.name()
     }
 
     /// The scenario name the environment was built with.

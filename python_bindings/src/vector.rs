@@ -16,8 +16,7 @@ use crate::errors::{config_error, Error, Result};
 use gfsclik_env::config::Config;
 use gfsclik_env::gym::vector::{check_num_envs, Autoreset, Outcome, SubEnv, VectorEnv};
 use gfsclik_env::gym::{
-    GenomeEnv, RewardTransform, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, GENOME_OBS_DIM,
-    SCHEDULE_OBS_DIM,
+    GenomeEnv, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, GENOME_OBS_DIM, SCHEDULE_OBS_DIM,
 };
 use gfsclik_env::EnvError;
 use numpy::{
@@ -295,7 +294,8 @@ pub struct PyGenomeVectorCore {
 #[pymethods]
 impl PyGenomeVectorCore {
     /// `num_envs` sub-envs; `scenario` one name or one per sub-env (`train`, `test`,
-    /// `mc:<index>`, `random`); `reward` `"neg_j"` or `"neg_log_j"`; `config` JSON text;
+    /// `mc:<index>`, `random`); `reward` `"neg_j"`, `"neg_log_j"` or `"signed_log"`; `config`
+    /// JSON text;
     /// `autoreset` `"next_step"` or `"same_step"`.
     #[new]
     #[pyo3(signature = (num_envs, scenario = None, reward = "neg_j", config = None, autoreset = "next_step"))]
@@ -310,17 +310,7 @@ impl PyGenomeVectorCore {
         let n = check_num_envs(num_envs)?;
         let cfg = convert::config(config)?;
         let mode: Autoreset = autoreset.parse()?;
-        let reward = match reward {
-            "neg_j" => RewardTransform::NegJ,
-            "neg_log_j" => RewardTransform::NegLogJ,
-            _ => {
-                return Err(config_error(
-                    "reward",
-                    format!("{reward:?}"),
-                    "\"neg_j\" or \"neg_log_j\"",
-                ))
-            }
-        };
+        let reward = crate::envs::reward_transform(reward)?;
         let default = pyo3::types::PyString::new(py, "train").into_any();
         let sources = read_sources(&cfg, scenario.unwrap_or(&default), n)?;
         Ok(Self {
@@ -409,9 +399,10 @@ impl PyScheduleVectorCore {
     /// `num_envs` sub-envs; `scenario` one name or one per sub-env (`train`, `test`,
     /// `mc:<index>`, `random`); `decision_interval` control steps per action; `end_on_violation`
     /// ends an episode at its first limit violation; `config` JSON text; `autoreset`
-    /// `"next_step"` or `"same_step"`.
+    /// `"next_step"` or `"same_step"`; `normalize_actions` actions in [−1, 1]; `reward`
+    /// `"neg_j"` or `"signed_log"`.
     #[new]
-    #[pyo3(signature = (num_envs, scenario = None, decision_interval = 1, end_on_violation = true, config = None, autoreset = "next_step", normalize_actions = true))]
+    #[pyo3(signature = (num_envs, scenario = None, decision_interval = 1, end_on_violation = true, config = None, autoreset = "next_step", normalize_actions = true, reward = "neg_j"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -422,6 +413,7 @@ impl PyScheduleVectorCore {
         config: Option<&str>,
         autoreset: &str,
         normalize_actions: bool,
+        reward: &str,
     ) -> Result<Self> {
         let n = check_num_envs(num_envs)?;
         let cfg = convert::config(config)?;
@@ -440,6 +432,7 @@ impl PyScheduleVectorCore {
             decision_interval_steps,
             end_on_violation,
             normalize_actions,
+            reward: crate::envs::reward_transform(reward)?,
         };
         let default = pyo3::types::PyString::new(py, "train").into_any();
         let sources = read_sources(&cfg, scenario.unwrap_or(&default), n)?;

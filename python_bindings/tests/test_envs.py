@@ -492,3 +492,69 @@ def test_record_episode_statistics_wraps_both_envs(env_id, kwargs):
         if term or trunc:
             break
     assert info["episode"]["r"] == pytest.approx(-info["fitness"], rel=1e-9)
+
+
+# --- the signed-log reward and the episode length -------------------------------------------
+
+
+def _signed_log(r: float) -> float:
+    """The formula the study runner used to apply in a Python wrapper."""
+    return math.copysign(math.log1p(abs(r)), r)
+
+
+def test_schedule_signed_log_reward_is_the_formula_of_the_raw_reward():
+    kw = dict(decision_interval=500, scenario="test", normalize_actions=False)
+    raw = gymnasium.make("GfsClikSchedule-v0", **kw)
+    log = gymnasium.make("GfsClikSchedule-v0", reward="signed_log", **kw)
+    assert raw.unwrapped.reward == "neg_j" and log.unwrapped.reward == "signed_log"
+    a, _ = raw.reset(seed=4)
+    b, _ = log.reset(seed=4)
+    np.testing.assert_array_equal(a, b)
+    # Plain CLIK, then no gains at all: the arm loses the path (penalties of 1e15 and more).
+    actions = [np.array([1.0, 1.0]), np.array([1.5, 0.5])] + [np.zeros(2)] * 20
+    rewards = []
+    for action in actions:
+        a, r_raw, term_a, _, info_a = raw.step(action.astype(np.float32))
+        b, r_log, term_b, _, info_b = log.step(action.astype(np.float32))
+        assert r_log == _signed_log(r_raw)
+        np.testing.assert_array_equal(a, b)
+        assert term_a == term_b and info_a == info_b
+        rewards.append(r_raw)
+        if term_a:
+            break
+    assert term_a and min(rewards) < -1e15 and info_a["fitness"] > 1e15
+    # The vector env applies the same transform.
+    from gfsclik.vector import GfsClikScheduleVectorEnv
+
+    vec_kw = dict(kw, scenario="train")
+    venv = GfsClikScheduleVectorEnv(2, reward="signed_log", **vec_kw)
+    vraw = GfsClikScheduleVectorEnv(2, **vec_kw)
+    venv.reset(seed=1)
+    vraw.reset(seed=1)
+    for _ in range(3):
+        _, rl, *_ = venv.step(np.ones((2, 2), np.float32))
+        _, rr, *_ = vraw.step(np.ones((2, 2), np.float32))
+        assert [float(x) for x in rl] == [_signed_log(float(x)) for x in rr]
+
+
+def test_reward_transforms_of_both_envs():
+    env = GfsClikEnv(reward="signed_log")
+    env.reset(seed=0)
+    _, r, _, _, info = env.step(NEUTRAL)
+    assert r == -math.log1p(info["fitness"])
+    with pytest.raises(ConfigError, match="`reward` = \"neg_log_j\""):
+        GfsClikScheduleEnv(reward="neg_log_j")
+    with pytest.raises(ConfigError, match="signed_log"):
+        GfsClikScheduleEnv(reward="log")
+
+
+def test_episode_decisions_is_the_length_of_a_complete_episode():
+    env = GfsClikScheduleEnv(decision_interval=7, end_on_violation=False)
+    assert env.episode_decisions is None
+    env.reset(seed=0)
+    assert env.episode_decisions == math.ceil(6000 / 7)
+    _, steps, _ = run_schedule_episode(env)
+    assert steps == env.episode_decisions
+    test = GfsClikScheduleEnv(decision_interval=7, end_on_violation=False, scenario="test")
+    _, steps, _ = run_schedule_episode(test)
+    assert steps == test.episode_decisions

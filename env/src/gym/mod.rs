@@ -4,7 +4,8 @@
 //!   in [−1, 1]⁶² (decoded by [`crate::genome::decode_normalized`]), the reward −J (or −ln J).
 //! - [`ScheduleEnv`]: the agent is the gain scheduler; every `decision_interval_steps` control
 //!   steps it sets the K_p and K_d multipliers in [0, gain_scale]; the reward is −Σ τᵀτ·dt and a
-//!   penalty when a limit is first violated, so the return of an episode run to its end is −J.
+//!   penalty when a limit is first violated, so the return of an episode run to its end is −J
+//!   (or, with [`RewardTransform::SignedLog`], the signed log of each step's reward).
 //!
 //! Both follow Gymnasium's conventions: `reset(seed)` reseeds when given a seed; `step` after the
 //! episode ended is an error until the next `reset`; randomness comes only from the seeded
@@ -35,24 +36,80 @@ pub enum ScenarioSource {
     RandomMonteCarlo,
 }
 
-/// How the episode fitness J becomes a reward. Rankings are always by J.
+/// How an environment's reward is made from its untransformed reward r: r = −J in
+/// [`GenomeEnv`] (one step is one episode of fitness J), r = −(effort + penalty) of each
+/// decision interval in [`ScheduleEnv`] (so the undiscounted return of a whole episode is −J).
+/// The transforms only reshape what an agent learns from; rankings are always by J.
+///
+/// | name         | reward                 | in [`GenomeEnv`]  | in [`ScheduleEnv`]            |
+/// |--------------|------------------------|-------------------|-------------------------------|
+/// | `neg_j`      | r (default)            | −J                | −(effort + penalty)           |
+/// | `neg_log_j`  | −ln max(J, 1)          | −ln max(J, 1)     | refused (needs a whole J)     |
+/// | `signed_log` | sign(r)·ln(1 + \|r\|)  | −ln(1 + J)        | −ln(1 + effort + penalty)     |
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RewardTransform {
-    /// reward = −J (default).
+    /// reward = r: −J, or per decision −(effort + penalty) (default).
     #[default]
     NegJ,
     /// reward = −ln J, which compresses the 10¹⁰–10¹⁵ penalties (J ≥ 1 is floored at 1).
+    /// Defined on a whole episode's J, so [`GenomeEnv`] only.
     NegLogJ,
+    /// reward = [`signed_log`]\(r) = sign(r)·ln(1 + |r|): the 10¹⁰–10¹⁶ penalties become
+    /// ~23–37 while small rewards stay nearly as they are, so they do not wreck value learning.
+    SignedLog,
+}
+
+/// sign(r)·ln(1 + |r|), the [`RewardTransform::SignedLog`] reward (ln(1 + x) computed as
+/// `ln_1p`, exact for small |r|; the sign of a zero is kept).
+pub fn signed_log(r: f64) -> f64 {
+    r.abs().ln_1p().copysign(r)
 }
 
 impl RewardTransform {
-    /// Applies the transform to J.
+    /// Every transform, in the order of the table above.
+    pub const ALL: [Self; 3] = [Self::NegJ, Self::NegLogJ, Self::SignedLog];
+
+    /// The transform's name (`neg_j`, `neg_log_j`, `signed_log`), as in the table above and
+    /// in serialized configs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::NegJ => "neg_j",
+            Self::NegLogJ => "neg_log_j",
+            Self::SignedLog => "signed_log",
+        }
+    }
+
+    /// The reward of an episode of fitness J (the [`GenomeEnv`] reward).
     pub fn apply(&self, j: f64) -> f64 {
         match self {
             Self::NegJ => -j,
             Self::NegLogJ => -j.max(1.0).ln(),
+            Self::SignedLog => signed_log(-j),
         }
+    }
+
+    /// Whether the transform applies to a [`ScheduleEnv`] step's reward (not only to a whole
+    /// episode's J).
+    pub fn is_per_step(&self) -> bool {
+        !matches!(self, Self::NegLogJ)
+    }
+}
+
+impl std::str::FromStr for RewardTransform {
+    type Err = EnvError;
+
+    fn from_str(name: &str) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|t| t.name() == name)
+            .ok_or_else(|| EnvError::InvalidParameter {
+                name: "reward".into(),
+                value: format!("{name:?}"),
+                expected: "\"neg_j\" (reward −J), \"neg_log_j\" (reward −ln max(J, 1)) or \
+                           \"signed_log\" (reward sign(r)·ln(1 + |r|) of r = −J)"
+                    .into(),
+            })
     }
 }
 
@@ -334,6 +391,9 @@ pub struct ScheduleEnvConfig {
     /// natural unit); the Python environments default to true, the space RL libraries and
     /// gymnasium's checker expect.
     pub normalize_actions: bool,
+    /// The reward of each step, from r = −(effort + penalty): [`RewardTransform::NegJ`]
+    /// (r itself, default) or [`RewardTransform::SignedLog`].
+    pub reward: RewardTransform,
 }
 
 impl Default for ScheduleEnvConfig {
@@ -342,6 +402,7 @@ impl Default for ScheduleEnvConfig {
             decision_interval_steps: 1,
             end_on_violation: true,
             normalize_actions: false,
+            reward: RewardTransform::NegJ,
         }
     }
 }
@@ -389,6 +450,15 @@ impl ScheduleEnv {
                 name: "decision_interval_steps".into(),
                 value: opts.decision_interval_steps.to_string(),
                 expected: "an integer in 1..=1000000".into(),
+            });
+        }
+        if !opts.reward.is_per_step() {
+            return Err(EnvError::InvalidParameter {
+                name: "reward".into(),
+                value: format!("{:?}", opts.reward.name()),
+                expected: "\"neg_j\" (reward −(effort + penalty) per step, return −J) or \
+                           \"signed_log\" (its sign(r)·ln(1 + |r|))"
+                    .into(),
             });
         }
         let max = cfg.scheduler.gain_scale;
@@ -587,7 +657,11 @@ impl ScheduleEnv {
         let result = terminated.then(|| episode.result());
         self.ended = terminated;
         Ok(StepCore {
-            reward: -(effort + penalty),
+            reward: match self.opts.reward {
+                RewardTransform::SignedLog => signed_log(-(effort + penalty)),
+                // `new` refuses the transforms that need a whole episode.
+                _ => -(effort + penalty),
+            },
             terminated,
             info: ScheduleInfo {
                 effort,
@@ -603,7 +677,7 @@ impl ScheduleEnv {
 /// What [`ScheduleEnv::step_into`] returns besides the observation (never truncated).
 #[derive(Debug, Clone, PartialEq)]
 pub struct StepCore {
-    /// Reward of the step: −(effort + penalty).
+    /// Reward of the step: −(effort + penalty), transformed by [`ScheduleEnvConfig::reward`].
     pub reward: f64,
     /// Whether the episode ended (trajectory finished, diverged, or a violation with
     /// `end_on_violation`).
@@ -672,6 +746,7 @@ mod tests {
                 decision_interval_steps: 1000,
                 end_on_violation: true,
                 normalize_actions: false,
+                reward: RewardTransform::NegJ,
             },
         )
         .unwrap();
@@ -728,5 +803,104 @@ mod tests {
         }
         let err = raw.step(&[-0.5, 1.0]).unwrap_err().to_string();
         assert!(err.contains("kp multiplier = -0.5"), "{err}");
+    }
+
+    #[test]
+    fn signed_log_is_the_formula_and_keeps_signs() {
+        assert_eq!(signed_log(0.0).to_bits(), 0.0f64.to_bits());
+        assert_eq!(signed_log(-0.0).to_bits(), (-0.0f64).to_bits());
+        for r in [-1e15f64, -2.5, -1e-12, 3.0] {
+            let expected = r.abs().ln_1p() * r.signum();
+            assert_eq!(signed_log(r).to_bits(), expected.to_bits(), "{r}");
+        }
+        assert!((signed_log(-1e15) + 34.538776394910684).abs() < 1e-12);
+        let j = 21.5;
+        assert_eq!(
+            RewardTransform::SignedLog.apply(j).to_bits(),
+            (-(1.0 + j).ln()).to_bits()
+        );
+    }
+
+    #[test]
+    fn reward_transforms_parse_by_name() {
+        for t in RewardTransform::ALL {
+            assert_eq!(t.name().parse::<RewardTransform>().unwrap(), t);
+            let json = serde_json::to_string(&t).unwrap();
+            assert_eq!(json, format!("{:?}", t.name()));
+        }
+        let err = "-J".parse::<RewardTransform>().unwrap_err().to_string();
+        assert!(
+            err.starts_with("invalid parameter `reward` = \"-J\": expected"),
+            "{err}"
+        );
+        assert!(
+            err.contains("signed_log") && err.contains("neg_log_j"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn schedule_env_signed_log_reward_is_the_signed_log_of_the_raw_reward() {
+        let make = |reward| {
+            let opts = ScheduleEnvConfig {
+                decision_interval_steps: 500,
+                end_on_violation: true,
+                normalize_actions: false,
+                reward,
+            };
+            let mut env =
+                ScheduleEnv::new(Config::default(), ScenarioSource::RandomMonteCarlo, opts)
+                    .unwrap();
+            env.reset(Some(4)).unwrap();
+            env
+        };
+        let (mut raw, mut log) = (
+            make(RewardTransform::NegJ),
+            make(RewardTransform::SignedLog),
+        );
+        let mut penalized = 0;
+        // K_p = K_d = 0 from the fourth step on: the arm drifts into a joint limit (penalty 10¹⁰).
+        for k in 0..100 {
+            let action = [[1.0, 1.0], [1.5, 0.5], [0.5, 1.0]]
+                .get(k)
+                .copied()
+                .unwrap_or([0.0, 0.0]);
+            let a = raw.step(&action).unwrap();
+            let b = log.step(&action).unwrap();
+            assert_eq!(b.reward.to_bits(), signed_log(a.reward).to_bits());
+            assert_eq!(a.observation, b.observation);
+            assert_eq!(a.info, b.info);
+            penalized += usize::from(a.info.penalty > 0.0);
+            if a.terminated {
+                break;
+            }
+        }
+        assert_eq!(penalized, 1);
+        let refused = ScheduleEnv::new(
+            Config::default(),
+            ScenarioSource::RandomMonteCarlo,
+            ScheduleEnvConfig {
+                reward: RewardTransform::NegLogJ,
+                ..Default::default()
+            },
+        );
+        let err = refused.err().unwrap().to_string();
+        assert!(
+            err.contains("`reward` = \"neg_log_j\"") && err.contains("signed_log"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn genome_env_signed_log_reward_is_minus_ln_1_plus_j() {
+        let mut env = GenomeEnv::new(
+            Config::default(),
+            ScenarioSource::Fixed(ScenarioId::Train),
+            RewardTransform::SignedLog,
+        )
+        .unwrap();
+        env.reset(None).unwrap();
+        let out = env.step(&Genome::neutral().to_normalized()).unwrap();
+        assert_eq!(out.reward.to_bits(), (-out.info.fitness.ln_1p()).to_bits());
     }
 }

@@ -79,6 +79,7 @@ class GfsClikSb3VecEnv(VecEnv):
                 config,
                 "same_step",
                 bool(kwargs.pop("normalize_actions", True)),
+                kwargs.pop("reward", "neg_j"),
             )
         self._schedule = name != "GfsClik-v0"
         self._spec = gymnasium.spec(name)

@@ -10,8 +10,10 @@ observation with reward 0) and info values, because sub-env ``i`` reset with ``s
 native seed exactly as the single env reset with ``seed=s + i`` does
 (:func:`gfsclik._seeding.sub_env_seeds`).
 
-Every sub-env is independent, so the results are identical whatever the number of threads
-(rayon's global pool: set ``RAYON_NUM_THREADS`` before the first step to choose it).
+The sub-envs, autoresets and parallel stepping are the Rust core's
+``gfsclik_env::gym::vector::VectorEnv``; every sub-env is independent, so the results are
+identical whatever the number of threads (rayon's global pool: set ``RAYON_NUM_THREADS`` before
+the first step to choose it).
 
 ``info`` follows gymnasium's vector-info layout: every key present in some sub-env is an array
 over the sub-envs with a boolean ``_key`` mask; keys present in no sub-env are absent. The
@@ -199,7 +201,8 @@ class GfsClikVectorEnv(_NativeVectorEnv):
     the reference path, duration).
 
     ## Rewards
-    −J of each episode (or −ln max(J, 1) with ``reward="neg_log_j"``); 0 on autoreset steps.
+    −J of each episode (``reward="neg_j"``), −ln max(J, 1) (``"neg_log_j"``) or −ln(1 + J)
+    (``"signed_log"``), as the single env; 0 on autoreset steps.
 
     ## Episode End
     Every episode lasts one step, so with ``NEXT_STEP`` autoreset the steps alternate between
@@ -208,8 +211,8 @@ class GfsClikVectorEnv(_NativeVectorEnv):
 
     ## Arguments
     ``num_envs``; ``scenario`` (``"train"``, ``"test"``, ``"mc:<i>"``, ``"random"``, or a list of
-    one per sub-env); ``reward`` (``"neg_j"`` or ``"neg_log_j"``); ``config`` (None, dict or
-    .toml/.json path); ``render_mode`` must be None.
+    one per sub-env); ``reward`` (``"neg_j"``, ``"neg_log_j"`` or ``"signed_log"``); ``config``
+    (None, dict or .toml/.json path); ``render_mode`` must be None.
     """
 
     def __init__(
@@ -258,7 +261,8 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
     joint angles and speeds and the time fraction of each sub-env.
 
     ## Rewards
-    −τᵀτ·dt summed over the decision interval, minus the penalty of a limit first violated; 0 on
+    r = −τᵀτ·dt summed over the decision interval, minus the penalty of a limit first violated
+    (``reward="neg_j"``), or sign(r)·ln(1 + |r|) (``"signed_log"``), as the single env; 0 on
     autoreset steps.
 
     ## Episode End
@@ -268,8 +272,8 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
     ## Arguments
     ``num_envs``; ``scenario`` (``"train"``, ``"test"``, ``"mc:<i>"``, ``"random"``, or a list of
     one per sub-env); ``decision_interval`` (control steps per action, default 1);
-    ``end_on_violation`` (default True); ``normalize_actions`` (default True); ``config``;
-    ``render_mode`` must be None.
+    ``end_on_violation`` (default True); ``normalize_actions`` (default True); ``reward``
+    (``"neg_j"``, default, or ``"signed_log"``); ``config``; ``render_mode`` must be None.
     """
 
     def __init__(
@@ -281,6 +285,7 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
         config: ConfigLike = None,
         render_mode: Optional[str] = None,
         normalize_actions: bool = True,
+        reward: str = "neg_j",
     ) -> None:
         _check_render_mode(render_mode)
         text = config_json(config)
@@ -292,6 +297,7 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
             text,
             "next_step",
             bool(normalize_actions),
+            reward,
         )
         single = None
         if isinstance(scenario, str):
@@ -304,6 +310,7 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
                     "end_on_violation": end_on_violation,
                     "config": config,
                     "normalize_actions": normalize_actions,
+                    "reward": reward,
                 },
             )
         if single is None:

@@ -62,6 +62,9 @@ SB3_ENTRY_KEYS: Tuple[str, ...] = (
 )
 #: The keys a ``python`` entry may have (the Rust study parser's ``PYTHON_KEYS``).
 PYTHON_ENTRY_KEYS: Tuple[str, ...] = ("id", "kind", "factory", "config")
+#: The ``GfsClikSchedule-v0`` ``reward=`` (the core's transform) of each ``reward`` of an sb3
+#: entry: ``raw`` is the env's untransformed ``neg_j``.
+_SCHEDULE_ENV_REWARDS: Dict[str, str] = {"signed_log": "signed_log", "raw": "neg_j"}
 #: Constructor arguments the runner sets itself.
 _RESERVED_HYPERPARAMETERS = ("policy", "env", "seed", "device", "verbose", "_init_setup_model")
 
@@ -447,12 +450,14 @@ def _make_env(
         decision_interval=decision_interval,
         end_on_violation=end_on_violation,
         config=config,
+        reward=_SCHEDULE_ENV_REWARDS[reward],
         disable_env_checker=True,
     )
 
 
-def _wrappers() -> Tuple[Any, Any]:
-    """The two small gymnasium wrappers (built lazily: gymnasium is imported on demand)."""
+def _action_recorder() -> Any:
+    """The small gymnasium wrapper recording actions (built lazily: gymnasium is imported on
+    demand)."""
     import gymnasium as gym
 
     class ActionRecorder(gym.Wrapper):  # type: ignore[type-arg]
@@ -464,14 +469,7 @@ def _wrappers() -> Tuple[Any, Any]:
             self.last_action = np.array(action, copy=True)
             return self.env.step(action)
 
-    class SignedLogReward(gym.RewardWrapper):  # type: ignore[type-arg]
-        """reward r -> sign(r)·log1p(|r|): the 1e10-1e16 penalties become ~23-37."""
-
-        def reward(self, reward: Any) -> float:
-            r = float(reward)
-            return math.copysign(math.log1p(abs(r)), r)
-
-    return ActionRecorder, SignedLogReward
+    return ActionRecorder
 
 
 def _rollout(model: Any, env: Any, scenario: str, seed: int) -> Dict[str, Any]:
@@ -526,7 +524,7 @@ def run_sb3(
 
     k = _decision_interval_steps(spec, config) if spec.env == "GfsClikSchedule-v0" else None
     algo_cls = getattr(sb3, spec.algorithm)
-    ActionRecorder, SignedLogReward = _wrappers()
+    ActionRecorder = _action_recorder()
 
     base = _make_env(
         spec.env, scenario=scenario, config=config, reward=spec.reward, decision_interval=k
@@ -537,9 +535,10 @@ def run_sb3(
         env: Any = recorder
         total_timesteps = budget
     else:
-        env = SignedLogReward(base) if spec.reward == "signed_log" else base
+        # The env's own reward transform (the core's `signed_log` or `neg_j`).
+        env = base
         env.reset(seed=seed)
-        decisions = base.unwrapped._core.episode_decisions
+        decisions = base.unwrapped.episode_decisions
         total_timesteps = budget * int(decisions)
     action_dim = int(np.prod(env.action_space.shape))
     kwargs = _sb3_kwargs(spec, algo_cls, action_dim)

@@ -76,9 +76,17 @@ class GfsClikEnv(NativeEnv):
 
     ## Rewards
 
-    ``reward = -J`` (``reward="neg_j"``, default) or ``-ln(max(J, 1))`` (``reward="neg_log_j"``,
-    which compresses the 10¹⁰-10¹⁶ penalties). The transform changes the reward only: J itself
-    is always ``info["fitness"]``, and rankings should use it.
+    One of the core's reward transforms (``gfsclik_env::gym::RewardTransform``) of the episode's
+    fitness J:
+
+    | ``reward=``            | Reward            | Note                                           |
+    |------------------------|-------------------|------------------------------------------------|
+    | ``"neg_j"`` (default)  | −J                |                                                |
+    | ``"neg_log_j"``        | −ln(max(J, 1))    | compresses the 10¹⁰-10¹⁶ penalties to ~23-37   |
+    | ``"signed_log"``       | −ln(1 + J)        | sign(r)·ln(1 + \|r\|) of r = −J, as the per-step env's |
+
+    The transform changes the reward only: J itself is always ``info["fitness"]``, and rankings
+    should use it.
 
     ## Starting State
 
@@ -120,7 +128,7 @@ class GfsClikEnv(NativeEnv):
 
     * ``scenario``: ``"train"`` (default), ``"test"``, ``"mc:<i>"`` or ``"random"``;
       ``reset(options={"scenario": ...})`` overrides it for one episode.
-    * ``reward``: ``"neg_j"`` (default) or ``"neg_log_j"``.
+    * ``reward``: ``"neg_j"`` (default), ``"neg_log_j"`` or ``"signed_log"`` (see Rewards).
     * ``config``: None (the paper's settings), a dict of config sections, or a path to a
       ``.toml`` / ``.json`` config file (as the CLI's ``--config``).
     * ``render_mode``: None, ``"rgb_array"`` (an H×W×3 uint8 frame of the arm, the path it

@@ -83,10 +83,19 @@ class GfsClikScheduleEnv(NativeEnv):
 
     ## Rewards
 
-    ``reward = −(Σ τᵀτ·dt + penalty)`` over the decision interval: the control effort
-    (N²·m²·s) plus the penalties first incurred in it (joint limit Δ_JL = 10¹⁰, position and
-    velocity tracking Δ_P = Δ_V = 10¹⁵, divergence; each paid at most once). The undiscounted
-    return of a complete episode is therefore −J.
+    The untransformed reward is ``r = −(Σ τᵀτ·dt + penalty)`` over the decision interval: the
+    control effort (N²·m²·s) plus the penalties first incurred in it (joint limit Δ_JL = 10¹⁰,
+    position and velocity tracking Δ_P = Δ_V = 10¹⁵, divergence; each paid at most once). The
+    core's reward transform (``gfsclik_env::gym::RewardTransform``) makes the reward of it:
+
+    | ``reward=``            | Reward                 | Return of a complete episode         |
+    |------------------------|------------------------|--------------------------------------|
+    | ``"neg_j"`` (default)  | r                      | −J                                   |
+    | ``"signed_log"``       | sign(r)·ln(1 + \|r\|)   | the sum of the steps' −ln(1 − r)     |
+
+    ``"signed_log"`` keeps small rewards nearly as they are and turns the 10¹⁰-10¹⁵ penalties
+    into ~23-35, so they do not wreck value learning (the stable-baselines3 studies train on
+    it). ``info["fitness"]`` is J whatever the reward.
 
     ## Starting State
 
@@ -123,7 +132,8 @@ class GfsClikScheduleEnv(NativeEnv):
     ```python
     import gymnasium as gym
     env = gym.make("gfsclik:GfsClikSchedule-v0", decision_interval=1, end_on_violation=True,
-                   scenario="train", config=None, render_mode=None, normalize_actions=True)
+                   scenario="train", config=None, render_mode=None, normalize_actions=True,
+                   reward="neg_j")
     ```
 
     * ``decision_interval``: control steps (1 ms) per action, 1 … 1 000 000 (default 1).
@@ -136,6 +146,7 @@ class GfsClikScheduleEnv(NativeEnv):
       end-effector path at every control step.
     * ``normalize_actions``: actions in [-1, 1] (default True) or raw multipliers in
       [0, gain_scale] (False).
+    * ``reward``: ``"neg_j"`` (default) or ``"signed_log"`` (see Rewards).
 
     Invalid actions (wrong shape, integer/boolean dtype, NaN, outside the action space) raise
     :class:`gfsclik.ActionError` naming the value; nothing is clipped. ``step`` is a single
@@ -160,6 +171,7 @@ class GfsClikScheduleEnv(NativeEnv):
         config: ConfigLike = None,
         render_mode: Optional[str] = None,
         normalize_actions: bool = True,
+        reward: str = "neg_j",
     ) -> None:
         check_render_mode(render_mode, self.metadata["render_modes"])
         self._kwargs: Dict[str, Any] = {
@@ -169,6 +181,7 @@ class GfsClikScheduleEnv(NativeEnv):
             "config": config,
             "render_mode": render_mode,
             "normalize_actions": normalize_actions,
+            "reward": reward,
         }
         self.render_mode = render_mode
         self.spec = _own_spec("GfsClikSchedule-v0", self._kwargs)
@@ -186,6 +199,7 @@ class GfsClikScheduleEnv(NativeEnv):
             bool(end_on_violation),
             record_path=render_mode is not None,
             normalize_actions=bool(normalize_actions),
+            reward=reward,
         )
         low, high = self._core.action_bounds
         self.action_space = spaces.Box(
@@ -209,3 +223,16 @@ class GfsClikScheduleEnv(NativeEnv):
     def decision_interval(self) -> int:
         """Control steps per action."""
         return int(self._core.decision_interval_steps)
+
+    @property
+    def reward(self) -> str:
+        """The reward transform: ``"neg_j"`` or ``"signed_log"``."""
+        return self._core.reward
+
+    @property
+    def episode_decisions(self) -> Optional[int]:
+        """Steps of a complete episode of the current scenario, ⌈control steps /
+        ``decision_interval``⌉ (fewer when a violation ends it early); None before the first
+        reset. ``reset(options={"scenario": ...})`` can change it from one episode to the next.
+        """
+        return self._core.episode_decisions
