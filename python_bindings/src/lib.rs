@@ -6,7 +6,8 @@
 //!
 //! Developer map: `errors.rs` the exception tree and the local wrapper error; `convert.rs`
 //! configs, scenarios and arrays; `model.rs` `Arm`, `Genome`, `simulate`, `evaluate_batch`;
-//! `envs.rs` the two single environments; `vector.rs` the native vector environment;
+//! `envs.rs` the two single environments; `vector.rs` the native vector environments (numpy
+//! around the core's `gym::vector::VectorEnv`);
 //! `optimizer.rs` the optimizer plugins; `study.rs` the study runner shared with `gfsclik bench`.
 
 mod convert;
