@@ -122,14 +122,14 @@ fn next_step_resets_after_the_end_ignoring_the_action() {
     assert_eq!(env.autoreset(), Autoreset::NextStep);
     env.reset(&[Some(0), Some(1)], None).unwrap();
     let first = single.reset(Some(0)).unwrap();
-    assert_eq!(bits(env.observation(0)), bits(&first));
+    assert_eq!(bits(env.observation(0).unwrap()), bits(&first));
     let mut steps = 0;
     loop {
         let out = env.step(&[[1.0, 1.0], [1.0, 1.0]]).unwrap();
         let alone = single.step(&[1.0, 1.0]).unwrap();
         steps += 1;
         assert_eq!(out[0].reward.to_bits(), alone.reward.to_bits());
-        assert_eq!(bits(env.observation(0)), bits(&alone.observation));
+        assert_eq!(bits(env.observation(0).unwrap()), bits(&alone.observation));
         assert!(out[0].final_observation.is_none());
         if out[0].terminated {
             let result = out[0].episode_result().unwrap();
@@ -145,7 +145,10 @@ fn next_step_resets_after_the_end_ignoring_the_action() {
     assert_eq!(out[0].reward.to_bits(), 0.0f64.to_bits());
     assert!(!out[0].terminated && !out[0].truncated);
     assert!(out[0].info.is_none() && out[0].final_observation.is_none());
-    assert_eq!(bits(env.observation(0)), bits(&single.reset(None).unwrap()));
+    assert_eq!(
+        bits(env.observation(0).unwrap()),
+        bits(&single.reset(None).unwrap())
+    );
     // Then it steps again.
     let out = env.step(&[[1.0, 1.0], [1.0, 1.0]]).unwrap();
     let alone = single.step(&[1.0, 1.0]).unwrap();
@@ -180,11 +183,14 @@ fn same_step_resets_at_once_and_returns_the_terminal_observation() {
             let terminal = out[0].final_observation.as_ref().unwrap();
             assert_eq!(bits(terminal), bits(&alone.observation));
             assert_eq!(out[0].episode_result(), alone.info.result.as_ref());
-            assert_eq!(bits(env.observation(0)), bits(&single.reset(None).unwrap()));
+            assert_eq!(
+                bits(env.observation(0).unwrap()),
+                bits(&single.reset(None).unwrap())
+            );
             assert_ne!(env.scenario_names()[0].as_ref(), Some(&first_scenario));
         } else {
             assert!(out[0].final_observation.is_none());
-            assert_eq!(bits(env.observation(0)), bits(&alone.observation));
+            assert_eq!(bits(env.observation(0).unwrap()), bits(&alone.observation));
         }
     }
     assert!(ends >= 1, "no episode ended");
@@ -219,14 +225,14 @@ fn a_schedule_vector_equals_single_envs_stepped_alone() {
             if ended[i] {
                 // gymnasium's NEXT_STEP, by hand.
                 let obs = single.reset(None).unwrap();
-                assert_eq!(bits(env.observation(i)), bits(&obs));
+                assert_eq!(bits(env.observation(i).unwrap()), bits(&obs));
                 assert!(out[i].info.is_none());
                 ended[i] = false;
                 autoresets += 1;
                 continue;
             }
             let alone = single.step(&actions[i]).unwrap();
-            assert_eq!(bits(env.observation(i)), bits(&alone.observation));
+            assert_eq!(bits(env.observation(i).unwrap()), bits(&alone.observation));
             assert_eq!(out[i].reward.to_bits(), alone.reward.to_bits());
             assert_eq!(out[i].terminated, alone.terminated);
             let info = out[i].info.as_ref().unwrap();
@@ -278,12 +284,15 @@ fn a_genome_vector_equals_single_envs_stepped_alone() {
         for (i, single) in singles.iter_mut().enumerate() {
             if step % 2 == 1 {
                 // Every episode lasts one step: odd steps are autoresets.
-                assert_eq!(bits(env.observation(i)), bits(&single.reset(None).unwrap()));
+                assert_eq!(
+                    bits(env.observation(i).unwrap()),
+                    bits(&single.reset(None).unwrap())
+                );
                 assert!(out[i].info.is_none() && !out[i].terminated);
                 continue;
             }
             let alone = single.step(&actions[i]).unwrap();
-            assert_eq!(bits(env.observation(i)), bits(&alone.observation));
+            assert_eq!(bits(env.observation(i).unwrap()), bits(&alone.observation));
             assert_eq!(out[i].reward.to_bits(), alone.reward.to_bits());
             assert!(out[i].terminated);
             assert_eq!(out[i].episode_result(), Some(&alone.info));
@@ -434,7 +443,8 @@ fn stepping_before_reset_is_refused() {
         env.step(&[[1.0, 1.0]; 3]).unwrap_err(),
         EnvError::SubEnvNotReset { index: 1 }
     );
-    assert_eq!(env.observation(1), &[0.0; SCHEDULE_OBS_DIM]);
+    assert_eq!(env.observation(1).unwrap(), &[0.0; SCHEDULE_OBS_DIM]);
+    assert!(env.observation(3).is_none());
     assert!(env.scenario_names()[1].is_none());
     env.reset(&[None; 3], Some(&[false, true, false])).unwrap();
     assert_eq!(env.step(&[[1.0, 1.0]; 3]).unwrap().len(), 3);

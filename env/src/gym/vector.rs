@@ -429,12 +429,10 @@ impl<E: SubEnv> VectorEnv<E> {
         self.checker.action_bounds()
     }
 
-    /// The current observation of sub-env `index` (zeros before its first reset).
-    ///
-    /// # Panics
-    /// When `index >= num_envs()`.
-    pub fn observation(&self, index: usize) -> &[f64] {
-        &self.slots[index].obs
+    /// The current observation of sub-env `index` (zeros before its first reset); `None` when
+    /// there is no such sub-env.
+    pub fn observation(&self, index: usize) -> Option<&[f64]> {
+        self.slots.get(index).map(|s| s.obs.as_slice())
     }
 
     /// The current observations of every sub-env, in order, each [`SubEnv::OBS_DIM`] long.
