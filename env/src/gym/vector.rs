@@ -109,12 +109,17 @@ pub trait SubEnvInfo: Send {
 }
 
 impl SubEnvInfo for Box<EpisodeResult> {
+    #[inline]
     fn episode_result(&self) -> Option<&EpisodeResult> {
         Some(self)
     }
 }
 
 /// What a vector env needs of a sub-env: implemented by [`GenomeEnv`] and [`ScheduleEnv`].
+///
+/// The implementations here are marked `#[inline]`: they are thin adapters called once per
+/// sub-env step from code monomorphized in other crates (the Python bindings), where a call
+/// per step would cost ~1 % of a 0.5 µs control step.
 pub trait SubEnv: Send {
     /// Per-step information returned with each step.
     type Info: SubEnvInfo;
@@ -148,10 +153,12 @@ impl SubEnv for GenomeEnv {
     const ACTION_DIM: usize = GenomeEnv::ACTION_DIM;
     const MIN_TASK: usize = 1;
 
+    #[inline]
     fn reset(&mut self, seed: Option<u64>) -> Result<Vec<f64>> {
         GenomeEnv::reset(self, seed)
     }
 
+    #[inline]
     fn step_into(
         &mut self,
         action: &[f64],
@@ -163,10 +170,12 @@ impl SubEnv for GenomeEnv {
         Ok((r.reward, r.terminated, r.truncated, Box::new(r.info)))
     }
 
+    #[inline]
     fn check_action(&self, action: &[f64]) -> Result<()> {
         crate::genome::decode_normalized(action).map(|_| ())
     }
 
+    #[inline]
     fn action_bounds(&self) -> (f64, f64) {
         (-1.0, 1.0)
     }
@@ -196,6 +205,7 @@ pub struct ScheduleStepInfo {
 }
 
 impl SubEnvInfo for ScheduleStepInfo {
+    #[inline]
     fn episode_result(&self) -> Option<&EpisodeResult> {
         self.result.as_deref()
     }
@@ -207,10 +217,12 @@ impl SubEnv for ScheduleEnv {
     const ACTION_DIM: usize = ScheduleEnv::ACTION_DIM;
     const MIN_TASK: usize = 8;
 
+    #[inline]
     fn reset(&mut self, seed: Option<u64>) -> Result<Vec<f64>> {
         ScheduleEnv::reset(self, seed)
     }
 
+    #[inline]
     fn step_into(
         &mut self,
         action: &[f64],
@@ -229,11 +241,13 @@ impl SubEnv for ScheduleEnv {
         Ok((c.reward, c.terminated, false, info))
     }
 
+    #[inline]
     fn check_action(&self, action: &[f64]) -> Result<()> {
         // The core's own check (and normalized mapping), without stepping.
         self.multipliers(action).map(|_| ())
     }
 
+    #[inline]
     fn action_bounds(&self) -> (f64, f64) {
         ScheduleEnv::action_bounds(self)
     }
@@ -290,6 +304,9 @@ pub struct Outcome<I> {
     /// The terminal observation, in `same_step` mode when the episode ended (the sub-env's
     /// observation is then the reset one).
     pub final_observation: Option<Vec<f64>>,
+    /// The sub-env's state after the step (carried here so the stepping threads hand back
+    /// one value per sub-env).
+    next: State,
 }
 
 impl<I: SubEnvInfo> Outcome<I> {
@@ -299,25 +316,24 @@ impl<I: SubEnvInfo> Outcome<I> {
     }
 }
 
-/// Steps (or, after an ended episode in `next_step` mode, resets) one sub-env; returns its
-/// outcome and its state after the step.
+/// Steps (or, after an ended episode in `next_step` mode, resets) one sub-env.
 fn step_slot<E: SubEnv>(
     slot: &mut Slot<E>,
     state: State,
     action: &[f64],
     mode: Autoreset,
-) -> Result<(Outcome<E::Info>, State)> {
+) -> Result<Outcome<E::Info>> {
     if state == State::Ended {
         let obs = slot.env.reset(None)?;
         slot.set_obs(&obs);
-        let outcome = Outcome {
+        return Ok(Outcome {
             reward: 0.0,
             terminated: false,
             truncated: false,
             info: None,
             final_observation: None,
-        };
-        return Ok((outcome, State::Running));
+            next: State::Running,
+        });
     }
     let (reward, terminated, truncated, info) = slot.env.step_into(action, &mut slot.obs)?;
     let mut final_observation = None;
@@ -332,14 +348,14 @@ fn step_slot<E: SubEnv>(
             }
         }
     }
-    let outcome = Outcome {
+    Ok(Outcome {
         reward,
         terminated,
         truncated,
         info: Some(info),
         final_observation,
-    };
-    Ok((outcome, next))
+        next,
+    })
 }
 
 /// N sub-envs of one kind, stepped together.
@@ -561,7 +577,7 @@ impl<E: SubEnv> VectorEnv<E> {
                 .map(|((slot, &state), action)| step_slot(slot, state, action.as_ref(), mode))
                 .collect::<Vec<_>>()
         };
-        let results: Vec<Result<(Outcome<E::Info>, State)>> = if E::MIN_TASK <= 1 {
+        let results: Vec<Result<Outcome<E::Info>>> = if E::MIN_TASK <= 1 {
             slots
                 .par_iter_mut()
                 .zip(states.par_iter())
@@ -614,8 +630,8 @@ impl<E: SubEnv> VectorEnv<E> {
         let mut first_error = None;
         for (index, r) in results.into_iter().enumerate() {
             match r {
-                Ok((outcome, next)) => {
-                    self.states[index] = next;
+                Ok(outcome) => {
+                    self.states[index] = outcome.next;
                     outcomes.push(outcome);
                 }
                 Err(e) => {
