@@ -6,6 +6,11 @@
 //! batch (the CLI turns them into a progress bar and a JSONL log). Because every value the driver
 //! produces depends only on the optimizer's candidates and the fitness values, a deterministic
 //! optimizer and objective give a bit-identical [`RunOutcome`] whatever the thread count.
+//!
+//! [`run`] is the loop for Rust callers. [`drive`] is the same loop for callers whose code can
+//! be interrupted or fail anywhere (the Python bindings drive Python optimizers, objectives and
+//! callbacks with it): its hooks return a [`Halt`], and an [`AskTell`] call may report
+//! [`OptimizerError::Interrupted`].
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -25,11 +30,14 @@ pub trait AskTell {
     /// # Errors
     /// Whatever the optimizer reports.
     fn tell(&mut self, fitness: &[f64]) -> Result<(), OptimizerError>;
-    /// The optimizer's internal state for the log (a JSON object).
+    /// The optimizer's internal state for the log (a JSON object). An optimizer that reports
+    /// none keeps the default, `{}`.
     ///
     /// # Errors
     /// Whatever the optimizer reports.
-    fn status(&self) -> Result<serde_json::Value, OptimizerError>;
+    fn status(&self) -> Result<serde_json::Value, OptimizerError> {
+        Ok(serde_json::Value::Object(serde_json::Map::new()))
+    }
 }
 
 impl AskTell for crate::host::Instance {
@@ -52,7 +60,8 @@ pub enum StopReason {
     BudgetExhausted,
     /// The optimizer reported that it has finished (e.g. the GA's generation limit).
     OptimizerFinished,
-    /// The stop flag was raised (Ctrl-C); the outcome holds the best found so far.
+    /// The stop flag was raised (Ctrl-C), or a call of [`drive`] was interrupted; the outcome
+    /// holds the best found so far.
     Interrupted,
 }
 
@@ -94,7 +103,7 @@ pub struct RunOutcome {
     pub curve: Vec<(u64, f64)>,
 }
 
-/// Errors of a run: the optimizer's, or the objective's.
+/// Errors of a run: the optimizer's, the objective's, or the observer's.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum DriverError<E> {
@@ -104,9 +113,39 @@ pub enum DriverError<E> {
     /// The objective failed.
     #[error("objective failed: {0}")]
     Objective(E),
+    /// The observer of [`drive`] failed.
+    #[error("observer failed: {0}")]
+    Observer(E),
     /// The run ended before a single evaluation (zero budget, or the optimizer finished at once).
     #[error("the run evaluated no candidate ({0})")]
     NothingEvaluated(&'static str),
+}
+
+/// How a hook of [`drive`] (the objective or the observer) ends the run instead of returning.
+#[derive(Debug)]
+pub enum Halt<E> {
+    /// The call was interrupted (Ctrl-C while the caller's code ran): the run ends at once with
+    /// [`StopReason::Interrupted`] and the best found so far. A batch whose evaluation was
+    /// interrupted is dropped (not counted, not told); one the observer was shown stays counted.
+    Interrupted,
+    /// The call failed: the run ends with [`DriverError::Objective`] or
+    /// [`DriverError::Observer`] carrying this error.
+    Failed(E),
+}
+
+impl<E> From<E> for Halt<E> {
+    fn from(error: E) -> Self {
+        Self::Failed(error)
+    }
+}
+
+/// Where a batch stands in the run, for the objective of [`drive`] (e.g. to name a bad value).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BatchPosition {
+    /// The batch number, from 1 (the [`GenerationRecord::generation`] it will have).
+    pub generation: u64,
+    /// Evaluations spent before this batch.
+    pub evaluations: u64,
 }
 
 /// Run `optimizer` on `evaluate` for at most `budget` evaluations.
@@ -132,6 +171,43 @@ where
     F: FnMut(&[Vec<f64>]) -> Result<Vec<f64>, E>,
     G: FnMut(&GenerationRecord),
 {
+    drive(
+        optimizer,
+        budget,
+        |batch, _| evaluate(batch).map_err(Halt::Failed),
+        |record| {
+            observe(record);
+            Ok(())
+        },
+        stop,
+    )
+}
+
+/// [`run`] for callers whose code can be interrupted or fail anywhere: the loop, the budget,
+/// the truncation of the last batch, the stop reasons and the outcome are those of [`run`].
+///
+/// `evaluate` also receives the batch's [`BatchPosition`]; it and `observe` return a [`Halt`]
+/// to end the run early: [`Halt::Failed`] with an error, [`Halt::Interrupted`] with the best so
+/// far. An optimizer call that returns [`OptimizerError::Interrupted`] ends the run the same way
+/// (after an interrupted `tell` the batch stays counted: it was evaluated). To stop after the
+/// current batch instead, `observe` raises `stop` (a batch cut by the budget still ends the run
+/// as [`StopReason::BudgetExhausted`]).
+///
+/// # Errors
+/// [`DriverError`]: optimizer errors, objective and observer failures, or no evaluation at all
+/// (also when interrupted before the first batch was evaluated).
+pub fn drive<O, E, F, G>(
+    optimizer: &mut O,
+    budget: u64,
+    mut evaluate: F,
+    mut observe: G,
+    stop: &AtomicBool,
+) -> Result<RunOutcome, DriverError<E>>
+where
+    O: AskTell + ?Sized,
+    F: FnMut(&[Vec<f64>], BatchPosition) -> Result<Vec<f64>, Halt<E>>,
+    G: FnMut(&GenerationRecord) -> Result<(), Halt<E>>,
+{
     if budget == 0 {
         return Err(DriverError::NothingEvaluated("the budget is 0"));
     }
@@ -146,7 +222,9 @@ where
         if evaluations >= budget {
             break StopReason::BudgetExhausted;
         }
-        let mut batch = optimizer.ask()?;
+        let Some(mut batch) = unless_interrupted(optimizer.ask())? else {
+            break StopReason::Interrupted;
+        };
         if batch.is_empty() {
             break StopReason::OptimizerFinished;
         }
@@ -155,7 +233,15 @@ where
         if truncated {
             batch.truncate(remaining);
         }
-        let fitness = evaluate(&batch).map_err(DriverError::Objective)?;
+        let position = BatchPosition {
+            generation: generations + 1,
+            evaluations,
+        };
+        let fitness = match evaluate(&batch, position) {
+            Ok(fitness) => fitness,
+            Err(Halt::Interrupted) => break StopReason::Interrupted,
+            Err(Halt::Failed(e)) => return Err(DriverError::Objective(e)),
+        };
         if fitness.len() != batch.len() {
             return Err(OptimizerError::InvalidFitness(format!(
                 "the objective returned {} values for a batch of {}",
@@ -189,9 +275,12 @@ where
         }
         let best_fitness = best.as_ref().map_or(batch_best, |(_, b)| *b);
         curve.push((evaluations, best_fitness));
-        if !truncated {
-            optimizer.tell(&fitness)?;
+        if !truncated && unless_interrupted(optimizer.tell(&fitness))?.is_none() {
+            break StopReason::Interrupted;
         }
+        let Some(status) = unless_interrupted(optimizer.status())? else {
+            break StopReason::Interrupted;
+        };
         let record = GenerationRecord {
             generation: generations,
             evaluations,
@@ -200,9 +289,13 @@ where
             batch_mean: fitness.iter().sum::<f64>() / fitness.len() as f64,
             best_fitness,
             improved,
-            status: optimizer.status()?,
+            status,
         };
-        observe(&record);
+        match observe(&record) {
+            Ok(()) => {}
+            Err(Halt::Interrupted) => break StopReason::Interrupted,
+            Err(Halt::Failed(e)) => return Err(DriverError::Observer(e)),
+        }
         if truncated {
             break StopReason::BudgetExhausted;
         }
@@ -221,6 +314,15 @@ where
         stop_reason,
         curve,
     })
+}
+
+/// The value of an optimizer call, `None` if it was interrupted.
+fn unless_interrupted<T>(result: Result<T, OptimizerError>) -> Result<Option<T>, OptimizerError> {
+    match result {
+        Ok(value) => Ok(Some(value)),
+        Err(OptimizerError::Interrupted) => Ok(None),
+        Err(e) => Err(e),
+    }
 }
 
 #[cfg(test)]
@@ -346,5 +448,175 @@ mod tests {
             run(&mut o, 0, objective, |_| {}, &AtomicBool::new(false)),
             Err(DriverError::NothingEvaluated(_))
         ));
+    }
+
+    /// A foreign optimizer: no status of its own, and an `ask`/`tell` that can be interrupted.
+    struct Foreign {
+        inner: Counter,
+        interrupt_ask: Option<u64>,
+        interrupt_tell: Option<u64>,
+    }
+
+    impl AskTell for Foreign {
+        fn ask(&mut self) -> Result<Vec<Vec<f64>>, OptimizerError> {
+            if self.interrupt_ask == Some(self.inner.k + 1) {
+                return Err(OptimizerError::Interrupted);
+            }
+            self.inner.ask()
+        }
+        fn tell(&mut self, f: &[f64]) -> Result<(), OptimizerError> {
+            if self.interrupt_tell == Some(self.inner.k) {
+                return Err(OptimizerError::Interrupted);
+            }
+            self.inner.tell(f)
+        }
+    }
+
+    fn foreign(ask: Option<u64>, tell: Option<u64>) -> Foreign {
+        Foreign {
+            inner: counter(100),
+            interrupt_ask: ask,
+            interrupt_tell: tell,
+        }
+    }
+
+    fn hook(batch: &[Vec<f64>], _: BatchPosition) -> Result<Vec<f64>, Halt<String>> {
+        Ok(objective(batch)?)
+    }
+
+    #[test]
+    fn drive_is_run_with_positions_and_a_default_status() {
+        let mut positions = vec![];
+        let mut records = vec![];
+        let mut o = foreign(None, None);
+        let out = drive(
+            &mut o,
+            5,
+            |b, p| {
+                positions.push(p);
+                hook(b, p)
+            },
+            |r| {
+                records.push(r.clone());
+                Ok(())
+            },
+            &AtomicBool::new(false),
+        )
+        .unwrap();
+        let mut c = counter(100);
+        let same = run(&mut c, 5, objective, |_| {}, &AtomicBool::new(false)).unwrap();
+        assert_eq!(out, same);
+        let at = |generation, evaluations| BatchPosition {
+            generation,
+            evaluations,
+        };
+        assert_eq!(positions, vec![at(1, 0), at(2, 2), at(3, 4)]);
+        assert!(records.iter().all(|r| r.status == serde_json::json!({})));
+    }
+
+    #[test]
+    fn an_interrupted_evaluation_drops_its_batch() {
+        let mut o = counter(100);
+        let out = drive(
+            &mut o,
+            100,
+            |b, p| {
+                if p.generation == 3 {
+                    return Err(Halt::Interrupted);
+                }
+                hook(b, p)
+            },
+            |_| Ok(()),
+            &AtomicBool::new(false),
+        )
+        .unwrap();
+        assert_eq!(out.stop_reason, StopReason::Interrupted);
+        assert_eq!((out.generations, out.evaluations), (2, 4));
+        assert_eq!(out.curve, vec![(2, 99.0), (4, 98.0)]);
+        assert_eq!(o.told.len(), 2, "the interrupted batch is not told");
+        assert!(o.pending);
+    }
+
+    #[test]
+    fn interrupted_optimizer_calls_keep_what_was_evaluated() {
+        // `ask` of batch 3 interrupted: two batches.
+        let mut o = foreign(Some(3), None);
+        let out = drive(&mut o, 100, hook, |_| Ok(()), &AtomicBool::new(false)).unwrap();
+        assert_eq!(out.stop_reason, StopReason::Interrupted);
+        assert_eq!(out.generations, 2);
+        // `tell` of batch 2 interrupted: batch 2 was evaluated, so it counts, unobserved.
+        let mut seen = 0;
+        let mut o = foreign(None, Some(2));
+        let out = drive(
+            &mut o,
+            100,
+            hook,
+            |_| {
+                seen += 1;
+                Ok(())
+            },
+            &AtomicBool::new(false),
+        )
+        .unwrap();
+        assert_eq!(out.stop_reason, StopReason::Interrupted);
+        assert_eq!((out.generations, out.evaluations, seen), (2, 4, 1));
+        assert_eq!(out.best, vec![2.0]);
+        // Interrupted before anything was evaluated: nothing to return.
+        let mut o = foreign(Some(1), None);
+        let err = drive(&mut o, 100, hook, |_| Ok(()), &AtomicBool::new(false)).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                DriverError::NothingEvaluated("interrupted before the first batch")
+            ),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn the_observer_can_fail_interrupt_or_raise_the_stop_flag() {
+        let mut o = counter(100);
+        let err = drive(
+            &mut o,
+            100,
+            hook,
+            |r| match r.generation {
+                2 => Err(Halt::Failed("no disk".to_string())),
+                _ => Ok(()),
+            },
+            &AtomicBool::new(false),
+        )
+        .unwrap_err();
+        assert!(
+            matches!(&err, DriverError::Observer(e) if e == "no disk"),
+            "{err}"
+        );
+        assert_eq!(err.to_string(), "observer failed: no disk");
+        // Interrupting on the batch the budget cuts ends as interrupted; raising the flag
+        // there leaves the budget's reason.
+        for (halt, reason) in [
+            (true, StopReason::Interrupted),
+            (false, StopReason::BudgetExhausted),
+        ] {
+            let stop = AtomicBool::new(false);
+            let mut o = counter(100);
+            let out = drive(
+                &mut o,
+                5,
+                hook,
+                |r| {
+                    if r.generation == 3 {
+                        if halt {
+                            return Err(Halt::Interrupted);
+                        }
+                        stop.store(true, Ordering::SeqCst);
+                    }
+                    Ok(())
+                },
+                &stop,
+            )
+            .unwrap();
+            assert_eq!((out.stop_reason, out.evaluations), (reason, 5));
+        }
     }
 }

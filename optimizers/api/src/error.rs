@@ -43,6 +43,11 @@ pub enum OptimizerError {
         /// The names available.
         expected: String,
     },
+    /// A call that was interrupted before it completed (Ctrl-C while a foreign optimizer's own
+    /// code ran, e.g. a Python `ask`). The driver ends the run as
+    /// [`StopReason::Interrupted`](crate::StopReason::Interrupted) rather than as a failure.
+    #[error("the optimizer call was interrupted")]
+    Interrupted,
     /// An error reported by the optimizer itself (including a caught panic).
     #[error("optimizer `{optimizer}` failed: {message}")]
     Failed {
