@@ -281,16 +281,9 @@ impl PyOptimizerCore {
     /// The next batch of candidates as a fresh `(batch, dimension)` float64 array; an empty
     /// `(0, dimension)` batch means the optimizer has finished.
     fn ask<'py>(&mut self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f64>>> {
-        let instance = self.instance.get_mut().map_err(|_| poisoned())?;
-        let batch = instance.ask()?;
+        let batch = self.next_batch()?;
         let n = self.space.len();
         let rows = batch.len();
-        if rows == 0 {
-            self.finished = true;
-        } else {
-            self.pending = Some(rows);
-            self.batches += 1;
-        }
         let flat: Vec<f64> = batch.concat();
         let array = Array2::from_shape_vec((rows, n), flat)
             .map_err(|e| optimizer_error(format!("cannot shape a batch of candidates: {e}")))?;
@@ -301,22 +294,12 @@ impl PyOptimizerCore {
     /// array of exactly that many finite values.
     fn tell(&mut self, fitness: &Bound<'_, PyAny>) -> Result<()> {
         let values = number_vector(fitness, "fitness")?;
-        self.instance
-            .get_mut()
-            .map_err(|_| poisoned())?
-            .tell(&values)?;
-        self.pending = None;
-        Ok(())
+        self.tell_values(&values)
     }
 
     /// The optimizer's internal state (its `status_json`) as a dict.
     fn status<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
-        let status = self
-            .instance
-            .lock()
-            .map_err(|_| poisoned())?
-            .status_json()?;
-        Ok(json_to_py(py, &status)?)
+        Ok(json_to_py(py, &self.status_value()?)?)
     }
 
     /// The optimizer's name.
@@ -435,6 +418,39 @@ impl PyOptimizerCore {
     }
 }
 
+/// The calls behind `ask`, `tell` and `status`, shared with [`drive`], which drives the instance
+/// without a Python round trip but must leave `finished`, `pending` and `batches` as they would
+/// be after the same calls from Python.
+impl PyOptimizerCore {
+    fn next_batch(&mut self) -> Result<Vec<Vec<f64>>> {
+        let batch = self.instance.get_mut().map_err(|_| poisoned())?.ask()?;
+        if batch.is_empty() {
+            self.finished = true;
+        } else {
+            self.pending = Some(batch.len());
+            self.batches += 1;
+        }
+        Ok(batch)
+    }
+
+    fn tell_values(&mut self, values: &[f64]) -> Result<()> {
+        self.instance
+            .get_mut()
+            .map_err(|_| poisoned())?
+            .tell(values)?;
+        self.pending = None;
+        Ok(())
+    }
+
+    fn status_value(&self) -> Result<Value> {
+        Ok(self
+            .instance
+            .lock()
+            .map_err(|_| poisoned())?
+            .status_json()?)
+    }
+}
+
 /// Every optimizer `OptimizerCore` can select by name: the bundled ones, those found on
 /// `GFSCLIK_PLUGIN_PATH`, and those in `plugin_paths` (library files, or directories scanned like
 /// the search path). One dict each: name, description, source (`"bundled"` / `"plugin"`), path
@@ -509,6 +525,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyOptimizerCore>()?;
     m.add_function(wrap_pyfunction!(available_optimizers, m)?)?;
     m.add_function(wrap_pyfunction!(genome_space, m)?)?;
+    m.add_function(wrap_pyfunction!(drive, m)?)?;
     m.add(
         "PLUGIN_PATH_ENV",
         gfsclik_optimizer::registry::PLUGIN_PATH_ENV,
@@ -520,4 +537,274 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 /// into the plugin catches its panics), reported rather than unwrapped.
 fn poisoned() -> Error {
     optimizer_error("the optimizer instance is unusable after an earlier panic".to_string())
+}
+
+// ===== drive: the driver's loop over Python optimizers, objectives and callbacks ==============
+
+use gfsclik_optimizer::driver::{self, BatchPosition, DriverError, Halt};
+use gfsclik_optimizer::{AskTell, GenerationRecord};
+
+/// The Python exception that ended the run, kept whole so that it is raised again, unchanged,
+/// once the driver has returned: the driver itself only learns that a call failed or was
+/// interrupted.
+#[derive(Default)]
+struct Raised(std::cell::Cell<Option<PyErr>>);
+
+impl Raised {
+    fn is_interrupt(py: Python<'_>, err: &PyErr) -> bool {
+        err.is_instance_of::<pyo3::exceptions::PyKeyboardInterrupt>(py)
+    }
+
+    /// A Python exception of an optimizer call, as the driver's [`OptimizerError`]: `Interrupted`
+    /// for a `KeyboardInterrupt` (Ctrl-C), else `Failed`; the exception itself is kept.
+    fn optimizer_error(&self, py: Python<'_>, err: PyErr) -> OptimizerError {
+        let error = if Self::is_interrupt(py, &err) {
+            OptimizerError::Interrupted
+        } else {
+            OptimizerError::Failed {
+                optimizer: "python".to_string(),
+                message: err.to_string(),
+            }
+        };
+        self.0.set(Some(err));
+        error
+    }
+
+    /// A binding error of an optimizer call: the optimizer API's own errors pass as they are
+    /// (the driver reports them), Python exceptions are kept.
+    fn binding_error(&self, py: Python<'_>, err: Error) -> OptimizerError {
+        match err {
+            Error::Optimizer(e) => e,
+            other => self.optimizer_error(py, other.into()),
+        }
+    }
+
+    /// A Python exception of the objective or the observer, as a [`Halt`]: a
+    /// `KeyboardInterrupt` is kept and interrupts the run, any other exception fails it.
+    fn halt(&self, py: Python<'_>, err: PyErr) -> Halt<PyErr> {
+        if Self::is_interrupt(py, &err) {
+            self.0.set(Some(err));
+            Halt::Interrupted
+        } else {
+            Halt::Failed(err)
+        }
+    }
+}
+
+/// A `gfsclik.Optimizer`'s native instance, driven without a Python round trip. The core is
+/// borrowed per call, so the objective and callbacks may still look at the optimizer.
+struct NativeAskTell<'a, 'py> {
+    core: &'a Bound<'py, PyOptimizerCore>,
+    raised: &'a Raised,
+    /// Whether the records carry the optimizer's status (only a callback looks at it).
+    status: bool,
+}
+
+impl AskTell for NativeAskTell<'_, '_> {
+    fn ask(&mut self) -> std::result::Result<Vec<Vec<f64>>, OptimizerError> {
+        let py = self.core.py();
+        // Ctrl-C while only Rust ran (no Python code between two batches) surfaces here.
+        py.check_signals()
+            .map_err(|e| self.raised.optimizer_error(py, e))?;
+        let mut core = self
+            .core
+            .try_borrow_mut()
+            .map_err(|e| self.raised.optimizer_error(py, e.into()))?;
+        core.next_batch()
+            .map_err(|e| self.raised.binding_error(py, e))
+    }
+
+    fn tell(&mut self, fitness: &[f64]) -> std::result::Result<(), OptimizerError> {
+        let py = self.core.py();
+        let mut core = self
+            .core
+            .try_borrow_mut()
+            .map_err(|e| self.raised.optimizer_error(py, e.into()))?;
+        core.tell_values(fitness)
+            .map_err(|e| self.raised.binding_error(py, e))
+    }
+
+    fn status(&self) -> std::result::Result<Value, OptimizerError> {
+        if !self.status {
+            return Ok(Value::Object(serde_json::Map::new()));
+        }
+        let py = self.core.py();
+        let core = self
+            .core
+            .try_borrow()
+            .map_err(|e| self.raised.optimizer_error(py, e.into()))?;
+        core.status_value()
+            .map_err(|e| self.raised.binding_error(py, e))
+    }
+}
+
+/// Any Python object with `ask()` returning a `(candidates, dimension)` float64 array and
+/// `tell(fitness)` taking a float64 array. It reports no status: `gfsclik.run` shows a Python
+/// optimizer's `status()` to its callback itself, as the Python value it is.
+struct PythonAskTell<'a, 'py> {
+    object: &'a Bound<'py, PyAny>,
+    raised: &'a Raised,
+}
+
+impl AskTell for PythonAskTell<'_, '_> {
+    fn ask(&mut self) -> std::result::Result<Vec<Vec<f64>>, OptimizerError> {
+        let py = self.object.py();
+        let batch = py
+            .check_signals()
+            .and_then(|()| self.object.call_method0("ask"))
+            .and_then(|batch| {
+                let type_name = batch.get_type().name()?.to_string();
+                batch
+                    .extract::<numpy::PyReadonlyArray2<'_, f64>>()
+                    .map(|array| {
+                        let array = array.as_array();
+                        array.rows().into_iter().map(|row| row.to_vec()).collect()
+                    })
+                    .map_err(|_| {
+                        PyOptimizerError::new_err(format!(
+                            "ask() of the Python optimizer returned a {type_name}: expected a \
+                             2-D (candidates, dimension) float64 array"
+                        ))
+                    })
+            });
+        batch.map_err(|e| self.raised.optimizer_error(py, e))
+    }
+
+    fn tell(&mut self, fitness: &[f64]) -> std::result::Result<(), OptimizerError> {
+        let py = self.object.py();
+        self.object
+            .call_method1("tell", (PyArray1::from_slice(py, fitness),))
+            .map(drop)
+            .map_err(|e| self.raised.optimizer_error(py, e))
+    }
+}
+
+/// A generation record as the dict `gfsclik.run`'s callback receives.
+fn record_dict<'py>(py: Python<'py>, record: &GenerationRecord) -> PyResult<Bound<'py, PyDict>> {
+    let dict = PyDict::new(py);
+    dict.set_item("generation", record.generation)?;
+    dict.set_item("evaluations", record.evaluations)?;
+    dict.set_item("batch_size", record.batch_size)?;
+    dict.set_item("batch_best", record.batch_best)?;
+    dict.set_item("batch_mean", record.batch_mean)?;
+    dict.set_item("best_fitness", record.best_fitness)?;
+    dict.set_item("improved", record.improved)?;
+    dict.set_item("status", json_to_py(py, &record.status)?)?;
+    Ok(dict)
+}
+
+/// Runs the optimizer loop of `gfsclik train` (`gfsclik_optimizer::driver::drive`: budget,
+/// truncation of the last batch, best so far, anytime curve, stop reasons) over `optimizer` and
+/// `objective`, for at most `budget` evaluations.
+///
+/// `optimizer` is an `OptimizerCore` (driven natively) or any object with `ask()`, returning a
+/// `(candidates, dimension)` float64 array (empty when finished), and `tell(fitness)`.
+/// `objective(X, generation, evaluations)` receives a fresh `(k, dimension)` float64 batch, its
+/// number (from 1) and the evaluations spent before it, and returns `k` fitness values as a 1-D
+/// float64 array. `observer(record)`, if given, is called after each batch with a fresh dict
+/// (generation, evaluations, batch_size, batch_best, batch_mean, best_fitness, improved,
+/// status); returning `True` stops the run before the next batch. `status` asks an
+/// `OptimizerCore` for its status in every record (else `{}`).
+///
+/// Returns a dict: best (float64 array), best_fitness, evaluations, generations, stop_reason
+/// (`"budget_exhausted"`, `"optimizer_finished"` or `"interrupted"`), curve (a list of
+/// `(evaluations, best fitness)`) and records (one dict per batch, as the observer saw them).
+/// A Python exception raised by `ask`, `tell`, the objective or the observer is raised again
+/// unchanged, except a `KeyboardInterrupt` after at least one batch: the run then returns what
+/// it has, with stop reason `"interrupted"` (the batch being evaluated is dropped, not told).
+#[pyfunction]
+#[pyo3(signature = (optimizer, objective, budget, observer=None, status=true))]
+fn drive<'py>(
+    py: Python<'py>,
+    optimizer: &Bound<'py, PyAny>,
+    objective: &Bound<'py, PyAny>,
+    budget: u64,
+    observer: Option<&Bound<'py, PyAny>>,
+    status: bool,
+) -> Result<Bound<'py, PyDict>> {
+    let raised = Raised::default();
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let mut records: Vec<GenerationRecord> = Vec::new();
+    let evaluate = |batch: &[Vec<f64>], at: BatchPosition| -> std::result::Result<_, Halt<PyErr>> {
+        let dimension = batch.first().map_or(0, Vec::len);
+        let x = Array2::from_shape_vec((batch.len(), dimension), batch.concat())
+            .map_err(|e| PyOptimizerError::new_err(format!("cannot shape a batch: {e}")))?
+            .into_pyarray(py);
+        let values = objective
+            .call1((x, at.generation, at.evaluations))
+            .map_err(|e| raised.halt(py, e))?;
+        let fitness = values
+            .extract::<PyReadonlyArray1<'_, f64>>()
+            .map_err(|_| {
+                PyOptimizerError::new_err(format!(
+                    "the objective of batch {} returned a {}: expected a 1-D float64 array",
+                    at.generation,
+                    values
+                        .get_type()
+                        .name()
+                        .map_or_else(|_| "?".to_string(), |n| n.to_string())
+                ))
+            })?
+            .as_array()
+            .to_vec();
+        Ok(fitness)
+    };
+    let observe = |record: &GenerationRecord| -> std::result::Result<(), Halt<PyErr>> {
+        records.push(record.clone());
+        if let Some(observer) = observer {
+            let answer = observer
+                .call1((record_dict(py, record)?,))
+                .map_err(|e| raised.halt(py, e))?;
+            if answer
+                .cast::<pyo3::types::PyBool>()
+                .is_ok_and(|b| b.is_true())
+            {
+                stop.store(true, std::sync::atomic::Ordering::SeqCst);
+            }
+        }
+        Ok(())
+    };
+    let outcome = if let Ok(core) = optimizer.cast::<PyOptimizerCore>() {
+        let mut native = NativeAskTell {
+            core,
+            raised: &raised,
+            status,
+        };
+        driver::drive(&mut native, budget, evaluate, observe, &stop)
+    } else {
+        let mut foreign = PythonAskTell {
+            object: optimizer,
+            raised: &raised,
+        };
+        driver::drive(&mut foreign, budget, evaluate, observe, &stop)
+    };
+    // A kept exception is what ended the run; after a partial result it was a Ctrl-C that the
+    // result answers.
+    let raised = raised.0.take();
+    let outcome = match outcome {
+        Ok(outcome) => outcome,
+        Err(e) => {
+            return Err(match (raised, e) {
+                (Some(err), _) => err.into(),
+                (None, DriverError::Objective(err) | DriverError::Observer(err)) => err.into(),
+                (None, DriverError::Optimizer(err)) => err.into(),
+                (None, other) => optimizer_error(other.to_string()),
+            })
+        }
+    };
+    let result = PyDict::new(py);
+    result.set_item("best", outcome.best.into_pyarray(py))?;
+    result.set_item("best_fitness", outcome.best_fitness)?;
+    result.set_item("evaluations", outcome.evaluations)?;
+    result.set_item("generations", outcome.generations)?;
+    let reason = serde_json::to_value(outcome.stop_reason)
+        .map_err(|e| optimizer_error(format!("cannot name a stop reason: {e}")))?;
+    result.set_item("stop_reason", json_to_py(py, &reason)?)?;
+    result.set_item("curve", outcome.curve)?;
+    let records = records
+        .iter()
+        .map(|record| record_dict(py, record))
+        .collect::<PyResult<Vec<_>>>()?;
+    result.set_item("records", records)?;
+    Ok(result)
 }

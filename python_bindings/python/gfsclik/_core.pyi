@@ -1,7 +1,7 @@
 # Type stubs of the native module gfsclik._core, checked against the built module by
 # `python -m mypy.stubtest gfsclik._core` in the test suite.
 
-from typing import Any, Optional, Sequence
+from typing import Any, Callable, Optional, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -350,6 +350,13 @@ class OptimizerCore:
 
 def available_optimizers(plugin_paths: Optional[Sequence[str]] = None) -> list[dict[str, Any]]: ...
 def genome_space() -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.bool_]]: ...
+def drive(
+    optimizer: Any,
+    objective: Callable[[npt.NDArray[np.float64], int, int], Any],
+    budget: int,
+    observer: Optional[Callable[[dict[str, Any]], Any]] = None,
+    status: bool = True,
+) -> dict[str, Any]: ...
 
 # ===== end optimizer =====================================================================
 

@@ -54,6 +54,7 @@ import numpy.typing as npt
 
 from gfsclik._core import ConfigError, OptimizerCore, OptimizerError
 from gfsclik._core import available_optimizers as _available_optimizers
+from gfsclik._core import drive as _drive
 from gfsclik._core import genome_space as _genome_space
 
 __all__ = [
@@ -575,11 +576,8 @@ def _optimizer_status(optimizer: Any) -> Dict[str, Any]:
     return {}
 
 
-def _ask_batch(optimizer: Any, dimension: Optional[int]) -> npt.NDArray[np.float64]:
-    """``optimizer.ask()`` as a ``(k, n)`` float64 array (checked for Python optimizers)."""
-    if isinstance(optimizer, Optimizer):
-        return optimizer.ask()
-    name = _optimizer_name(optimizer)
+def _ask_batch(optimizer: Any, name: str, dimension: Optional[int]) -> npt.NDArray[np.float64]:
+    """``optimizer.ask()`` of a Python optimizer as a checked ``(k, n)`` float64 array."""
     X = _float_array(optimizer.ask(), f"the batch asked from optimizer {name!r}")
     if X.size == 0:
         return X.reshape(0, dimension if dimension is not None else 0)
@@ -602,6 +600,61 @@ def _ask_batch(optimizer: Any, dimension: Optional[int]) -> npt.NDArray[np.float
     return X
 
 
+class _CheckedAskTell:
+    """A Python ask/tell optimizer as the driver receives it: every batch checked (a 2-D array
+    of finite numbers, the same width every time) and converted to float64."""
+
+    def __init__(self, optimizer: Any, name: str) -> None:
+        self.optimizer = optimizer
+        self.name = name
+        self.dimension: Optional[int] = None
+
+    def ask(self) -> npt.NDArray[np.float64]:
+        X = _ask_batch(self.optimizer, self.name, self.dimension)
+        self.dimension = int(X.shape[1])
+        return X
+
+    def tell(self, fitness: npt.NDArray[np.float64]) -> Any:
+        return self.optimizer.tell(fitness)
+
+
+def _is_native(optimizer: Any) -> bool:
+    """Whether the driver may call the Rust instance of ``optimizer`` directly (an
+    :class:`Optimizer` whose ``ask``, ``tell`` and ``status`` are not overridden)."""
+    kind = type(optimizer)
+    return isinstance(optimizer, Optimizer) and all(
+        getattr(kind, method) is getattr(Optimizer, method) for method in ("ask", "tell", "status")
+    )
+
+
+def _observer(
+    optimizer: Any,
+    native: bool,
+    bar: Any,
+    callback: Optional[Callable[[Dict[str, Any]], Any]],
+) -> Optional[Callable[[Dict[str, Any]], bool]]:
+    """What the driver calls after each batch: the progress bar, then the callback (whose
+    ``True`` stops the run); ``None`` when there is neither."""
+    if bar is None and callback is None:
+        return None
+
+    def observe(record: Dict[str, Any]) -> bool:
+        if bar is not None:
+            postfix = f"gen {record['generation']} best {record['best_fitness']:.6g}"
+            if isinstance(bar, _TextProgress):
+                bar.update(record["batch_size"], postfix)
+            else:
+                bar.set_postfix_str(postfix, refresh=False)
+                bar.update(record["batch_size"])
+        if callback is None:
+            return False
+        if not native:  # a Python optimizer's status is shown as the Python value it is
+            record["status"] = _optimizer_status(optimizer)
+        return callback(record) is True
+
+    return observe
+
+
 def run(
     optimizer: Union[Optimizer, AskTellOptimizer],
     objective: Callable[..., Any],
@@ -613,7 +666,7 @@ def run(
 ) -> RunResult:
     """Minimise ``objective`` with ``optimizer`` for at most ``budget`` evaluations.
 
-    The loop of the Rust driver that ``gfsclik train`` uses, with the same budget semantics:
+    The loop is the Rust driver's, the one ``gfsclik train`` runs, with its budget semantics:
     before each batch, stop if the budget is spent; ask; an empty batch ends the run
     (``"optimizer_finished"``); when the budget does not cover the whole batch, only its first
     candidates are evaluated and the run ends **without telling** the optimizer
@@ -673,93 +726,33 @@ def run(
     if budget < 1:
         raise OptimizerError(f"budget = {budget} is invalid: expected at least 1 evaluation")
 
-    best_x: Optional[npt.NDArray[np.float64]] = None
-    best_fitness = math.inf
-    evaluations = 0
-    generations = 0
-    curve: List[Tuple[int, float]] = []
     name = _optimizer_name(optimizer)
-    dimension: Optional[int] = None
+    native = _is_native(optimizer)
+    driven = optimizer._core if native else _CheckedAskTell(optimizer, name)
+
+    def evaluate(X: npt.NDArray[np.float64], generation: int, evaluations: int) -> Any:
+        return _evaluate(objective, X, batch, generation, evaluations)
+
     bar = _progress_bar(progress, budget, name)
     start = time.perf_counter()
-    stop_reason = "budget_exhausted"
     try:
-        while True:
-            if evaluations >= budget:
-                stop_reason = "budget_exhausted"
-                break
-            X = _ask_batch(optimizer, dimension)
-            dimension = int(X.shape[1])
-            if X.shape[0] == 0:
-                stop_reason = "optimizer_finished"
-                break
-            remaining = budget - evaluations
-            truncated = X.shape[0] > remaining
-            if truncated:
-                X = X[:remaining].copy()
-            fitness = _evaluate(objective, X, batch, generations + 1, evaluations)
-            # The batch is complete: commit it.
-            arg = int(np.argmin(fitness))  # first minimum, like the driver
-            batch_best = float(fitness[arg])
-            improved = best_x is None or batch_best < best_fitness
-            if improved:
-                best_x, best_fitness = X[arg].copy(), batch_best
-            generations += 1
-            evaluations += X.shape[0]
-            curve.append((evaluations, best_fitness))
-            if not truncated:
-                optimizer.tell(fitness)
-            if bar is not None:
-                postfix = f"gen {generations} best {best_fitness:.6g}"
-                if isinstance(bar, _TextProgress):
-                    bar.update(X.shape[0], postfix)
-                else:
-                    bar.set_postfix_str(postfix, refresh=False)
-                    bar.update(X.shape[0])
-            if callback is not None:
-                total = 0.0
-                for f in fitness:  # sequential, like the driver (not math.fsum)
-                    total += float(f)
-                record = {
-                    "generation": generations,
-                    "evaluations": evaluations,
-                    "batch_size": int(X.shape[0]),
-                    "batch_best": batch_best,
-                    "batch_mean": total / len(fitness),
-                    "best_fitness": best_fitness,
-                    "improved": bool(improved),
-                    "status": _optimizer_status(optimizer),
-                }
-                stop_requested = callback(record) is True
-            else:
-                stop_requested = False
-            # As in the driver: a cut batch ends the run as budget_exhausted even if the
-            # callback asked to stop; otherwise a stop request ends it as interrupted.
-            if truncated:
-                stop_reason = "budget_exhausted"
-                break
-            if stop_requested:
-                stop_reason = "interrupted"
-                break
-    except KeyboardInterrupt:
-        if best_x is None:
-            raise
-        stop_reason = "interrupted"
+        outcome = _drive(
+            driven,
+            evaluate,
+            budget,
+            _observer(optimizer, native, bar, callback),
+            status=native and callback is not None,
+        )
     finally:
         if bar is not None:
             bar.close()
-    if best_x is None:
-        raise OptimizerError(
-            "the run evaluated no candidate (the optimizer finished before asking for any "
-            "candidate)"
-        )
     return RunResult(
-        best_x=best_x,
-        best_fitness=best_fitness,
-        evaluations=evaluations,
-        generations=generations,
-        stop_reason=stop_reason,
-        curve=curve,
+        best_x=outcome["best"],
+        best_fitness=outcome["best_fitness"],
+        evaluations=outcome["evaluations"],
+        generations=outcome["generations"],
+        stop_reason=outcome["stop_reason"],
+        curve=outcome["curve"],
         optimizer=name,
         seed=_optimizer_seed(optimizer),
         wall_s=time.perf_counter() - start,
@@ -773,9 +766,11 @@ def _evaluate(
     generation: int,
     evaluations: int,
 ) -> npt.NDArray[np.float64]:
+    """The driver's objective hook: the fitness of the fresh batch ``X`` (batch ``generation``,
+    after ``evaluations``) from the user's ``objective``, as a checked 1-D float64 array."""
     k = X.shape[0]
     if batch:
-        values = objective(X.copy())
+        values = objective(X)
         try:
             fitness = np.asarray(values)
         except (TypeError, ValueError) as e:
