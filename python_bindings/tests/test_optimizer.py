@@ -671,3 +671,142 @@ def test_run_result_to_dict_is_json():
     d = json.loads(json.dumps(r.to_dict()))
     assert d["optimizer"] == "random" and d["seed"] == 5 and d["evaluations"] == 30
     assert d["best_fitness"] == r.best_fitness and len(d["best_x"]) == 2
+
+
+# --- run() is the Rust driver: foreign optimizers, exceptions, threads -----------------------
+
+
+class Oops(Exception):
+    """An exception type of the user's own, to see it come out of the driver unchanged."""
+
+
+class Delegating:
+    """A Python ask/tell optimizer delegating to a native one (so the driver sees a foreign
+    object whose candidates are the Rust optimizer's)."""
+
+    def __init__(self, inner, fail=None):
+        self.inner, self.fail, self.batches = inner, fail or {}, 0
+
+    def ask(self):
+        self.batches += 1
+        if self.fail.get("ask") == self.batches:
+            raise self.fail["error"]
+        return self.inner.ask()
+
+    def tell(self, fitness):
+        if self.fail.get("tell") == self.batches:
+            raise self.fail["error"]
+        self.inner.tell(fitness)
+
+
+@pytest.mark.parametrize("budget", [1, 19, 21, 57, 100])
+def test_a_python_optimizer_is_truncated_by_the_driver_like_a_rust_one(budget):
+    native = gfsclik.Optimizer("ga", [(-5, 5)] * 3, seed=7)
+    python = Delegating(gfsclik.Optimizer("ga", [(-5, 5)] * 3, seed=7))
+    a = gfsclik.run(native, sphere, budget, progress=False)
+    b = gfsclik.run(python, sphere, budget, progress=False)
+    assert b.optimizer == "Delegating" and a.optimizer == "ga"
+    assert (a.evaluations, a.generations, a.stop_reason) == (b.evaluations, b.generations,
+                                                              b.stop_reason)
+    assert a.evaluations == budget and a.curve == b.curve
+    assert a.best_x.tobytes() == b.best_x.tobytes() and a.best_fitness == b.best_fitness
+    # The batch the budget cuts is evaluated in part and told to neither.
+    assert native.pending == python.inner.pending
+    assert native.pending == (None if budget in (20, 38, 56, 74, 92) else
+                              (20 if budget < 20 else 18))
+
+
+@pytest.mark.parametrize("where,native", [("ask", False), ("tell", False), ("objective", False),
+                                          ("callback", False), ("objective", True),
+                                          ("callback", True)])
+def test_an_exception_in_python_code_propagates_as_it_was_raised(where, native):
+    error = Oops(f"raised in {where}")
+    inner = gfsclik.Optimizer("ga", [(-1, 1)] * 2, seed=0)
+    opt = inner if native else Delegating(inner, fail={where: 2, "error": error})
+    calls = Counting(lambda x: _raise(error) if where == "objective" and calls.calls == 25
+                     else sphere(x))
+
+    def callback(record):
+        if where == "callback" and record["generation"] == 2:
+            raise error
+
+    with pytest.raises(Oops, match=f"^raised in {where}$") as excinfo:
+        gfsclik.run(opt, calls, 100, progress=False, callback=callback)
+    assert excinfo.value is error  # the very exception object, not a copy or a wrapper
+    assert calls.calls == {"ask": 20, "tell": 38, "objective": 25, "callback": 38}[where]
+
+
+def _raise(error):
+    raise error
+
+
+def test_keyboard_interrupt_in_a_python_ask_tell_or_callback_returns_the_partial_result():
+    def run(fail=None, callback=None, budget=1000):
+        opt = Delegating(gfsclik.Optimizer("ga", [(-1, 1)] * 2, seed=0), fail=fail)
+        return opt, gfsclik.run(opt, sphere, budget, progress=False, callback=callback)
+
+    # In ask: the batches before it.
+    opt, r = run({"ask": 3, "error": KeyboardInterrupt()})
+    assert (r.stop_reason, r.generations, r.evaluations) == ("interrupted", 2, 38)
+    # In tell: the batch was evaluated, so it counts (it is just not told).
+    opt, r = run({"tell": 2, "error": KeyboardInterrupt()})
+    assert (r.stop_reason, r.generations, r.evaluations) == ("interrupted", 2, 38)
+    assert opt.inner.pending == 18 and len(r.curve) == 2
+    # In the callback of the batch the budget cuts: interrupted, not budget_exhausted (a
+    # callback returning True there leaves the budget's reason).
+    def interrupt(record):
+        if record["generation"] == 3:
+            raise KeyboardInterrupt
+
+    _, r = run(callback=interrupt, budget=50)
+    assert (r.stop_reason, r.generations, r.evaluations) == ("interrupted", 3, 50)
+    _, r = run(callback=lambda record: record["generation"] == 3, budget=50)
+    assert (r.stop_reason, r.generations, r.evaluations) == ("budget_exhausted", 3, 50)
+    # Before anything was evaluated: the KeyboardInterrupt itself.
+    with pytest.raises(KeyboardInterrupt):
+        run({"ask": 1, "error": KeyboardInterrupt()})
+
+
+def test_the_driver_reports_each_python_status_and_its_own_records():
+    class WithStatus(Delegating):
+        def status(self):
+            return {"batches": self.batches, "shape": (1, 2)}  # a tuple stays a tuple
+
+    seen = []
+    r = gfsclik.run(WithStatus(gfsclik.Optimizer("random", [(-1, 1)] * 2, seed=3)), sphere, 45,
+                    progress=False, callback=seen.append)
+    assert [rec["status"] for rec in seen] == [{"batches": k, "shape": (1, 2)} for k in (1, 2, 3)]
+    # The native path: the records the observer saw, with the optimizer's own status, are
+    # returned with the outcome.
+    observed = []
+    out = gfsclik._core.drive(gfsclik.Optimizer("random", [(-1, 1)] * 2, seed=3)._core,
+                              lambda X, g, e: np.array([sphere(x) for x in X]), 45,
+                              observed.append)
+    assert out["records"] == observed and out["curve"] == r.curve
+    # The cut third batch (5 of 20) is not told, so the optimizer's count has not moved.
+    assert [(rec["generation"], rec["batch_size"], rec["status"]["evaluations"])
+            for rec in observed] == [(1, 20, 20), (2, 20, 40), (3, 5, 40)]
+    assert out["best"].tobytes() == r.best_x.tobytes() and out["stop_reason"] == r.stop_reason
+
+
+def test_run_is_deterministic_across_thread_counts():
+    code = (
+        "import json, numpy as np, gfsclik\n"
+        "from gfsclik.bench.optimizers import PyCma\n"
+        "obj = lambda X: gfsclik.evaluate_batch(X, 'train')\n"
+        "out = []\n"
+        "for opt in (gfsclik.Optimizer('ga', space='genome', seed=3,\n"
+        "                              config={'population_size': 8}),\n"
+        "            PyCma(*gfsclik.genome_space(), 3, {'popsize': 6})):\n"
+        "    r = gfsclik.run(opt, obj, 21, batch=True, progress=False)\n"
+        "    out.append([r.best_x.tobytes().hex(), r.best_fitness.hex(), r.curve])\n"
+        "print(json.dumps(out))\n"
+    )
+    outs = []
+    for threads in ("1", "2"):
+        env = dict(os.environ, RAYON_NUM_THREADS=threads)
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+        assert out.returncode == 0, out.stderr
+        outs.append(json.loads(out.stdout))
+    assert outs[0] == outs[1]
+    assert [len(run[2]) for run in outs[0]] == [3, 4]  # 8 + 8 + 5 and 6 + 6 + 6 + 3
