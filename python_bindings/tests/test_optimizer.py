@@ -802,11 +802,13 @@ def test_run_is_deterministic_across_thread_counts():
         "    out.append([r.best_x.tobytes().hex(), r.best_fitness.hex(), r.curve])\n"
         "print(json.dumps(out))\n"
     )
-    outs = []
-    for threads in ("1", "2"):
-        env = dict(os.environ, RAYON_NUM_THREADS=threads)
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
-        assert out.returncode == 0, out.stderr
-        outs.append(json.loads(out.stdout))
-    assert outs[0] == outs[1]
-    assert [len(run[2]) for run in outs[0]] == [3, 4]  # 8 + 8 + 5 and 6 + 6 + 6 + 3
+
+    def runs_on(threads):
+        child = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                               env={**os.environ, "RAYON_NUM_THREADS": threads})
+        assert child.returncode == 0, child.stderr
+        return json.loads(child.stdout)
+
+    one = runs_on("1")
+    assert one == runs_on("2")
+    assert [len(run[2]) for run in one] == [3, 4]  # 8 + 8 + 5 and 6 + 6 + 6 + 3

@@ -8,7 +8,8 @@
 //! - `export`: [`export_optimizer!`], which builds that vtable for an [`Optimizer`];
 //! - `host`: loading plugin libraries with libloading, and [`Instance`], a running optimizer;
 //! - `registry`: the bundled optimizers plus plugins from `--plugin PATH` and the search path;
-//! - `driver`: the ask → evaluate → tell loop with a budget, observers and a stop flag.
+//! - `driver`: the ask → evaluate → tell loop with a budget, observers and a stop flag (`run`;
+//!   `drive` for callers whose code can fail or be interrupted, such as the Python bindings).
 
 pub mod abi;
 pub mod driver;

@@ -618,13 +618,15 @@ class _CheckedAskTell:
         return self.optimizer.tell(fitness)
 
 
-def _is_native(optimizer: Any) -> bool:
-    """Whether the driver may call the Rust instance of ``optimizer`` directly (an
-    :class:`Optimizer` whose ``ask``, ``tell`` and ``status`` are not overridden)."""
+def _native_core(optimizer: Any) -> Optional[OptimizerCore]:
+    """The Rust instance of ``optimizer`` if the driver may call it directly (an
+    :class:`Optimizer` whose ``ask``, ``tell`` and ``status`` are not overridden), else ``None``."""
     kind = type(optimizer)
-    return isinstance(optimizer, Optimizer) and all(
+    if isinstance(optimizer, Optimizer) and all(
         getattr(kind, method) is getattr(Optimizer, method) for method in ("ask", "tell", "status")
-    )
+    ):
+        return optimizer._core
+    return None
 
 
 def _observer(
@@ -727,8 +729,9 @@ def run(
         raise OptimizerError(f"budget = {budget} is invalid: expected at least 1 evaluation")
 
     name = _optimizer_name(optimizer)
-    native = _is_native(optimizer)
-    driven = optimizer._core if native else _CheckedAskTell(optimizer, name)
+    core = _native_core(optimizer)
+    native = core is not None
+    driven = core if core is not None else _CheckedAskTell(optimizer, name)
 
     def evaluate(X: npt.NDArray[np.float64], generation: int, evaluations: int) -> Any:
         return _evaluate(objective, X, batch, generation, evaluations)
