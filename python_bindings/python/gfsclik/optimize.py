@@ -703,7 +703,9 @@ def run(
         OptimizerError: a bad budget; the objective returned a non-finite value (naming the
             candidate, the batch and the evaluation) or the wrong number of values; the
             optimizer failed; or no candidate was evaluated at all.
-        Exception: whatever the objective raises, unchanged.
+        Exception: whatever the objective, the callback or a Python optimizer's ``ask`` /
+            ``tell`` raises, unchanged (the very exception object, re-raised once the driver
+            has returned).
 
     Ctrl-C (``KeyboardInterrupt``) during a run returns the partial result, with
     ``stop_reason="interrupted"`` and the batches completed so far (the batch being evaluated
