@@ -1,6 +1,8 @@
 //! The optimizer plugins from Python: [`PyOptimizerCore`] (`gfsclik._core.OptimizerCore`), one
 //! running optimizer (bundled GA, CMA-ES, random search, or any plugin library) driven by ask/tell,
-//! plus `available_optimizers` and `genome_space`.
+//! plus `available_optimizers`, `genome_space` and `drive`: the Rust driver's loop over an
+//! `OptimizerCore` or any Python ask/tell object, with a Python objective and observer (the loop
+//! of `gfsclik.run`).
 //!
 //! Optimizers are found exactly as the CLI finds them (`src/optimizers.rs`): the bundled tables,
 //! then the libraries in the directories of `GFSCLIK_PLUGIN_PATH` (broken ones are warnings),
