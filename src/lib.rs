@@ -1,19 +1,17 @@
 //! `gfsclik`: the command-line front end of the gfsclik reproduction, as a library (the binary
-//! `src/main.rs` only calls [`run_cli`]; the Python bindings reuse the study runner). Argument
-//! parsing, progress, files, plots and studies; every computation of the model lives in the
-//! `gfsclik-env` crate.
+//! `src/main.rs` only calls [`run_cli`]). Argument parsing, commands, progress bars, Ctrl-C,
+//! text tables and writing each command's output files; the model is the `gfsclik-env` crate,
+//! objectives, comparisons, training runs, studies and figures the `gfsclik-study` crate.
 
 pub mod cli;
 pub mod commands;
-pub mod files;
-pub mod objective;
 pub mod optimizers;
-pub mod plot;
 pub mod progress;
-pub mod protocol;
 pub mod report;
-pub mod study;
 pub mod trace;
+
+pub use gfsclik_study::files;
+pub use gfsclik_study::report::plot;
 
 use std::io::Write;
 use std::process::ExitCode;

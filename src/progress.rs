@@ -1,16 +1,15 @@
 //! Progress reporting on stderr: an indicatif bar on a terminal, a plain line every 10 % of the
-//! work otherwise (CI logs), nothing with `--no-progress`.
+//! work otherwise (CI logs, the study crate's [`DecileLines`]), nothing with `--no-progress`.
 
+use gfsclik_study::progress::{DecileLines, Progress as Sink};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
+use std::sync::Mutex;
 
 /// A progress reporter for `total` units of work (evaluations, episodes).
 pub struct Progress {
     bar: Option<ProgressBar>,
-    plain: bool,
-    label: String,
-    total: u64,
-    next_decile: u64,
+    plain: Option<DecileLines>,
 }
 
 impl Progress {
@@ -27,13 +26,12 @@ impl Progress {
             bar.set_prefix(label.to_string());
             bar
         });
-        Self {
-            bar,
-            plain: enabled && !terminal,
-            label: label.to_string(),
-            total: total.max(1),
-            next_decile: 1,
-        }
+        let plain = (enabled && !terminal).then(|| {
+            let lines = DecileLines::default();
+            lines.begin(label, total);
+            lines
+        });
+        Self { bar, plain }
     }
 
     /// Reports `done` units finished, with a short status message.
@@ -41,12 +39,8 @@ impl Progress {
         if let Some(bar) = &self.bar {
             bar.set_position(done);
             bar.set_message(message.to_string());
-        } else if self.plain {
-            let decile = done.saturating_mul(10) / self.total;
-            if decile >= self.next_decile {
-                eprintln!("{}: {done}/{} {message}", self.label, self.total);
-                self.next_decile = decile + 1;
-            }
+        } else if let Some(lines) = &self.plain {
+            lines.advance(done, message);
         }
     }
 
@@ -54,8 +48,46 @@ impl Progress {
     pub fn finish(&mut self, message: &str) {
         if let Some(bar) = self.bar.take() {
             bar.finish_with_message(message.to_string());
-        } else if self.plain {
-            eprintln!("{}: {message}", self.label);
+        } else if let Some(lines) = self.plain.take() {
+            lines.finish(message);
+        }
+    }
+}
+
+/// The study crate's progress callbacks, shown as one [`Progress`] per piece of work.
+pub struct Bars {
+    enabled: bool,
+    current: Mutex<Option<Progress>>,
+}
+
+impl Bars {
+    /// Bars on stderr, or nothing when `enabled` is false.
+    pub fn new(enabled: bool) -> Self {
+        Self {
+            enabled,
+            current: Mutex::new(None),
+        }
+    }
+}
+
+impl Sink for Bars {
+    fn begin(&self, label: &str, total: u64) {
+        if let Ok(mut c) = self.current.lock() {
+            *c = Some(Progress::new(label, total, self.enabled));
+        }
+    }
+    fn advance(&self, done: u64, message: &str) {
+        if let Ok(mut c) = self.current.lock() {
+            if let Some(p) = c.as_mut() {
+                p.update(done, message);
+            }
+        }
+    }
+    fn finish(&self, message: &str) {
+        if let Ok(mut c) = self.current.lock() {
+            if let Some(mut p) = c.take() {
+                p.finish(message);
+            }
         }
     }
 }

@@ -1,26 +1,7 @@
-//! Plain-text formatting of reports: numbers with a sensible precision and two-column tables.
+//! Plain-text formatting of reports: numbers with a sensible precision (the study crate's
+//! [`num`]) and two-column tables.
 
-/// `v` with about 6 significant digits: fixed notation for moderate magnitudes, scientific
-/// otherwise (e.g. penalties of 10¹⁵).
-pub fn num(v: f64) -> String {
-    if v == 0.0 {
-        return "0".into();
-    }
-    if !v.is_finite() {
-        return format!("{v}");
-    }
-    let mag = v.abs().log10().floor();
-    if !(-4.0..6.0).contains(&mag) {
-        return format!("{v:.5e}");
-    }
-    let decimals = (5.0 - mag).max(0.0) as usize;
-    let s = format!("{v:.decimals$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    }
-}
+pub use gfsclik_study::text::num;
 
 /// A two-column table: label, value.
 #[derive(Debug, Default)]
@@ -51,21 +32,5 @@ impl Table {
             out.push('\n');
         }
         out
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn numbers_are_readable() {
-        assert_eq!(num(0.0), "0");
-        assert_eq!(num(73.012345678), "73.0123");
-        assert_eq!(num(0.00721234567), "0.00721235");
-        assert_eq!(num(4.0), "4");
-        assert_eq!(num(1e15), "1.00000e15");
-        assert_eq!(num(-2.5), "-2.5");
-        assert_eq!(num(123456.7), "123457");
     }
 }

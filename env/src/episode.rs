@@ -199,6 +199,43 @@ pub struct EpisodeResult {
     pub trace: Option<Vec<TraceRow>>,
 }
 
+/// The one metrics record of an episode: what studies, comparisons and the Python runners keep
+/// of it. [`EpisodeSummary::tracking_limit_exceeded`] is derived here and nowhere else.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeSummary {
+    /// J of eq. 15.
+    pub fitness: f64,
+    /// Control effort ∫ τᵀτ dt (N²·m²·s).
+    pub effort: f64,
+    /// Tracking RMSE (m).
+    pub rmse: f64,
+    /// Largest ‖x_d − r₃‖ (m).
+    pub max_position_error: f64,
+    /// Largest ‖ẋ_d − v₃‖ (m/s).
+    pub max_velocity_error: f64,
+    /// Whether any joint left its limits.
+    pub joint_limit_violated: bool,
+    /// Whether the position or the velocity error exceeded its limit, or the run diverged.
+    pub tracking_limit_exceeded: bool,
+}
+
+impl EpisodeResult {
+    /// The episode's metrics record.
+    pub fn summary(&self) -> EpisodeSummary {
+        EpisodeSummary {
+            fitness: self.fitness,
+            effort: self.effort,
+            rmse: self.rmse,
+            max_position_error: self.max_position_error,
+            max_velocity_error: self.max_velocity_error,
+            joint_limit_violated: self.joint_limit_violated,
+            tracking_limit_exceeded: self.position_violation_time_s.is_some()
+                || self.velocity_violation_time_s.is_some()
+                || self.divergence.is_some(),
+        }
+    }
+}
+
 /// Why and when a simulation was stopped as diverged.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Divergence {

@@ -63,6 +63,9 @@ pub enum Error {
     Env(EnvError),
     /// From the optimizer API.
     Optimizer(CoreOptimizerError),
+    /// From the study crate (objective, config files): raised as the exception of its root
+    /// cause (a core or optimizer error), else as `StudyError`, with the whole chain as text.
+    Study(gfsclik_study::StudyError),
     /// Already a Python exception (a failed conversion, or raised by Python code we called).
     Py(PyErr),
 }
@@ -80,6 +83,18 @@ impl From<CoreOptimizerError> for Error {
     fn from(e: CoreOptimizerError) -> Self {
         Self::Optimizer(e)
     }
+}
+
+impl From<gfsclik_study::StudyError> for Error {
+    fn from(e: gfsclik_study::StudyError) -> Self {
+        Self::Study(e)
+    }
+}
+
+/// A study error as the Python `StudyError`, its whole chain as the message (what `StudyCore`
+/// raises for everything, as before the study crate existed).
+pub fn study_error(e: &gfsclik_study::StudyError) -> PyErr {
+    StudyError::new_err(e.chain())
 }
 
 impl From<PyErr> for Error {
@@ -108,6 +123,28 @@ impl From<Error> for PyErr {
                     CoreOptimizerError::PluginLoad { .. }
                     | CoreOptimizerError::UnknownOptimizer { .. } => PluginError::new_err(msg),
                     _ => OptimizerError::new_err(msg),
+                }
+            }
+            Error::Study(e) => {
+                let msg = e.chain();
+                match e.root() {
+                    gfsclik_study::StudyError::Env(env) => match env {
+                        EnvError::GenomeLength { .. }
+                        | EnvError::InvalidGene { .. }
+                        | EnvError::GenomeJson(_) => GenomeError::new_err(msg),
+                        EnvError::InvalidAction { .. } => ActionError::new_err(msg),
+                        EnvError::NeedsReset(_) => ResetNeeded::new_err(msg),
+                        _ => ConfigError::new_err(msg),
+                    },
+                    gfsclik_study::StudyError::Optimizer(
+                        CoreOptimizerError::PluginLoad { .. }
+                        | CoreOptimizerError::UnknownOptimizer { .. },
+                    ) => PluginError::new_err(msg),
+                    gfsclik_study::StudyError::Optimizer(_) => OptimizerError::new_err(msg),
+                    // A config file that cannot be read or parsed.
+                    gfsclik_study::StudyError::Io { .. }
+                    | gfsclik_study::StudyError::Parse { .. } => ConfigError::new_err(msg),
+                    _ => StudyError::new_err(msg),
                 }
             }
             Error::Py(e) => e,

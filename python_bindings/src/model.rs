@@ -17,6 +17,7 @@ use gfsclik_env::episode::{self, EpisodeResult, PreparedScenario, TraceRow, TRAC
 use gfsclik_env::error::fmt_num;
 use gfsclik_env::fll::{self, FllOptions};
 use gfsclik_env::genome::{self, GeneKind, Genome, GENOME_LEN};
+use gfsclik_study::objective::Objective;
 use numpy::ndarray::{arr1, arr2, Array2};
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyArrayDescrMethods, PyReadonlyArray1, PyReadonlyArray2,
@@ -24,7 +25,6 @@ use numpy::{
 };
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple, PyType};
-use rayon::prelude::*;
 
 // ---------------------------------------------------------------------------------------------
 // Argument conversion
@@ -145,11 +145,15 @@ impl<'a, 'py> FromPyObject<'a, 'py> for NameArg {
     }
 }
 
-/// The configuration: `None` = the defaults, else whatever `gfsclik._config.config_json`
-/// accepts (a dict of sections, a `.toml`/`.json` path), parsed and validated by the core.
+/// The configuration: `None` = the defaults; a `.toml`/`.json` path is read by the study
+/// crate's reader, the one the CLI's `--config` uses; anything else (a dict of sections) goes
+/// through `gfsclik._config.config_json` and is parsed and validated by the core.
 fn load_config(config: Option<&Bound<'_, PyAny>>) -> Result<Config> {
     match config {
         Some(obj) if !obj.is_none() => {
+            if let Some(path) = config_path(obj)? {
+                return Ok(gfsclik_study::files::load_config(Some(&path))?);
+            }
             let text: Option<String> = obj
                 .py()
                 .import("gfsclik._config")?
@@ -160,6 +164,19 @@ fn load_config(config: Option<&Bound<'_, PyAny>>) -> Result<Config> {
         }
         _ => convert::config(None),
     }
+}
+
+/// The path of a `.toml`/`.json` config file given as a `str` or `os.PathLike` (None for any
+/// other object or extension, which `gfsclik._config` handles and names in its error).
+fn config_path(obj: &Bound<'_, PyAny>) -> Result<Option<std::path::PathBuf>> {
+    let is_path = obj.is_instance_of::<pyo3::types::PyString>()
+        || obj.hasattr("__fspath__")?;
+    if !is_path {
+        return Ok(None);
+    }
+    let path: std::path::PathBuf = obj.extract()?;
+    let ext = gfsclik_study::files::extension(&path);
+    Ok(matches!(ext.as_deref(), Some("toml" | "json")).then_some(path))
 }
 
 /// The scenario named by `obj` (`"train"`, `"test"`, `"mc:<index>"`), prepared under `cfg`.
@@ -666,6 +683,13 @@ pub struct PySimulationResult {
 
 #[pymethods]
 impl PySimulationResult {
+    /// The episode's metrics record, the one studies keep (``EpisodeResult::summary`` of the
+    /// core): a dict with ``fitness``, ``effort``, ``rmse``, ``max_position_error``,
+    /// ``max_velocity_error``, ``joint_limit_violated`` and ``tracking_limit_exceeded`` (a
+    /// position or velocity limit exceeded, or the run diverged).
+    fn summary<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyAny>> {
+        to_py(py, &self.result.summary())
+    }
     /// Scenario id (``train``, ``test``, ``mc:<index>``).
     #[getter]
     fn scenario(&self) -> &str {
@@ -1025,17 +1049,10 @@ fn evaluate_batch<'py>(
 ) -> Result<Bound<'py, PyArray1<f64>>> {
     let genomes = batch_genomes(genomes, normalized)?;
     let cfg = load_config(config)?;
-    let prepared = prepare(&cfg, &scenario)?;
-    let gain_scale = cfg.scheduler.gain_scale;
-    let fitness: Vec<f64> = py.detach(|| {
-        genomes
-            .par_iter()
-            .map(|g| {
-                let mut scheduler = FuzzyScheduler::new(g.clone(), gain_scale);
-                episode::run(&prepared, &mut scheduler, false).fitness
-            })
-            .collect()
-    });
+    let name = scenario.get("scenario", "a str: `train`, `test` or `mc:<index>`")?;
+    let (_, scenario) = convert::scenario(&cfg, name)?;
+    let objective = Objective::from_scenario(&cfg, &scenario)?;
+    let fitness: Vec<f64> = py.detach(|| objective.fitness_of(&genomes));
     Ok(fitness.into_pyarray(py))
 }
 

@@ -19,8 +19,7 @@ use std::sync::Mutex;
 
 use crate::convert::json_to_py;
 use crate::errors::{Error, OptimizerError as PyOptimizerError, Result};
-use gfsclik::optimizers::bundled;
-use gfsclik_env::genome::{gene_specs, GeneKind};
+use gfsclik_study::optimizers::bundled;
 use gfsclik_optimizer::error::fmt_num;
 use gfsclik_optimizer::host::{Instance, Plugin, PluginSource};
 use gfsclik_optimizer::registry::Registry;
@@ -99,23 +98,25 @@ fn parse_json_object(text: &str, what: &str) -> Result<serde_json::Map<String, V
     }
 }
 
-/// The optimizer's defaults with `given` laid over them one level deep (as the CLI's
-/// `optimizers::effective_config`); the optimizer itself rejects unknown keys and bad values.
+/// The optimizer's defaults with `given` laid over them one level deep (the study crate's
+/// `effective_config`, as the CLI); the optimizer itself rejects unknown keys and bad values.
 fn effective_config(plugin: &Plugin, given: Option<&str>) -> Result<Value> {
-    let mut config = parse_json_object(
-        &plugin.default_config_json()?,
+    let defaults = plugin.default_config_json()?;
+    parse_json_object(
+        &defaults,
         &format!("the default configuration of optimizer `{}`", plugin.name()),
     )?;
-    if let Some(text) = given {
-        let over = parse_json_object(
-            text,
-            &format!("the configuration of optimizer `{}`", plugin.name()),
-        )?;
-        for (key, value) in over {
-            config.insert(key, value);
-        }
-    }
-    Ok(Value::Object(config))
+    let given = given
+        .map(|text| {
+            parse_json_object(
+                text,
+                &format!("the configuration of optimizer `{}`", plugin.name()),
+            )
+        })
+        .transpose()?
+        .map(Value::Object);
+    gfsclik_study::optimizers::effective_config(&defaults, given.as_ref())
+        .map_err(|e| optimizer_error(e.chain()))
 }
 
 /// Reads a 1-D vector of numbers (float64/float32 array or a sequence of numbers).
@@ -475,36 +476,36 @@ fn available_optimizers<'py>(
 #[allow(clippy::type_complexity)]
 fn genome_space<'py>(
     py: Python<'py>,
-) -> (
+) -> Result<(
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<bool>>,
-) {
-    let specs = gene_specs();
-    let mut lower = Vec::with_capacity(specs.len());
-    let mut upper = Vec::with_capacity(specs.len());
-    let mut integer = Vec::with_capacity(specs.len());
-    for spec in specs {
-        match spec.kind {
-            GeneKind::Real { lo, hi } => {
+)> {
+    let space = gfsclik_study::objective::genome_space()
+        .map_err(|e| optimizer_error(e.chain()))?;
+    let mut lower = Vec::with_capacity(space.len());
+    let mut upper = Vec::with_capacity(space.len());
+    let mut integer = Vec::with_capacity(space.len());
+    for v in space.variables() {
+        match *v {
+            Variable::Real { lower: lo, upper: hi } => {
                 lower.push(lo);
                 upper.push(hi);
                 integer.push(false);
             }
-            GeneKind::Integer { lo, hi } => {
+            Variable::Integer { lower: lo, upper: hi } => {
                 lower.push(lo as f64);
                 upper.push(hi as f64);
                 integer.push(true);
             }
         }
     }
-    (
+    Ok((
         lower.into_pyarray(py),
         upper.into_pyarray(py),
         integer.into_pyarray(py),
-    )
+    ))
 }
-
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyOptimizerCore>()?;
     m.add_function(wrap_pyfunction!(available_optimizers, m)?)?;

@@ -1,21 +1,39 @@
-//! `StudyCore`: the study runner of the CLI (`gfsclik bench`, the `gfsclik::study` module),
-//! for `python -m gfsclik.bench`. Rust parses and checks the study file, plans the runs and
-//! their keys, runs plugin entries, evaluates every solution, keeps the record file and writes
-//! the leaderboard; Python runs only the SB3 and Python ask/tell entries and hands their output
-//! back as JSON ([`gfsclik::study::RunOutput`]).
+//! `StudyCore`: the study runner of `gfsclik bench` (the `gfsclik-study` crate), for
+//! `python -m gfsclik.bench`. Rust parses and checks the study file, plans the runs and their
+//! keys, runs plugin entries, evaluates every solution, keeps the record file and writes the
+//! leaderboard; Python runs only the SB3 and Python ask/tell entries and hands their output
+//! back as JSON ([`gfsclik_study::RunOutput`]).
 
 use crate::convert::json_to_py;
-use crate::errors::StudyError;
-use gfsclik::study::{self, leaderboard, EntryKind, Evaluator, PlannedRun, RecordFile, Study};
+use crate::errors::{study_error, StudyError};
 use gfsclik_env::scenario::ScenarioId;
+use gfsclik_study::progress::{DecileLines, Progress, Silent};
+use gfsclik_study::report::{self as board_report, git_provenance};
+use gfsclik_study::{
+    self as study, leaderboard, EntryKind, Evaluator, PlannedRun, RecordFile, Study,
+};
 use pyo3::prelude::*;
 use pyo3::types::PyList;
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 
-fn err(e: anyhow::Error) -> PyErr {
-    StudyError::new_err(format!("{e:#}"))
+fn err(e: gfsclik_study::StudyError) -> PyErr {
+    study_error(&e)
+}
+
+/// Plain progress lines on stderr, or nothing.
+fn progress_sink(progress: bool) -> Box<dyn Progress> {
+    if progress {
+        Box::new(DecileLines::default())
+    } else {
+        Box::new(Silent)
+    }
+}
+
+fn create_out(study: &Study) -> Result<(), gfsclik_study::StudyError> {
+    std::fs::create_dir_all(&study.out)
+        .map_err(|e| gfsclik_study::StudyError::io("create output directory", &study.out, e))
 }
 
 /// A parsed, checked study file and its output directory.
@@ -107,16 +125,21 @@ impl StudyCore {
         serde_json::to_string(&self.study.config).map_err(|e| err(e.into()))
     }
 
-    /// Every entry: `id`, `kind`, `description`, `table` (as written), `effective_config`.
+    /// Every entry: `id`, `kind`, `description`, `table` (as written, with `kind` filled in),
+    /// `effective_config`, and `spec`: the entry typed and checked by the study crate, every
+    /// default filled in (a plugin's `plugin`; an SB3 entry's `reward`, `policy`,
+    /// `hyperparameters`; a Python entry's `config`).
     fn entries<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let list = PyList::empty(py);
         for e in &self.study.entries {
+            let spec = serde_json::to_value(&e.spec).map_err(|e| err(e.into()))?;
             let v = json!({
                 "id": e.id,
-                "kind": e.kind.name(),
+                "kind": e.kind().name(),
                 "description": e.describe(),
                 "table": e.table,
                 "effective_config": e.effective_config,
+                "spec": spec,
             });
             list.append(json_to_py(py, &v)?)?;
         }
@@ -161,13 +184,14 @@ impl StudyCore {
         }
         let study = &self.study;
         py.detach(|| {
-            std::fs::create_dir_all(&study.out)?;
+            create_out(study)?;
             let mut file = RecordFile::open(&study.out)?;
             let evaluator = Evaluator::new(study);
             let stop = AtomicBool::new(false);
+            let sink = progress_sink(progress);
             let record = study
-                .run_plugin(&evaluator, entry, &scenario, run.seed, progress, &stop)?
-                .ok_or_else(|| anyhow::anyhow!("the run was interrupted"))?;
+                .run_plugin(&evaluator, entry, &scenario, run.seed, sink.as_ref(), &stop)?
+                .ok_or(gfsclik_study::StudyError::Interrupted)?;
             let text = serde_json::to_string(&record)?;
             file.append(record)?;
             Ok(text)
@@ -191,11 +215,12 @@ impl StudyCore {
         })?;
         let study = &self.study;
         py.detach(|| {
-            std::fs::create_dir_all(&study.out)?;
+            create_out(study)?;
             let mut file = RecordFile::open(&study.out)?;
             let evaluator = Evaluator::new(study);
+            let sink = progress_sink(progress);
             let record =
-                study.finish_run(&evaluator, entry, &scenario, run.seed, output, progress)?;
+                study.finish_run(&evaluator, entry, &scenario, run.seed, output, sink.as_ref())?;
             let text = serde_json::to_string(&record)?;
             file.append(record)?;
             Ok(text)
@@ -208,11 +233,11 @@ impl StudyCore {
     fn report(&self, py: Python<'_>) -> PyResult<String> {
         let study = &self.study;
         py.detach(|| {
-            std::fs::create_dir_all(&study.out)?;
+            create_out(study)?;
             let file = RecordFile::open(&study.out)?;
             let evaluator = Evaluator::new(study);
-            let board = leaderboard::build(study, &file, &evaluator)?;
-            leaderboard::write(study, &board)?;
+            let board = leaderboard::build(study, &file, &evaluator, git_provenance(study))?;
+            board_report::write(study, &board)?;
             Ok(serde_json::to_string(&board)?)
         })
         .map_err(err)
@@ -242,7 +267,7 @@ fn rank_sum<'py>(py: Python<'py>, x: Vec<f64>, y: Vec<f64>) -> PyResult<Bound<'p
     if x.iter().chain(&y).any(|v| !v.is_finite()) {
         return Err(StudyError::new_err("rank_sum: the samples must be finite"));
     }
-    let t = gfsclik::study::stats::rank_sum(&x, &y)
+    let t = gfsclik_study::stats::rank_sum(&x, &y)
         .ok_or_else(|| StudyError::new_err("rank_sum: both samples must be non-empty"))?;
     let v = json!({"u": t.u, "p_value": t.p_value, "method": t.method});
     json_to_py(py, &v)

@@ -3,9 +3,11 @@
 
 use crate::cli::BenchArgs;
 use crate::commands::train::{install_ctrlc, STOP};
+use crate::progress::Bars;
 use crate::report::num;
-use crate::study::{self, leaderboard, EntryKind, Evaluator, RecordFile, Study};
 use crate::Interrupted;
+use gfsclik_study::report::{self as board_report, git_provenance};
+use gfsclik_study::{self as study, leaderboard, EntryKind, Evaluator, RecordFile, Study};
 use anyhow::{bail, Context, Result};
 use gfsclik_env::scenario::ScenarioId;
 use std::sync::atomic::Ordering;
@@ -13,6 +15,9 @@ use std::sync::atomic::Ordering;
 /// Loads the study with `--out` applied.
 fn load(args: &BenchArgs) -> Result<Study> {
     let mut study = Study::load(&args.config)?;
+    for warning in &study.warnings {
+        eprintln!("warning: {warning}");
+    }
     if let Some(out) = &args.out {
         study.out.clone_from(out);
     }
@@ -78,7 +83,7 @@ fn board_text(board: &leaderboard::Leaderboard) -> String {
 pub fn run(args: &BenchArgs) -> Result<String> {
     let study = load(args)?;
     if args.check {
-        return leaderboard::check(&study);
+        return Ok(leaderboard::check(&study)?);
     }
     crate::set_threads(args.threads)?;
     std::fs::create_dir_all(&study.out)
@@ -92,6 +97,7 @@ pub fn run(args: &BenchArgs) -> Result<String> {
         );
     }
     let progress = !args.no_progress;
+    let bars = Bars::new(progress);
     let evaluator = Evaluator::new(&study);
     let plan = study.plan();
     let selected = |id: &str| args.only.is_empty() || args.only.iter().any(|o| o == id);
@@ -129,7 +135,7 @@ pub fn run(args: &BenchArgs) -> Result<String> {
                     p.seed
                 );
             }
-            match study.run_plugin(&evaluator, entry, &scenario, p.seed, progress, &STOP)? {
+            match study.run_plugin(&evaluator, entry, &scenario, p.seed, &bars, &STOP)? {
                 Some(record) => {
                     file.append(record)?;
                     ran += 1;
@@ -145,8 +151,8 @@ pub fn run(args: &BenchArgs) -> Result<String> {
             }
         }
     }
-    let board = leaderboard::build(&study, &file, &evaluator)?;
-    leaderboard::write(&study, &board)?;
+    let board = leaderboard::build(&study, &file, &evaluator, git_provenance(&study))?;
+    board_report::write(&study, &board)?;
     let mut text = board_text(&board);
     text.push_str(&format!(
         "\n{ran} run(s) done now; records, leaderboard.json, LEADERBOARD.md and convergence.svg in `{}`\n",

@@ -2,9 +2,11 @@
 
 use crate::cli::{EvalTarget, EvaluateArgs};
 use crate::files;
-use crate::protocol::{self, joint_text, Comparison, MonteCarloSummary};
+use crate::progress::Bars;
 use crate::report::num;
 use anyhow::Result;
+use gfsclik_env::episode::EpisodeResult;
+use gfsclik_study::comparison::{self, Comparison, MonteCarloSummary};
 use serde_json::json;
 
 /// Runs the command and returns what goes to stdout.
@@ -25,9 +27,10 @@ pub fn run(args: &EvaluateArgs) -> Result<String> {
     let mut mc = None;
     for t in &targets {
         match t {
-            EvalTarget::One(id) => singles.push(protocol::compare(&cfg, &genome, id, false)?),
+            EvalTarget::One(id) => singles.push(comparison::compare(&cfg, &genome, id, false)?),
             EvalTarget::MonteCarlo => {
-                mc = Some(protocol::monte_carlo(&cfg, &genome, !args.no_progress)?);
+                let bars = Bars::new(!args.no_progress);
+                mc = Some(comparison::monte_carlo(&cfg, &genome, &bars)?);
             }
         }
     }
@@ -53,6 +56,21 @@ pub fn run(args: &EvaluateArgs) -> Result<String> {
         out.push_str(&monte_carlo_table(mc));
     }
     Ok(out)
+}
+
+/// How a joint-limit outcome reads in a table.
+pub fn joint_text(r: &EpisodeResult) -> String {
+    match &r.joint_limit {
+        None => "none".to_string(),
+        Some(v) => {
+            let side = if v.angle_rad > v.limits_rad[1] {
+                format!("> {}", num(v.limits_rad[1]))
+            } else {
+                format!("< {}", num(v.limits_rad[0]))
+            };
+            format!("θ{} {side} at {} s", v.joint, num(v.time_s))
+        }
+    }
 }
 
 /// Plain CLIK vs GFS on each scenario, one row per scenario and controller.

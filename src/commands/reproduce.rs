@@ -7,12 +7,17 @@
 //! Every number is printed beside the paper's and saved in `reproduce.json`.
 
 use crate::cli::ReproduceArgs;
-use crate::commands::evaluate::monte_carlo_table;
+use crate::commands::evaluate::{joint_text, monte_carlo_table};
 use crate::commands::train::{self, TrainSpec, STOP};
 use crate::optimizers;
 use crate::plot::{self, PlotFormat};
-use crate::protocol::{self, joint_text, Comparison, MonteCarloSummary};
+use crate::progress::Bars;
 use crate::report::num;
+use gfsclik_study::comparison::{self, Comparison, MonteCarloRun, MonteCarloSummary};
+use gfsclik_study::paper::{
+    self, PaperRow, PAPER_MC_COUNT, PAPER_MC_EFFORT_LOWER, PAPER_MC_RMSE_BETTER, PAPER_TEST_CLIK,
+    PAPER_TEST_GFS, PAPER_TRAIN_CLIK, PAPER_TRAIN_GFS,
+};
 use crate::{files, Interrupted};
 use anyhow::{Context, Result};
 use gfsclik_env::config::Config;
@@ -22,47 +27,6 @@ use gfsclik_optimizer::StopReason;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// What the paper reports for one controller on one scenario.
-pub struct PaperRow {
-    /// RMSE (m).
-    pub rmse_m: f64,
-    /// Effort ∫τᵀτ dt.
-    pub effort: f64,
-    /// Joint-limit outcome, as the paper states it.
-    pub joint_limit: &'static str,
-}
-
-/// Section 4 of the paper (Fig. 3–6 captions and text).
-pub const PAPER_TRAIN_CLIK: PaperRow = PaperRow {
-    rmse_m: 0.0072,
-    effort: 73.01,
-    joint_limit: "none",
-};
-/// Training scenario, the paper's GFS.
-pub const PAPER_TRAIN_GFS: PaperRow = PaperRow {
-    rmse_m: 0.0131,
-    effort: 72.54,
-    joint_limit: "none",
-};
-/// Testing scenario, plain CLIK.
-pub const PAPER_TEST_CLIK: PaperRow = PaperRow {
-    rmse_m: 0.0247,
-    effort: 67.69,
-    joint_limit: "θ1 > π",
-};
-/// Testing scenario, the paper's GFS.
-pub const PAPER_TEST_GFS: PaperRow = PaperRow {
-    rmse_m: 0.0157,
-    effort: 60.65,
-    joint_limit: "none",
-};
-/// Monte Carlo: GFS effort lower in 200/200 …
-pub const PAPER_MC_EFFORT_LOWER: usize = 200;
-/// … RMSE better in 127/200 …
-pub const PAPER_MC_RMSE_BETTER: usize = 127;
-/// … of 200 trajectories.
-pub const PAPER_MC_COUNT: usize = 200;
 
 /// Runs the command and returns what goes to stdout.
 pub fn run(args: &ReproduceArgs) -> Result<String> {
@@ -94,21 +58,20 @@ pub fn run(args: &ReproduceArgs) -> Result<String> {
         // One more than the GA spends, so that it is the GA that ends the run (after its last
         // generation), not the budget.
         budget: budget + 1,
-        progress: !args.no_progress,
     };
     train::install_ctrlc(&STOP);
-    let run = train::execute(&spec, &STOP, |_| Ok(()))?;
+    let run = train::execute(&spec, !args.no_progress, &STOP, |_| Ok(()))?;
     train::write_outputs(&train_dir, &spec, &run)?;
     let interrupted = run.outcome.stop_reason == StopReason::Interrupted;
     let genome = &run.genome;
 
     // 2. Training and testing, both controllers, with traces for the figures.
     let want_traces = !args.no_plots;
-    let training = protocol::compare(&cfg, genome, &ScenarioId::Train, want_traces)?;
-    let testing = protocol::compare(&cfg, genome, &ScenarioId::Test, want_traces)?;
+    let training = comparison::compare(&cfg, genome, &ScenarioId::Train, want_traces)?;
+    let testing = comparison::compare(&cfg, genome, &ScenarioId::Test, want_traces)?;
 
     // 3. Monte Carlo.
-    let mc = protocol::monte_carlo(&cfg, genome, !args.no_progress)?;
+    let mc = comparison::monte_carlo(&cfg, genome, &Bars::new(!args.no_progress))?;
 
     // Outputs: controller export, figures, reproduce.json, all written atomically together.
     let mut outputs: Vec<(PathBuf, Vec<u8>)> = vec![
@@ -141,7 +104,7 @@ pub fn run(args: &ReproduceArgs) -> Result<String> {
         "training": strip(&training),
         "testing": strip(&testing),
         "monte_carlo": mc,
-        "paper": paper_json(),
+        "paper": paper::reproduce_json(),
         "wall_s": started.elapsed().as_secs_f64(),
         "files": outputs.iter().map(|(p, _)| p.display().to_string()).collect::<Vec<_>>(),
     });
@@ -193,23 +156,6 @@ fn strip(c: &Comparison) -> Value {
     c.clik.trace = None;
     c.gfs.trace = None;
     serde_json::to_value(&c).unwrap_or(Value::Null)
-}
-
-fn paper_row_json(r: &PaperRow) -> Value {
-    json!({ "rmse_m": r.rmse_m, "effort": r.effort, "joint_limit": r.joint_limit })
-}
-
-fn paper_json() -> Value {
-    json!({
-        "source": "Section 4 of the paper (text and captions of Fig. 3-7)",
-        "training": { "clik": paper_row_json(&PAPER_TRAIN_CLIK), "gfs": paper_row_json(&PAPER_TRAIN_GFS) },
-        "testing": { "clik": paper_row_json(&PAPER_TEST_CLIK), "gfs": paper_row_json(&PAPER_TEST_GFS) },
-        "monte_carlo": {
-            "count": PAPER_MC_COUNT,
-            "effort_lower": PAPER_MC_EFFORT_LOWER,
-            "rmse_better": PAPER_MC_RMSE_BETTER,
-        },
-    })
 }
 
 fn scenario_table(title: &str, c: &Comparison, paper: [&PaperRow; 2]) -> String {
@@ -347,7 +293,7 @@ fn figures(
         paths.push(path);
     }
     let pick =
-        |f: &dyn Fn(&protocol::MonteCarloRun) -> f64| mc.runs.iter().map(f).collect::<Vec<_>>();
+        |f: &dyn Fn(&MonteCarloRun) -> f64| mc.runs.iter().map(f).collect::<Vec<_>>();
     let bytes = plot::render_monte_carlo(
         format,
         &plot::MonteCarloPlotInput {

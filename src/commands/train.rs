@@ -11,189 +11,57 @@
 //! | `result.json` | identity, configuration, best fitness and its episode, the anytime curve |
 
 use crate::cli::TrainArgs;
-use crate::objective::{genome_space, Objective};
 use crate::optimizers;
 use crate::progress::Progress;
 use crate::report::{num, Table};
 use crate::{files, Interrupted};
 use anyhow::{bail, Context, Result};
-use gfsclik_env::config::Config;
-use gfsclik_env::episode::EpisodeResult;
-use gfsclik_env::genome::Genome;
-use gfsclik_env::scenario::ScenarioId;
-use gfsclik_optimizer::driver::{self, DriverError};
-use gfsclik_optimizer::host::{Plugin, PluginSource};
-use gfsclik_optimizer::{RunOutcome, StopReason};
-use serde_json::{json, Value};
+use gfsclik_optimizer::StopReason;
+pub use gfsclik_study::train::{result_json, source_text, stop_text, TrainRun, TrainSpec};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
-use std::time::Instant;
 
-/// Everything one training run needs besides files.
-pub struct TrainSpec<'a> {
-    /// Environment configuration.
-    pub cfg: &'a Config,
-    /// The scenario whose fitness is minimised.
-    pub scenario: &'a ScenarioId,
-    /// The optimizer.
-    pub plugin: &'a Plugin,
-    /// Its effective configuration (defaults with the user's values laid over).
-    pub optimizer_config: Value,
-    /// Run seed: the optimizer's only source of randomness.
-    pub seed: u64,
-    /// Maximum number of evaluations (closed-loop episodes).
-    pub budget: u64,
-    /// Show progress on stderr.
-    pub progress: bool,
-}
-
-/// A finished (or interrupted) training run.
-pub struct TrainRun {
-    /// What the driver reports.
-    pub outcome: RunOutcome,
-    /// The best genome.
-    pub genome: Genome,
-    /// Its episode on the training scenario.
-    pub best_episode: EpisodeResult,
-    /// Plain CLIK on the same scenario, for reference.
-    pub baseline: EpisodeResult,
-    /// One JSON line per generation.
-    pub log: Vec<String>,
-    /// Wall time of the optimization (s).
-    pub wall_s: f64,
-}
-
-/// Runs the optimizer; `on_line` receives every log line as it is produced.
+/// Runs the optimizer with a progress bar (when `progress`); `on_line` receives every log line
+/// as it is produced.
 pub fn execute(
     spec: &TrainSpec<'_>,
+    progress: bool,
     stop: &AtomicBool,
     mut on_line: impl FnMut(&str) -> Result<()>,
 ) -> Result<TrainRun> {
-    let objective = Objective::new(spec.cfg, spec.scenario)?;
-    let space = genome_space()?;
-    let config_text = spec.optimizer_config.to_string();
-    let mut instance = spec
-        .plugin
-        .create(&space, spec.seed, &config_text)
-        .with_context(|| format!("cannot start optimizer `{}`", spec.plugin.name()))?;
-    let mut progress = Progress::new(
+    let mut bar = Progress::new(
         &format!("train {}", spec.plugin.name()),
         spec.budget,
-        spec.progress,
+        progress,
     );
-    let mut log = Vec::new();
-    let mut line_error: Option<anyhow::Error> = None;
-    let start = Instant::now();
-    let outcome = driver::run(
-        &mut instance,
-        spec.budget,
-        |batch| objective.fitness_batch(batch),
-        |record| {
-            progress.update(
-                record.evaluations,
-                &format!(
-                    "gen {} best J {}",
-                    record.generation,
-                    num(record.best_fitness)
-                ),
-            );
-            let mut value = serde_json::to_value(record).unwrap_or(Value::Null);
-            if let Some(obj) = value.as_object_mut() {
-                obj.insert("elapsed_s".into(), json!(start.elapsed().as_secs_f64()));
-            }
-            let line = value.to_string();
-            if line_error.is_none() {
-                if let Err(e) = on_line(&line) {
-                    line_error = Some(e);
-                }
-            }
-            log.push(line);
-        },
-        stop,
-    );
-    let wall_s = start.elapsed().as_secs_f64();
-    let outcome = match outcome {
-        Ok(o) => o,
-        Err(DriverError::Objective(e)) => return Err(e.context("evaluation failed")),
-        Err(e) => {
-            progress.finish("failed");
-            return Err(anyhow::Error::new(e).context(format!(
-                "optimizer `{}` failed; no result was written",
-                spec.plugin.name()
-            )));
+    let run = gfsclik_study::train::execute(spec, stop, |record, line| {
+        bar.update(
+            record.evaluations,
+            &format!(
+                "gen {} best J {}",
+                record.generation,
+                num(record.best_fitness)
+            ),
+        );
+        // The caller's error travels through the study crate as text and comes back whole.
+        on_line(line).map_err(|e| gfsclik_study::StudyError::invalid(format!("{e:#}")))
+    });
+    match run {
+        Ok(run) => {
+            bar.finish(&format!(
+                "{} evaluations, best J {} ({})",
+                run.outcome.evaluations,
+                num(run.outcome.best_fitness),
+                stop_text(run.outcome.stop_reason)
+            ));
+            Ok(run)
         }
-    };
-    if let Some(e) = line_error {
-        return Err(e);
+        Err(e) => {
+            bar.finish("failed");
+            Err(e.into())
+        }
     }
-    progress.finish(&format!(
-        "{} evaluations, best J {} ({})",
-        outcome.evaluations,
-        num(outcome.best_fitness),
-        stop_text(outcome.stop_reason)
-    ));
-    let genome = Genome::from_raw(&outcome.best).context("the best candidate is not a genome")?;
-    let best_episode = objective.run_genome(&genome, false);
-    let baseline = objective.run_clik(false);
-    Ok(TrainRun {
-        outcome,
-        genome,
-        best_episode,
-        baseline,
-        log,
-        wall_s,
-    })
-}
-
-/// How a stop reason reads in a report.
-pub fn stop_text(reason: StopReason) -> &'static str {
-    match reason {
-        StopReason::BudgetExhausted => "budget spent",
-        StopReason::OptimizerFinished => "optimizer finished",
-        StopReason::Interrupted => "interrupted",
-    }
-}
-
-/// Where a plugin came from, for reports.
-pub fn source_text(plugin: &Plugin) -> String {
-    match plugin.source() {
-        PluginSource::Bundled => "bundled".to_string(),
-        PluginSource::File(p) => p.display().to_string(),
-    }
-}
-
-/// The result document of a run.
-pub fn result_json(spec: &TrainSpec<'_>, run: &TrainRun) -> Value {
-    let threads = rayon::current_num_threads();
-    json!({
-        "gfsclik_version": env!("CARGO_PKG_VERSION"),
-        "env_version": gfsclik_env::ENV_VERSION,
-        "fitness_version": gfsclik_env::FITNESS_VERSION,
-        "abi_version": gfsclik_optimizer::abi::ABI_VERSION,
-        "optimizer": {
-            "name": spec.plugin.name(),
-            "description": spec.plugin.description(),
-            "source": source_text(spec.plugin),
-            "config": spec.optimizer_config,
-        },
-        "scenario": spec.scenario.to_string(),
-        "seed": spec.seed,
-        "budget": spec.budget,
-        "evaluations": run.outcome.evaluations,
-        "generations": run.outcome.generations,
-        "stop_reason": run.outcome.stop_reason,
-        "best_fitness": run.outcome.best_fitness,
-        "best_genome_raw": run.outcome.best,
-        "best_episode": run.best_episode,
-        "plain_clik_episode": run.baseline,
-        "curve": run.outcome.curve,
-        "timing": {
-            "wall_s": run.wall_s,
-            "threads": threads,
-            "evaluations_per_s": run.outcome.evaluations as f64 / run.wall_s.max(1e-9),
-        },
-    })
 }
 
 /// A short table of a run.
@@ -260,11 +128,11 @@ pub fn write_outputs(dir: &Path, spec: &TrainSpec<'_>, run: &TrainRun) -> Result
     let log_path = dir.join("log.jsonl");
     let genome_path = dir.join("best_genome.json");
     let result_path = dir.join("result.json");
-    files::write_all_atomic(&[
+    Ok(files::write_all_atomic(&[
         (&log_path, log.as_bytes()),
         (&genome_path, genome.as_bytes()),
         (&result_path, result.as_bytes()),
-    ])
+    ])?)
 }
 
 /// Creates the output directory if needed and checks it is a directory.
@@ -318,13 +186,12 @@ pub fn run(args: &TrainArgs) -> Result<String> {
         optimizer_config,
         seed: args.seed,
         budget: args.budget,
-        progress: !args.no_progress,
     };
     let partial_path: PathBuf = args.out.join("log.jsonl.partial");
     let mut partial = std::fs::File::create(&partial_path)
         .with_context(|| format!("cannot create `{}`", partial_path.display()))?;
     install_ctrlc(&STOP);
-    let run = execute(&spec, &STOP, |line| {
+    let run = execute(&spec, !args.no_progress, &STOP, |line| {
         writeln!(partial, "{line}")
             .and_then(|()| partial.flush())
             .with_context(|| format!("cannot write `{}`", partial_path.display()))

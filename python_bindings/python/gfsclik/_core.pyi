@@ -1,7 +1,7 @@
 # Type stubs of the native module gfsclik._core, checked against the built module by
 # `python -m mypy.stubtest gfsclik._core` in the test suite.
 
-from typing import Any, Optional, Sequence
+from typing import Any, Dict, Optional, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -74,6 +74,7 @@ class Genome:
 
 @final
 class SimulationResult:
+    def summary(self) -> Dict[str, Any]: ...
     @property
     def scenario(self) -> str: ...
     @property

@@ -3,21 +3,23 @@
 //! plain CLIK) — the one place that turns a run's output into a [`RunRecord`], whichever runner
 //! produced it.
 
-use super::record::{EpisodeMetrics, Evaluation, MonteCarloWins, RunRecord, Timing, RECORD_SCHEMA};
-use super::spec::{plugin_reference, Entry, EntryKind, Study};
-use crate::commands::train::{execute, TrainSpec};
+use crate::comparison::{over_monte_carlo, wins};
+use crate::error::{bail, Result, ResultExt, StudyError};
 use crate::objective::Objective;
 use crate::optimizers;
 use crate::progress::Progress;
-use anyhow::{bail, Context, Result};
+use crate::record::{EpisodeMetrics, Evaluation, RunRecord, Solution, Timing, RECORD_SCHEMA};
+use crate::spec::{plugin_reference, Entry, Study};
+use crate::text::num;
+use crate::train::{execute, source_text, TrainSpec};
+use gfsclik_env::episode::EpisodeResult;
 use gfsclik_env::genome::Genome;
 use gfsclik_env::scenario::ScenarioId;
 use gfsclik_optimizer::StopReason;
-use rayon::prelude::*;
 use serde::Deserialize;
 use serde_json::{json, Value};
 use std::sync::atomic::AtomicBool;
-use std::sync::{Mutex, OnceLock};
+use std::sync::OnceLock;
 use std::time::Instant;
 
 /// Evaluates solutions under one study's settings; plain CLIK's Monte Carlo results are
@@ -26,30 +28,6 @@ use std::time::Instant;
 pub struct Evaluator<'a> {
     study: &'a Study,
     clik_mc: OnceLock<Vec<EpisodeMetrics>>,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    super::stats::quantile_sorted(&v, 0.5)
-}
-
-/// Counts a solution's Monte Carlo wins over plain CLIK (strictly better, trajectory by
-/// trajectory; `gfs` and `clik` in index order).
-pub fn wins(gfs: &[EpisodeMetrics], clik: &[EpisodeMetrics], seed: u64) -> MonteCarloWins {
-    let n = |f: &dyn Fn(&EpisodeMetrics, &EpisodeMetrics) -> bool| {
-        gfs.iter().zip(clik).filter(|(g, c)| f(g, c)).count()
-    };
-    MonteCarloWins {
-        count: gfs.len(),
-        seed,
-        effort_lower: n(&|g, c| g.effort < c.effort),
-        rmse_better: n(&|g, c| g.rmse < c.rmse),
-        fitness_better: n(&|g, c| g.fitness < c.fitness),
-        joint_limit_violations: gfs.iter().filter(|g| g.joint_limit_violated).count(),
-        tracking_violations: gfs.iter().filter(|g| g.tracking_limit_exceeded).count(),
-        median_effort: median(gfs.iter().map(|g| g.effort).collect()),
-        median_rmse: median(gfs.iter().map(|g| g.rmse).collect()),
-    }
 }
 
 impl<'a> Evaluator<'a> {
@@ -71,7 +49,7 @@ impl<'a> Evaluator<'a> {
     }
 
     /// Plain CLIK on every Monte Carlo trajectory of the study.
-    pub fn clik_monte_carlo(&self, progress: bool) -> Result<&[EpisodeMetrics]> {
+    pub fn clik_monte_carlo(&self, progress: &dyn Progress) -> Result<&[EpisodeMetrics]> {
         if let Some(v) = self.clik_mc.get() {
             return Ok(v);
         }
@@ -81,31 +59,17 @@ impl<'a> Evaluator<'a> {
 
     fn monte_carlo(
         &self,
-        progress: bool,
+        progress: &dyn Progress,
         label: &str,
-        run: impl Fn(&Objective) -> gfsclik_env::episode::EpisodeResult + Sync,
+        run: impl Fn(&Objective) -> EpisodeResult + Sync,
     ) -> Result<Vec<EpisodeMetrics>> {
-        let count = self.study.monte_carlo;
-        let bar = Mutex::new((
-            Progress::new(&format!("monte carlo ({label})"), count as u64, progress),
-            0u64,
-        ));
-        let out = (0..count)
-            .into_par_iter()
-            .map(|i| {
-                let m = EpisodeMetrics::from(&run(&self.objective(&ScenarioId::MonteCarlo(i))?));
-                if let Ok(mut g) = bar.lock() {
-                    g.1 += 1;
-                    let done = g.1;
-                    g.0.update(done, "trajectories");
-                }
-                Ok(m)
-            })
-            .collect::<Result<Vec<_>>>()?;
-        if let Ok(mut g) = bar.lock() {
-            g.0.finish(&format!("{count} trajectories"));
-        }
-        Ok(out)
+        over_monte_carlo(
+            &self.study.config,
+            self.study.monte_carlo,
+            &format!("monte carlo ({label})"),
+            progress,
+            |o| EpisodeMetrics::from(&run(o)),
+        )
     }
 
     /// A genome's evaluation: J on `scenario` (its training scenario), the testing scenario
@@ -114,7 +78,7 @@ impl<'a> Evaluator<'a> {
         &self,
         scenario: &ScenarioId,
         genome: &Genome,
-        progress: bool,
+        progress: &dyn Progress,
     ) -> Result<Evaluation> {
         let train = EpisodeMetrics::from(&self.objective(scenario)?.run_genome(genome, false));
         let test = EpisodeMetrics::from(
@@ -137,7 +101,7 @@ impl<'a> Evaluator<'a> {
         train: EpisodeMetrics,
         test: EpisodeMetrics,
         mc: Option<Vec<EpisodeMetrics>>,
-        progress: bool,
+        progress: &dyn Progress,
     ) -> Result<Evaluation> {
         train.check("the training episode")?;
         test.check("the testing episode")?;
@@ -149,12 +113,15 @@ impl<'a> Evaluator<'a> {
                     m.check(&format!("Monte Carlo trajectory {i}"))?;
                 }
                 let clik = self.clik_monte_carlo(progress)?;
-                Some(wins(&v, clik, self.study.config.monte_carlo.seed))
+                Some(wins(&v, clik, self.study.config.monte_carlo.seed)?)
             }
-            (count, v) => bail!(
-                "{} Monte Carlo results given: expected {count} (the study's `monte_carlo`)",
-                v.map_or(0, |v| v.len())
-            ),
+            (count, v) => {
+                return Err(StudyError::value(
+                    "monte_carlo",
+                    format!("{} results", v.map_or(0, |v| v.len())),
+                    format!("{count} (the study's `monte_carlo`)"),
+                ))
+            }
         };
         Ok(Evaluation {
             train,
@@ -172,11 +139,11 @@ pub struct RunOutput {
     /// Episodes spent.
     pub episodes: u64,
     /// `budget_exhausted`, `optimizer_finished` (an interrupted run is not recorded).
-    pub stop_reason: String,
+    pub stop_reason: StopReason,
     /// (episodes, best training J so far) points.
     pub curve: Vec<(u64, f64)>,
-    /// `{"kind": "genome", "genome_raw": [...]}` or `{"kind": "policy", ...}`.
-    pub solution: Value,
+    /// The genome (evaluated here) or the policy (evaluated by the runner).
+    pub solution: Solution,
     /// For policies: `{"train": m, "test": m, "monte_carlo": [m, ...]}` with `m` an
     /// [`EpisodeMetrics`]; absent for genomes (evaluated here).
     #[serde(default)]
@@ -233,16 +200,12 @@ impl Study {
         scenario: &ScenarioId,
         seed: u64,
         output: RunOutput,
-        progress: bool,
+        progress: &dyn Progress,
     ) -> Result<RunRecord> {
         let run = format!("run {} on {scenario} with seed {seed}", entry.id);
-        if !matches!(
-            output.stop_reason.as_str(),
-            "budget_exhausted" | "optimizer_finished"
-        ) {
+        if output.stop_reason == StopReason::Interrupted {
             bail!(
-                "{run}: stop reason {:?}: expected \"budget_exhausted\" or \"optimizer_finished\" (interrupted runs are not recorded)",
-                output.stop_reason
+                "{run}: stop reason \"interrupted\": expected \"budget_exhausted\" or \"optimizer_finished\" (interrupted runs are not recorded)"
             );
         }
         if !(output.wall_s.is_finite() && output.wall_s >= 0.0) {
@@ -252,41 +215,25 @@ impl Study {
             );
         }
         let start = Instant::now();
-        let evaluation = match (
-            output.solution.get("kind").and_then(Value::as_str),
-            output.evaluation,
-        ) {
-            (Some("genome"), None) => {
-                let raw: Vec<f64> = output
-                    .solution
-                    .get("genome_raw")
-                    .cloned()
-                    .map(serde_json::from_value)
-                    .transpose()
-                    .with_context(|| {
-                        format!("{run}: `solution.genome_raw` is not a list of numbers")
-                    })?
-                    .with_context(|| format!("{run}: the genome solution has no `genome_raw`"))?;
-                let genome = Genome::from_raw(&raw)
+        let evaluation = match (&output.solution, output.evaluation) {
+            (Solution::Genome { genome_raw }, None) => {
+                let genome = Genome::from_raw(genome_raw)
                     .with_context(|| format!("{run}: the solution is not a valid genome"))?;
                 evaluator.evaluate_genome(scenario, &genome, progress)?
             }
-            (Some("policy"), Some(p)) => {
+            (Solution::Policy { .. }, Some(p)) => {
                 let mc = (self.monte_carlo > 0).then_some(p.monte_carlo);
                 evaluator
                     .evaluation(p.train, p.test, mc, progress)
                     .with_context(|| format!("{run}: invalid policy evaluation"))?
             }
-            (Some("genome"), Some(_)) => {
+            (Solution::Genome { .. }, Some(_)) => {
                 bail!(
                     "{run}: a genome solution is evaluated by the study: expected no `evaluation`"
                 )
             }
-            (Some("policy"), None) => {
+            (Solution::Policy { .. }, None) => {
                 bail!("{run}: a policy solution needs its `evaluation` episodes")
-            }
-            (kind, _) => {
-                bail!("{run}: `solution.kind` = {kind:?}: expected \"genome\" or \"policy\"")
             }
         };
         let record = RunRecord {
@@ -294,7 +241,7 @@ impl Study {
             study: self.name.clone(),
             run_key: self.run_key(entry, scenario, seed),
             optimizer: entry.id.clone(),
-            kind: entry.kind.name().to_string(),
+            kind: entry.kind().name().to_string(),
             entry: Value::Object(entry.table.clone()),
             optimizer_config: entry.effective_config.clone(),
             scenario: scenario.to_string(),
@@ -302,7 +249,7 @@ impl Study {
             budget: self.budget,
             episodes: output.episodes,
             stop_reason: output.stop_reason,
-            gfsclik_version: env!("CARGO_PKG_VERSION").to_string(),
+            gfsclik_version: crate::GFSCLIK_VERSION.to_string(),
             env_version: gfsclik_env::ENV_VERSION.to_string(),
             fitness_version: gfsclik_env::FITNESS_VERSION.to_string(),
             curve: thin_curve(&output.curve),
@@ -330,22 +277,19 @@ impl Study {
         entry: &Entry,
         scenario: &ScenarioId,
         seed: u64,
-        progress: bool,
+        progress: &dyn Progress,
         stop: &AtomicBool,
     ) -> Result<Option<RunRecord>> {
-        if entry.kind != EntryKind::Plugin {
-            bail!(
+        let plugin_name = match &entry.spec {
+            crate::spec::EntrySpec::Plugin { plugin, .. } => plugin.as_str(),
+            _ => bail!(
                 "optimizer `{}` is a {} entry: `gfsclik bench` runs plugin entries only (use `python -m gfsclik.bench`)",
                 entry.id,
-                entry.kind.name()
-            );
-        }
-        let plugin_name = entry
-            .table
-            .get("plugin")
-            .and_then(Value::as_str)
-            .unwrap_or(&entry.id);
-        let mut registry = optimizers::registry(&[])?;
+                entry.kind().name()
+            ),
+        };
+        // Warnings about the search path were reported when the study was loaded.
+        let (mut registry, _warnings) = optimizers::registry(&[])?;
         let plugin = registry.resolve(&plugin_reference(
             plugin_name,
             &crate::files::parent_dir(&self.path),
@@ -357,23 +301,46 @@ impl Study {
             optimizer_config: entry.effective_config.clone(),
             seed,
             budget: self.budget,
-            progress,
         };
-        let run = execute(&spec, stop, |_| Ok(()))?;
-        let stop_reason = match run.outcome.stop_reason {
-            StopReason::BudgetExhausted => "budget_exhausted",
-            StopReason::OptimizerFinished => "optimizer_finished",
-            StopReason::Interrupted => return Ok(None),
+        progress.begin(&format!("train {}", plugin.name()), self.budget);
+        let run = execute(&spec, stop, |record, _| {
+            progress.advance(
+                record.evaluations,
+                &format!(
+                    "gen {} best J {}",
+                    record.generation,
+                    num(record.best_fitness)
+                ),
+            );
+            Ok(())
+        });
+        let run = match run {
+            Ok(run) => run,
+            Err(e) => {
+                progress.finish("failed");
+                return Err(e);
+            }
         };
+        progress.finish(&format!(
+            "{} evaluations, best J {} ({})",
+            run.outcome.evaluations,
+            num(run.outcome.best_fitness),
+            crate::train::stop_text(run.outcome.stop_reason)
+        ));
+        if run.outcome.stop_reason == StopReason::Interrupted {
+            return Ok(None);
+        }
         let output = RunOutput {
             episodes: run.outcome.evaluations,
-            stop_reason: stop_reason.to_string(),
+            stop_reason: run.outcome.stop_reason,
             curve: run.outcome.curve.clone(),
-            solution: json!({"kind": "genome", "genome_raw": run.outcome.best}),
+            solution: Solution::Genome {
+                genome_raw: run.outcome.best.clone(),
+            },
             evaluation: None,
             extra: json!({
                 "generations": run.outcome.generations,
-                "plugin": crate::commands::train::source_text(plugin),
+                "plugin": source_text(plugin),
             }),
             wall_s: run.wall_s,
             threads: rayon::current_num_threads(),

@@ -2,7 +2,7 @@
 //! on one prepared scenario → J. Batches are evaluated in parallel with rayon; every episode is
 //! independent and deterministic, so the fitness values do not depend on the thread count.
 
-use anyhow::{Context, Result};
+use crate::error::{Result, ResultExt};
 use gfsclik_env::config::Config;
 use gfsclik_env::control::{ConstantScheduler, FuzzyScheduler};
 use gfsclik_env::episode::{self, EpisodeResult, PreparedScenario};
@@ -69,14 +69,21 @@ impl Objective {
     /// # Errors
     /// If a candidate is not a valid raw genome (the message names the candidate and the gene).
     pub fn fitness_batch(&self, batch: &[Vec<f64>]) -> Result<Vec<f64>> {
-        batch
-            .par_iter()
+        let genomes = batch
+            .iter()
             .enumerate()
             .map(|(i, raw)| {
-                let genome = Genome::from_raw(raw)
-                    .with_context(|| format!("candidate {i} is not a valid genome"))?;
-                Ok(self.run_genome(&genome, false).fitness)
+                Genome::from_raw(raw).with_context(|| format!("candidate {i} is not a valid genome"))
             })
+            .collect::<Result<Vec<_>>>()?;
+        Ok(self.fitness_of(&genomes))
+    }
+
+    /// J of every genome, in order, evaluated in parallel (already valid genomes: no error).
+    pub fn fitness_of(&self, genomes: &[Genome]) -> Vec<f64> {
+        genomes
+            .par_iter()
+            .map(|g| self.run_genome(g, false).fitness)
             .collect()
     }
 }

@@ -1,25 +1,52 @@
-//! Comparison studies: optimizers × seeds × training scenarios at one budget of closed-loop
-//! episodes, every run recorded (`runs.jsonl`, resumable), every solution evaluated the same
-//! way, and a leaderboard made from the records. `gfsclik bench` runs the plugin entries;
-//! `python -m gfsclik.bench` runs every entry through this same module (docs/STUDIES.md).
+//! `gfsclik-study`: everything the CLI and the Python bindings share above the optimizers
+//! layer. The objective (a genome → J), the one comparison of a solution against plain CLIK,
+//! training runs of optimizer plugins, and comparison studies: optimizers × seeds × training
+//! scenarios at one budget of closed-loop episodes, every run recorded (`runs.jsonl`,
+//! resumable), every solution evaluated the same way, and a leaderboard made from the records.
+//! `gfsclik bench` runs the plugin entries; `python -m gfsclik.bench` runs every entry through
+//! this same crate (docs/STUDIES.md).
 //!
-//! Data flow: study file → [`spec::Study`] → plan of runs (each with a stable key) → a runner
-//! produces a [`execute::RunOutput`] → [`spec::Study::finish_run`] evaluates it into a
-//! [`record::RunRecord`] → [`record::RecordFile`] → [`leaderboard::build`].
+//! Data flow of a study: study file → [`spec::Study`] → plan of runs (each with a stable key)
+//! → a runner produces a [`execute::RunOutput`] → [`spec::Study::finish_run`] evaluates it into
+//! a [`record::RunRecord`] → [`record::RecordFile`] → [`leaderboard::build`].
+//!
+//! No clap, no terminal, no Ctrl-C: progress reaches the caller through [`progress::Progress`],
+//! errors are [`StudyError`]. Rendering (Markdown, figures, git provenance) is behind the
+//! feature `report`.
 
+pub mod comparison;
+pub mod error;
 pub mod execute;
+pub mod files;
 pub mod leaderboard;
+pub mod objective;
+pub mod optimizers;
+pub mod paper;
+pub mod progress;
 pub mod record;
+#[cfg(feature = "report")]
+pub mod report;
 pub mod spec;
 pub mod stats;
+pub mod text;
+pub mod train;
 
+pub use error::{Result, ResultExt, StudyError};
 pub use execute::{Evaluator, RunOutput};
 pub use leaderboard::Leaderboard;
 pub use record::{RecordFile, RunRecord};
-pub use spec::{Entry, EntryKind, PlannedRun, Study};
+pub use spec::{Entry, EntryKind, EntrySpec, PlannedRun, Study};
 
-use anyhow::{bail, Result};
 use std::path::Path;
+
+/// The version of gfsclik recorded in every record, board and result.
+pub const GFSCLIK_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+macro_rules! differs {
+    ($($arg:tt)*) => {
+        return Err(StudyError::Differs { message: format!($($arg)*) })
+    };
+}
 
 /// Records of planned runs only, by key, without wall-clock figures.
 fn comparable_records(study: &Study, file: &RecordFile) -> Vec<RunRecord> {
@@ -40,7 +67,7 @@ pub fn compare_outputs(study: &Study, other: &Path) -> Result<String> {
         comparable_records(study, &theirs),
     );
     if a.len() != b.len() {
-        bail!(
+        differs!(
             "`{}` has {} records of this study, `{}` has {}",
             study.out.display(),
             a.len(),
@@ -56,7 +83,7 @@ pub fn compare_outputs(study: &Study, other: &Path) -> Result<String> {
                 .as_object()
                 .and_then(|o| o.iter().find(|(k, v)| yv.get(k.as_str()) != Some(*v)))
                 .map_or("?".to_string(), |(k, _)| k.clone());
-            bail!(
+            differs!(
                 "run {} on {} with seed {} differs between `{}` and `{}` (first differing field: `{field}`)",
                 x.optimizer,
                 x.scenario,
@@ -69,7 +96,7 @@ pub fn compare_outputs(study: &Study, other: &Path) -> Result<String> {
     let board_a = leaderboard::read(&study.out)?.without_timing();
     let board_b = leaderboard::read(other)?.without_timing();
     if board_a != board_b {
-        bail!(
+        differs!(
             "the leaderboards in `{}` and `{}` differ",
             study.out.display(),
             other.display()

@@ -7,7 +7,7 @@ use super::{
     tick, workspace_chart, Figure, PlotFormat, C_BLUE, C_GREEN, C_GREY, C_GRID, C_GRID_BOLD,
     C_ORANGE, C_PURPLE, C_RED, FAMILY,
 };
-use anyhow::{bail, Result};
+use crate::error::{bail, Result};
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;

@@ -1,6 +1,6 @@
 //! Reading input files (configuration, genome) and writing output files atomically.
 
-use anyhow::{bail, Context, Result};
+use crate::error::{bail, Result, ResultExt, StudyError};
 use gfsclik_env::config::Config;
 use gfsclik_env::genome::Genome;
 use std::ffi::OsStr;
@@ -25,7 +25,7 @@ pub fn load_config(path: Option<&Path>) -> Result<Config> {
         return Ok(Config::default());
     };
     let shown = path.display();
-    let parse: fn(&str) -> Result<Config, String> = match extension(path).as_deref() {
+    let parse: fn(&str) -> std::result::Result<Config, String> = match extension(path).as_deref() {
         Some("toml") => |s| toml::from_str(s).map_err(|e| e.to_string()),
         Some("json") => |s| serde_json::from_str(s).map_err(|e| json_error(s, &e)),
         _ => {
@@ -33,12 +33,11 @@ pub fn load_config(path: Option<&Path>) -> Result<Config> {
         }
     };
     let text =
-        fs::read_to_string(path).with_context(|| format!("cannot read config file `{shown}`"))?;
-    let cfg = parse(&text).map_err(|msg| {
-        anyhow::anyhow!(
-            "invalid config file `{shown}`: {}",
-            msg.trim_end().replace('\n', "\n  ")
-        )
+        fs::read_to_string(path).map_err(|e| StudyError::io("read config file", path, e))?;
+    let cfg = parse(&text).map_err(|msg| StudyError::Parse {
+        what: "config file".into(),
+        path: path.to_path_buf(),
+        message: msg.trim_end().replace('\n', "\n  "),
     })?;
     cfg.validate()
         .with_context(|| format!("invalid config file `{shown}`"))?;
@@ -70,7 +69,7 @@ fn json_error(text: &str, e: &serde_json::Error) -> String {
 pub fn load_genome(path: &Path) -> Result<Genome> {
     let shown = path.display();
     let text =
-        fs::read_to_string(path).with_context(|| format!("cannot read genome file `{shown}`"))?;
+        fs::read_to_string(path).map_err(|e| StudyError::io("read genome file", path, e))?;
     Genome::from_json(&text).with_context(|| format!("invalid genome file `{shown}`"))
 }
 
@@ -116,8 +115,7 @@ impl Staged {
         let target = self.target;
         self.tmp
             .persist(&target)
-            .map_err(|e| e.error)
-            .with_context(|| format!("cannot write `{}`", target.display()))?;
+            .map_err(|e| StudyError::io("write", &target, e.error))?;
         Ok(())
     }
 }
@@ -125,7 +123,6 @@ impl Staged {
 /// Writes `bytes` to a temporary file in the directory of `target` and syncs it; nothing
 /// visible changes until [`Staged::commit`].
 pub fn stage(target: &Path, bytes: &[u8]) -> Result<Staged> {
-    let shown = target.display();
     let dir = parent_dir(target);
     let name = target
         .file_name()
@@ -142,10 +139,10 @@ pub fn stage(target: &Path, bytes: &[u8]) -> Result<Staged> {
     }
     let mut tmp = builder
         .tempfile_in(&dir)
-        .with_context(|| format!("cannot create a temporary file for `{shown}`"))?;
+        .map_err(|e| StudyError::io("create a temporary file for", target, e))?;
     tmp.write_all(bytes)
         .and_then(|()| tmp.as_file().sync_all())
-        .with_context(|| format!("cannot write `{shown}`"))?;
+        .map_err(|e| StudyError::io("write", target, e))?;
     Ok(Staged {
         tmp,
         target: target.to_path_buf(),
@@ -198,7 +195,7 @@ mod tests {
     #[test]
     fn config_extension_is_checked() {
         let err = load_config(Some(Path::new("x.yaml"))).unwrap_err();
-        let msg = format!("{err:#}");
+        let msg = err.chain();
         assert!(msg.contains("x.yaml") && msg.contains(".toml"), "{msg}");
     }
 }

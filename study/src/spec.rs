@@ -22,12 +22,12 @@
 //! config = { population = 50 }
 //! ```
 
+use crate::error::{bail, Result, ResultExt, StudyError};
 use crate::objective::genome_space;
 use crate::optimizers;
-use anyhow::{anyhow, bail, Context, Result};
 use gfsclik_env::config::Config;
 use gfsclik_env::scenario::ScenarioId;
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
 
@@ -40,7 +40,7 @@ const MAX_SEEDS: u64 = 10_000;
 const MAX_BUDGET: u64 = 100_000_000;
 
 /// How an optimizer entry is run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum EntryKind {
     /// An optimizer behind the C ABI (bundled or a plugin file): `gfsclik bench` and
@@ -63,14 +63,77 @@ impl EntryKind {
     }
 }
 
-/// One `[[optimizers]]` table.
+/// One `[[optimizers]]` table, typed: what each kind of entry may hold. `kind` defaults to
+/// `plugin`; after [`Study::load`] every default is filled in (`plugin` = the id, an SB3
+/// entry's `reward` and `policy`, empty `config`/`hyperparameters`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum EntrySpec {
+    /// An optimizer behind the C ABI.
+    Plugin {
+        /// Row name.
+        id: String,
+        /// Bundled name, a name on `GFSCLIK_PLUGIN_PATH`, or a library path relative to the
+        /// study file (default: the id).
+        #[serde(default)]
+        plugin: String,
+        /// Hyperparameters laid over the optimizer's defaults.
+        #[serde(default)]
+        config: Map<String, Value>,
+    },
+    /// A stable-baselines3 agent.
+    Sb3 {
+        /// Row name.
+        id: String,
+        /// One of [`SB3_ALGORITHMS`].
+        algorithm: String,
+        /// One of [`SB3_ENVS`].
+        env: String,
+        /// Time between the agent's decisions (ms), `GfsClikSchedule-v0` only.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        decision_interval_ms: Option<f64>,
+        /// The reward it is trained on (default: the env's first, see [`sb3_rewards`]).
+        #[serde(default)]
+        reward: String,
+        /// The SB3 policy class (default `MlpPolicy`).
+        #[serde(default)]
+        policy: String,
+        /// Constructor arguments of the algorithm.
+        #[serde(default)]
+        hyperparameters: Map<String, Value>,
+    },
+    /// A Python ask/tell optimizer.
+    Python {
+        /// Row name.
+        id: String,
+        /// `module:attribute` of a class or factory.
+        factory: String,
+        /// Keyword arguments of the factory.
+        #[serde(default)]
+        config: Map<String, Value>,
+    },
+}
+
+impl EntrySpec {
+    /// How the entry is run.
+    pub fn kind(&self) -> EntryKind {
+        match self {
+            Self::Plugin { .. } => EntryKind::Plugin,
+            Self::Sb3 { .. } => EntryKind::Sb3,
+            Self::Python { .. } => EntryKind::Python,
+        }
+    }
+}
+
+/// One `[[optimizers]]` table, checked.
 #[derive(Debug, Clone, Serialize)]
 pub struct Entry {
     /// Row name, unique in the study.
     pub id: String,
-    /// How it is run.
-    pub kind: EntryKind,
-    /// The table as written (checked), as JSON: the part of the run key the user controls.
+    /// The entry, typed, defaults filled in.
+    pub spec: EntrySpec,
+    /// The table as written (checked), with `kind` (and a plugin's `plugin`) filled in, as
+    /// JSON: the part of the run key the user controls.
     pub table: Map<String, Value>,
     /// For plugins: the optimizer's defaults with `config` laid over them. For the other kinds,
     /// `config`/`hyperparameters` as given.
@@ -78,14 +141,19 @@ pub struct Entry {
 }
 
 impl Entry {
+    /// How it is run.
+    pub fn kind(&self) -> EntryKind {
+        self.spec.kind()
+    }
+
     /// A one-line description for reports.
     pub fn describe(&self) -> String {
-        let s = |k: &str| self.table.get(k).and_then(Value::as_str).unwrap_or("");
-        match self.kind {
-            EntryKind::Plugin => format!("plugin `{}`", s("plugin")),
-            EntryKind::Python => format!("Python ask/tell `{}`", s("factory")),
-            EntryKind::Sb3 => {
-                let mut d = format!("SB3 {} on {}", s("algorithm"), s("env"));
+        match &self.spec {
+            EntrySpec::Plugin { plugin, .. } => format!("plugin `{plugin}`"),
+            EntrySpec::Python { factory, .. } => format!("Python ask/tell `{factory}`"),
+            EntrySpec::Sb3 { algorithm, env, .. } => {
+                let mut d = format!("SB3 {algorithm} on {env}");
+                // As written (an integer stays an integer in the text).
                 if let Some(ms) = self.table.get("decision_interval_ms") {
                     d.push_str(&format!(", a decision every {ms} ms"));
                 }
@@ -122,6 +190,9 @@ pub struct Study {
     pub config: Config,
     /// The optimizer entries, in file order.
     pub entries: Vec<Entry>,
+    /// Plugin files on the search path that did not load while the entries were resolved
+    /// (not fatal: for the caller to report).
+    pub warnings: Vec<String>,
 }
 
 /// One planned run.
@@ -154,72 +225,98 @@ pub fn hash_json(value: &Value) -> String {
     fnv1a64(value.to_string().as_bytes())
 }
 
-const TOP_KEYS: &[&str] = &[
-    "name",
-    "description",
-    "out",
-    "seeds",
-    "budget",
-    "scenarios",
-    "test_scenario",
-    "monte_carlo",
-    "reference",
-    "config",
-    "optimizers",
-];
-const PLUGIN_KEYS: &[&str] = &["id", "kind", "plugin", "config"];
-const PYTHON_KEYS: &[&str] = &["id", "kind", "factory", "config"];
-const SB3_KEYS: &[&str] = &[
-    "id",
-    "kind",
-    "algorithm",
-    "env",
-    "decision_interval_ms",
-    "reward",
-    "policy",
-    "hyperparameters",
-];
 /// The SB3 algorithms the Python runner knows.
 pub const SB3_ALGORITHMS: &[&str] = &["PPO", "A2C", "SAC", "TD3", "DDPG"];
 /// The environments an SB3 entry can train on.
 pub const SB3_ENVS: &[&str] = &["GfsClik-v0", "GfsClikSchedule-v0"];
 
-fn check_keys(table: &Map<String, Value>, allowed: &[&str], what: &str) -> Result<()> {
-    for key in table.keys() {
-        if !allowed.contains(&key.as_str()) {
-            bail!(
-                "unknown key `{key}` in {what}: expected one of {}",
-                allowed.join(", ")
-            );
+/// The rewards an SB3 entry on `env` can be trained on; the first is the default.
+pub fn sb3_rewards(env: &str) -> &'static [&'static str] {
+    match env {
+        "GfsClik-v0" => &["neg_log_j", "neg_j"],
+        "GfsClikSchedule-v0" => &["signed_log", "raw"],
+        _ => &[],
+    }
+}
+
+/// `seeds = N` (seeds 1..=N) or `seeds = [a, b, …]`.
+#[derive(Debug, Clone)]
+enum Seeds {
+    Count(i64),
+    List(Vec<i64>),
+}
+
+impl<'de> Deserialize<'de> for Seeds {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Seeds;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a count (seeds 1..=N) or a list of seeds")
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> std::result::Result<Seeds, E> {
+                Ok(Seeds::Count(v))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> std::result::Result<Seeds, E> {
+                Ok(Seeds::Count(i64::try_from(v).unwrap_or(i64::MAX)))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> std::result::Result<Seeds, A::Error> {
+                let mut v = Vec::new();
+                while let Some(s) = seq.next_element::<i64>()? {
+                    v.push(s);
+                }
+                Ok(Seeds::List(v))
+            }
         }
-    }
-    Ok(())
-}
-
-fn string<'a>(table: &'a Map<String, Value>, key: &str, what: &str) -> Result<Option<&'a str>> {
-    match table.get(key) {
-        None => Ok(None),
-        Some(Value::String(s)) if !s.trim().is_empty() => Ok(Some(s)),
-        Some(v) => bail!("`{key}` = {v} in {what}: expected a non-empty string"),
+        d.deserialize_any(V)
     }
 }
 
-fn uint(value: &Value, key: &str, lo: u64, hi: u64) -> Result<u64> {
-    match value.as_u64() {
-        Some(n) if (lo..=hi).contains(&n) => Ok(n),
-        _ => bail!("`{key}` = {value}: expected an integer in {lo}..={hi}"),
+/// The top level of a study file.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StudyFile {
+    name: Option<String>,
+    description: Option<String>,
+    out: Option<String>,
+    seeds: Option<Seeds>,
+    budget: Option<i64>,
+    scenarios: Option<Vec<String>>,
+    test_scenario: Option<String>,
+    monte_carlo: Option<i64>,
+    reference: Option<String>,
+    config: Option<Config>,
+    optimizers: Option<Vec<Value>>,
+}
+
+/// The text of a serde error about a study file, in the study's words (a key, not a field).
+fn serde_text(e: &impl std::fmt::Display) -> String {
+    e.to_string()
+        .trim_end()
+        .replace("unknown field", "unknown key")
+        .replace('\n', "\n  ")
+}
+
+fn non_empty(value: Option<String>, key: &str, what: &str) -> Result<Option<String>> {
+    match value {
+        Some(s) if s.trim().is_empty() => {
+            bail!("`{key}` = {s:?} in {what}: expected a non-empty string")
+        }
+        v => Ok(v),
     }
 }
 
-fn table_of<'a>(
-    table: &'a Map<String, Value>,
-    key: &str,
-    what: &str,
-) -> Result<Option<&'a Map<String, Value>>> {
-    match table.get(key) {
-        None => Ok(None),
-        Some(Value::Object(m)) => Ok(Some(m)),
-        Some(v) => bail!("`{key}` = {v} in {what}: expected a table"),
+fn uint(value: i64, key: &str, lo: u64, hi: u64) -> Result<u64> {
+    match u64::try_from(value) {
+        Ok(n) if (lo..=hi).contains(&n) => Ok(n),
+        _ => Err(StudyError::value(
+            key,
+            value,
+            format!("an integer in {lo}..={hi}"),
+        )),
     }
 }
 
@@ -227,55 +324,64 @@ impl Study {
     /// Reads and checks the study file at `path` (TOML). Plugin entries are resolved (bundled,
     /// search path, or a path relative to the study file) to fill their effective configuration.
     pub fn load(path: &Path) -> Result<Self> {
-        let shown = path.display();
         let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read study file `{shown}`"))?;
-        let toml_value: toml::Value = toml::from_str(&text).map_err(|e| {
-            anyhow!(
-                "invalid study file `{shown}`: {}",
-                e.to_string().trim_end().replace('\n', "\n  ")
-            )
+            .map_err(|e| StudyError::io("read study file", path, e))?;
+        Self::from_toml(path, &text)
+    }
+
+    /// Checks the text of a study file (`path` names it and anchors relative paths).
+    pub fn from_toml(path: &Path, text: &str) -> Result<Self> {
+        let file: StudyFile = toml::from_str(text).map_err(|e| StudyError::Parse {
+            what: "study file".into(),
+            path: path.to_path_buf(),
+            message: serde_text(&e),
         })?;
-        let value = serde_json::to_value(toml_value)?;
-        Self::from_value(path, &value).with_context(|| format!("invalid study file `{shown}`"))
+        Self::from_file(path, file)
+            .with_context(|| format!("invalid study file `{}`", path.display()))
     }
 
     /// Checks an already parsed study document (`path` names it and anchors relative paths).
     pub fn from_value(path: &Path, value: &Value) -> Result<Self> {
-        let Some(top) = value.as_object() else {
+        if !value.is_object() {
             bail!("expected a table at the top level");
-        };
-        check_keys(top, TOP_KEYS, "the study")?;
+        }
+        let file: StudyFile = serde_json::from_value(value.clone())
+            .map_err(|e| StudyError::invalid(serde_text(&e)))?;
+        Self::from_file(path, file)
+    }
+
+    fn from_file(path: &Path, top: StudyFile) -> Result<Self> {
+        let what = "the study";
         let dir = crate::files::parent_dir(path);
         let stem = path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "study".into());
-        let name = string(top, "name", "the study")?
-            .unwrap_or(&stem)
-            .to_string();
+        let name = non_empty(top.name, "name", what)?.unwrap_or(stem);
         if !name
             .chars()
             .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
         {
-            bail!("`name` = {name:?}: expected letters, digits, `-`, `_` or `.` only");
+            return Err(StudyError::value(
+                "name",
+                format!("{name:?}"),
+                "letters, digits, `-`, `_` or `.` only",
+            ));
         }
-        let description = string(top, "description", "the study")?
-            .unwrap_or("")
-            .to_string();
-        let out = match string(top, "out", "the study")? {
+        let description = non_empty(top.description, "description", what)?.unwrap_or_default();
+        let out = match non_empty(top.out, "out", what)? {
             Some(o) => dir.join(o),
             None => dir.join(format!("{name}-study")),
         };
-        let seeds = match top.get("seeds") {
+        let seeds = match top.seeds {
             None => bail!("missing key `seeds`: expected a count (seeds 1..=N) or a list of seeds"),
-            Some(Value::Array(list)) => {
+            Some(Seeds::List(list)) => {
                 let seeds = list
                     .iter()
-                    .map(|v| uint(v, "seeds[…]", 0, u64::MAX))
+                    .map(|&v| uint(v, "seeds[…]", 0, u64::MAX))
                     .collect::<Result<Vec<_>>>()?;
                 if seeds.is_empty() {
-                    bail!("`seeds` = []: expected at least one seed");
+                    return Err(StudyError::value("seeds", "[]", "at least one seed"));
                 }
                 let mut sorted = seeds.clone();
                 sorted.sort_unstable();
@@ -284,40 +390,42 @@ impl Study {
                 }
                 seeds
             }
-            Some(v) => (1..=uint(v, "seeds", 1, MAX_SEEDS)?).collect(),
+            Some(Seeds::Count(n)) => (1..=uint(n, "seeds", 1, MAX_SEEDS)?).collect(),
         };
-        let budget = match top.get("budget") {
+        let budget = match top.budget {
             None => bail!("missing key `budget`: expected the closed-loop episodes per run"),
             Some(v) => uint(v, "budget", 1, MAX_BUDGET)?,
         };
         let scenario = |s: &str, key: &str| -> Result<ScenarioId> {
-            s.parse().map_err(|e| anyhow!("`{key}` = {s:?}: {e}"))
+            s.parse()
+                .map_err(|e: gfsclik_env::EnvError| StudyError::from(e).context(format!("`{key}` = {s:?}")))
         };
-        let scenarios = match top.get("scenarios") {
+        let scenarios = match top.scenarios {
             None => vec![ScenarioId::Train],
-            Some(Value::Array(list)) if !list.is_empty() => list
+            Some(list) if !list.is_empty() => list
                 .iter()
-                .map(|v| match v.as_str() {
-                    Some(s) => scenario(s, "scenarios[…]"),
-                    None => bail!("`scenarios` holds {v}: expected scenario names"),
-                })
+                .map(|s| scenario(s, "scenarios[…]"))
                 .collect::<Result<Vec<_>>>()?,
-            Some(v) => bail!("`scenarios` = {v}: expected a non-empty list of scenario names"),
+            Some(_) => {
+                return Err(StudyError::value(
+                    "scenarios",
+                    "[]",
+                    "a non-empty list of scenario names",
+                ))
+            }
         };
-        let test_scenario = match string(top, "test_scenario", "the study")? {
+        let test_scenario = match non_empty(top.test_scenario, "test_scenario", what)? {
             None => ScenarioId::Test,
-            Some(s) => scenario(s, "test_scenario")?,
+            Some(s) => scenario(&s, "test_scenario")?,
         };
-        let mut config = match table_of(top, "config", "the study")? {
+        let mut config = match top.config {
             None => Config::default(),
-            Some(t) => {
-                let cfg: Config = serde_json::from_value(Value::Object(t.clone()))
-                    .map_err(|e| anyhow!("invalid [config]: {e}"))?;
+            Some(cfg) => {
                 cfg.validate().context("invalid [config]")?;
                 cfg
             }
         };
-        let monte_carlo = match top.get("monte_carlo") {
+        let monte_carlo = match top.monte_carlo {
             None => config.monte_carlo.count,
             Some(v) => uint(v, "monte_carlo", 0, 1_000_000)? as usize,
         };
@@ -333,15 +441,16 @@ impl Study {
                     format!("scenario `{id}` does not exist under this configuration")
                 })?;
         }
-        let Some(Value::Array(tables)) = top.get("optimizers") else {
+        let Some(tables) = top.optimizers else {
             bail!("missing `[[optimizers]]` tables: expected at least one optimizer entry");
         };
         if tables.is_empty() {
             bail!("`optimizers` is empty: expected at least one optimizer entry");
         }
         let mut entries: Vec<Entry> = Vec::new();
+        let mut warnings = Vec::new();
         for (i, t) in tables.iter().enumerate() {
-            let entry = parse_entry(t, i, &dir)?;
+            let entry = parse_entry(t, i, &dir, &mut warnings)?;
             if entries.iter().any(|e| e.id == entry.id) {
                 bail!(
                     "two optimizer entries have the id `{}`: ids must be unique",
@@ -350,19 +459,23 @@ impl Study {
             }
             entries.push(entry);
         }
-        let reference = match string(top, "reference", "the study")? {
+        let reference = match non_empty(top.reference, "reference", what)? {
             Some(r) => {
                 if !entries.iter().any(|e| e.id == r) {
-                    bail!(
-                        "`reference` = {r:?} is not an optimizer id: expected one of {}",
-                        entries
-                            .iter()
-                            .map(|e| e.id.as_str())
-                            .collect::<Vec<_>>()
-                            .join(", ")
-                    );
+                    return Err(StudyError::value(
+                        "reference",
+                        format!("{r:?} is not an optimizer id"),
+                        format!(
+                            "one of {}",
+                            entries
+                                .iter()
+                                .map(|e| e.id.as_str())
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                    ));
                 }
-                Some(r.to_string())
+                Some(r)
             }
             None => entries.iter().find(|e| e.id == "ga").map(|e| e.id.clone()),
         };
@@ -379,6 +492,7 @@ impl Study {
             reference,
             config,
             entries,
+            warnings,
         })
     }
 
@@ -440,7 +554,7 @@ impl Study {
                     runs.push(PlannedRun {
                         run_key: self.run_key(entry, scenario, seed),
                         optimizer: entry.id.clone(),
-                        kind: entry.kind,
+                        kind: entry.kind(),
                         scenario: scenario.to_string(),
                         seed,
                     });
@@ -451,14 +565,21 @@ impl Study {
     }
 }
 
-fn parse_entry(value: &Value, index: usize, dir: &Path) -> Result<Entry> {
+fn parse_entry(
+    value: &Value,
+    index: usize,
+    dir: &Path,
+    warnings: &mut Vec<String>,
+) -> Result<Entry> {
     let what = format!("optimizers[{index}]");
     let Some(table) = value.as_object() else {
-        bail!("{what} = {value}: expected a table");
+        return Err(StudyError::value(what, value, "a table"));
     };
-    let id = string(table, "id", &what)?
-        .ok_or_else(|| anyhow!("{what} has no `id`: expected a row name such as \"ga\""))?
-        .to_string();
+    let id = match table.get("id") {
+        None => bail!("{what} has no `id`: expected a row name such as \"ga\""),
+        Some(Value::String(s)) if !s.trim().is_empty() => s.clone(),
+        Some(v) => bail!("`id` = {v} in {what}: expected a non-empty string"),
+    };
     if !id
         .chars()
         .all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
@@ -466,104 +587,149 @@ fn parse_entry(value: &Value, index: usize, dir: &Path) -> Result<Entry> {
         bail!("`id` = {id:?} in {what}: expected letters, digits, `-`, `_` or `.` only");
     }
     let what = format!("optimizer `{id}`");
-    let kind = match string(table, "kind", &what)? {
-        Some("plugin") | None => EntryKind::Plugin,
-        Some("sb3") => EntryKind::Sb3,
-        Some("python") => EntryKind::Python,
-        Some(other) => {
-            bail!("`kind` = {other:?} in {what}: expected \"plugin\", \"sb3\" or \"python\"")
-        }
-    };
     let mut table = table.clone();
-    table.insert("kind".into(), json!(kind.name()));
-    let effective_config = match kind {
-        EntryKind::Plugin => {
-            check_keys(&table, PLUGIN_KEYS, &what)?;
-            let plugin = string(&table, "plugin", &what)?.unwrap_or(&id).to_string();
+    // An entry without `kind` is a plugin: the tag is inserted before the typed parse.
+    let kind = table
+        .entry("kind")
+        .or_insert_with(|| json!("plugin"))
+        .clone();
+    let spec: EntrySpec = serde_json::from_value(Value::Object(table.clone())).map_err(|e| {
+        let text = serde_text(&e);
+        match kind.as_str() {
+            Some("plugin" | "sb3" | "python") => StudyError::invalid(format!("{text} in {what}")),
+            _ => StudyError::invalid(format!(
+                "`kind` = {kind} in {what}: expected \"plugin\", \"sb3\" or \"python\""
+            )),
+        }
+    })?;
+    let blank = |key: &str, v: &str| -> Result<()> {
+        if v.trim().is_empty() {
+            bail!("`{key}` = {v:?} in {what}: expected a non-empty string");
+        }
+        Ok(())
+    };
+    let (spec, effective_config) = match spec {
+        EntrySpec::Plugin {
+            id,
+            plugin,
+            config,
+        } => {
+            let plugin = if table.contains_key("plugin") {
+                blank("plugin", &plugin)?;
+                plugin
+            } else {
+                id.clone()
+            };
             table.insert("plugin".into(), json!(plugin));
-            let given = table_of(&table, "config", &what)?
-                .cloned()
-                .map(Value::Object);
-            let mut registry = optimizers::registry(&[])?;
+            let given = table.contains_key("config").then(|| Value::Object(config.clone()));
+            let (mut registry, found) = optimizers::registry(&[])?;
+            warnings.extend(found.iter().map(ToString::to_string));
             let resolved = registry
                 .resolve(&plugin_reference(&plugin, dir))
                 .with_context(|| format!("{what}: cannot find plugin `{plugin}`"))?;
-            let config =
+            let effective =
                 optimizers::effective_config(&resolved.default_config_json()?, given.as_ref())?;
             // Let the optimizer reject bad hyperparameters now, not after hours of other runs.
             resolved
-                .create(&genome_space()?, 1, &config.to_string())
+                .create(&genome_space()?, 1, &effective.to_string())
                 .with_context(|| format!("{what}: the optimizer rejects its configuration"))?;
-            config
+            (
+                EntrySpec::Plugin {
+                    id,
+                    plugin,
+                    config,
+                },
+                effective,
+            )
         }
-        EntryKind::Python => {
-            check_keys(&table, PYTHON_KEYS, &what)?;
-            let factory = string(&table, "factory", &what)?.ok_or_else(|| {
-                anyhow!("{what} has no `factory`: expected \"module:attribute\", e.g. \"gfsclik.bench.optimizers:PyCma\"")
-            })?;
+        EntrySpec::Python {
+            id,
+            factory,
+            config,
+        } => {
             let ok = factory
                 .split_once(':')
                 .is_some_and(|(m, a)| !m.is_empty() && !a.is_empty());
             if !ok {
                 bail!("`factory` = {factory:?} in {what}: expected \"module:attribute\"");
             }
-            Value::Object(
-                table_of(&table, "config", &what)?
-                    .cloned()
-                    .unwrap_or_default(),
+            let effective = Value::Object(config.clone());
+            (
+                EntrySpec::Python {
+                    id,
+                    factory,
+                    config,
+                },
+                effective,
             )
         }
-        EntryKind::Sb3 => {
-            check_keys(&table, SB3_KEYS, &what)?;
-            let algorithm = string(&table, "algorithm", &what)?.ok_or_else(|| {
-                anyhow!(
-                    "{what} has no `algorithm`: expected one of {}",
-                    SB3_ALGORITHMS.join(", ")
-                )
-            })?;
-            if !SB3_ALGORITHMS.contains(&algorithm) {
+        EntrySpec::Sb3 {
+            id,
+            algorithm,
+            env,
+            decision_interval_ms,
+            reward,
+            policy,
+            hyperparameters,
+        } => {
+            if !SB3_ALGORITHMS.contains(&algorithm.as_str()) {
                 bail!(
                     "`algorithm` = {algorithm:?} in {what}: expected one of {}",
                     SB3_ALGORITHMS.join(", ")
                 );
             }
-            let env = string(&table, "env", &what)?.ok_or_else(|| {
-                anyhow!(
-                    "{what} has no `env`: expected one of {}",
-                    SB3_ENVS.join(", ")
-                )
-            })?;
-            if !SB3_ENVS.contains(&env) {
+            if !SB3_ENVS.contains(&env.as_str()) {
                 bail!(
                     "`env` = {env:?} in {what}: expected one of {}",
                     SB3_ENVS.join(", ")
                 );
             }
-            match (env, table.get("decision_interval_ms")) {
+            let written = table.get("decision_interval_ms");
+            match (env.as_str(), decision_interval_ms) {
                 ("GfsClikSchedule-v0", None) => bail!(
                     "{what} trains on GfsClikSchedule-v0 but has no `decision_interval_ms`: expected the time between the agent's decisions, e.g. 50"
                 ),
-                ("GfsClikSchedule-v0", Some(v)) => match v.as_f64() {
-                    Some(ms) if ms.is_finite() && ms > 0.0 => {}
-                    _ => bail!("`decision_interval_ms` = {v} in {what}: expected a positive number of milliseconds"),
-                },
-                (_, Some(v)) => bail!(
-                    "`decision_interval_ms` = {v} in {what}: only GfsClikSchedule-v0 has decisions within an episode (GfsClik-v0 decides once per episode)"
+                ("GfsClikSchedule-v0", Some(ms)) => {
+                    if !(ms.is_finite() && ms > 0.0) {
+                        bail!("`decision_interval_ms` = {} in {what}: expected a positive number of milliseconds", written.unwrap_or(&Value::Null));
+                    }
+                }
+                (_, Some(_)) => bail!(
+                    "`decision_interval_ms` = {} in {what}: only GfsClikSchedule-v0 has decisions within an episode (GfsClik-v0 decides once per episode)",
+                    written.unwrap_or(&Value::Null)
                 ),
                 (_, None) => {}
             }
-            string(&table, "reward", &what)?;
-            string(&table, "policy", &what)?;
-            Value::Object(
-                table_of(&table, "hyperparameters", &what)?
-                    .cloned()
-                    .unwrap_or_default(),
+            let reward = if table.contains_key("reward") {
+                blank("reward", &reward)?;
+                reward
+            } else {
+                sb3_rewards(&env).first().copied().unwrap_or_default().to_string()
+            };
+            let policy = if table.contains_key("policy") {
+                blank("policy", &policy)?;
+                policy
+            } else {
+                "MlpPolicy".to_string()
+            };
+            let effective = Value::Object(hyperparameters.clone());
+            (
+                EntrySpec::Sb3 {
+                    id,
+                    algorithm,
+                    env,
+                    decision_interval_ms,
+                    reward,
+                    policy,
+                    hyperparameters,
+                },
+                effective,
             )
         }
     };
     Ok(Entry {
         id,
-        kind,
+        spec,
         table,
         effective_config,
     })
@@ -600,8 +766,7 @@ mod tests {
         let text = format!(
             "seeds = [3, 1]\nbudget = 10\nmonte_carlo = 0\n{extra}\n[[optimizers]]\nid = \"ga\"\n\n[[optimizers]]\nid = \"p\"\nkind = \"python\"\nfactory = \"m:f\"\n"
         );
-        let value = serde_json::to_value(toml::from_str::<toml::Value>(&text).unwrap()).unwrap();
-        Study::from_value(Path::new("dir/s.toml"), &value).unwrap()
+        Study::from_toml(Path::new("dir/s.toml"), &text).unwrap()
     }
 
     #[test]

@@ -2,9 +2,11 @@
 //! whole, checked line by line, and only ever replaced atomically (a killed study leaves either
 //! the old file or the old file plus one complete line, never a torn one).
 
+use crate::error::{bail, Result, ResultExt, StudyError};
 use crate::files;
-use anyhow::{bail, Context, Result};
-use serde::{Deserialize, Serialize};
+use gfsclik_env::episode::{EpisodeResult, EpisodeSummary};
+use gfsclik_optimizer::StopReason;
+use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
@@ -36,16 +38,15 @@ impl EpisodeMetrics {
             ("rmse", self.rmse),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                bail!("{what}: `{name}` = {v}: expected a finite number >= 0");
+                return Err(StudyError::value(name, v, "a finite number >= 0").context(what));
             }
         }
         Ok(())
     }
 }
 
-impl From<&gfsclik_env::episode::EpisodeResult> for EpisodeMetrics {
-    fn from(r: &gfsclik_env::episode::EpisodeResult) -> Self {
-        let m = crate::protocol::Metrics::from(r);
+impl From<EpisodeSummary> for EpisodeMetrics {
+    fn from(m: EpisodeSummary) -> Self {
         Self {
             fitness: m.fitness,
             effort: m.effort,
@@ -53,6 +54,92 @@ impl From<&gfsclik_env::episode::EpisodeResult> for EpisodeMetrics {
             joint_limit_violated: m.joint_limit_violated,
             tracking_limit_exceeded: m.tracking_limit_exceeded,
         }
+    }
+}
+
+impl From<&EpisodeResult> for EpisodeMetrics {
+    fn from(r: &EpisodeResult) -> Self {
+        r.summary().into()
+    }
+}
+
+/// What a run produced. Written as `{"kind": "genome", "genome_raw": [...]}` or
+/// `{"kind": "policy", "algorithm": …, "env": …, "decision_interval_steps": …, "path": …}`,
+/// keys in sorted order like every other JSON object of a record.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Solution {
+    /// A raw genome (evaluated by the study).
+    Genome {
+        /// The 62 raw genes.
+        genome_raw: Vec<f64>,
+    },
+    /// An RL policy (evaluated by the runner that trained it).
+    Policy {
+        /// The SB3 algorithm.
+        algorithm: String,
+        /// The environment it acts in.
+        env: String,
+        /// Control steps between its decisions.
+        decision_interval_steps: u64,
+        /// The saved policy, relative to the output directory (None when not saved).
+        path: Option<String>,
+    },
+}
+
+#[derive(Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+enum SolutionJson {
+    Genome {
+        genome_raw: Vec<f64>,
+    },
+    Policy {
+        algorithm: String,
+        env: String,
+        decision_interval_steps: u64,
+        path: Option<String>,
+    },
+}
+
+impl Serialize for Solution {
+    fn serialize<S: Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        let shadow = match self.clone() {
+            Self::Genome { genome_raw } => SolutionJson::Genome { genome_raw },
+            Self::Policy {
+                algorithm,
+                env,
+                decision_interval_steps,
+                path,
+            } => SolutionJson::Policy {
+                algorithm,
+                env,
+                decision_interval_steps,
+                path,
+            },
+        };
+        // Through a JSON value, whose maps are sorted: the bytes of a record do not depend on
+        // the declaration order of the fields.
+        serde_json::to_value(shadow)
+            .map_err(serde::ser::Error::custom)?
+            .serialize(serializer)
+    }
+}
+
+impl<'de> Deserialize<'de> for Solution {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        Ok(match SolutionJson::deserialize(deserializer)? {
+            SolutionJson::Genome { genome_raw } => Self::Genome { genome_raw },
+            SolutionJson::Policy {
+                algorithm,
+                env,
+                decision_interval_steps,
+                path,
+            } => Self::Policy {
+                algorithm,
+                env,
+                decision_interval_steps,
+                path,
+            },
+        })
     }
 }
 
@@ -135,7 +222,7 @@ pub struct RunRecord {
     /// Episodes spent (≤ budget).
     pub episodes: u64,
     /// Why the run ended (`budget_exhausted`, `optimizer_finished`).
-    pub stop_reason: String,
+    pub stop_reason: StopReason,
     /// Version of the software that made it.
     pub gfsclik_version: String,
     /// Environment version.
@@ -145,9 +232,8 @@ pub struct RunRecord {
     /// The anytime curve: (episodes spent, best training J so far), at every improvement and
     /// at the end.
     pub curve: Vec<(u64, f64)>,
-    /// What the run produced: `{"kind": "genome", "genome_raw": [...]}` or
-    /// `{"kind": "policy", ...}`.
-    pub solution: Value,
+    /// What the run produced.
+    pub solution: Solution,
     /// The solution's evaluation.
     pub evaluation: Evaluation,
     /// Runner-specific details (e.g. env steps of an RL agent).
@@ -198,18 +284,16 @@ impl RunRecord {
                 self.episodes
             );
         }
-        match self.solution.get("kind").and_then(Value::as_str) {
-            Some("genome") => {
-                let raw = self.solution.get("genome_raw").and_then(Value::as_array);
-                if raw.map(Vec::len) != Some(gfsclik_env::genome::GENOME_LEN) {
-                    bail!(
-                        "`solution.genome_raw` must hold {} numbers",
-                        gfsclik_env::genome::GENOME_LEN
-                    );
-                }
+        if self.stop_reason == StopReason::Interrupted {
+            bail!("`stop_reason` = \"interrupted\": interrupted runs are not recorded");
+        }
+        if let Solution::Genome { genome_raw } = &self.solution {
+            if genome_raw.len() != gfsclik_env::genome::GENOME_LEN {
+                bail!(
+                    "`solution.genome_raw` must hold {} numbers",
+                    gfsclik_env::genome::GENOME_LEN
+                );
             }
-            Some("policy") => {}
-            _ => bail!("`solution.kind` must be \"genome\" or \"policy\""),
         }
         self.evaluation.train.check("`evaluation.train`")?;
         self.evaluation.test.check("`evaluation.test`")?;
@@ -252,9 +336,7 @@ impl RecordFile {
         let records = match std::fs::read_to_string(&path) {
             Ok(text) => parse_lines(&text, &path)?,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
-            Err(e) => {
-                return Err(e).with_context(|| format!("cannot read `{}`", path.display()));
-            }
+            Err(e) => return Err(StudyError::io("read", &path, e)),
         };
         Ok(Self { path, records })
     }

@@ -2,7 +2,7 @@
 //! arm poses, start/pick/place), then joint angles, torques, position error and gain
 //! multipliers over time. Rendered in memory as SVG or PNG.
 
-use anyhow::{anyhow, bail, Context, Result};
+use crate::error::{bail, Result, StudyError};
 use gfsclik_env::arm::ArmParams;
 use gfsclik_env::episode::{EpisodeResult, TraceRow};
 use gfsclik_env::scenario::Scenario;
@@ -15,7 +15,7 @@ use std::ops::Range;
 use std::path::Path;
 use std::sync::OnceLock;
 
-use crate::report::num;
+use crate::text::num;
 
 mod axis;
 mod comparison;
@@ -26,8 +26,8 @@ pub use comparison::{render_comparison, ComparisonPlotInput};
 pub use convergence::{render_convergence, ConvergencePlotInput};
 pub use monte_carlo::{render_monte_carlo, MonteCarloPlotInput};
 
-/// DejaVu Sans (see assets/fonts/DejaVu-LICENSE.txt), embedded so the figure needs no system font.
-static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+/// DejaVu Sans (see study/assets/fonts/DejaVu-LICENSE.txt), embedded so the figure needs no system font.
+static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 const FAMILY: &str = "sans-serif";
 const SIZE: (u32, u32) = (2000, 1150);
 
@@ -110,7 +110,7 @@ fn render_figure(format: PlotFormat, size: (u32, u32), figure: &impl Figure) -> 
             {
                 let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
                 figure.draw(&root)?;
-                root.present().context("cannot finish the SVG")?;
+                root.present().map_err(|e| StudyError::Plot(format!("cannot finish the SVG: {e}")))?;
             }
             Ok(text.into_bytes())
         }
@@ -122,10 +122,10 @@ fn render_figure(format: PlotFormat, size: (u32, u32), figure: &impl Figure) -> 
                     &mut pixels,
                     size,
                 )
-                .map_err(|e| anyhow!("cannot create the bitmap: {e}"))?;
+                .map_err(|e| StudyError::Plot(format!("cannot create the bitmap: {e}")))?;
                 let root = backend.into_drawing_area();
                 figure.draw(&root)?;
-                root.present().context("cannot finish the bitmap")?;
+                root.present().map_err(|e| StudyError::Plot(format!("cannot finish the bitmap: {e}")))?;
             }
             let mut png = Vec::new();
             image::ImageEncoder::write_image(
@@ -135,7 +135,7 @@ fn render_figure(format: PlotFormat, size: (u32, u32), figure: &impl Figure) -> 
                 h,
                 image::ColorType::Rgb8,
             )
-            .context("cannot encode the PNG")?;
+            .map_err(|e| StudyError::Plot(format!("cannot encode the PNG: {e}")))?;
             Ok(png)
         }
     }

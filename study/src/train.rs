@@ -1,0 +1,167 @@
+//! One training run: an optimizer plugin on the fitness of one scenario, through the optimizer
+//! API's driver (budget, truncation, stop reasons), then the best genome's episode and plain
+//! CLIK's on the same scenario. `gfsclik train`, `gfsclik reproduce` and every plugin run of a
+//! study go through [`execute`]; writing files, progress bars and Ctrl-C are the caller's.
+
+use crate::error::{bail, Result, ResultExt, StudyError};
+use crate::objective::{genome_space, Objective};
+use gfsclik_env::config::Config;
+use gfsclik_env::episode::EpisodeResult;
+use gfsclik_env::genome::Genome;
+use gfsclik_env::scenario::ScenarioId;
+use gfsclik_optimizer::driver::{self, DriverError};
+use gfsclik_optimizer::host::{Plugin, PluginSource};
+use gfsclik_optimizer::{GenerationRecord, RunOutcome, StopReason};
+use serde_json::{json, Value};
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+/// Everything one training run needs besides files.
+pub struct TrainSpec<'a> {
+    /// Environment configuration.
+    pub cfg: &'a Config,
+    /// The scenario whose fitness is minimised.
+    pub scenario: &'a ScenarioId,
+    /// The optimizer.
+    pub plugin: &'a Plugin,
+    /// Its effective configuration (defaults with the user's values laid over).
+    pub optimizer_config: Value,
+    /// Run seed: the optimizer's only source of randomness.
+    pub seed: u64,
+    /// Maximum number of evaluations (closed-loop episodes).
+    pub budget: u64,
+}
+
+/// A finished (or interrupted) training run.
+pub struct TrainRun {
+    /// What the driver reports.
+    pub outcome: RunOutcome,
+    /// The best genome.
+    pub genome: Genome,
+    /// Its episode on the training scenario.
+    pub best_episode: EpisodeResult,
+    /// Plain CLIK on the same scenario, for reference.
+    pub baseline: EpisodeResult,
+    /// One JSON line per generation.
+    pub log: Vec<String>,
+    /// Wall time of the optimization (s).
+    pub wall_s: f64,
+}
+
+/// Runs the optimizer. After every generation `on_generation` receives the driver's record and
+/// its log line (the record with `elapsed_s`); an error from it ends the run with that error
+/// once the driver returns.
+pub fn execute(
+    spec: &TrainSpec<'_>,
+    stop: &AtomicBool,
+    mut on_generation: impl FnMut(&GenerationRecord, &str) -> Result<()>,
+) -> Result<TrainRun> {
+    let objective = Objective::new(spec.cfg, spec.scenario)?;
+    let space = genome_space()?;
+    let config_text = spec.optimizer_config.to_string();
+    let mut instance = spec
+        .plugin
+        .create(&space, spec.seed, &config_text)
+        .with_context(|| format!("cannot start optimizer `{}`", spec.plugin.name()))?;
+    let mut log = Vec::new();
+    let mut line_error: Option<StudyError> = None;
+    let start = Instant::now();
+    let outcome = driver::run(
+        &mut instance,
+        spec.budget,
+        |batch| objective.fitness_batch(batch),
+        |record| {
+            let mut value = serde_json::to_value(record).unwrap_or(Value::Null);
+            if let Some(obj) = value.as_object_mut() {
+                obj.insert("elapsed_s".into(), json!(start.elapsed().as_secs_f64()));
+            }
+            let line = value.to_string();
+            if line_error.is_none() {
+                if let Err(e) = on_generation(record, &line) {
+                    line_error = Some(e);
+                }
+            }
+            log.push(line);
+        },
+        stop,
+    );
+    let wall_s = start.elapsed().as_secs_f64();
+    let outcome = match outcome {
+        Ok(o) => o,
+        Err(DriverError::Objective(e)) => return Err(e.context("evaluation failed")),
+        Err(DriverError::Optimizer(e)) => {
+            return Err(StudyError::from(e).context(format!(
+                "optimizer `{}` failed; no result was written",
+                spec.plugin.name()
+            )))
+        }
+        Err(e) => bail!(
+            "optimizer `{}` failed; no result was written: {e}",
+            spec.plugin.name()
+        ),
+    };
+    if let Some(e) = line_error {
+        return Err(e);
+    }
+    let genome = Genome::from_raw(&outcome.best).context("the best candidate is not a genome")?;
+    let best_episode = objective.run_genome(&genome, false);
+    let baseline = objective.run_clik(false);
+    Ok(TrainRun {
+        outcome,
+        genome,
+        best_episode,
+        baseline,
+        log,
+        wall_s,
+    })
+}
+
+/// How a stop reason reads in a report.
+pub fn stop_text(reason: StopReason) -> &'static str {
+    match reason {
+        StopReason::BudgetExhausted => "budget spent",
+        StopReason::OptimizerFinished => "optimizer finished",
+        StopReason::Interrupted => "interrupted",
+    }
+}
+
+/// Where a plugin came from, for reports.
+pub fn source_text(plugin: &Plugin) -> String {
+    match plugin.source() {
+        PluginSource::Bundled => "bundled".to_string(),
+        PluginSource::File(p) => p.display().to_string(),
+    }
+}
+
+/// The result document of a run (`result.json` of `gfsclik train`).
+pub fn result_json(spec: &TrainSpec<'_>, run: &TrainRun) -> Value {
+    let threads = rayon::current_num_threads();
+    json!({
+        "gfsclik_version": crate::GFSCLIK_VERSION,
+        "env_version": gfsclik_env::ENV_VERSION,
+        "fitness_version": gfsclik_env::FITNESS_VERSION,
+        "abi_version": gfsclik_optimizer::abi::ABI_VERSION,
+        "optimizer": {
+            "name": spec.plugin.name(),
+            "description": spec.plugin.description(),
+            "source": source_text(spec.plugin),
+            "config": spec.optimizer_config,
+        },
+        "scenario": spec.scenario.to_string(),
+        "seed": spec.seed,
+        "budget": spec.budget,
+        "evaluations": run.outcome.evaluations,
+        "generations": run.outcome.generations,
+        "stop_reason": run.outcome.stop_reason,
+        "best_fitness": run.outcome.best_fitness,
+        "best_genome_raw": run.outcome.best,
+        "best_episode": run.best_episode,
+        "plain_clik_episode": run.baseline,
+        "curve": run.outcome.curve,
+        "timing": {
+            "wall_s": run.wall_s,
+            "threads": threads,
+            "evaluations_per_s": run.outcome.evaluations as f64 / run.wall_s.max(1e-9),
+        },
+    })
+}
