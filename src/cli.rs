@@ -107,7 +107,7 @@ The study file (TOML):
   id = \"ga\"                   # row name
   kind = \"plugin\"             # plugin | sb3 | python
   plugin = \"ga\"               # bundled name, search-path name, or library path (default: id)
-  config = { population = 20 }  # hyperparameters over the plugin's defaults
+  config = { population_size = 20 }  # hyperparameters over the plugin's defaults
 
   [[optimizers]]
   id = \"ppo-schedule\"

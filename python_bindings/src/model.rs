@@ -4,8 +4,8 @@
 //! the interpreter released).
 //!
 //! Everything is the core's: `simulate` and `evaluate_batch` prepare the scenario once and run
-//! `episode::run` with the same schedulers as the CLI (`src/objective.rs`,
-//! `src/commands/simulate.rs`), so their numbers are bit-identical to `gfsclik simulate --json`
+//! `episode::run` with the same schedulers as the CLI (`evaluate_batch` is the study crate's
+//! `Objective`; `src/commands/simulate.rs`), so their numbers are bit-identical to `gfsclik simulate --json`
 //! and `gfsclik train`.
 
 use crate::convert;
@@ -169,8 +169,7 @@ fn load_config(config: Option<&Bound<'_, PyAny>>) -> Result<Config> {
 /// The path of a `.toml`/`.json` config file given as a `str` or `os.PathLike` (None for any
 /// other object or extension, which `gfsclik._config` handles and names in its error).
 fn config_path(obj: &Bound<'_, PyAny>) -> Result<Option<std::path::PathBuf>> {
-    let is_path = obj.is_instance_of::<pyo3::types::PyString>()
-        || obj.hasattr("__fspath__")?;
+    let is_path = obj.is_instance_of::<pyo3::types::PyString>() || obj.hasattr("__fspath__")?;
     if !is_path {
         return Ok(None);
     }

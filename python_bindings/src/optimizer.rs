@@ -2,7 +2,7 @@
 //! running optimizer (bundled GA, CMA-ES, random search, or any plugin library) driven by ask/tell,
 //! plus `available_optimizers` and `genome_space`.
 //!
-//! Optimizers are found exactly as the CLI finds them (`src/optimizers.rs`): the bundled tables,
+//! Optimizers are found exactly as the CLI finds them (`study/src/optimizers.rs`): the bundled tables,
 //! then the libraries in the directories of `GFSCLIK_PLUGIN_PATH` (broken ones are warnings),
 //! then the extra `plugin_paths`, and a name is resolved by `Registry::resolve` (a registered
 //! name, else a path to a library). The configuration given is laid over the optimizer's
@@ -19,11 +19,11 @@ use std::sync::Mutex;
 
 use crate::convert::json_to_py;
 use crate::errors::{Error, OptimizerError as PyOptimizerError, Result};
-use gfsclik_study::optimizers::bundled;
 use gfsclik_optimizer::error::fmt_num;
 use gfsclik_optimizer::host::{Instance, Plugin, PluginSource};
 use gfsclik_optimizer::registry::Registry;
 use gfsclik_optimizer::{OptimizerError, SearchSpace, Variable};
+use gfsclik_study::optimizers::bundled;
 use numpy::ndarray::Array2;
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyUntypedArray, PyUntypedArrayMethods,
@@ -481,19 +481,24 @@ fn genome_space<'py>(
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<bool>>,
 )> {
-    let space = gfsclik_study::objective::genome_space()
-        .map_err(|e| optimizer_error(e.chain()))?;
+    let space = gfsclik_study::objective::genome_space().map_err(|e| optimizer_error(e.chain()))?;
     let mut lower = Vec::with_capacity(space.len());
     let mut upper = Vec::with_capacity(space.len());
     let mut integer = Vec::with_capacity(space.len());
     for v in space.variables() {
         match *v {
-            Variable::Real { lower: lo, upper: hi } => {
+            Variable::Real {
+                lower: lo,
+                upper: hi,
+            } => {
                 lower.push(lo);
                 upper.push(hi);
                 integer.push(false);
             }
-            Variable::Integer { lower: lo, upper: hi } => {
+            Variable::Integer {
+                lower: lo,
+                upper: hi,
+            } => {
                 lower.push(lo as f64);
                 upper.push(hi as f64);
                 integer.push(true);

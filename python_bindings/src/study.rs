@@ -219,8 +219,14 @@ impl StudyCore {
             let mut file = RecordFile::open(&study.out)?;
             let evaluator = Evaluator::new(study);
             let sink = progress_sink(progress);
-            let record =
-                study.finish_run(&evaluator, entry, &scenario, run.seed, output, sink.as_ref())?;
+            let record = study.finish_run(
+                &evaluator,
+                entry,
+                &scenario,
+                run.seed,
+                output,
+                sink.as_ref(),
+            )?;
             let text = serde_json::to_string(&record)?;
             file.append(record)?;
             Ok(text)

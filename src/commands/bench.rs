@@ -6,10 +6,10 @@ use crate::commands::train::{install_ctrlc, STOP};
 use crate::progress::Bars;
 use crate::report::num;
 use crate::Interrupted;
-use gfsclik_study::report::{self as board_report, git_provenance};
-use gfsclik_study::{self as study, leaderboard, EntryKind, Evaluator, RecordFile, Study};
 use anyhow::{bail, Context, Result};
 use gfsclik_env::scenario::ScenarioId;
+use gfsclik_study::report::{self as board_report, git_provenance};
+use gfsclik_study::{self as study, leaderboard, EntryKind, Evaluator, RecordFile, Study};
 use std::sync::atomic::Ordering;
 
 /// Loads the study with `--out` applied.

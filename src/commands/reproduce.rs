@@ -13,17 +13,17 @@ use crate::optimizers;
 use crate::plot::{self, PlotFormat};
 use crate::progress::Bars;
 use crate::report::num;
-use gfsclik_study::comparison::{self, Comparison, MonteCarloRun, MonteCarloSummary};
-use gfsclik_study::paper::{
-    self, PaperRow, PAPER_MC_COUNT, PAPER_MC_EFFORT_LOWER, PAPER_MC_RMSE_BETTER, PAPER_TEST_CLIK,
-    PAPER_TEST_GFS, PAPER_TRAIN_CLIK, PAPER_TRAIN_GFS,
-};
 use crate::{files, Interrupted};
 use anyhow::{Context, Result};
 use gfsclik_env::config::Config;
 use gfsclik_env::episode::EpisodeResult;
 use gfsclik_env::scenario::ScenarioId;
 use gfsclik_optimizer::StopReason;
+use gfsclik_study::comparison::{self, Comparison, MonteCarloRun, MonteCarloSummary};
+use gfsclik_study::paper::{
+    self, PaperRow, PAPER_MC_COUNT, PAPER_MC_EFFORT_LOWER, PAPER_MC_RMSE_BETTER, PAPER_TEST_CLIK,
+    PAPER_TEST_GFS, PAPER_TRAIN_CLIK, PAPER_TRAIN_GFS,
+};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -292,8 +292,7 @@ fn figures(
             .collect();
         paths.push(path);
     }
-    let pick =
-        |f: &dyn Fn(&MonteCarloRun) -> f64| mc.runs.iter().map(f).collect::<Vec<_>>();
+    let pick = |f: &dyn Fn(&MonteCarloRun) -> f64| mc.runs.iter().map(f).collect::<Vec<_>>();
     let bytes = plot::render_monte_carlo(
         format,
         &plot::MonteCarloPlotInput {

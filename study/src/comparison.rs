@@ -226,7 +226,12 @@ mod tests {
         let clik = [m(2.0, 0.2, false), m(2.0, 0.2, false), m(1.0, 0.4, false)];
         let w = wins(&gfs, &clik, 7).unwrap();
         assert_eq!(
-            (w.count, w.effort_lower, w.rmse_better, w.joint_limit_violations),
+            (
+                w.count,
+                w.effort_lower,
+                w.rmse_better,
+                w.joint_limit_violations
+            ),
             (3, 1, 2, 1)
         );
         assert_eq!((w.median_effort, w.median_rmse), (2.0, 0.2));

@@ -32,8 +32,7 @@ pub fn load_config(path: Option<&Path>) -> Result<Config> {
             bail!("config file `{shown}` has an unsupported extension: expected `.toml` or `.json`")
         }
     };
-    let text =
-        fs::read_to_string(path).map_err(|e| StudyError::io("read config file", path, e))?;
+    let text = fs::read_to_string(path).map_err(|e| StudyError::io("read config file", path, e))?;
     let cfg = parse(&text).map_err(|msg| StudyError::Parse {
         what: "config file".into(),
         path: path.to_path_buf(),
@@ -68,8 +67,7 @@ fn json_error(text: &str, e: &serde_json::Error) -> String {
 /// Loads a genome JSON file.
 pub fn load_genome(path: &Path) -> Result<Genome> {
     let shown = path.display();
-    let text =
-        fs::read_to_string(path).map_err(|e| StudyError::io("read genome file", path, e))?;
+    let text = fs::read_to_string(path).map_err(|e| StudyError::io("read genome file", path, e))?;
     Genome::from_json(&text).with_context(|| format!("invalid genome file `{shown}`"))
 }
 

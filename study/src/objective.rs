@@ -73,7 +73,8 @@ impl Objective {
             .iter()
             .enumerate()
             .map(|(i, raw)| {
-                Genome::from_raw(raw).with_context(|| format!("candidate {i} is not a valid genome"))
+                Genome::from_raw(raw)
+                    .with_context(|| format!("candidate {i} is not a valid genome"))
             })
             .collect::<Result<Vec<_>>>()?;
         Ok(self.fitness_of(&genomes))

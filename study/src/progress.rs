@@ -62,7 +62,11 @@ impl Progress for DecileLines {
         }
     }
     fn advance(&self, done: u64, message: &str) {
-        let line = self.state.lock().ok().and_then(|mut s| s.line(done, message));
+        let line = self
+            .state
+            .lock()
+            .ok()
+            .and_then(|mut s| s.line(done, message));
         if let Some(line) = line {
             eprintln!("{line}");
         }

@@ -19,7 +19,7 @@
 //! id = "ga"
 //! kind = "plugin"             # plugin (Rust, run by both runners) | sb3 | python (Python runner)
 //! plugin = "ga"               # bundled name, a name on GFSCLIK_PLUGIN_PATH, or a library path
-//! config = { population = 50 }
+//! config = { population_size = 50 }
 //! ```
 
 use crate::error::{bail, Result, ResultExt, StudyError};
@@ -397,8 +397,9 @@ impl Study {
             Some(v) => uint(v, "budget", 1, MAX_BUDGET)?,
         };
         let scenario = |s: &str, key: &str| -> Result<ScenarioId> {
-            s.parse()
-                .map_err(|e: gfsclik_env::EnvError| StudyError::from(e).context(format!("`{key}` = {s:?}")))
+            s.parse().map_err(|e: gfsclik_env::EnvError| {
+                StudyError::from(e).context(format!("`{key}` = {s:?}"))
+            })
         };
         let scenarios = match top.scenarios {
             None => vec![ScenarioId::Train],
@@ -609,11 +610,7 @@ fn parse_entry(
         Ok(())
     };
     let (spec, effective_config) = match spec {
-        EntrySpec::Plugin {
-            id,
-            plugin,
-            config,
-        } => {
+        EntrySpec::Plugin { id, plugin, config } => {
             let plugin = if table.contains_key("plugin") {
                 blank("plugin", &plugin)?;
                 plugin
@@ -621,7 +618,9 @@ fn parse_entry(
                 id.clone()
             };
             table.insert("plugin".into(), json!(plugin));
-            let given = table.contains_key("config").then(|| Value::Object(config.clone()));
+            let given = table
+                .contains_key("config")
+                .then(|| Value::Object(config.clone()));
             let (mut registry, found) = optimizers::registry(&[])?;
             warnings.extend(found.iter().map(ToString::to_string));
             let resolved = registry
@@ -633,14 +632,7 @@ fn parse_entry(
             resolved
                 .create(&genome_space()?, 1, &effective.to_string())
                 .with_context(|| format!("{what}: the optimizer rejects its configuration"))?;
-            (
-                EntrySpec::Plugin {
-                    id,
-                    plugin,
-                    config,
-                },
-                effective,
-            )
+            (EntrySpec::Plugin { id, plugin, config }, effective)
         }
         EntrySpec::Python {
             id,
@@ -704,7 +696,11 @@ fn parse_entry(
                 blank("reward", &reward)?;
                 reward
             } else {
-                sb3_rewards(&env).first().copied().unwrap_or_default().to_string()
+                sb3_rewards(&env)
+                    .first()
+                    .copied()
+                    .unwrap_or_default()
+                    .to_string()
             };
             let policy = if table.contains_key("policy") {
                 blank("policy", &policy)?;

@@ -262,4 +262,3 @@ pub fn write(study: &Study, board: &Leaderboard) -> Result<()> {
     }
     files::write_all_atomic(&list)
 }
-

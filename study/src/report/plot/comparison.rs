@@ -8,8 +8,8 @@ use super::{
     LegendEntry, Panel, PlotFormat, Series, Swatch, C_BLUE, C_GREEN, C_GREY, C_GRID_BOLD, C_PURPLE,
     C_RED, FAMILY, JOINT_COLOURS,
 };
-use crate::text::num;
 use crate::error::{bail, Result};
+use crate::text::num;
 use gfsclik_env::arm::ArmParams;
 use gfsclik_env::episode::{EpisodeResult, TraceRow};
 use gfsclik_env::scenario::Scenario;

@@ -7,8 +7,8 @@ use super::{
     check_finite_scalar, draw_legend, render_figure, Figure, LegendEntry, PlotFormat, C_BLUE,
     C_GREEN, C_GREY, C_GRID, C_GRID_BOLD, C_ORANGE, C_PURPLE, C_RED, FAMILY,
 };
-use crate::text::num;
 use crate::error::{bail, Result};
+use crate::text::num;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 

@@ -110,7 +110,8 @@ fn render_figure(format: PlotFormat, size: (u32, u32), figure: &impl Figure) -> 
             {
                 let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
                 figure.draw(&root)?;
-                root.present().map_err(|e| StudyError::Plot(format!("cannot finish the SVG: {e}")))?;
+                root.present()
+                    .map_err(|e| StudyError::Plot(format!("cannot finish the SVG: {e}")))?;
             }
             Ok(text.into_bytes())
         }
@@ -125,7 +126,8 @@ fn render_figure(format: PlotFormat, size: (u32, u32), figure: &impl Figure) -> 
                 .map_err(|e| StudyError::Plot(format!("cannot create the bitmap: {e}")))?;
                 let root = backend.into_drawing_area();
                 figure.draw(&root)?;
-                root.present().map_err(|e| StudyError::Plot(format!("cannot finish the bitmap: {e}")))?;
+                root.present()
+                    .map_err(|e| StudyError::Plot(format!("cannot finish the bitmap: {e}")))?;
             }
             let mut png = Vec::new();
             image::ImageEncoder::write_image(
