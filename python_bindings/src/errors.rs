@@ -103,44 +103,38 @@ impl From<PyErr> for Error {
     }
 }
 
+/// The exception of a core error, with message `msg`.
+fn env_exception(e: &EnvError, msg: String) -> PyErr {
+    match e {
+        EnvError::GenomeLength { .. } | EnvError::InvalidGene { .. } | EnvError::GenomeJson(_) => {
+            GenomeError::new_err(msg)
+        }
+        EnvError::InvalidAction { .. } => ActionError::new_err(msg),
+        EnvError::NeedsReset(_) => ResetNeeded::new_err(msg),
+        _ => ConfigError::new_err(msg),
+    }
+}
+
+/// The exception of an optimizer error, with message `msg`.
+fn optimizer_exception(e: &CoreOptimizerError, msg: String) -> PyErr {
+    match e {
+        CoreOptimizerError::PluginLoad { .. } | CoreOptimizerError::UnknownOptimizer { .. } => {
+            PluginError::new_err(msg)
+        }
+        _ => OptimizerError::new_err(msg),
+    }
+}
+
 impl From<Error> for PyErr {
     fn from(e: Error) -> Self {
         match e {
-            Error::Env(e) => {
-                let msg = e.to_string();
-                match e {
-                    EnvError::GenomeLength { .. }
-                    | EnvError::InvalidGene { .. }
-                    | EnvError::GenomeJson(_) => GenomeError::new_err(msg),
-                    EnvError::InvalidAction { .. } => ActionError::new_err(msg),
-                    EnvError::NeedsReset(_) => ResetNeeded::new_err(msg),
-                    _ => ConfigError::new_err(msg),
-                }
-            }
-            Error::Optimizer(e) => {
-                let msg = e.to_string();
-                match e {
-                    CoreOptimizerError::PluginLoad { .. }
-                    | CoreOptimizerError::UnknownOptimizer { .. } => PluginError::new_err(msg),
-                    _ => OptimizerError::new_err(msg),
-                }
-            }
+            Error::Env(e) => env_exception(&e, e.to_string()),
+            Error::Optimizer(e) => optimizer_exception(&e, e.to_string()),
             Error::Study(e) => {
                 let msg = e.chain();
                 match e.root() {
-                    gfsclik_study::StudyError::Env(env) => match env {
-                        EnvError::GenomeLength { .. }
-                        | EnvError::InvalidGene { .. }
-                        | EnvError::GenomeJson(_) => GenomeError::new_err(msg),
-                        EnvError::InvalidAction { .. } => ActionError::new_err(msg),
-                        EnvError::NeedsReset(_) => ResetNeeded::new_err(msg),
-                        _ => ConfigError::new_err(msg),
-                    },
-                    gfsclik_study::StudyError::Optimizer(
-                        CoreOptimizerError::PluginLoad { .. }
-                        | CoreOptimizerError::UnknownOptimizer { .. },
-                    ) => PluginError::new_err(msg),
-                    gfsclik_study::StudyError::Optimizer(_) => OptimizerError::new_err(msg),
+                    gfsclik_study::StudyError::Env(env) => env_exception(env, msg),
+                    gfsclik_study::StudyError::Optimizer(o) => optimizer_exception(o, msg),
                     // A config file that cannot be read or parsed.
                     gfsclik_study::StudyError::Io { .. }
                     | gfsclik_study::StudyError::Parse { .. } => ConfigError::new_err(msg),

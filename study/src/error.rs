@@ -179,6 +179,15 @@ macro_rules! bail {
 }
 pub(crate) use bail;
 
+#[cfg(feature = "report")]
+impl<E: std::error::Error + Send + Sync> From<plotters::drawing::DrawingAreaErrorKind<E>>
+    for StudyError
+{
+    fn from(e: plotters::drawing::DrawingAreaErrorKind<E>) -> Self {
+        Self::Plot(e.to_string())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -192,14 +201,5 @@ mod tests {
             "invalid study file `s.toml`: `budget` = 0: expected an integer in 1..=9"
         );
         assert!(matches!(e.root(), StudyError::InvalidValue { field, .. } if field == "budget"));
-    }
-}
-
-#[cfg(feature = "report")]
-impl<E: std::error::Error + Send + Sync> From<plotters::drawing::DrawingAreaErrorKind<E>>
-    for StudyError
-{
-    fn from(e: plotters::drawing::DrawingAreaErrorKind<E>) -> Self {
-        Self::Plot(e.to_string())
     }
 }

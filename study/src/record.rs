@@ -6,7 +6,7 @@ use crate::error::{bail, Result, ResultExt, StudyError};
 use crate::files;
 use gfsclik_env::episode::{EpisodeResult, EpisodeSummary};
 use gfsclik_optimizer::StopReason;
-use serde::{Deserialize, Deserializer, Serialize, Serializer};
+use serde::{Deserialize, Serialize, Serializer};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
@@ -63,10 +63,10 @@ impl From<&EpisodeResult> for EpisodeMetrics {
     }
 }
 
-/// What a run produced. Written as `{"kind": "genome", "genome_raw": [...]}` or
-/// `{"kind": "policy", "algorithm": …, "env": …, "decision_interval_steps": …, "path": …}`,
-/// keys in sorted order like every other JSON object of a record.
-#[derive(Debug, Clone, PartialEq)]
+/// What a run produced: `{"kind": "genome", "genome_raw": [...]}` or `{"kind": "policy",
+/// "algorithm": …, "env": …, "decision_interval_steps": …, "path": …}`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum Solution {
     /// A raw genome (evaluated by the study).
     Genome {
@@ -86,61 +86,15 @@ pub enum Solution {
     },
 }
 
-#[derive(Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
-enum SolutionJson {
-    Genome {
-        genome_raw: Vec<f64>,
-    },
-    Policy {
-        algorithm: String,
-        env: String,
-        decision_interval_steps: u64,
-        path: Option<String>,
-    },
-}
-
-impl Serialize for Solution {
-    fn serialize<S: Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
-        let shadow = match self.clone() {
-            Self::Genome { genome_raw } => SolutionJson::Genome { genome_raw },
-            Self::Policy {
-                algorithm,
-                env,
-                decision_interval_steps,
-                path,
-            } => SolutionJson::Policy {
-                algorithm,
-                env,
-                decision_interval_steps,
-                path,
-            },
-        };
-        // Through a JSON value, whose maps are sorted: the bytes of a record do not depend on
-        // the declaration order of the fields.
-        serde_json::to_value(shadow)
-            .map_err(serde::ser::Error::custom)?
-            .serialize(serializer)
-    }
-}
-
-impl<'de> Deserialize<'de> for Solution {
-    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
-        Ok(match SolutionJson::deserialize(deserializer)? {
-            SolutionJson::Genome { genome_raw } => Self::Genome { genome_raw },
-            SolutionJson::Policy {
-                algorithm,
-                env,
-                decision_interval_steps,
-                path,
-            } => Self::Policy {
-                algorithm,
-                env,
-                decision_interval_steps,
-                path,
-            },
-        })
-    }
+/// Serializes through a JSON value, whose maps are sorted, so that a record's bytes keep the
+/// sorted key order they had when the solution was an untyped JSON object.
+fn sorted<S: Serializer>(
+    solution: &Solution,
+    serializer: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    serde_json::to_value(solution)
+        .map_err(serde::ser::Error::custom)?
+        .serialize(serializer)
 }
 
 /// A solution against plain CLIK on the Monte Carlo set.
@@ -233,6 +187,7 @@ pub struct RunRecord {
     /// at the end.
     pub curve: Vec<(u64, f64)>,
     /// What the run produced.
+    #[serde(serialize_with = "sorted")]
     pub solution: Solution,
     /// The solution's evaluation.
     pub evaluation: Evaluation,

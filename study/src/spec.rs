@@ -594,29 +594,31 @@ fn parse_entry(
         .entry("kind")
         .or_insert_with(|| json!("plugin"))
         .clone();
-    let spec: EntrySpec = serde_json::from_value(Value::Object(table.clone())).map_err(|e| {
-        let text = serde_text(&e);
-        match kind.as_str() {
-            Some("plugin" | "sb3" | "python") => StudyError::invalid(format!("{text} in {what}")),
-            _ => StudyError::invalid(format!(
-                "`kind` = {kind} in {what}: expected \"plugin\", \"sb3\" or \"python\""
-            )),
-        }
-    })?;
+    let mut spec: EntrySpec =
+        serde_json::from_value(Value::Object(table.clone())).map_err(|e| {
+            let text = serde_text(&e);
+            match kind.as_str() {
+                Some("plugin" | "sb3" | "python") => {
+                    StudyError::invalid(format!("{text} in {what}"))
+                }
+                _ => StudyError::invalid(format!(
+                    "`kind` = {kind} in {what}: expected \"plugin\", \"sb3\" or \"python\""
+                )),
+            }
+        })?;
     let blank = |key: &str, v: &str| -> Result<()> {
         if v.trim().is_empty() {
             bail!("`{key}` = {v:?} in {what}: expected a non-empty string");
         }
         Ok(())
     };
-    let (spec, effective_config) = match spec {
+    let effective_config = match &mut spec {
         EntrySpec::Plugin { id, plugin, config } => {
-            let plugin = if table.contains_key("plugin") {
-                blank("plugin", &plugin)?;
-                plugin
+            if table.contains_key("plugin") {
+                blank("plugin", plugin)?;
             } else {
-                id.clone()
-            };
+                plugin.clone_from(id);
+            }
             table.insert("plugin".into(), json!(plugin));
             let given = table
                 .contains_key("config")
@@ -624,7 +626,7 @@ fn parse_entry(
             let (mut registry, found) = optimizers::registry(&[])?;
             warnings.extend(found.iter().map(ToString::to_string));
             let resolved = registry
-                .resolve(&plugin_reference(&plugin, dir))
+                .resolve(&plugin_reference(plugin, dir))
                 .with_context(|| format!("{what}: cannot find plugin `{plugin}`"))?;
             let effective =
                 optimizers::effective_config(&resolved.default_config_json()?, given.as_ref())?;
@@ -632,12 +634,10 @@ fn parse_entry(
             resolved
                 .create(&genome_space()?, 1, &effective.to_string())
                 .with_context(|| format!("{what}: the optimizer rejects its configuration"))?;
-            (EntrySpec::Plugin { id, plugin, config }, effective)
+            effective
         }
         EntrySpec::Python {
-            id,
-            factory,
-            config,
+            factory, config, ..
         } => {
             let ok = factory
                 .split_once(':')
@@ -645,24 +645,16 @@ fn parse_entry(
             if !ok {
                 bail!("`factory` = {factory:?} in {what}: expected \"module:attribute\"");
             }
-            let effective = Value::Object(config.clone());
-            (
-                EntrySpec::Python {
-                    id,
-                    factory,
-                    config,
-                },
-                effective,
-            )
+            Value::Object(config.clone())
         }
         EntrySpec::Sb3 {
-            id,
             algorithm,
             env,
             decision_interval_ms,
             reward,
             policy,
             hyperparameters,
+            ..
         } => {
             if !SB3_ALGORITHMS.contains(&algorithm.as_str()) {
                 bail!(
@@ -676,51 +668,35 @@ fn parse_entry(
                     SB3_ENVS.join(", ")
                 );
             }
-            let written = table.get("decision_interval_ms");
-            match (env.as_str(), decision_interval_ms) {
+            // As written, so that an integer reads as an integer.
+            let written = table.get("decision_interval_ms").unwrap_or(&Value::Null);
+            match (env.as_str(), *decision_interval_ms) {
                 ("GfsClikSchedule-v0", None) => bail!(
                     "{what} trains on GfsClikSchedule-v0 but has no `decision_interval_ms`: expected the time between the agent's decisions, e.g. 50"
                 ),
-                ("GfsClikSchedule-v0", Some(ms)) => {
-                    if !(ms.is_finite() && ms > 0.0) {
-                        bail!("`decision_interval_ms` = {} in {what}: expected a positive number of milliseconds", written.unwrap_or(&Value::Null));
-                    }
-                }
-                (_, Some(_)) => bail!(
-                    "`decision_interval_ms` = {} in {what}: only GfsClikSchedule-v0 has decisions within an episode (GfsClik-v0 decides once per episode)",
-                    written.unwrap_or(&Value::Null)
+                ("GfsClikSchedule-v0", Some(ms)) if !(ms.is_finite() && ms > 0.0) => bail!(
+                    "`decision_interval_ms` = {written} in {what}: expected a positive number of milliseconds"
                 ),
-                (_, None) => {}
+                ("GfsClikSchedule-v0", Some(_)) | (_, None) => {}
+                (_, Some(_)) => bail!(
+                    "`decision_interval_ms` = {written} in {what}: only GfsClikSchedule-v0 has decisions within an episode (GfsClik-v0 decides once per episode)"
+                ),
             }
-            let reward = if table.contains_key("reward") {
-                blank("reward", &reward)?;
-                reward
+            if table.contains_key("reward") {
+                blank("reward", reward)?;
             } else {
-                sb3_rewards(&env)
+                *reward = sb3_rewards(env)
                     .first()
                     .copied()
                     .unwrap_or_default()
-                    .to_string()
-            };
-            let policy = if table.contains_key("policy") {
-                blank("policy", &policy)?;
-                policy
+                    .to_string();
+            }
+            if table.contains_key("policy") {
+                blank("policy", policy)?;
             } else {
-                "MlpPolicy".to_string()
-            };
-            let effective = Value::Object(hyperparameters.clone());
-            (
-                EntrySpec::Sb3 {
-                    id,
-                    algorithm,
-                    env,
-                    decision_interval_ms,
-                    reward,
-                    policy,
-                    hyperparameters,
-                },
-                effective,
-            )
+                *policy = "MlpPolicy".to_string();
+            }
+            Value::Object(hyperparameters.clone())
         }
     };
     Ok(Entry {
