@@ -395,3 +395,19 @@ fn help_explains_the_study_file() {
         assert!(out.contains(needle), "--help lacks {needle:?}");
     }
 }
+
+#[test]
+fn the_help_example_config_is_accepted_by_the_ga() {
+    let help = ok(&["bench", "--help"], Path::new("."));
+    let line = help
+        .lines()
+        .map(str::trim)
+        .find(|l| l.starts_with("config = {"))
+        .expect("--help shows an entry's `config`");
+    let config = line.split('#').next().unwrap_or(line).trim();
+    let dir = study_dir(&format!(
+        "seeds = 1\nbudget = 1\nmonte_carlo = 0\nout = \"results\"\n\n[[optimizers]]\nid = \"ga\"\n{config}\n"
+    ));
+    let out = ok(&["bench", "--config", "study.toml", "--no-progress"], dir.path());
+    assert!(out.contains("1 run(s) done now"), "{config}: {out}");
+}
