@@ -253,3 +253,16 @@ def test_parallel_jobs_give_the_same_records(tmp_path: pathlib.Path) -> None:
     assert "identical: 6 records" in compare_studies(path, tmp_path / "jobs", tmp_path / "serial")
     with pytest.raises(gfsclik.StudyError, match="jobs"):
         run_study(path, out=tmp_path / "x", jobs=0)
+
+
+def test_entries_are_typed_and_defaults_filled(tmp_path: pathlib.Path) -> None:
+    specs = {e["id"]: e["spec"] for e in StudyCore(str(_study(tmp_path))).entries()}
+    assert specs["ga"] == {"kind": "plugin", "id": "ga", "plugin": "ga",
+                           "config": {"population_size": 6}}
+    assert specs["pycma"]["factory"] == "gfsclik.bench.optimizers:PyCma"
+    genome = specs["ppo-genome"]
+    assert (genome["reward"], genome["policy"]) == ("neg_log_j", "MlpPolicy")
+    assert "decision_interval_ms" not in genome
+    schedule = specs["ppo-schedule"]
+    assert (schedule["reward"], schedule["decision_interval_ms"]) == ("signed_log", 500.0)
+    assert schedule["hyperparameters"] == {"n_steps": 32, "batch_size": 16, "n_epochs": 1}

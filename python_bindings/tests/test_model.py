@@ -470,3 +470,28 @@ def test_evaluate_batch_bad_scenario_and_config():
         gfsclik.evaluate_batch([Genome.neutral()], "mc:")
     with pytest.raises(gfsclik.ConfigError, match="malformed config"):
         gfsclik.evaluate_batch([Genome.neutral()], config={"bogus": {}})
+
+
+def test_simulation_result_summary_is_the_cores_metrics_record():
+    for scenario, controller in [("train", "clik"), ("test", "clik"), ("test", "neutral")]:
+        r = gfsclik.simulate(scenario, controller=controller)
+        s = r.summary()
+        assert set(s) == {"fitness", "effort", "rmse", "max_position_error",
+                          "max_velocity_error", "joint_limit_violated",
+                          "tracking_limit_exceeded"}
+        assert (s["fitness"], s["effort"], s["rmse"]) == (r.fitness, r.effort, r.rmse)
+        assert s["max_position_error"] == r.max_position_error
+        v = r.violations
+        assert s["joint_limit_violated"] == v["joint_limit"]
+        assert s["tracking_limit_exceeded"] == (v["position"] or v["velocity"] or v["divergence"])
+
+
+def test_config_files_are_read_by_the_clis_reader(tmp_path):
+    good = tmp_path / "c.toml"
+    good.write_text("[simulation]\ndt_s = 0.002\n")
+    assert gfsclik.simulate("train", config=good).fitness == gfsclik.simulate(
+        "train", config={"simulation": {"dt_s": 0.002}}).fitness
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"simulation": {"dt_z": 1}}')
+    with pytest.raises(gfsclik.ConfigError, match=r"invalid config file .*bad.json.*dt_z"):
+        gfsclik.simulate("train", config=str(bad))
