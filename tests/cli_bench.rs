@@ -408,6 +408,9 @@ fn the_help_example_config_is_accepted_by_the_ga() {
     let dir = study_dir(&format!(
         "seeds = 1\nbudget = 1\nmonte_carlo = 0\nout = \"results\"\n\n[[optimizers]]\nid = \"ga\"\n{config}\n"
     ));
-    let out = ok(&["bench", "--config", "study.toml", "--no-progress"], dir.path());
+    let out = ok(
+        &["bench", "--config", "study.toml", "--no-progress"],
+        dir.path(),
+    );
     assert!(out.contains("1 run(s) done now"), "{config}: {out}");
 }

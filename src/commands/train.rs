@@ -18,6 +18,7 @@ use crate::{files, Interrupted};
 use anyhow::{bail, Context, Result};
 use gfsclik_optimizer::StopReason;
 pub use gfsclik_study::train::{result_json, source_text, stop_text, TrainRun, TrainSpec};
+use gfsclik_study::StudyError;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
@@ -28,7 +29,7 @@ pub fn execute(
     spec: &TrainSpec<'_>,
     progress: bool,
     stop: &AtomicBool,
-    mut on_line: impl FnMut(&str) -> Result<()>,
+    mut on_line: impl FnMut(&str) -> Result<(), StudyError>,
 ) -> Result<TrainRun> {
     let mut bar = Progress::new(
         &format!("train {}", spec.plugin.name()),
@@ -44,8 +45,7 @@ pub fn execute(
                 num(record.best_fitness)
             ),
         );
-        // The caller's error travels through the study crate as text and comes back whole.
-        on_line(line).map_err(|e| gfsclik_study::StudyError::invalid(format!("{e:#}")))
+        on_line(line)
     });
     match run {
         Ok(run) => {
@@ -194,7 +194,7 @@ pub fn run(args: &TrainArgs) -> Result<String> {
     let run = execute(&spec, !args.no_progress, &STOP, |line| {
         writeln!(partial, "{line}")
             .and_then(|()| partial.flush())
-            .with_context(|| format!("cannot write `{}`", partial_path.display()))
+            .map_err(|e| StudyError::io("write", &partial_path, e))
     });
     drop(partial);
     let run = match run {

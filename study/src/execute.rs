@@ -4,7 +4,7 @@
 //! produced it.
 
 use crate::comparison::{over_monte_carlo, wins};
-use crate::error::{bail, Result, ResultExt, StudyError};
+use crate::error::{bail, Result, ResultExt};
 use crate::objective::Objective;
 use crate::optimizers;
 use crate::progress::Progress;
@@ -115,13 +115,10 @@ impl<'a> Evaluator<'a> {
                 let clik = self.clik_monte_carlo(progress)?;
                 Some(wins(&v, clik, self.study.config.monte_carlo.seed)?)
             }
-            (count, v) => {
-                return Err(StudyError::value(
-                    "monte_carlo",
-                    format!("{} results", v.map_or(0, |v| v.len())),
-                    format!("{count} (the study's `monte_carlo`)"),
-                ))
-            }
+            (count, v) => bail!(
+                "{} Monte Carlo results given: expected {count} (the study's `monte_carlo`)",
+                v.map_or(0, |v| v.len())
+            ),
         };
         Ok(Evaluation {
             train,
