@@ -63,6 +63,9 @@ pub enum Error {
     Env(EnvError),
     /// From the optimizer API.
     Optimizer(CoreOptimizerError),
+    /// From the study crate (objective, config files): raised as the exception of its root
+    /// cause (a core or optimizer error), else as `StudyError`, with the whole chain as text.
+    Study(gfsclik_study::StudyError),
     /// Already a Python exception (a failed conversion, or raised by Python code we called).
     Py(PyErr),
 }
@@ -82,22 +85,53 @@ impl From<CoreOptimizerError> for Error {
     }
 }
 
+impl From<gfsclik_study::StudyError> for Error {
+    fn from(e: gfsclik_study::StudyError) -> Self {
+        Self::Study(e)
+    }
+}
+
+/// A study error as the Python `StudyError`, its whole chain as the message (what `StudyCore`
+/// raises for everything, as before the study crate existed).
+pub fn study_error(e: &gfsclik_study::StudyError) -> PyErr {
+    StudyError::new_err(e.chain())
+}
+
 impl From<PyErr> for Error {
     fn from(e: PyErr) -> Self {
         Self::Py(e)
     }
 }
 
+/// The exception of a core error, with message `msg`.
+fn env_exception(e: &EnvError, msg: String) -> PyErr {
+    env_exception_class(e)(msg)
+}
+
+/// The exception of an optimizer error, with message `msg`.
+fn optimizer_exception(e: &CoreOptimizerError, msg: String) -> PyErr {
+    match e {
+        CoreOptimizerError::PluginLoad { .. } | CoreOptimizerError::UnknownOptimizer { .. } => {
+            PluginError::new_err(msg)
+        }
+        _ => OptimizerError::new_err(msg),
+    }
+}
+
 impl From<Error> for PyErr {
     fn from(e: Error) -> Self {
         match e {
-            Error::Env(e) => env_exception(&e)(e.to_string()),
-            Error::Optimizer(e) => {
-                let msg = e.to_string();
-                match e {
-                    CoreOptimizerError::PluginLoad { .. }
-                    | CoreOptimizerError::UnknownOptimizer { .. } => PluginError::new_err(msg),
-                    _ => OptimizerError::new_err(msg),
+            Error::Env(e) => env_exception(&e, e.to_string()),
+            Error::Optimizer(e) => optimizer_exception(&e, e.to_string()),
+            Error::Study(e) => {
+                let msg = e.chain();
+                match e.root() {
+                    gfsclik_study::StudyError::Env(env) => env_exception(env, msg),
+                    gfsclik_study::StudyError::Optimizer(o) => optimizer_exception(o, msg),
+                    // A config file that cannot be read or parsed.
+                    gfsclik_study::StudyError::Io { .. }
+                    | gfsclik_study::StudyError::Parse { .. } => ConfigError::new_err(msg),
+                    _ => StudyError::new_err(msg),
                 }
             }
             Error::Py(e) => e,
@@ -108,9 +142,9 @@ impl From<Error> for PyErr {
 /// The exception class of a core error. A vector env's sub-env error is raised as the class
 /// of its cause (its message names the sub-env); a refused sub-env action always as
 /// `ActionError`, even when the genome decoder refused it.
-fn env_exception(e: &EnvError) -> fn(String) -> PyErr {
+fn env_exception_class(e: &EnvError) -> fn(String) -> PyErr {
     match e {
-        EnvError::SubEnv { source, .. } => env_exception(source),
+        EnvError::SubEnv { source, .. } => env_exception_class(source),
         EnvError::SubEnvAction { .. } | EnvError::InvalidAction { .. } => ActionError::new_err,
         EnvError::GenomeLength { .. } | EnvError::InvalidGene { .. } | EnvError::GenomeJson(_) => {
             GenomeError::new_err
