@@ -154,5 +154,10 @@ pub fn episode_info<'py>(
         "velocity_violated",
         result.velocity_violation_time_s.is_some(),
     )?;
+    // The one derivation of the flag studies record (`EpisodeResult::summary`).
+    dict.set_item(
+        "tracking_limit_exceeded",
+        result.summary().tracking_limit_exceeded,
+    )?;
     Ok(dict)
 }

@@ -5,7 +5,7 @@
 //! back as JSON ([`gfsclik_study::RunOutput`]).
 
 use crate::convert::json_to_py;
-use crate::errors::{study_error, StudyError};
+use crate::errors::{study_error, ConfigError, StudyError};
 use gfsclik_env::scenario::ScenarioId;
 use gfsclik_study::progress::{DecileLines, Progress, Silent};
 use gfsclik_study::report::{self as board_report, git_provenance};
@@ -279,8 +279,29 @@ fn rank_sum<'py>(py: Python<'py>, x: Vec<f64>, y: Vec<f64>) -> PyResult<Bound<'p
     json_to_py(py, &v)
 }
 
+/// One `[[optimizers]]` entry (as JSON) parsed and checked by the study crate exactly as a
+/// study file's entry is, plugins resolved against `dir` (default: the working directory):
+/// the typed entry with its defaults filled in (`StudyCore.entries()`'s `spec`). A bad entry
+/// raises `ConfigError`.
+#[pyfunction]
+#[pyo3(signature = (entry_json, dir = None))]
+fn check_entry<'py>(
+    py: Python<'py>,
+    entry_json: &str,
+    dir: Option<PathBuf>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let value: Value = serde_json::from_str(entry_json)
+        .map_err(|e| ConfigError::new_err(format!("an optimizer entry is not JSON: {e}")))?;
+    let dir = dir.unwrap_or_else(|| PathBuf::from("."));
+    let (entry, _) =
+        study::Entry::parse(&value, &dir).map_err(|e| ConfigError::new_err(e.chain()))?;
+    let spec = serde_json::to_value(&entry.spec).map_err(|e| err(e.into()))?;
+    json_to_py(py, &spec)
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<StudyCore>()?;
+    m.add_function(wrap_pyfunction!(check_entry, m)?)?;
     m.add_function(wrap_pyfunction!(rank_sum, m)?)?;
     Ok(())
 }

@@ -78,7 +78,7 @@ pub enum EntrySpec {
         #[serde(default)]
         plugin: String,
         /// Hyperparameters laid over the optimizer's defaults.
-        #[serde(default)]
+        #[serde(default, deserialize_with = "config_table")]
         config: Map<String, Value>,
     },
     /// A stable-baselines3 agent.
@@ -90,7 +90,11 @@ pub enum EntrySpec {
         /// One of [`SB3_ENVS`].
         env: String,
         /// Time between the agent's decisions (ms), `GfsClikSchedule-v0` only.
-        #[serde(default, skip_serializing_if = "Option::is_none")]
+        #[serde(
+            default,
+            skip_serializing_if = "Option::is_none",
+            deserialize_with = "milliseconds"
+        )]
         decision_interval_ms: Option<f64>,
         /// The reward it is trained on (default: the env's first, see [`sb3_rewards`]).
         #[serde(default)]
@@ -99,7 +103,7 @@ pub enum EntrySpec {
         #[serde(default)]
         policy: String,
         /// Constructor arguments of the algorithm.
-        #[serde(default)]
+        #[serde(default, deserialize_with = "hyperparameter_table")]
         hyperparameters: Map<String, Value>,
     },
     /// A Python ask/tell optimizer.
@@ -109,7 +113,7 @@ pub enum EntrySpec {
         /// `module:attribute` of a class or factory.
         factory: String,
         /// Keyword arguments of the factory.
-        #[serde(default)]
+        #[serde(default, deserialize_with = "config_table")]
         config: Map<String, Value>,
     },
 }
@@ -237,6 +241,39 @@ pub fn sb3_rewards(env: &str) -> &'static [&'static str] {
         "GfsClikSchedule-v0" => &["signed_log", "raw"],
         _ => &[],
     }
+}
+
+/// Deserializes one field of an entry, so that a value of the wrong type is reported with its
+/// key and the value as written (serde's own message names neither inside a tagged enum).
+fn named_field<'de, D, T>(d: D, key: &str, expected: &str) -> std::result::Result<T, D::Error>
+where
+    D: Deserializer<'de>,
+    T: serde::de::DeserializeOwned,
+{
+    let value = Value::deserialize(d)?;
+    serde_json::from_value(value.clone())
+        .map_err(|_| serde::de::Error::custom(format!("`{key}` = {value}: expected {expected}")))
+}
+
+fn milliseconds<'de, D: Deserializer<'de>>(d: D) -> std::result::Result<Option<f64>, D::Error> {
+    named_field(
+        d,
+        "decision_interval_ms",
+        "a positive number of milliseconds",
+    )
+    .map(Some)
+}
+
+fn config_table<'de, D: Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Map<String, Value>, D::Error> {
+    named_field(d, "config", "a table")
+}
+
+fn hyperparameter_table<'de, D: Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Map<String, Value>, D::Error> {
+    named_field(d, "hyperparameters", "a table of constructor arguments")
 }
 
 /// `seeds = N` (seeds 1..=N) or `seeds = [a, b, …]`.
@@ -566,6 +603,17 @@ impl Study {
     }
 }
 
+impl Entry {
+    /// Parses and checks one `[[optimizers]]` table exactly as [`Study::load`] parses each of a
+    /// study file's (plugins resolved against `dir`, defaults filled in); also the warnings of
+    /// the plugin search. For runners called without a study file.
+    pub fn parse(value: &Value, dir: &Path) -> Result<(Self, Vec<String>)> {
+        let mut warnings = Vec::new();
+        let entry = parse_entry(value, 0, dir, &mut warnings)?;
+        Ok((entry, warnings))
+    }
+}
+
 fn parse_entry(
     value: &Value,
     index: usize,
@@ -682,14 +730,17 @@ fn parse_entry(
                     "`decision_interval_ms` = {written} in {what}: only GfsClikSchedule-v0 has decisions within an episode (GfsClik-v0 decides once per episode)"
                 ),
             }
+            let rewards = sb3_rewards(env);
             if table.contains_key("reward") {
-                blank("reward", reward)?;
+                if !rewards.contains(&reward.as_str()) {
+                    bail!(
+                        "`reward` = {reward:?} in {what}: expected one of {} for env {env} (default {})",
+                        rewards.join(", "),
+                        rewards.first().copied().unwrap_or_default()
+                    );
+                }
             } else {
-                *reward = sb3_rewards(env)
-                    .first()
-                    .copied()
-                    .unwrap_or_default()
-                    .to_string();
+                *reward = rewards.first().copied().unwrap_or_default().to_string();
             }
             if table.contains_key("policy") {
                 blank("policy", policy)?;
@@ -767,5 +818,57 @@ mod tests {
         assert_ne!(cfg.config_hash(), s.config_hash());
         // The GA's effective configuration (its defaults) is part of its entry.
         assert_eq!(s.entries[0].effective_config["population_size"], 20);
+    }
+
+    fn entry_error(value: Value) -> String {
+        Entry::parse(&value, Path::new(".")).unwrap_err().chain()
+    }
+
+    #[test]
+    fn one_entry_is_checked_as_a_study_file_entry_and_its_errors_name_key_and_value() {
+        let sb3 = json!({"id": "a", "kind": "sb3", "algorithm": "PPO", "env": "GfsClikSchedule-v0",
+            "decision_interval_ms": 50});
+        let (entry, _) = Entry::parse(&sb3, Path::new(".")).unwrap();
+        let EntrySpec::Sb3 {
+            reward,
+            policy,
+            decision_interval_ms,
+            ..
+        } = &entry.spec
+        else {
+            panic!("not an sb3 entry: {:?}", entry.spec)
+        };
+        assert_eq!(
+            (reward.as_str(), policy.as_str()),
+            ("signed_log", "MlpPolicy")
+        );
+        assert_eq!(*decision_interval_ms, Some(50.0));
+        let with = |key: &str, v: Value| {
+            let mut e = sb3.clone();
+            e[key] = v;
+            entry_error(e)
+        };
+        let e = with("reward", json!("neg_log_j"));
+        assert!(
+            e.contains("`reward` = \"neg_log_j\"") && e.contains("signed_log, raw"),
+            "{e}"
+        );
+        let e = with("decision_interval_ms", json!("50"));
+        assert!(
+            e.contains("`decision_interval_ms` = \"50\": expected a positive number"),
+            "{e}"
+        );
+        let e = with("hyperparameters", json!(3));
+        assert!(e.contains("`hyperparameters` = 3: expected a table"), "{e}");
+        let e = with("hyperparameter", json!({}));
+        assert!(
+            e.contains("unknown key `hyperparameter`") && e.contains("optimizer `a`"),
+            "{e}"
+        );
+        let e = entry_error(json!({"id": "p", "kind": "python", "factory": "m:f", "config": [1]}));
+        assert!(
+            e.contains("`config` = [1]: expected a table in optimizer `p`"),
+            "{e}"
+        );
     }
 }

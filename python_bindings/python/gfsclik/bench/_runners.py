@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import importlib
 import inspect
+import json
 import math
 import operator
 import os
@@ -30,38 +31,14 @@ import numpy as np
 import numpy.typing as npt
 
 from gfsclik._config import ConfigLike
-from gfsclik._core import ConfigError, Genome, evaluate_batch
+from gfsclik._core import ConfigError, Genome, check_entry, evaluate_batch
 
 __all__ = [
     "RunOutput",
     "run_sb3",
     "run_python_optimizer",
-    "SB3_ALGORITHMS",
-    "SB3_ENVS",
-    "SB3_ENTRY_KEYS",
-    "PYTHON_ENTRY_KEYS",
 ]
 
-#: The stable-baselines3 algorithms an ``sb3`` entry may name (as SB3 spells them).
-SB3_ALGORITHMS: Tuple[str, ...] = ("PPO", "A2C", "SAC", "TD3", "DDPG")
-#: The envs an ``sb3`` entry may train on, with their reward options (the first is the default).
-SB3_ENVS: Dict[str, Tuple[str, ...]] = {
-    "GfsClik-v0": ("neg_log_j", "neg_j"),
-    "GfsClikSchedule-v0": ("signed_log", "raw"),
-}
-#: The keys an ``sb3`` entry may have (the Rust study parser's ``SB3_KEYS``).
-SB3_ENTRY_KEYS: Tuple[str, ...] = (
-    "id",
-    "kind",
-    "algorithm",
-    "env",
-    "decision_interval_ms",
-    "reward",
-    "policy",
-    "hyperparameters",
-)
-#: The keys a ``python`` entry may have (the Rust study parser's ``PYTHON_KEYS``).
-PYTHON_ENTRY_KEYS: Tuple[str, ...] = ("id", "kind", "factory", "config")
 #: The ``GfsClikSchedule-v0`` ``reward=`` (the core's transform) of each ``reward`` of an sb3
 #: entry: ``raw`` is the env's untransformed ``neg_j``.
 _SCHEDULE_ENV_REWARDS: Dict[str, str] = {"signed_log": "signed_log", "raw": "neg_j"}
@@ -129,26 +106,22 @@ def _check_int(value: Any, what: str, minimum: int, maximum: Optional[int] = Non
     return v
 
 
-def _entry_id(entry: Mapping[str, Any]) -> str:
-    eid = entry.get("id")
-    if not isinstance(eid, str) or not eid:
-        raise ConfigError(f"invalid optimizer entry key `id` = {eid!r}: expected a non-empty string")
-    return eid
-
-
-def _check_entry_keys(entry: Mapping[str, Any], allowed: Tuple[str, ...], kind: str) -> None:
-    if not isinstance(entry, Mapping):
-        raise ConfigError(f"optimizer entry is a {type(entry).__name__}: expected a table")
-    unknown = sorted(set(entry) - set(allowed))
-    if unknown:
-        raise ConfigError(
-            f"optimizer {entry.get('id')!r}: unknown key(s) {unknown} for kind = {kind!r}: "
-            f"expected only {list(allowed)}"
-        )
-    if entry.get("kind", kind) != kind:
-        raise ConfigError(
-            f"optimizer {entry.get('id')!r}: key `kind` = {entry.get('kind')!r}: expected {kind!r}"
-        )
+def _checked_spec(entry: Any, kind: str) -> Dict[str, Any]:
+    """The entry typed and checked by the study crate (``_core.check_entry``, the parser of a
+    study file's entries), defaults filled in; a missing ``kind`` is this runner's."""
+    if isinstance(entry, Mapping):
+        given = entry.get("kind", kind)
+        if given != kind:
+            raise ConfigError(
+                f"optimizer {entry.get('id')!r}: key `kind` = {given!r}: expected {kind!r}"
+            )
+        entry = {**entry, "kind": kind}
+    try:
+        text = json.dumps(entry, allow_nan=False)
+    except (TypeError, ValueError) as e:
+        raise ConfigError(f"optimizer entry {entry!r} is not plain TOML/JSON data: {e}") from None
+    spec: Dict[str, Any] = check_entry(text)
+    return spec
 
 
 class _Progress:
@@ -209,21 +182,14 @@ class _Curve:
         return out
 
 
+#: The metrics a study records of an episode (the record's ``EpisodeMetrics``), taken from the
+#: core's episode summary in the env's ``episode_result`` info.
+_RECORDED_METRICS = ("fitness", "effort", "rmse", "joint_limit_violated", "tracking_limit_exceeded")
+
+
 def _metrics(result: Mapping[str, Any]) -> Dict[str, Any]:
-    """The leaderboard's metrics of an episode's ``episode_result`` / ``GfsClik-v0`` info."""
-    penalties = result.get("penalties") or {}
-    diverged = result.get("divergence") is not None or float(penalties.get("divergence", 0.0)) > 0
-    return {
-        "fitness": float(result["fitness"]),
-        "effort": float(result["effort"]),
-        "rmse": float(result["rmse"]),
-        "joint_limit_violated": bool(result["joint_limit_violated"]),
-        "tracking_limit_exceeded": bool(
-            result.get("position_violated", False)
-            or result.get("velocity_violated", False)
-            or diverged
-        ),
-    }
+    """The recorded metrics of an episode's ``episode_result`` (the native summary)."""
+    return {key: result[key] for key in _RECORDED_METRICS}
 
 
 # --- sb3 entries -----------------------------------------------------------------------------
@@ -240,66 +206,18 @@ class _Sb3Spec:
     hyperparameters: Dict[str, Any]
 
 
-def _parse_sb3_entry(entry: Mapping[str, Any]) -> _Sb3Spec:
-    _check_entry_keys(entry, SB3_ENTRY_KEYS, "sb3")
-    eid = _entry_id(entry)
-    where = f"optimizer {eid!r}"
-    algorithm = entry.get("algorithm")
-    if algorithm not in SB3_ALGORITHMS:
-        raise ConfigError(
-            f"{where}: key `algorithm` = {algorithm!r} is unknown: expected one of "
-            f"{list(SB3_ALGORITHMS)} (case-sensitive, as stable-baselines3 names them)"
-        )
-    env = entry.get("env")
-    if env not in SB3_ENVS:
-        raise ConfigError(
-            f"{where}: key `env` = {env!r} is unknown: expected one of {list(SB3_ENVS)}"
-        )
-    rewards = SB3_ENVS[env]
-    reward = entry.get("reward", rewards[0])
-    if reward not in rewards:
-        raise ConfigError(
-            f"{where}: key `reward` = {reward!r} is unknown for env {env!r}: expected one of "
-            f"{list(rewards)} (default {rewards[0]!r})"
-        )
-    policy = entry.get("policy", "MlpPolicy")
-    if not isinstance(policy, str) or not policy:
-        raise ConfigError(
-            f"{where}: key `policy` = {policy!r}: expected a stable-baselines3 policy name such "
-            "as 'MlpPolicy'"
-        )
-    interval = entry.get("decision_interval_ms")
-    if env == "GfsClik-v0":
-        if interval is not None:
-            raise ConfigError(
-                f"{where}: key `decision_interval_ms` = {interval!r} is not allowed with env "
-                "'GfsClik-v0' (one step is a whole episode): expected no such key"
-            )
-        interval_ms = None
-    else:
-        if interval is None:
-            raise ConfigError(
-                f"{where}: key `decision_interval_ms` is missing: expected a positive number of "
-                "milliseconds per decision for env 'GfsClikSchedule-v0'"
-            )
-        if (
-            isinstance(interval, bool)
-            or not isinstance(interval, (int, float))
-            or not math.isfinite(interval)
-            or interval <= 0
-        ):
-            raise ConfigError(
-                f"{where}: key `decision_interval_ms` = {interval!r}: expected a positive number "
-                "of milliseconds (a multiple of the control step dt)"
-            )
-        interval_ms = float(interval)
-    hp = entry.get("hyperparameters", {})
-    if not isinstance(hp, Mapping):
-        raise ConfigError(
-            f"{where}: key `hyperparameters` = {hp!r}: expected a table of constructor "
-            f"arguments of stable_baselines3.{algorithm}"
-        )
-    return _Sb3Spec(eid, algorithm, env, reward, policy, interval_ms, dict(hp))
+def _sb3_spec(entry: Any) -> _Sb3Spec:
+    spec = _checked_spec(entry, "sb3")
+    interval = spec.get("decision_interval_ms")
+    return _Sb3Spec(
+        eid=spec["id"],
+        algorithm=spec["algorithm"],
+        env=spec["env"],
+        reward=spec["reward"],
+        policy=spec["policy"],
+        decision_interval_ms=None if interval is None else float(interval),
+        hyperparameters=dict(spec["hyperparameters"]),
+    )
 
 
 def _control_dt(config: ConfigLike) -> float:
@@ -513,7 +431,32 @@ def run_sb3(
             missing, misplaced or non-multiple-of-dt ``decision_interval_ms``; an algorithm that
             cannot handle the action space), budget, seed or Monte Carlo count.
     """
-    spec = _parse_sb3_entry(entry)
+    return _run_sb3(
+        _sb3_spec(entry),
+        scenario=scenario,
+        seed=seed,
+        budget=budget,
+        config=config,
+        test_scenario=test_scenario,
+        monte_carlo_count=monte_carlo_count,
+        progress=progress,
+        policy_dir=policy_dir,
+    )
+
+
+def _run_sb3(
+    spec: _Sb3Spec,
+    *,
+    scenario: str,
+    seed: int,
+    budget: int,
+    config: ConfigLike,
+    test_scenario: str,
+    monte_carlo_count: int,
+    progress: bool,
+    policy_dir: Optional[Path],
+) -> RunOutput:
+    """:func:`run_sb3` of a checked entry: what only Python can check is checked here."""
     budget = _check_int(budget, "budget", 1)
     seed = _check_int(seed, "seed", 0, 2**32 - 1)
     monte_carlo_count = _check_int(monte_carlo_count, "monte_carlo_count", 0)
@@ -715,14 +658,9 @@ def _evaluate_policy(
 # --- python entries --------------------------------------------------------------------------
 
 
-def _load_factory(entry: Mapping[str, Any], eid: str) -> Callable[..., Any]:
-    factory = entry.get("factory")
-    if not isinstance(factory, str) or factory.count(":") != 1:
-        raise ConfigError(
-            f"optimizer {eid!r}: key `factory` = {factory!r}: expected \"module:attribute\", "
-            "e.g. \"gfsclik.bench.optimizers:PyCma\""
-        )
-    module_name, attr = factory.split(":")
+def _load_factory(factory: str, eid: str) -> Callable[..., Any]:
+    # The study crate has checked the `module:attribute` form.
+    module_name, attr = factory.split(":", 1)
     try:
         module = importlib.import_module(module_name)
     except ImportError as e:
@@ -770,27 +708,23 @@ def run_python_optimizer(
     """
     from gfsclik.optimize import genome_space, run
 
-    _check_entry_keys(entry, PYTHON_ENTRY_KEYS, "python")
-    eid = _entry_id(entry)
+    spec = _checked_spec(entry, "python")
+    eid = spec["id"]
     budget = _check_int(budget, "budget", 1)
     seed = _check_int(seed, "seed", 0)
-    factory = _load_factory(entry, eid)
-    opt_config = entry.get("config", {})
-    if not isinstance(opt_config, Mapping):
-        raise ConfigError(
-            f"optimizer {eid!r}: key `config` = {opt_config!r}: expected a table"
-        )
+    factory = _load_factory(spec["factory"], eid)
+    opt_config = spec["config"]
     lower, upper, integer = genome_space()
     try:
         optimizer = factory(lower, upper, integer, seed, dict(opt_config))
     except TypeError as e:
         raise ConfigError(
-            f"optimizer {eid!r}: key `factory` = {entry['factory']!r} cannot be called as "
+            f"optimizer {eid!r}: key `factory` = {spec['factory']!r} cannot be called as "
             f"factory(lower, upper, integer, seed, config): {e}"
         ) from e
     if not (callable(getattr(optimizer, "ask", None)) and callable(getattr(optimizer, "tell", None))):
         raise ConfigError(
-            f"optimizer {eid!r}: factory {entry['factory']!r} returned a "
+            f"optimizer {eid!r}: factory {spec['factory']!r} returned a "
             f"{type(optimizer).__name__}: expected an object with ask() and tell(fitness)"
         )
 
@@ -809,7 +743,7 @@ def run_python_optimizer(
     extra: Dict[str, Any] = {
         "optimizer": result.optimizer,
         "generations": result.generations,
-        "factory": entry["factory"],
+        "factory": spec["factory"],
         "config": dict(opt_config),
     }
     status = getattr(optimizer, "status", None)

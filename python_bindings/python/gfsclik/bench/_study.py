@@ -53,7 +53,7 @@ def _run_python(
     """Trains one ``sb3`` or ``python`` run (in this process or a worker)."""
     if p["kind"] == "sb3":
         return run_sb3(
-            entry["table"],
+            entry["spec"],
             scenario=p["scenario"],
             seed=p["seed"],
             progress=progress,
@@ -61,7 +61,7 @@ def _run_python(
         )
     if p["kind"] == "python":
         return run_python_optimizer(
-            entry["table"],
+            entry["spec"],
             scenario=p["scenario"],
             seed=p["seed"],
             budget=settings["budget"],
