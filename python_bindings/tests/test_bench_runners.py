@@ -308,14 +308,19 @@ def _sb3(entry, **kw):
 @pytest.mark.parametrize(
     "change, match",
     [
-        ({"algorithm": "ppo"}, r"`algorithm` = 'ppo' is unknown: expected one of \['PPO'"),
-        ({"algorithm": "DQN"}, "`algorithm` = 'DQN' is unknown"),
-        ({"env": "CartPole-v1"}, r"`env` = 'CartPole-v1' is unknown: expected one of"),
-        ({"reward": "neg_log_j"}, r"`reward` = 'neg_log_j' is unknown for env "
-                                  r"'GfsClikSchedule-v0': expected one of \['signed_log', 'raw'\]"),
-        ({"decision_interval_ms": None}, "`decision_interval_ms` is missing"),
-        ({"decision_interval_ms": 0}, "`decision_interval_ms` = 0: expected a positive number"),
-        ({"decision_interval_ms": "50"}, "`decision_interval_ms` = '50'"),
+        ({"algorithm": "ppo"}, r'`algorithm` = "ppo" in optimizer `ppo-schedule`: expected one '
+                               r"of PPO, "),
+        ({"algorithm": "DQN"}, '`algorithm` = "DQN" in optimizer `ppo-schedule`: expected one of'),
+        ({"env": "CartPole-v1"}, r'`env` = "CartPole-v1" in optimizer `ppo-schedule`: expected '
+                                 r"one of"),
+        ({"reward": "neg_log_j"}, r'`reward` = "neg_log_j" in optimizer `ppo-schedule`: expected '
+                                  r"one of signed_log, raw for env GfsClikSchedule-v0"),
+        ({"decision_interval_ms": None}, "trains on GfsClikSchedule-v0 but has no "
+                                         "`decision_interval_ms`"),
+        ({"decision_interval_ms": 0}, "`decision_interval_ms` = 0 in optimizer `ppo-schedule`: "
+                                      "expected a positive number"),
+        ({"decision_interval_ms": "50"}, '`decision_interval_ms` = "50": expected a positive '
+                                         'number'),
         ({"decision_interval_ms": 2.5}, r"`decision_interval_ms` = 2.5 is not a whole number "
                                         r"of control steps of dt = 1 ms"),
         ({"hyperparameters": {"n_step": 64}}, r"hyperparameter `n_step` = 64 is unknown for "
@@ -327,7 +332,8 @@ def _sb3(entry, **kw):
          r"`policy_kwargs.activation_fn` = 'Relu' is unknown"),
         ({"hyperparameters": 3}, "`hyperparameters` = 3: expected a table"),
         ({"policy": "NoSuchPolicy"}, "invalid `policy` = 'NoSuchPolicy'"),
-        ({"hyperparameter": {}}, r"unknown key\(s\) \['hyperparameter'\] for kind = 'sb3'"),
+        ({"hyperparameter": {}}, r"unknown key `hyperparameter`, expected one of `id`, .* in "
+                                 r"optimizer `ppo-schedule`"),
     ],
 )
 def test_bad_sb3_entries_raise_config_errors_naming_the_key(change, match):
@@ -338,11 +344,11 @@ def test_bad_sb3_entries_raise_config_errors_naming_the_key(change, match):
 
 
 def test_bad_genome_env_entries_and_arguments():
-    with pytest.raises(ConfigError, match="`decision_interval_ms` = 50 is not allowed with env "
-                                          "'GfsClik-v0'"):
+    with pytest.raises(ConfigError, match="`decision_interval_ms` = 50 in optimizer `ppo-genome`: "
+                                          "only GfsClikSchedule-v0 has decisions"):
         _sb3({**PPO_GENOME, "decision_interval_ms": 50})
-    with pytest.raises(ConfigError, match=r"`reward` = 'signed_log' is unknown for env "
-                                          r"'GfsClik-v0': expected one of \['neg_log_j', 'neg_j'\]"):
+    with pytest.raises(ConfigError, match=r'`reward` = "signed_log" in optimizer `ppo-genome`: '
+                                          r"expected one of neg_log_j, neg_j for env GfsClik-v0"):
         _sb3({**PPO_GENOME, "reward": "signed_log"})
     with pytest.raises(ConfigError, match="hyperparameter `action_noise`.* is unknown for "
                                           "stable_baselines3.PPO"):
@@ -353,16 +359,19 @@ def test_bad_genome_env_entries_and_arguments():
         _sb3(PPO_GENOME, budget=0)
     with pytest.raises(ConfigError, match="invalid seed = -1"):
         _sb3(PPO_GENOME, seed=-1)
-    with pytest.raises(ConfigError, match="`id` = None"):
+    with pytest.raises(ConfigError, match="has no `id`"):
         _sb3({k: v for k, v in PPO_GENOME.items() if k != "id"})
 
 
-def test_an_algorithm_that_cannot_handle_the_action_space_is_a_config_error(monkeypatch):
-    # Every algorithm offered handles Box actions; DQN (Discrete only) stands in for one that
-    # cannot.
-    monkeypatch.setattr(_runners, "SB3_ALGORITHMS", _runners.SB3_ALGORITHMS + ("DQN",))
+def test_an_algorithm_that_cannot_handle_the_action_space_is_a_config_error():
+    # Every algorithm offered handles Box actions (the study crate accepts no other); DQN
+    # (Discrete only) stands in for one that cannot, past the entry check.
+    spec = _runners._sb3_spec({**PPO_GENOME, "hyperparameters": {}})
+    spec.algorithm = "DQN"
     with pytest.raises(ConfigError, match="`algorithm` = 'DQN' cannot handle the action space"):
-        _sb3({**PPO_GENOME, "algorithm": "DQN", "hyperparameters": {}})
+        _runners._run_sb3(spec, scenario="train", seed=0, budget=2, config=None,
+                          test_scenario="test", monte_carlo_count=0, progress=False,
+                          policy_dir=None)
 
 
 def not_an_optimizer(lower, upper, integer, seed, config):
