@@ -107,7 +107,8 @@ class GfsClikEnv(NativeEnv):
     ``joint_limit_violated``, ``joint_limit`` (joint, time, angle, limits or None),
     ``position_violated`` / ``velocity_violated`` and their first times
     ``position_violation_time_s`` / ``velocity_violation_time_s`` (s or None), ``divergence``
-    (time and reason, or None), ``penalties`` (dict of the four penalties), ``steps``,
+    (time and reason, or None), ``tracking_limit_exceeded`` (a tracking limit exceeded or the
+    run diverged: the core's ``EpisodeResult::summary``, what studies record), ``penalties`` (dict of the four penalties), ``steps``,
     ``duration_s`` and ``scenario`` (the scenario id: ``train``, ``mc:17``, ``mc-seed:<seed>``).
 
     ## Seeding
