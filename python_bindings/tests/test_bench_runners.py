@@ -363,15 +363,15 @@ def test_bad_genome_env_entries_and_arguments():
         _sb3({k: v for k, v in PPO_GENOME.items() if k != "id"})
 
 
-def test_an_algorithm_that_cannot_handle_the_action_space_is_a_config_error():
+def test_an_algorithm_that_cannot_handle_the_action_space_is_a_config_error(monkeypatch):
     # Every algorithm offered handles Box actions (the study crate accepts no other); DQN
     # (Discrete only) stands in for one that cannot, past the entry check.
-    spec = _runners._sb3_spec({**PPO_GENOME, "hyperparameters": {}})
-    spec.algorithm = "DQN"
+    checked = _runners.check_entry
+    monkeypatch.setattr(
+        _runners, "check_entry", lambda text: {**checked(text), "algorithm": "DQN"}
+    )
     with pytest.raises(ConfigError, match="`algorithm` = 'DQN' cannot handle the action space"):
-        _runners._run_sb3(spec, scenario="train", seed=0, budget=2, config=None,
-                          test_scenario="test", monte_carlo_count=0, progress=False,
-                          policy_dir=None)
+        _sb3({**PPO_GENOME, "hyperparameters": {}})
 
 
 def not_an_optimizer(lower, upper, integer, seed, config):

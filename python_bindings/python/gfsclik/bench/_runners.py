@@ -431,32 +431,7 @@ def run_sb3(
             missing, misplaced or non-multiple-of-dt ``decision_interval_ms``; an algorithm that
             cannot handle the action space), budget, seed or Monte Carlo count.
     """
-    return _run_sb3(
-        _sb3_spec(entry),
-        scenario=scenario,
-        seed=seed,
-        budget=budget,
-        config=config,
-        test_scenario=test_scenario,
-        monte_carlo_count=monte_carlo_count,
-        progress=progress,
-        policy_dir=policy_dir,
-    )
-
-
-def _run_sb3(
-    spec: _Sb3Spec,
-    *,
-    scenario: str,
-    seed: int,
-    budget: int,
-    config: ConfigLike,
-    test_scenario: str,
-    monte_carlo_count: int,
-    progress: bool,
-    policy_dir: Optional[Path],
-) -> RunOutput:
-    """:func:`run_sb3` of a checked entry: what only Python can check is checked here."""
+    spec = _sb3_spec(entry)
     budget = _check_int(budget, "budget", 1)
     seed = _check_int(seed, "seed", 0, 2**32 - 1)
     monte_carlo_count = _check_int(monte_carlo_count, "monte_carlo_count", 0)
