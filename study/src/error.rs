@@ -49,6 +49,24 @@ pub enum StudyError {
         /// The parser's message, with the position.
         message: String,
     },
+    /// A configuration file whose extension is neither `.toml` nor `.json`.
+    #[error("{what} `{}` has an unsupported extension: expected `.toml` or `.json`", path.display())]
+    UnsupportedExtension {
+        /// What the file should hold (`config file`, `optimizer config`).
+        what: String,
+        /// The file.
+        path: PathBuf,
+    },
+    /// A configuration file larger than the reader's cap.
+    #[error("{what} `{}` is too large: expected at most {limit} bytes (the cap on configuration files)", path.display())]
+    TooLarge {
+        /// What the file should hold (`config file`, `optimizer config`).
+        what: String,
+        /// The file.
+        path: PathBuf,
+        /// The cap, in bytes.
+        limit: u64,
+    },
     /// The committed board does not match the code and the study file.
     #[error("the leaderboard in `{}` is stale:\n  {}\nregenerate it with `{regenerate}` and commit the result", out.display(), problems.join("\n  "))]
     Stale {

@@ -1,11 +1,12 @@
 //! Reading input files (configuration, genome) and writing output files atomically.
 
 use crate::error::{bail, Result, ResultExt, StudyError};
+use serde::de::DeserializeOwned;
 use gfsclik_env::config::Config;
 use gfsclik_env::genome::Genome;
 use std::ffi::OsStr;
 use std::fs;
-use std::io::Write;
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
 /// The lower-cased extension of `path`, if any.
@@ -15,31 +16,87 @@ pub fn extension(path: &Path) -> Option<String> {
         .map(str::to_ascii_lowercase)
 }
 
+/// The most bytes [`read_document`] reads from one file (4 MiB). Configuration files are a few
+/// hundred bytes; the cap keeps a wrong path (a log, a device such as `/dev/zero`) from being
+/// read whole into memory.
+pub const MAX_DOCUMENT_BYTES: u64 = 4 << 20;
+
+/// Reads the `.toml` or `.json` document at `path` (the format follows the extension) into `T`:
+/// the one reader of configuration files, for the CLI and the Python package alike.
+///
+/// `what` names the file in every error (`config file`, `optimizer config`). Errors: an
+/// extension other than `.toml`/`.json` ([`StudyError::UnsupportedExtension`]), a file that
+/// cannot be read or is not UTF-8 ([`StudyError::Io`]), one larger than
+/// [`MAX_DOCUMENT_BYTES`] ([`StudyError::TooLarge`], found before more than the cap is read),
+/// and one that does not parse into `T` ([`StudyError::Parse`], with the parser's position and,
+/// for JSON as for TOML, the offending line).
+///
+/// Generic rather than always a JSON value because deserializing the text straight into a
+/// typed `T` keeps the position of an unknown key or a wrong type in the message.
+pub fn read_document<T: DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
+    let parse: fn(&str) -> std::result::Result<T, String> = match extension(path).as_deref() {
+        Some("toml") => |s| toml::from_str(s).map_err(|e| e.to_string()),
+        Some("json") => |s| serde_json::from_str(s).map_err(|e| json_error(s, &e)),
+        _ => {
+            return Err(StudyError::UnsupportedExtension {
+                what: what.into(),
+                path: path.to_path_buf(),
+            })
+        }
+    };
+    let text = read_capped(path, what)?;
+    parse(&text).map_err(|msg| StudyError::Parse {
+        what: what.into(),
+        path: path.to_path_buf(),
+        message: msg.trim_end().replace('\n', "\n  "),
+    })
+}
+
+/// The text of `path`, refused when longer than [`MAX_DOCUMENT_BYTES`]: a regular file by its
+/// size, without reading it; anything else (a pipe, a device) after reading one byte past the
+/// cap.
+fn read_capped(path: &Path, what: &str) -> Result<String> {
+    let io_error = |e| StudyError::io(format!("read {what}"), path, e);
+    let too_large = || StudyError::TooLarge {
+        what: what.into(),
+        path: path.to_path_buf(),
+        limit: MAX_DOCUMENT_BYTES,
+    };
+    let file = fs::File::open(path).map_err(io_error)?;
+    if file
+        .metadata()
+        .is_ok_and(|m| m.is_file() && m.len() > MAX_DOCUMENT_BYTES)
+    {
+        return Err(too_large());
+    }
+    let mut bytes = Vec::new();
+    file.take(MAX_DOCUMENT_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io_error)?;
+    if bytes.len() as u64 > MAX_DOCUMENT_BYTES {
+        return Err(too_large());
+    }
+    // The same error, with the same text, as `fs::read_to_string` gives.
+    String::from_utf8(bytes).map_err(|_| {
+        io_error(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "stream did not contain valid UTF-8",
+        ))
+    })
+}
+
 /// Loads and validates a configuration file, or returns the defaults when `path` is `None`.
 ///
-/// The format follows the extension (`.toml` or `.json`); every key is optional, unknown keys
-/// and wrong types are errors naming the file and the key, and the result must pass
-/// [`Config::validate`].
+/// Read by [`read_document`] (the format follows the extension, `.toml` or `.json`, at most
+/// [`MAX_DOCUMENT_BYTES`]); every key is optional, unknown keys and wrong types are errors
+/// naming the file and the key, and the result must pass [`Config::validate`].
 pub fn load_config(path: Option<&Path>) -> Result<Config> {
     let Some(path) = path else {
         return Ok(Config::default());
     };
-    let shown = path.display();
-    let parse: fn(&str) -> std::result::Result<Config, String> = match extension(path).as_deref() {
-        Some("toml") => |s| toml::from_str(s).map_err(|e| e.to_string()),
-        Some("json") => |s| serde_json::from_str(s).map_err(|e| json_error(s, &e)),
-        _ => {
-            bail!("config file `{shown}` has an unsupported extension: expected `.toml` or `.json`")
-        }
-    };
-    let text = fs::read_to_string(path).map_err(|e| StudyError::io("read config file", path, e))?;
-    let cfg = parse(&text).map_err(|msg| StudyError::Parse {
-        what: "config file".into(),
-        path: path.to_path_buf(),
-        message: msg.trim_end().replace('\n', "\n  "),
-    })?;
+    let cfg: Config = read_document(path, "config file")?;
     cfg.validate()
-        .with_context(|| format!("invalid config file `{shown}`"))?;
+        .with_context(|| format!("invalid config file `{}`", path.display()))?;
     Ok(cfg)
 }
 
@@ -195,5 +252,66 @@ mod tests {
         let err = load_config(Some(Path::new("x.yaml"))).unwrap_err();
         let msg = err.chain();
         assert!(msg.contains("x.yaml") && msg.contains(".toml"), "{msg}");
+    }
+
+    #[test]
+    fn documents_larger_than_the_cap_are_refused_before_being_read() {
+        let dir = tempfile::tempdir().unwrap();
+        let big = dir.path().join("big.json");
+        let file = fs::File::create(&big).unwrap();
+        // Sparse: the size alone must refuse it.
+        file.set_len(MAX_DOCUMENT_BYTES + 1).unwrap();
+        let msg = read_document::<serde_json::Value>(&big, "optimizer config")
+            .unwrap_err()
+            .chain();
+        assert!(
+            msg.contains("big.json") && msg.contains(&MAX_DOCUMENT_BYTES.to_string()),
+            "{msg}"
+        );
+        let exact = dir.path().join("exact.json");
+        let mut text = vec![b' '; usize::try_from(MAX_DOCUMENT_BYTES).unwrap()];
+        text[0] = b'1';
+        fs::write(&exact, &text).unwrap();
+        assert_eq!(
+            read_document::<serde_json::Value>(&exact, "x").unwrap(),
+            serde_json::json!(1)
+        );
+        #[cfg(unix)]
+        {
+            // A device has no size: the reader stops one byte past the cap.
+            let zero = dir.path().join("z.toml");
+            std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
+            let msg = load_config(Some(&zero)).unwrap_err().chain();
+            assert!(
+                msg.contains("z.toml")
+                    && msg.contains("too large")
+                    && msg.contains(&MAX_DOCUMENT_BYTES.to_string()),
+                "{msg}"
+            );
+        }
+    }
+
+    #[test]
+    fn both_formats_report_the_file_and_the_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let toml_file = dir.path().join("o.toml");
+        fs::write(&toml_file, "a = 1\nb = = 2\n").unwrap();
+        let msg = read_document::<serde_json::Value>(&toml_file, "optimizer config")
+            .unwrap_err()
+            .chain();
+        assert!(msg.starts_with("invalid optimizer config `"), "{msg}");
+        assert!(msg.contains("o.toml") && msg.contains("line 2"), "{msg}");
+        let json_file = dir.path().join("o.json");
+        fs::write(&json_file, "{\n  \"a\": tx\n}").unwrap();
+        let msg = read_document::<serde_json::Value>(&json_file, "optimizer config")
+            .unwrap_err()
+            .chain();
+        assert!(msg.contains("o.json") && msg.contains("\"a\": tx"), "{msg}");
+        let latin1 = dir.path().join("l.json");
+        fs::write(&latin1, b"{\"a\": \"\xe9\"}").unwrap();
+        let msg = read_document::<serde_json::Value>(&latin1, "config file")
+            .unwrap_err()
+            .chain();
+        assert!(msg.contains("l.json") && msg.contains("UTF-8"), "{msg}");
     }
 }

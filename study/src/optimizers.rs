@@ -2,7 +2,7 @@
 //! through the same C vtable as any plugin), the plugins found on `GFSCLIK_PLUGIN_PATH`, and
 //! the files given explicitly.
 
-use crate::error::{bail, Result, ResultExt, StudyError};
+use crate::error::{bail, Result, ResultExt};
 use gfsclik_optimizer::registry::Registry;
 use gfsclik_optimizer::OptimizerError;
 use std::path::{Path, PathBuf};
@@ -29,28 +29,16 @@ pub fn registry(plugins: &[PathBuf]) -> Result<(Registry, Vec<OptimizerError>)> 
     Ok((registry, warnings))
 }
 
-/// Reads an optimizer configuration file (`.toml` or `.json`) into a JSON object.
+/// Reads an optimizer configuration file (`.toml` or `.json`, at most
+/// [`crate::files::MAX_DOCUMENT_BYTES`]) into a JSON object, by
+/// [`crate::files::read_document`].
 pub fn load_optimizer_config(path: &Path) -> Result<serde_json::Value> {
-    let shown = path.display();
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| StudyError::io("read optimizer config", path, e))?;
-    let parse_error = |message: String| StudyError::Parse {
-        what: "optimizer config".into(),
-        path: path.to_path_buf(),
-        message,
-    };
-    let value: serde_json::Value = match crate::files::extension(path).as_deref() {
-        Some("toml") => {
-            let v: toml::Value = toml::from_str(&text).map_err(|e| parse_error(e.to_string()))?;
-            serde_json::to_value(v)?
-        }
-        Some("json") => serde_json::from_str(&text).map_err(|e| parse_error(e.to_string()))?,
-        _ => bail!(
-            "optimizer config `{shown}` has an unsupported extension: expected `.toml` or `.json`"
-        ),
-    };
+    let value: serde_json::Value = crate::files::read_document(path, "optimizer config")?;
     if !value.is_object() {
-        bail!("optimizer config `{shown}` must be a table/object of hyperparameters");
+        bail!(
+            "optimizer config `{}` must be a table/object of hyperparameters",
+            path.display()
+        );
     }
     Ok(value)
 }
