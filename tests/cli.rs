@@ -457,6 +457,38 @@ fn bad_input_fails_cleanly_and_writes_nothing() {
     }
 }
 
+/// A path to something huge (here a device that never ends) is refused with the cap named,
+/// after reading at most one byte past it, for `--config` and `--optimizer-config` alike.
+#[cfg(unix)]
+#[test]
+fn config_files_over_the_cap_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    std::os::unix::fs::symlink("/dev/zero", p.join("z.toml")).unwrap();
+    let cap = gfsclik_study::files::MAX_DOCUMENT_BYTES.to_string();
+    for args in [
+        &["simulate", "--scenario", "train", "--config", "z.toml"][..],
+        &[
+            "train",
+            "--optimizer-config",
+            "z.toml",
+            "--budget",
+            "40",
+            "--out",
+            "r",
+        ][..],
+    ] {
+        let out = gfsclik(args, p);
+        assert!(!out.status.success(), "{args:?} accepted /dev/zero");
+        let err = stderr(&out);
+        assert!(
+            err.contains("`z.toml` is too large") && err.contains(&cap),
+            "{args:?}: {err}"
+        );
+    }
+    assert!(!p.join("r").exists());
+}
+
 #[test]
 fn bad_output_paths_fail_before_simulating() {
     let dir = tempfile::tempdir().unwrap();

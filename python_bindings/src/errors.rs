@@ -130,7 +130,9 @@ impl From<Error> for PyErr {
                     gfsclik_study::StudyError::Optimizer(o) => optimizer_exception(o, msg),
                     // A config file that cannot be read or parsed.
                     gfsclik_study::StudyError::Io { .. }
-                    | gfsclik_study::StudyError::Parse { .. } => ConfigError::new_err(msg),
+                    | gfsclik_study::StudyError::Parse { .. }
+                    | gfsclik_study::StudyError::UnsupportedExtension { .. }
+                    | gfsclik_study::StudyError::TooLarge { .. } => ConfigError::new_err(msg),
                     _ => StudyError::new_err(msg),
                 }
             }

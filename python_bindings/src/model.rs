@@ -145,9 +145,9 @@ impl<'a, 'py> FromPyObject<'a, 'py> for NameArg {
     }
 }
 
-/// The configuration: `None` = the defaults; a `.toml`/`.json` path is read by the study
-/// crate's reader, the one the CLI's `--config` uses; anything else (a dict of sections) goes
-/// through `gfsclik._config.config_json` and is parsed and validated by the core.
+/// The configuration: `None` = the defaults; a path (`str` or `os.PathLike`) is read by the
+/// study crate's reader, the one the CLI's `--config` uses; anything else (a dict of sections)
+/// goes through `gfsclik._config.config_json` and is parsed and validated by the core.
 fn load_config(config: Option<&Bound<'_, PyAny>>) -> Result<Config> {
     match config {
         Some(obj) if !obj.is_none() => {
@@ -166,16 +166,40 @@ fn load_config(config: Option<&Bound<'_, PyAny>>) -> Result<Config> {
     }
 }
 
-/// The path of a `.toml`/`.json` config file given as a `str` or `os.PathLike` (None for any
-/// other object or extension, which `gfsclik._config` handles and names in its error).
+/// The path given as a `str` or `os.PathLike` (None for any other object, which
+/// `gfsclik._config` handles and names in its error).
 fn config_path(obj: &Bound<'_, PyAny>) -> Result<Option<std::path::PathBuf>> {
     let is_path = obj.is_instance_of::<pyo3::types::PyString>() || obj.hasattr("__fspath__")?;
-    if !is_path {
-        return Ok(None);
+    Ok(if is_path { Some(obj.extract()?) } else { None })
+}
+
+/// Reads a configuration file with the CLI's reader (`gfsclik_study::files::read_document`:
+/// `.toml` or `.json` by the extension, at most `MAX_DOCUMENT_BYTES`) and returns it as JSON
+/// text. `what = "config"`: an env configuration (`--config`), validated, returned whole with
+/// the defaults filled in; errors raise `ConfigError`. `what = "optimizer config"`: an
+/// optimizer's hyperparameters (`--optimizer-config`), a table/object returned as written;
+/// errors raise `OptimizerError`. Every message is the CLI's, naming the file.
+#[pyfunction]
+#[pyo3(signature = (path, what = "config"), text_signature = "(path, what='config')")]
+fn read_document(path: std::path::PathBuf, what: &str) -> PyResult<String> {
+    let json = |r: std::result::Result<String, serde_json::Error>| {
+        r.map_err(|e| GfsClikError::new_err(format!("cannot serialize a config (a bug): {e}")))
+    };
+    match what {
+        "config" => {
+            let cfg = gfsclik_study::files::load_config(Some(&path))
+                .map_err(|e| ConfigError::new_err(e.chain()))?;
+            json(serde_json::to_string(&cfg))
+        }
+        "optimizer config" => {
+            let value = gfsclik_study::optimizers::load_optimizer_config(&path)
+                .map_err(|e| crate::errors::OptimizerError::new_err(e.chain()))?;
+            json(serde_json::to_string(&value))
+        }
+        other => Err(ConfigError::new_err(format!(
+            "read_document: what = {other:?}: expected 'config' or 'optimizer config'"
+        ))),
     }
-    let path: std::path::PathBuf = obj.extract()?;
-    let ext = gfsclik_study::files::extension(&path);
-    Ok(matches!(ext.as_deref(), Some("toml" | "json")).then_some(path))
 }
 
 /// The scenario named by `obj` (`"train"`, `"test"`, `"mc:<index>"`), prepared under `cfg`.
@@ -1061,6 +1085,11 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PySimulationResult>()?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(evaluate_batch, m)?)?;
+    m.add_function(wrap_pyfunction!(read_document, m)?)?;
+    m.add(
+        "MAX_DOCUMENT_BYTES",
+        gfsclik_study::files::MAX_DOCUMENT_BYTES,
+    )?;
     m.add("TRACE_COLUMNS", PyTuple::new(m.py(), trace_columns())?)?;
     Ok(())
 }

@@ -495,3 +495,52 @@ def test_config_files_are_read_by_the_clis_reader(tmp_path):
     bad.write_text('{"simulation": {"dt_z": 1}}')
     with pytest.raises(gfsclik.ConfigError, match=r"invalid config file .*bad.json.*dt_z"):
         gfsclik.simulate("train", config=str(bad))
+
+
+BAD_CONFIGS = {
+    "bad.toml": "[controller]\nkp0 = = 3\n",
+    "unknown.toml": "[controller]\nkpp = 3.0\n",
+    "negative.toml": "[controller]\nkp0 = -1.0\n",
+    "badtype.json": '{\n  "controller": {\n    "kd0": "ten"\n  }\n}\n',
+    "cfg.yaml": "controller: {}\n",
+    "latin1.json": b'{"controller": {"kp0": "\xe9"}}',
+}
+
+
+@pytest.mark.parametrize("name", [*BAD_CONFIGS, "absent.toml", "z.toml"])
+def test_a_bad_config_file_fails_with_the_clis_message(cli, tmp_path, name):
+    import gfsclik.vector
+    from gfsclik._config import config_json
+
+    path = tmp_path / name
+    if name == "z.toml":
+        # A file with no end: refused by the cap, after reading at most one byte past it.
+        os.symlink("/dev/zero", path)
+    elif name in BAD_CONFIGS:
+        body = BAD_CONFIGS[name]
+        path.write_bytes(body if isinstance(body, bytes) else body.encode())
+    out = subprocess.run(
+        [str(cli), "simulate", "--scenario", "train", "--config", name],
+        cwd=tmp_path, capture_output=True, text=True,
+    )
+    assert out.returncode != 0
+    messages = []
+    for call in (
+        lambda: gfsclik.simulate("train", config=path),
+        lambda: gfsclik.simulate("train", config=str(path)),
+        lambda: gfsclik.GfsClikEnv(config=path),
+        lambda: gfsclik.GfsClikScheduleEnv(config=path),
+        lambda: gfsclik.vector.GfsClikVectorEnv(2, config=path),
+        lambda: config_json(path),
+    ):
+        with pytest.raises(gfsclik.ConfigError) as e:
+            call()
+        messages.append(str(e.value))
+    # The CLI is given the bare name (it runs in tmp_path), Python the full path.
+    expected = out.stderr.replace(f"`{name}`", f"`{path}`")
+    for msg in messages:
+        assert expected == f"error: {msg}\n"
+    assert name in messages[0]
+    if name == "z.toml":
+        assert gfsclik._core.MAX_DOCUMENT_BYTES == 4 << 20
+        assert f"at most {4 << 20} bytes" in messages[0]

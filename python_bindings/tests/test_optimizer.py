@@ -393,7 +393,9 @@ def test_config_files(tmp_path):
     bad.write_text("population_size = 0\n")
     with pytest.raises(OptimizerError, match="population_size = 0"):
         gfsclik.Optimizer("ga", [(-1, 1)], config=bad)
-    with pytest.raises(OptimizerError, match="does not exist"):
+    with pytest.raises(
+        OptimizerError, match=r"cannot read optimizer config `.*missing\.toml`: No such file"
+    ):
         gfsclik.Optimizer("ga", [(-1, 1)], config=tmp_path / "missing.toml")
     arr = tmp_path / "list.json"
     arr.write_text("[1, 2]")

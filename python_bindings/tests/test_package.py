@@ -58,11 +58,14 @@ def test_config_errors_name_the_problem(tmp_path):
 
     assert config_json(None) is None
     assert '"dt_s"' in config_json({"simulation": {"dt_s": 0.001}})
-    with pytest.raises(gfsclik.ConfigError, match="does not exist"):
+    # The file is read by the CLI's Rust reader; its messages name the file and the problem.
+    with pytest.raises(gfsclik.ConfigError, match=r"cannot read config file `.*missing\.toml`"):
         config_json(tmp_path / "missing.toml")
     bad = tmp_path / "bad.toml"
     bad.write_text("this is = = not toml")
-    with pytest.raises(gfsclik.ConfigError, match="malformed TOML"):
+    with pytest.raises(
+        gfsclik.ConfigError, match=r"invalid config file `.*bad\.toml`: TOML parse error"
+    ):
         config_json(bad)
     with pytest.raises(gfsclik.ConfigError, match="expected None, a dict"):
         config_json(42)  # type: ignore[arg-type]

@@ -1,9 +1,9 @@
 //! Reading input files (configuration, genome) and writing output files atomically.
 
 use crate::error::{bail, Result, ResultExt, StudyError};
-use serde::de::DeserializeOwned;
 use gfsclik_env::config::Config;
 use gfsclik_env::genome::Genome;
+use serde::de::DeserializeOwned;
 use std::ffi::OsStr;
 use std::fs;
 use std::io::{Read, Write};

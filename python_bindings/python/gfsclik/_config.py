@@ -5,6 +5,11 @@ A configuration is ``None`` (the defaults), a ``dict`` with the sections of the 
 ``plant``; only the values that change), or a path to a ``.toml`` / ``.json`` file in the same
 format as the CLI's ``--config``. Unknown keys and bad values raise :class:`ConfigError` naming
 them.
+
+Files are not read here: a path goes to :func:`gfsclik._core.read_document`, the Rust reader the
+CLI's ``--config`` and ``--optimizer-config`` use (``gfsclik_study::files::read_document``), so
+a file means the same, and fails with the same message, in Python as on the command line. It
+refuses files larger than its cap of 4 MiB (``MAX_DOCUMENT_BYTES``) before reading more.
 """
 
 from __future__ import annotations
@@ -13,13 +18,19 @@ import json
 import os
 from typing import Any, Mapping, Optional, Union
 
-from gfsclik._core import ConfigError
+from gfsclik._core import ConfigError, read_document
 
 ConfigLike = Union[None, Mapping[str, Any], str, "os.PathLike[str]"]
 
 
 def config_json(config: ConfigLike) -> Optional[str]:
-    """The configuration as JSON text, or ``None`` for the defaults."""
+    """The configuration as JSON text, or ``None`` for the defaults.
+
+    A path is read and validated by the CLI's reader, which returns the whole configuration
+    (defaults filled in); its errors (missing file, unsupported extension, a file over the cap,
+    a parse error with the line, an unknown key, a bad value) raise :class:`ConfigError` naming
+    the file.
+    """
     if config is None:
         return None
     if isinstance(config, Mapping):
@@ -28,32 +39,7 @@ def config_json(config: ConfigLike) -> Optional[str]:
         except (TypeError, ValueError) as e:
             raise ConfigError(f"config cannot be written as JSON: {e}") from None
     if isinstance(config, (str, os.PathLike)):
-        path = os.fspath(config)
-        if not os.path.isfile(path):
-            raise ConfigError(f"config file {path!r} does not exist: expected a .toml or .json file")
-        with open(path, "rb") as f:
-            data = f.read()
-        if path.endswith(".toml"):
-            try:
-                import tomllib  # Python >= 3.11
-            except ModuleNotFoundError:  # pragma: no cover - Python 3.9/3.10
-                try:
-                    import tomli as tomllib  # type: ignore[no-redef]
-                except ModuleNotFoundError:
-                    raise ConfigError(
-                        f"reading {path!r} needs Python >= 3.11 or the `tomli` package"
-                    ) from None
-            try:
-                parsed = tomllib.loads(data.decode("utf-8"))
-            except (UnicodeDecodeError, tomllib.TOMLDecodeError) as e:
-                raise ConfigError(f"malformed TOML in {path!r}: {e}") from None
-            return json.dumps(parsed)
-        if path.endswith(".json"):
-            try:
-                return json.dumps(json.loads(data))
-            except (UnicodeDecodeError, ValueError) as e:
-                raise ConfigError(f"malformed JSON in {path!r}: {e}") from None
-        raise ConfigError(f"config file {path!r}: expected a .toml or .json extension")
+        return read_document(config, "config")
     raise ConfigError(
         f"config is a {type(config).__name__}: expected None, a dict or a path to a .toml/.json file"
     )

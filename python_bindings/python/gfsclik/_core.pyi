@@ -1,7 +1,8 @@
 # Type stubs of the native module gfsclik._core, checked against the built module by
 # `python -m mypy.stubtest gfsclik._core` in the test suite.
 
-from typing import Any, Callable, Dict, Optional, Sequence
+import os
+from typing import Any, Callable, Dict, Optional, Sequence, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -124,6 +125,9 @@ def evaluate_batch(
     config: Optional[Any] = None,
     normalized: bool = False,
 ) -> npt.NDArray[np.float64]: ...
+MAX_DOCUMENT_BYTES: int
+
+def read_document(path: Union[str, os.PathLike[str]], what: str = "config") -> str: ...
 
 # ===== end model =========================================================================
 

@@ -52,10 +52,11 @@ from typing import (
 import numpy as np
 import numpy.typing as npt
 
-from gfsclik._core import ConfigError, OptimizerCore, OptimizerError
+from gfsclik._core import OptimizerCore, OptimizerError
 from gfsclik._core import available_optimizers as _available_optimizers
 from gfsclik._core import drive as _drive
 from gfsclik._core import genome_space as _genome_space
+from gfsclik._core import read_document as _read_document
 
 __all__ = [
     "AskTellOptimizer",
@@ -155,19 +156,8 @@ def _config_arg(config: Any) -> Optional[str]:
         except (TypeError, ValueError) as e:
             raise OptimizerError(f"optimizer config cannot be written as JSON: {e}") from None
     if isinstance(config, (str, os.PathLike)):
-        from gfsclik._config import config_json
-
-        try:
-            text = config_json(config)
-        except ConfigError as e:
-            raise OptimizerError(f"optimizer {e}") from None
-        assert text is not None
-        if not isinstance(json.loads(text), dict):
-            raise OptimizerError(
-                f"optimizer config file {os.fspath(config)!r} must hold a table/object of "
-                "hyperparameters"
-            )
-        return text
+        # The CLI's `--optimizer-config` reader; it raises OptimizerError naming the file.
+        return _read_document(config, "optimizer config")
     raise OptimizerError(
         f"optimizer config is a {type(config).__name__}: expected None, a dict of "
         "hyperparameters or a path to a .toml/.json file"
