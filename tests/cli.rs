@@ -467,7 +467,15 @@ fn config_files_over_the_cap_are_refused() {
     std::os::unix::fs::symlink("/dev/zero", p.join("z.toml")).unwrap();
     let cap = gfsclik_study::files::MAX_DOCUMENT_BYTES.to_string();
     for args in [
-        &["simulate", "--scenario", "train", "--config", "z.toml"][..],
+        &[
+            "simulate",
+            "--scenario",
+            "train",
+            "--controller",
+            "clik",
+            "--config",
+            "z.toml",
+        ][..],
         &[
             "train",
             "--optimizer-config",

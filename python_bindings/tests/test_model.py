@@ -520,7 +520,7 @@ def test_a_bad_config_file_fails_with_the_clis_message(cli, tmp_path, name):
         body = BAD_CONFIGS[name]
         path.write_bytes(body if isinstance(body, bytes) else body.encode())
     out = subprocess.run(
-        [str(cli), "simulate", "--scenario", "train", "--config", name],
+        [str(cli), "simulate", "--scenario", "train", "--controller", "clik", "--config", name],
         cwd=tmp_path, capture_output=True, text=True,
     )
     assert out.returncode != 0
