@@ -5,6 +5,7 @@ use crate::control::{ClikConfig, SchedulerConfig};
 use crate::error::{check_range, Result};
 use crate::fitness::FitnessConfig;
 use crate::scenario::{MonteCarloConfig, PlantMismatch};
+use crate::task::TasksConfig;
 use serde::{Deserialize, Serialize};
 
 /// Simulation settings.
@@ -41,6 +42,8 @@ pub struct Config {
     /// Plant mismatch applied to every scenario on top of its own (payloads add, mass factors
     /// multiply): e.g. `payload_kg = 0.1` makes the arm carry an object its model ignores.
     pub plant: PlantMismatch,
+    /// The benchmark tasks' parameters ([`crate::task`]).
+    pub tasks: TasksConfig,
 }
 
 impl Config {
@@ -54,6 +57,7 @@ impl Config {
         self.monte_carlo.validate()?;
         self.monte_carlo.validate_for(&self.arm)?;
         self.plant.validate("plant")?;
+        self.tasks.validate()?;
         Ok(())
     }
 }

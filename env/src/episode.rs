@@ -184,6 +184,10 @@ pub struct EpisodeResult {
     pub position_violation_time_s: Option<f64>,
     /// First time the velocity error exceeded its limit (s).
     pub velocity_violation_time_s: Option<f64>,
+    /// Whether the RMSE exceeded the scenario's relative accuracy limit
+    /// ([`crate::scenario::Scenario::rmse_limit_m`]), which incurs Δ_P.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub rmse_limit_exceeded: bool,
     /// Time and cause of a divergence (non-finite state or torque, singularity, runaway speed).
     pub divergence: Option<Divergence>,
     /// Penalties incurred.
@@ -215,7 +219,8 @@ pub struct EpisodeSummary {
     pub max_velocity_error: f64,
     /// Whether any joint left its limits.
     pub joint_limit_violated: bool,
-    /// Whether the position or the velocity error exceeded its limit, or the run diverged.
+    /// Whether the position or the velocity error exceeded its limit, the RMSE its relative
+    /// limit, or the run diverged.
     pub tracking_limit_exceeded: bool,
 }
 
@@ -231,6 +236,7 @@ impl EpisodeResult {
             joint_limit_violated: self.joint_limit_violated,
             tracking_limit_exceeded: self.position_violation_time_s.is_some()
                 || self.velocity_violation_time_s.is_some()
+                || self.rmse_limit_exceeded
                 || self.divergence.is_some(),
         }
     }
@@ -270,6 +276,8 @@ struct Tally {
     pos_time: Option<f64>,
     vel_time: Option<f64>,
     divergence: Option<Divergence>,
+    /// The scenario's relative accuracy limit was exceeded (known at the end of the episode).
+    rmse_limit_exceeded: bool,
 }
 
 impl Tally {
@@ -285,7 +293,7 @@ impl Tally {
     fn violations(&self) -> Violations {
         Violations {
             joint_limit: self.joint_limit.is_some(),
-            position: self.pos_time.is_some(),
+            position: self.pos_time.is_some() || self.rmse_limit_exceeded,
             velocity: self.vel_time.is_some(),
             diverged: self.diverged(),
         }
@@ -298,6 +306,14 @@ impl Tally {
             return 0.0;
         }
         fitness(cfg, 0.0, after).1.total() - fitness(cfg, 0.0, before).1.total()
+    }
+
+    fn rmse(&self) -> f64 {
+        if self.samples > 0 {
+            (self.sq_err_sum / self.samples as f64).sqrt()
+        } else {
+            0.0
+        }
     }
 
     fn diverge(&mut self, t: f64, reason: &str) {
@@ -488,6 +504,11 @@ impl Episode {
                 .clik
                 .observe(&self.state.q, &self.state.dq, &p.reference[self.k]);
             tally.check_errors(&p.fitness_cfg, t_next, last.e.norm(), last.edot.norm());
+            if let Some(limit) = p.scenario.rmse_limit_m {
+                // NaN compares false: a NaN RMSE can only come with a divergence, which is
+                // already penalized.
+                tally.rmse_limit_exceeded = tally.rmse() > limit;
+            }
         }
         let new_penalty = Tally::new_penalty(&p.fitness_cfg, before, tally.violations());
         let done = self.k + 1 >= p.reference.len() || tally.diverged();
@@ -518,17 +539,14 @@ impl Episode {
         EpisodeResult {
             scenario: self.prepared.0.scenario.name.clone(),
             effort: t.effort,
-            rmse: if t.samples > 0 {
-                (t.sq_err_sum / t.samples as f64).sqrt()
-            } else {
-                0.0
-            },
+            rmse: t.rmse(),
             max_position_error: t.max_e,
             max_velocity_error: t.max_edot,
             joint_limit_violated: t.joint_limit.is_some(),
             joint_limit: t.joint_limit,
             position_violation_time_s: t.pos_time,
             velocity_violation_time_s: t.vel_time,
+            rmse_limit_exceeded: t.rmse_limit_exceeded,
             divergence: t.divergence.clone(),
             penalties,
             fitness: j,

@@ -72,6 +72,10 @@ pub struct Scenario {
     /// Plant mismatch.
     #[serde(default)]
     pub plant: PlantMismatch,
+    /// A relative accuracy limit (the `paths-accurate` task): Δ_P also applies when the
+    /// episode's RMSE exceeds this (m). `None` (the paper's scenarios): absolute limits only.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rmse_limit_m: Option<f64>,
 }
 
 impl Scenario {
@@ -88,6 +92,9 @@ impl Scenario {
         }
         self.trajectory.validate("scenario.trajectory")?;
         self.plant.validate("scenario.plant")?;
+        if let Some(limit) = self.rmse_limit_m {
+            check_range("scenario.rmse_limit_m", limit, 0.0, 1e3)?;
+        }
         Ok(())
     }
 
@@ -166,6 +173,7 @@ pub fn training() -> Scenario {
             duration_s: 6.0,
         },
         plant: PlantMismatch::default(),
+        rmse_limit_m: None,
     }
 }
 
@@ -188,6 +196,7 @@ pub fn testing() -> Scenario {
             duration_s: 6.5,
         },
         plant: PlantMismatch::default(),
+        rmse_limit_m: None,
     }
 }
 
@@ -357,14 +366,26 @@ pub fn monte_carlo(arm: &ArmParams, cfg: &MonteCarloConfig, index: usize) -> Res
     cfg.validate_for(arm)?;
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     rng.set_stream(index as u64);
+    draw(arm, cfg, &mut rng, format!("mc:{index}"))
+}
+
+/// Draws one scenario of the Monte Carlo family from `rng` (the generator of [`monte_carlo`],
+/// whose settings `cfg` must already be valid for `arm`); the task sets of [`crate::task`] draw
+/// theirs from their own streams with it.
+pub(crate) fn draw(
+    arm: &ArmParams,
+    cfg: &MonteCarloConfig,
+    rng: &mut ChaCha8Rng,
+    name: String,
+) -> Result<Scenario> {
     let point = |rng: &mut ChaCha8Rng| {
         let r = rng.gen_range(cfg.radius_m[0]..=cfg.radius_m[1]);
         let a = rng.gen_range(cfg.angle_rad[0]..=cfg.angle_rad[1]);
         Vector2::new(r * f64::cos(a), r * f64::sin(a))
     };
     for _attempt in 0..10_000 {
-        let pick = point(&mut rng);
-        let place = point(&mut rng);
+        let pick = point(rng);
+        let place = point(rng);
         let chord = place - pick;
         if chord.norm() < cfg.min_chord_m {
             continue;
@@ -416,10 +437,11 @@ pub fn monte_carlo(arm: &ArmParams, cfg: &MonteCarloConfig, index: usize) -> Res
         }
         if let Some(q0) = best {
             return Ok(Scenario {
-                name: format!("mc:{index}"),
+                name,
                 q0_rad: q0,
                 trajectory,
                 plant: PlantMismatch::default(),
+                rmse_limit_m: None,
             });
         }
     }
