@@ -472,19 +472,14 @@ impl TaskSet {
             .collect()
     }
 
-    /// The set fitness of every genome, in order: the mean over the instances of each
-    /// episode's J. Every (genome, instance) episode runs in parallel; the sums are taken in
-    /// instance order, so the values do not depend on the thread count.
+    /// The set fitness of every genome, in order ([`set_fitness`] over the instances).
     pub fn fitness_of(&self, genomes: &[Genome]) -> Vec<f64> {
-        let n = self.instances.len();
-        let js: Vec<f64> = (0..genomes.len() * n)
-            .into_par_iter()
-            .map(|k| {
-                let mut s = FuzzyScheduler::new(genomes[k / n].clone(), self.gain_scale);
-                episode::run(&self.instances[k % n].prepared, &mut s, false).fitness
-            })
-            .collect();
-        js.chunks(n).map(mean).collect()
+        set_fitness(
+            self.len(),
+            |i| &self.instances[i].prepared,
+            genomes,
+            self.gain_scale,
+        )
     }
 
     /// Plain CLIK's set fitness.
@@ -497,6 +492,26 @@ impl TaskSet {
                 .collect::<Vec<_>>(),
         )
     }
+}
+
+/// The set fitness of every genome on the `n` instances `prepared(0)` … `prepared(n − 1)`, in
+/// genome order: the mean over the instances of each episode's J. Every (genome, instance)
+/// episode runs in parallel; the sums are taken in instance order, so the values do not depend
+/// on the thread count. (`n` ≥ 1; a one-instance set is the fitness of one scenario.)
+pub fn set_fitness<'a>(
+    n: usize,
+    prepared: impl Fn(usize) -> &'a PreparedScenario + Sync,
+    genomes: &[Genome],
+    gain_scale: f64,
+) -> Vec<f64> {
+    let js: Vec<f64> = (0..genomes.len() * n)
+        .into_par_iter()
+        .map(|k| {
+            let mut s = FuzzyScheduler::new(genomes[k / n].clone(), gain_scale);
+            episode::run(prepared(k % n), &mut s, false).fitness
+        })
+        .collect();
+    js.chunks(n.max(1)).map(mean).collect()
 }
 
 /// The set fitness: the mean of the per-instance J, summed in order.

@@ -51,7 +51,7 @@ pub fn run(args: &ReproduceArgs) -> Result<String> {
     // 1. GA training.
     let spec = TrainSpec {
         cfg: &cfg,
-        scenario: &ScenarioId::Train,
+        target: gfsclik_study::train::TrainTarget::Scenario(&ScenarioId::Train),
         plugin,
         optimizer_config,
         seed: args.seed,
@@ -100,7 +100,7 @@ pub fn run(args: &ReproduceArgs) -> Result<String> {
         "fitness_version": gfsclik_env::FITNESS_VERSION,
         "seed": args.seed,
         "table2": table2,
-        "ga": train::result_json(&spec, &run),
+        "ga": train::result_json(&spec, &run)?,
         "training": strip(&training),
         "testing": strip(&testing),
         "monte_carlo": mc,

@@ -71,7 +71,7 @@ pub fn summary_table(spec: &TrainSpec<'_>, run: &TrainRun) -> Table {
         "optimizer",
         &format!("{} ({})", spec.plugin.name(), source_text(spec.plugin)),
     );
-    t.row("scenario", &spec.scenario.to_string());
+    t.row("scenario", &spec.target.to_string());
     t.row("seed", &spec.seed.to_string());
     t.row(
         "evaluations",
@@ -122,7 +122,7 @@ pub fn summary_table(spec: &TrainSpec<'_>, run: &TrainRun) -> Table {
 pub fn write_outputs(dir: &Path, spec: &TrainSpec<'_>, run: &TrainRun) -> Result<()> {
     let mut log = run.log.join("\n");
     log.push('\n');
-    let mut result = serde_json::to_string_pretty(&result_json(spec, run))?;
+    let mut result = serde_json::to_string_pretty(&result_json(spec, run)?)?;
     result.push('\n');
     let genome = run.genome.to_json();
     let log_path = dir.join("log.jsonl");
@@ -181,7 +181,7 @@ pub fn run(args: &TrainArgs) -> Result<String> {
     prepare_out_dir(&args.out)?;
     let spec = TrainSpec {
         cfg: &cfg,
-        scenario: &args.scenario,
+        target: gfsclik_study::train::TrainTarget::Scenario(&args.scenario),
         plugin,
         optimizer_config,
         seed: args.seed,
@@ -207,7 +207,7 @@ pub fn run(args: &TrainArgs) -> Result<String> {
     write_outputs(&args.out, &spec, &run)?;
     let _ = std::fs::remove_file(&partial_path);
     let text = if args.json {
-        let mut s = serde_json::to_string_pretty(&result_json(&spec, &run))?;
+        let mut s = serde_json::to_string_pretty(&result_json(&spec, &run)?)?;
         s.push('\n');
         s
     } else {

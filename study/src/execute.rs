@@ -293,7 +293,7 @@ impl Study {
         ))?;
         let spec = TrainSpec {
             cfg: &self.config,
-            scenario,
+            target: crate::train::TrainTarget::Scenario(scenario),
             plugin,
             optimizer_config: entry.effective_config.clone(),
             seed,

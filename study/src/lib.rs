@@ -28,6 +28,7 @@ pub mod record;
 pub mod report;
 pub mod spec;
 pub mod stats;
+pub mod task;
 pub mod text;
 pub mod train;
 

@@ -8,8 +8,8 @@ use gfsclik_env::control::{ConstantScheduler, FuzzyScheduler};
 use gfsclik_env::episode::{self, EpisodeResult, PreparedScenario};
 use gfsclik_env::genome::{gene_specs, GeneKind, Genome};
 use gfsclik_env::scenario::{Scenario, ScenarioId};
+use gfsclik_env::task::{set_fitness, TaskSet};
 use gfsclik_optimizer::{SearchSpace, Variable};
-use rayon::prelude::*;
 
 /// The search space of the raw genome (Table 3 of the paper: 12 bounded reals, 50 integers in
 /// 1…5), built from the core's gene specs so that the two can never disagree.
@@ -30,9 +30,10 @@ pub fn genome_space() -> Result<SearchSpace> {
     SearchSpace::new(vars).context("the genome's search space is invalid (a bug)")
 }
 
-/// One scenario, prepared once, on which genomes are scored.
+/// What genomes are scored on: one scenario, or a task's set (the mean J over its instances,
+/// [`gfsclik_env::task::set_fitness`]), prepared once.
 pub struct Objective {
-    prepared: PreparedScenario,
+    prepared: Vec<PreparedScenario>,
     gain_scale: f64,
 }
 
@@ -48,20 +49,34 @@ impl Objective {
         let prepared = PreparedScenario::new(cfg, scenario)
             .with_context(|| format!("cannot prepare scenario `{}`", scenario.name))?;
         Ok(Self {
-            prepared,
+            prepared: vec![prepared],
             gain_scale: cfg.scheduler.gain_scale,
         })
     }
 
-    /// The GFS-CLIK episode of one genome.
-    pub fn run_genome(&self, genome: &Genome, record_trace: bool) -> EpisodeResult {
-        let mut scheduler = FuzzyScheduler::new(genome.clone(), self.gain_scale);
-        episode::run(&self.prepared, &mut scheduler, record_trace)
+    /// The set fitness of a task's set: one evaluation costs `set.len()` episodes.
+    pub fn for_set(cfg: &Config, set: &TaskSet) -> Self {
+        Self {
+            prepared: set.instances.iter().map(|i| i.prepared.clone()).collect(),
+            gain_scale: cfg.scheduler.gain_scale,
+        }
     }
 
-    /// The plain-CLIK episode (hand-tuned gains).
+    /// Closed-loop episodes per evaluation (1 for a scenario, N for an N-instance set).
+    pub fn episodes_per_evaluation(&self) -> usize {
+        self.prepared.len()
+    }
+
+    /// The GFS-CLIK episode of one genome on the first instance (the scenario of a scenario
+    /// objective).
+    pub fn run_genome(&self, genome: &Genome, record_trace: bool) -> EpisodeResult {
+        let mut scheduler = FuzzyScheduler::new(genome.clone(), self.gain_scale);
+        episode::run(&self.prepared[0], &mut scheduler, record_trace)
+    }
+
+    /// The plain-CLIK episode (hand-tuned gains) on the first instance.
     pub fn run_clik(&self, record_trace: bool) -> EpisodeResult {
-        episode::run(&self.prepared, &mut ConstantScheduler, record_trace)
+        episode::run(&self.prepared[0], &mut ConstantScheduler, record_trace)
     }
 
     /// J of every raw candidate, in order, evaluated in parallel.
@@ -82,10 +97,12 @@ impl Objective {
 
     /// J of every genome, in order, evaluated in parallel (already valid genomes: no error).
     pub fn fitness_of(&self, genomes: &[Genome]) -> Vec<f64> {
-        genomes
-            .par_iter()
-            .map(|g| self.run_genome(g, false).fitness)
-            .collect()
+        set_fitness(
+            self.prepared.len(),
+            |i| &self.prepared[i],
+            genomes,
+            self.gain_scale,
+        )
     }
 }
 

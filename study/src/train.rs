@@ -5,10 +5,12 @@
 
 use crate::error::{bail, Result, ResultExt, StudyError};
 use crate::objective::{genome_space, Objective};
+use crate::task::SetEvaluation;
 use gfsclik_env::config::Config;
 use gfsclik_env::episode::EpisodeResult;
 use gfsclik_env::genome::Genome;
 use gfsclik_env::scenario::ScenarioId;
+use gfsclik_env::task::TaskSet;
 use gfsclik_optimizer::driver::{self, DriverError};
 use gfsclik_optimizer::host::{Plugin, PluginSource};
 use gfsclik_optimizer::{GenerationRecord, RunOutcome, StopReason};
@@ -16,32 +18,64 @@ use serde_json::{json, Value};
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
+/// What a training run minimises.
+#[derive(Debug, Clone, Copy)]
+pub enum TrainTarget<'a> {
+    /// J on one scenario (one episode per evaluation).
+    Scenario(&'a ScenarioId),
+    /// The set fitness of a task's training set (N episodes per evaluation).
+    Set(&'a TaskSet),
+}
+
+impl std::fmt::Display for TrainTarget<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Scenario(id) => write!(f, "{id}"),
+            Self::Set(set) => write!(f, "task {} ({} instances)", set.task, set.len()),
+        }
+    }
+}
+
 /// Everything one training run needs besides files.
 pub struct TrainSpec<'a> {
     /// Environment configuration.
     pub cfg: &'a Config,
-    /// The scenario whose fitness is minimised.
-    pub scenario: &'a ScenarioId,
+    /// What is minimised.
+    pub target: TrainTarget<'a>,
     /// The optimizer.
     pub plugin: &'a Plugin,
     /// Its effective configuration (defaults with the user's values laid over).
     pub optimizer_config: Value,
     /// Run seed: the optimizer's only source of randomness.
     pub seed: u64,
-    /// Maximum number of evaluations (closed-loop episodes).
+    /// Maximum number of closed-loop episodes (an evaluation on an N-instance set costs N).
     pub budget: u64,
+}
+
+impl TrainSpec<'_> {
+    /// The objective of the target.
+    pub fn objective(&self) -> Result<Objective> {
+        match self.target {
+            TrainTarget::Scenario(id) => Objective::new(self.cfg, id),
+            TrainTarget::Set(set) => Ok(Objective::for_set(self.cfg, set)),
+        }
+    }
 }
 
 /// A finished (or interrupted) training run.
 pub struct TrainRun {
-    /// What the driver reports.
+    /// What the driver reports, in evaluations (its curve too).
     pub outcome: RunOutcome,
+    /// Closed-loop episodes per evaluation (1 on a scenario, N on an N-instance set).
+    pub episodes_per_evaluation: u64,
     /// The best genome.
     pub genome: Genome,
-    /// Its episode on the training scenario.
+    /// Its episode on the training scenario (on a set: its first instance).
     pub best_episode: EpisodeResult,
     /// Plain CLIK on the same scenario, for reference.
     pub baseline: EpisodeResult,
+    /// On a set: the best genome against plain CLIK on every instance.
+    pub set_evaluation: Option<SetEvaluation>,
     /// One JSON line per generation.
     pub log: Vec<String>,
     /// Wall time of the optimization (s).
@@ -56,7 +90,19 @@ pub fn execute(
     stop: &AtomicBool,
     mut on_generation: impl FnMut(&GenerationRecord, &str) -> Result<()>,
 ) -> Result<TrainRun> {
-    let objective = Objective::new(spec.cfg, spec.scenario)?;
+    let objective = spec.objective()?;
+    let per_eval = objective.episodes_per_evaluation() as u64;
+    let evaluations = spec.budget / per_eval;
+    if evaluations == 0 {
+        return Err(StudyError::value(
+            "budget",
+            spec.budget,
+            format!(
+                "at least {per_eval} closed-loop episodes: one evaluation on {} costs {per_eval}",
+                spec.target
+            ),
+        ));
+    }
     let space = genome_space()?;
     let config_text = spec.optimizer_config.to_string();
     let mut instance = spec
@@ -68,7 +114,7 @@ pub fn execute(
     let start = Instant::now();
     let outcome = driver::run(
         &mut instance,
-        spec.budget,
+        evaluations,
         |batch| objective.fitness_batch(batch),
         |record| {
             let mut value = serde_json::to_value(record).unwrap_or(Value::Null);
@@ -106,11 +152,17 @@ pub fn execute(
     let genome = Genome::from_raw(&outcome.best).context("the best candidate is not a genome")?;
     let best_episode = objective.run_genome(&genome, false);
     let baseline = objective.run_clik(false);
+    let set_evaluation = match spec.target {
+        TrainTarget::Scenario(_) => None,
+        TrainTarget::Set(set) => Some(crate::task::evaluate_genome(set, &genome)?.1),
+    };
     Ok(TrainRun {
         outcome,
+        episodes_per_evaluation: per_eval,
         genome,
         best_episode,
         baseline,
+        set_evaluation,
         log,
         wall_s,
     })
@@ -134,9 +186,9 @@ pub fn source_text(plugin: &Plugin) -> String {
 }
 
 /// The result document of a run (`result.json` of `gfsclik train`).
-pub fn result_json(spec: &TrainSpec<'_>, run: &TrainRun) -> Value {
+pub fn result_json(spec: &TrainSpec<'_>, run: &TrainRun) -> Result<Value> {
     let threads = rayon::current_num_threads();
-    json!({
+    let mut doc = json!({
         "gfsclik_version": crate::GFSCLIK_VERSION,
         "env_version": gfsclik_env::ENV_VERSION,
         "fitness_version": gfsclik_env::FITNESS_VERSION,
@@ -147,7 +199,10 @@ pub fn result_json(spec: &TrainSpec<'_>, run: &TrainRun) -> Value {
             "source": source_text(spec.plugin),
             "config": spec.optimizer_config,
         },
-        "scenario": spec.scenario.to_string(),
+        "scenario": match spec.target {
+            TrainTarget::Scenario(id) => Value::from(id.to_string()),
+            TrainTarget::Set(_) => Value::Null,
+        },
         "seed": spec.seed,
         "budget": spec.budget,
         "evaluations": run.outcome.evaluations,
@@ -163,5 +218,24 @@ pub fn result_json(spec: &TrainSpec<'_>, run: &TrainRun) -> Value {
             "threads": threads,
             "evaluations_per_s": run.outcome.evaluations as f64 / run.wall_s.max(1e-9),
         },
-    })
+    });
+    if let (TrainTarget::Set(set), Some(obj)) = (spec.target, doc.as_object_mut()) {
+        // On a set the curve is in evaluations (each `episodes_per_evaluation` episodes), and
+        // the best episode and plain CLIK's are those of the first instance.
+        obj.insert("task".into(), json!(set.task));
+        obj.insert(
+            "task_hash".into(),
+            json!(crate::task::definition_hash(spec.cfg, set.task)?),
+        );
+        obj.insert(
+            "episodes_per_evaluation".into(),
+            json!(run.episodes_per_evaluation),
+        );
+        obj.insert(
+            "episodes".into(),
+            json!(run.outcome.evaluations * run.episodes_per_evaluation),
+        );
+        obj.insert("train_set".into(), json!(run.set_evaluation));
+    }
+    Ok(doc)
 }

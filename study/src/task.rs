@@ -1,0 +1,202 @@
+//! A solution against plain CLIK on a set of a benchmark task ([`gfsclik_env::task`]): its set
+//! fitness (the mean J), the medians over the instances of its effort and RMSE ratios to plain
+//! CLIK on the same instance, its win counts and its violations. `gfsclik evaluate --task`,
+//! every study run on a task and `gfsclik.evaluate_task` go through [`evaluate_set`].
+
+use crate::error::{bail, Result, StudyError};
+use crate::record::EpisodeMetrics;
+use crate::stats::median;
+use gfsclik_env::config::Config;
+use gfsclik_env::genome::Genome;
+use gfsclik_env::task::{self, Split, TaskName, TaskSet};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::sync::{Arc, Mutex};
+
+/// A solution on one set of a task, against plain CLIK on the same instances.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SetEvaluation {
+    /// The task.
+    pub task: TaskName,
+    /// Which of its sets.
+    pub split: Split,
+    /// Instances.
+    pub count: usize,
+    /// The solution's set fitness: the mean over the instances of J.
+    pub mean_fitness: f64,
+    /// Plain CLIK's set fitness.
+    pub clik_mean_fitness: f64,
+    /// Median over the instances of effort / plain CLIK's effort.
+    pub median_effort_ratio: f64,
+    /// Median over the instances of RMSE / plain CLIK's RMSE.
+    pub median_rmse_ratio: f64,
+    /// Instances on which the solution's effort is strictly lower.
+    pub effort_lower: usize,
+    /// Instances on which the solution's RMSE is strictly lower.
+    pub rmse_better: usize,
+    /// Instances on which the solution's J is strictly lower.
+    pub fitness_better: usize,
+    /// Instances on which the solution incurred a penalty (a joint or tracking limit, the
+    /// relative RMSE limit of `paths-accurate`, or a divergence).
+    pub violations: usize,
+    /// Instances on which plain CLIK incurred one.
+    pub clik_violations: usize,
+}
+
+fn violated(m: &EpisodeMetrics) -> bool {
+    m.joint_limit_violated || m.tracking_limit_exceeded
+}
+
+/// The evaluation of a solution whose per-instance episodes are `solution` (in the set's
+/// order; run here for a genome, by the runner for a policy).
+///
+/// # Errors
+/// When `solution` does not hold one finite result per instance.
+pub fn evaluate_set(set: &TaskSet, solution: &[EpisodeMetrics]) -> Result<SetEvaluation> {
+    if solution.len() != set.len() {
+        bail!(
+            "{} results on {}/{}: expected one per instance ({})",
+            solution.len(),
+            set.task,
+            set.split,
+            set.len()
+        );
+    }
+    for (m, inst) in solution.iter().zip(&set.instances) {
+        m.check(&format!("instance `{}`", inst.prepared.scenario().name))?;
+    }
+    let clik: Vec<EpisodeMetrics> = set.instances.iter().map(|i| i.clik.into()).collect();
+    let ratio = |f: fn(&EpisodeMetrics) -> f64| -> Vec<f64> {
+        solution
+            .iter()
+            .zip(&clik)
+            .map(|(g, c)| if f(c) > 0.0 { f(g) / f(c) } else { 1.0 })
+            .collect()
+    };
+    let count = |f: &dyn Fn(&EpisodeMetrics, &EpisodeMetrics) -> bool| {
+        solution.iter().zip(&clik).filter(|(g, c)| f(g, c)).count()
+    };
+    let empty = || StudyError::invalid(format!("{}/{} has no instance", set.task, set.split));
+    Ok(SetEvaluation {
+        task: set.task,
+        split: set.split,
+        count: set.len(),
+        mean_fitness: task::mean(&solution.iter().map(|m| m.fitness).collect::<Vec<_>>()),
+        clik_mean_fitness: set.clik_fitness(),
+        median_effort_ratio: median(&ratio(|m| m.effort)).ok_or_else(empty)?,
+        median_rmse_ratio: median(&ratio(|m| m.rmse)).ok_or_else(empty)?,
+        effort_lower: count(&|g, c| g.effort < c.effort),
+        rmse_better: count(&|g, c| g.rmse < c.rmse),
+        fitness_better: count(&|g, c| g.fitness < c.fitness),
+        violations: solution.iter().filter(|m| violated(m)).count(),
+        clik_violations: clik.iter().filter(|m| violated(m)).count(),
+    })
+}
+
+/// A genome's episodes on every instance of `set` (in parallel, in order) and their evaluation.
+pub fn evaluate_genome(
+    set: &TaskSet,
+    genome: &Genome,
+) -> Result<(Vec<EpisodeMetrics>, SetEvaluation)> {
+    let runs: Vec<EpisodeMetrics> = set
+        .run_genome(genome, false)
+        .iter()
+        .map(EpisodeMetrics::from)
+        .collect();
+    let eval = evaluate_set(set, &runs)?;
+    Ok((runs, eval))
+}
+
+/// The sets of one config, each built once on first use and shared (a held-out set costs
+/// one plain-CLIK episode per instance to build).
+#[derive(Debug)]
+pub struct TaskSets {
+    cfg: Config,
+    built: Mutex<BTreeMap<(TaskName, bool), Arc<TaskSet>>>,
+}
+
+impl TaskSets {
+    /// No set built yet, under `cfg`.
+    pub fn new(cfg: &Config) -> Self {
+        Self {
+            cfg: cfg.clone(),
+            built: Mutex::new(BTreeMap::new()),
+        }
+    }
+
+    /// The config the sets are built under.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+
+    /// Split `split` of `task`.
+    pub fn get(&self, task: TaskName, split: Split) -> Result<Arc<TaskSet>> {
+        let key = (task, split == Split::Heldout);
+        if let Some(set) = self.lock().get(&key) {
+            return Ok(set.clone());
+        }
+        // Built outside the lock: two threads may both build it, with the same result.
+        let set = Arc::new(TaskSet::build(&self.cfg, task, split)?);
+        Ok(self.lock().entry(key).or_insert(set).clone())
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, BTreeMap<(TaskName, bool), Arc<TaskSet>>> {
+        // A panic while holding the lock cannot leave the map half-updated (one insert).
+        self.built.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+/// The hash of a task's definition under `cfg` (16 hex digits), kept in every record.
+pub fn definition_hash(cfg: &Config, task: TaskName) -> Result<String> {
+    let json = serde_json::to_string(&task::definition(cfg, task))?;
+    Ok(crate::spec::fnv1a64(json.as_bytes()))
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    fn cfg() -> Config {
+        let mut cfg = Config::default();
+        cfg.tasks.paths.sizes.train_count = 3;
+        cfg.monte_carlo.count = 4;
+        cfg
+    }
+
+    #[test]
+    fn plain_clik_against_itself_ties_everywhere() {
+        let cfg = cfg();
+        let set = TaskSet::build(&cfg, TaskName::Paths, Split::Train).unwrap();
+        let (runs, e) = evaluate_genome(&set, &Genome::neutral()).unwrap();
+        assert_eq!(runs.len(), 3);
+        assert!((e.mean_fitness / e.clik_mean_fitness - 1.0).abs() < 1e-9);
+        assert!((e.median_effort_ratio - 1.0).abs() < 1e-9);
+        assert!((e.median_rmse_ratio - 1.0).abs() < 1e-9);
+        assert_eq!((e.violations, e.clik_violations), (0, 0));
+    }
+
+    #[test]
+    fn wrong_result_counts_are_refused() {
+        let cfg = cfg();
+        let set = TaskSet::build(&cfg, TaskName::Paper, Split::Heldout).unwrap();
+        let err = evaluate_set(&set, &[]).unwrap_err().to_string();
+        assert!(err.contains("0 results") && err.contains("(5)"), "{err}");
+    }
+
+    #[test]
+    fn sets_are_built_once_and_hashes_follow_the_definition() {
+        let cfg = cfg();
+        let sets = TaskSets::new(&cfg);
+        let a = sets.get(TaskName::Paths, Split::Train).unwrap();
+        let b = sets.get(TaskName::Paths, Split::Train).unwrap();
+        assert!(Arc::ptr_eq(&a, &b));
+        let h = definition_hash(&cfg, TaskName::Paths).unwrap();
+        assert_eq!(h, definition_hash(&cfg, TaskName::Paths).unwrap());
+        assert_ne!(h, definition_hash(&cfg, TaskName::Payload).unwrap());
+        let mut other = cfg.clone();
+        other.tasks.paths.sizes.heldout_count = 7;
+        assert_ne!(h, definition_hash(&other, TaskName::Paths).unwrap());
+    }
+}
