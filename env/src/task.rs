@@ -541,7 +541,7 @@ fn generate(cfg: &Config, task: TaskName, split: Split, index: usize) -> Result<
             };
         }
         let inst = baseline(cfg, &scenario)?;
-        if inst.clik.fitness != inst.clik.effort {
+        if inst.clik.joint_limit_violated || inst.clik.tracking_limit_exceeded {
             continue;
         }
         if task == TaskName::PathsAccurate {
@@ -559,7 +559,7 @@ fn generate(cfg: &Config, task: TaskName, split: Split, index: usize) -> Result<
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used)]
+    #![allow(clippy::unwrap_used, clippy::float_cmp, clippy::type_complexity)]
     use super::*;
 
     fn small() -> Config {
@@ -607,7 +607,11 @@ mod tests {
                 assert!(a.attempts >= a.len());
                 for inst in &a.instances {
                     // Plain CLIK keeps every limit on every generated instance.
-                    assert_eq!(inst.clik.fitness, inst.clik.effort, "{task}/{split}");
+                    let c = inst.clik;
+                    assert!(
+                        !c.joint_limit_violated && !c.tracking_limit_exceeded,
+                        "{task}/{split}"
+                    );
                     if inst.prepared.scenario().name != "test" {
                         seen.push(inst.prepared.scenario().trajectory.waypoints_m.clone());
                     }
@@ -680,7 +684,7 @@ mod tests {
                     episode::run(&inst.prepared, &mut s, false).fitness
                 })
                 .collect();
-            assert_eq!(*j, mean(&single));
+            assert_eq!(j.to_bits(), mean(&single).to_bits());
             assert_eq!(
                 set.run_genome(g, false)
                     .iter()
@@ -715,7 +719,7 @@ mod tests {
             assert_eq!(r.summary().tracking_limit_exceeded, fires);
             // Plain CLIK on its own limit is not penalized (the limit is inclusive).
             let c = episode::run(&prepared, &mut ConstantScheduler, false);
-            assert!(!c.rmse_limit_exceeded && c.fitness == c.effort);
+            assert!(!c.rmse_limit_exceeded && c.penalties.total() == 0.0);
         }
     }
 
