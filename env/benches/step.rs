@@ -28,9 +28,7 @@ fn benches(c: &mut Criterion) {
     let q = Vector3::new(0.1311, -0.5174, 1.5273);
     let dq = Vector3::new(0.3, -0.2, 0.5);
     let tau = Vector3::new(3.0, 1.5, 0.3);
-    let scenario = ScenarioId::Train
-        .build(&cfg.arm, &cfg.monte_carlo)
-        .expect("train");
+    let scenario = ScenarioId::Train.build(&cfg).expect("train");
     let prepared = PreparedScenario::new(&cfg, &scenario).expect("prepared");
     let genome = random_genome(1);
 

@@ -16,7 +16,7 @@
 //! ```
 //! use gfsclik_env::{config::Config, control::ConstantScheduler, episode, scenario::ScenarioId};
 //! let cfg = Config::default();
-//! let scenario = ScenarioId::Train.build(&cfg.arm, &cfg.monte_carlo).unwrap();
+//! let scenario = ScenarioId::Train.build(&cfg).unwrap();
 //! let prepared = episode::PreparedScenario::new(&cfg, &scenario).unwrap();
 //! let result = episode::run(&prepared, &mut ConstantScheduler, false);
 //! assert!(result.fitness.is_finite());

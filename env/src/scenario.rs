@@ -2,7 +2,9 @@
 //! testing scenarios, and a seeded Monte Carlo generator of reachable pick-and-place motions.
 
 use crate::arm::ArmParams;
+use crate::config::Config;
 use crate::error::{check_range, EnvError, Result};
+use crate::task::{Split, TaskName};
 use crate::trajectory::Trajectory;
 use nalgebra::{Vector2, Vector3};
 use rand::{Rng, SeedableRng};
@@ -104,7 +106,8 @@ impl Scenario {
     }
 }
 
-/// Names a scenario: `train`, `test` or `mc:<index>`.
+/// Names a scenario: `train`, `test`, `mc:<index>` or an instance of a benchmark task's set,
+/// `<task>/<split>:<index>` (e.g. `paths/heldout:17`; [`crate::task`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum ScenarioId {
     /// The paper's training scenario.
@@ -113,9 +116,18 @@ pub enum ScenarioId {
     Test,
     /// Monte Carlo trajectory number `index` (0-based).
     MonteCarlo(usize),
+    /// Instance `index` of a generated task set.
+    Instance {
+        /// The task (not `paper`, whose instances are `train`, `test` and `mc:<index>`).
+        task: TaskName,
+        /// Its set.
+        split: Split,
+        /// 0-based index in the set.
+        index: usize,
+    },
 }
 
-const SCENARIO_FORMS: &str = "`train`, `test` or `mc:<index>` with index in 0..count (default 200)";
+const SCENARIO_FORMS: &str = "`train`, `test`, `mc:<index>` with index in 0..count (default 200), or `<task>/<split>:<index>` (e.g. `paths/heldout:17`; see `gfsclik tasks`)";
 
 impl FromStr for ScenarioId {
     type Err = EnvError;
@@ -128,13 +140,32 @@ impl FromStr for ScenarioId {
             "train" => Ok(Self::Train),
             "test" => Ok(Self::Test),
             _ => {
-                let idx = s.strip_prefix("mc:").ok_or_else(unknown)?;
-                if idx.is_empty() || !idx.bytes().all(|b| b.is_ascii_digit()) {
-                    return Err(unknown());
+                let index = |idx: &str| -> Result<usize> {
+                    if idx.is_empty() || !idx.bytes().all(|b| b.is_ascii_digit()) {
+                        return Err(unknown());
+                    }
+                    idx.parse::<usize>().map_err(|_| unknown())
+                };
+                if let Some(idx) = s.strip_prefix("mc:") {
+                    return index(idx).map(Self::MonteCarlo);
                 }
-                idx.parse::<usize>()
-                    .map(Self::MonteCarlo)
-                    .map_err(|_| unknown())
+                let (set, idx) = s.split_once(':').ok_or_else(unknown)?;
+                let (task, split) = set.split_once('/').ok_or_else(unknown)?;
+                let task: TaskName = task.parse().map_err(|_| unknown())?;
+                let split: Split = split.parse().map_err(|_| unknown())?;
+                if task == TaskName::Paper {
+                    return Err(EnvError::UnknownScenario {
+                        name: s.to_string(),
+                        expected:
+                            "the `paper` task's instances are `train`, `test` and `mc:<index>`"
+                                .into(),
+                    });
+                }
+                Ok(Self::Instance {
+                    task,
+                    split,
+                    index: index(idx)?,
+                })
             }
         }
     }
@@ -146,17 +177,22 @@ impl fmt::Display for ScenarioId {
             Self::Train => write!(f, "train"),
             Self::Test => write!(f, "test"),
             Self::MonteCarlo(i) => write!(f, "mc:{i}"),
+            Self::Instance { task, split, index } => write!(f, "{task}/{split}:{index}"),
         }
     }
 }
 
 impl ScenarioId {
-    /// Builds the scenario under `mc` (Monte Carlo indices must be below `mc.count`).
-    pub fn build(&self, arm: &ArmParams, mc: &MonteCarloConfig) -> Result<Scenario> {
+    /// Builds the scenario under `cfg` (Monte Carlo indices must be below
+    /// `monte_carlo.count`, instance indices within their set: [`crate::task::instance`]).
+    pub fn build(&self, cfg: &Config) -> Result<Scenario> {
         match self {
             Self::Train => Ok(training()),
             Self::Test => Ok(testing()),
-            Self::MonteCarlo(i) => monte_carlo(arm, mc, *i),
+            Self::MonteCarlo(i) => monte_carlo(&cfg.arm, &cfg.monte_carlo, *i),
+            Self::Instance { task, split, index } => {
+                crate::task::instance(cfg, *task, *split, *index)
+            }
         }
     }
 }
@@ -459,11 +495,30 @@ mod tests {
 
     #[test]
     fn scenario_ids_parse_and_print() {
-        for s in ["train", "test", "mc:0", "mc:199"] {
+        for s in [
+            "train",
+            "test",
+            "mc:0",
+            "mc:199",
+            "paths/train:3",
+            "payload/heldout:200",
+        ] {
             assert_eq!(s.parse::<ScenarioId>().unwrap().to_string(), s);
         }
         for bad in [
-            "", "training", "mc:", "mc:-1", "mc:+5", "mc: 5", "mc:x", "MC:1",
+            "",
+            "training",
+            "mc:",
+            "mc:-1",
+            "mc:+5",
+            "mc: 5",
+            "mc:x",
+            "MC:1",
+            "paths:1",
+            "paths/test:1",
+            "path/train:1",
+            "paths/train:",
+            "paths/train:-1",
         ] {
             let err = bad.parse::<ScenarioId>().unwrap_err().to_string();
             assert!(

@@ -412,35 +412,34 @@ impl TaskSet {
     /// the thread count).
     pub fn build(cfg: &Config, task: TaskName, split: Split) -> Result<Self> {
         cfg.validate()?;
-        let fixed = |id: ScenarioId| -> Result<(Instance, usize)> {
-            let scenario = id.build(&cfg.arm, &cfg.monte_carlo)?;
-            Ok((baseline(cfg, &scenario)?, 1))
-        };
-        let built: Vec<(Instance, usize)> = match (task, split) {
-            (TaskName::Paper, Split::Train) => vec![fixed(ScenarioId::Train)?],
+        let ids: Vec<ScenarioId> = match (task, split) {
+            (TaskName::Paper, Split::Train) => vec![ScenarioId::Train],
             (TaskName::Paper, Split::Heldout) => std::iter::once(ScenarioId::Test)
                 .chain((0..cfg.monte_carlo.count).map(ScenarioId::MonteCarlo))
-                .collect::<Vec<_>>()
-                .into_par_iter()
-                .map(fixed)
-                .collect::<Result<_>>()?,
-            _ => {
-                let n = instance_count(cfg, task, split) - usize::from(split == Split::Heldout);
-                let mut generated = (0..n)
-                    .into_par_iter()
-                    .map(|i| generate(cfg, task, split, i))
-                    .collect::<Result<Vec<_>>>()?;
-                if split == Split::Heldout {
-                    let mut test = scenario::testing();
-                    if task == TaskName::PathsAccurate {
-                        let clik = baseline(cfg, &test)?.clik;
-                        test.rmse_limit_m = Some(cfg.tasks.paths_accurate.rmse_ratio * clik.rmse);
-                    }
-                    generated.push((baseline(cfg, &test)?, 1));
-                }
-                generated
-            }
+                .collect(),
+            _ => (0..instance_count(cfg, task, split))
+                .map(|index| ScenarioId::Instance { task, split, index })
+                .collect(),
         };
+        Self::from_ids(cfg, task, split, &ids)
+    }
+
+    /// A set of the scenarios `ids` (in order), as `split` of `task`: how a study lays out the
+    /// `paper` task with its own training and testing scenarios and Monte Carlo count.
+    pub fn from_ids(
+        cfg: &Config,
+        task: TaskName,
+        split: Split,
+        ids: &[ScenarioId],
+    ) -> Result<Self> {
+        cfg.validate()?;
+        let built = ids
+            .par_iter()
+            .map(|id| match id {
+                ScenarioId::Instance { task, split, index } => generate(cfg, *task, *split, *index),
+                _ => Ok((baseline(cfg, &id.build(cfg)?)?, 1)),
+            })
+            .collect::<Result<Vec<_>>>()?;
         let attempts = built.iter().map(|(_, a)| a).sum();
         Ok(Self {
             task,
@@ -449,6 +448,14 @@ impl TaskSet {
             attempts,
             gain_scale: cfg.scheduler.gain_scale,
         })
+    }
+
+    /// The instances' names (each a [`ScenarioId`] that builds the instance again).
+    pub fn names(&self) -> Vec<String> {
+        self.instances
+            .iter()
+            .map(|i| i.prepared.scenario().name.clone())
+            .collect()
     }
 
     /// Number of instances.
@@ -525,11 +532,47 @@ fn baseline(cfg: &Config, scenario: &Scenario) -> Result<Instance> {
     Ok(Instance { prepared, clik })
 }
 
+/// The scenario of instance `index` of split `split` of a generated task (named
+/// `<task>/<split>:<index>`); the last instance of a held-out set (index = `heldout_count`) is
+/// the paper's testing scenario, under the task's rules.
+pub fn instance(cfg: &Config, task: TaskName, split: Split, index: usize) -> Result<Scenario> {
+    Ok(generate(cfg, task, split, index)?
+        .0
+        .prepared
+        .scenario()
+        .clone())
+}
+
 /// Instance `index` of a generated set, with the number of candidates drawn for it.
 fn generate(cfg: &Config, task: TaskName, split: Split, index: usize) -> Result<(Instance, usize)> {
+    let name = format!("{task}/{split}:{index}");
+    let count = instance_count(cfg, task, split);
+    if task == TaskName::Paper || index >= count {
+        return Err(EnvError::UnknownScenario {
+            name,
+            expected: match task {
+                TaskName::Paper => {
+                    "the `paper` task's instances are `train`, `test` and `mc:<index>`".into()
+                }
+                _ => format!("an index in 0..{count} (`gfsclik tasks` lists the sets)"),
+            },
+        });
+    }
+    cfg.tasks.validate()?;
+    let rules = |mut scenario: Scenario| -> Result<Instance> {
+        if task == TaskName::PathsAccurate {
+            let clik = baseline(cfg, &scenario)?.clik;
+            scenario.rmse_limit_m = Some(cfg.tasks.paths_accurate.rmse_ratio * clik.rmse);
+        }
+        baseline(cfg, &scenario)
+    };
+    if split == Split::Heldout && index == count - 1 {
+        let mut test = scenario::testing();
+        test.name = name;
+        return Ok((rules(test)?, 1));
+    }
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.tasks.seed);
     rng.set_stream((task.stream_code(split) << 32) | index as u64);
-    let name = format!("{task}/{split}:{index}");
     for attempt in 1..=cfg.tasks.max_attempts {
         let mut scenario = scenario::draw(&cfg.arm, &cfg.monte_carlo, &mut rng, name.clone())?;
         if task == TaskName::Payload {
@@ -612,7 +655,13 @@ mod tests {
                         !c.joint_limit_violated && !c.tracking_limit_exceeded,
                         "{task}/{split}"
                     );
-                    if inst.prepared.scenario().name != "test" {
+                    if !inst
+                        .prepared
+                        .scenario()
+                        .name
+                        .ends_with(&format!(":{}", a.len() - 1))
+                        || split == Split::Train
+                    {
                         seen.push(inst.prepared.scenario().trajectory.waypoints_m.clone());
                     }
                 }
@@ -635,6 +684,25 @@ mod tests {
             waypoints(&TaskSet::build(&cfg, TaskName::Paths, Split::Train).unwrap()),
             waypoints(&TaskSet::build(&other, TaskName::Paths, Split::Train).unwrap())
         );
+    }
+
+    #[test]
+    fn instance_names_build_the_instances_again() {
+        let cfg = small();
+        for task in [TaskName::PathsAccurate, TaskName::Payload] {
+            let set = TaskSet::build(&cfg, task, Split::Heldout).unwrap();
+            for inst in &set.instances {
+                let s = inst.prepared.scenario();
+                let id: ScenarioId = s.name.parse().unwrap();
+                assert_eq!(&id.build(&cfg).unwrap(), s);
+            }
+            // The last held-out instance is the paper's testing path under the task's rules.
+            let last = set.instances.last().unwrap().prepared.scenario();
+            assert_eq!(last.trajectory, scenario::testing().trajectory);
+            assert_eq!(last.rmse_limit_m.is_some(), task == TaskName::PathsAccurate);
+        }
+        let err = "paths/train:4".parse::<ScenarioId>().unwrap().build(&cfg);
+        assert!(err.unwrap_err().to_string().contains("0..4"));
     }
 
     #[test]

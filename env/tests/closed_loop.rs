@@ -14,7 +14,7 @@ use gfsclik_env::scenario::{self, ScenarioId};
 use gfsclik_env::EnvError;
 
 fn prepared(cfg: &Config, id: ScenarioId) -> PreparedScenario {
-    let s = id.build(&cfg.arm, &cfg.monte_carlo).unwrap();
+    let s = id.build(cfg).unwrap();
     PreparedScenario::new(cfg, &s).unwrap()
 }
 

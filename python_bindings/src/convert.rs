@@ -25,7 +25,7 @@ pub fn config(json: Option<&str>) -> Result<Config> {
 /// Parses a scenario name (`train`, `test`, `mc:<index>`) and builds it under `cfg`.
 pub fn scenario(cfg: &Config, name: &str) -> Result<(ScenarioId, Scenario)> {
     let id: ScenarioId = name.parse()?;
-    let scenario = id.build(&cfg.arm, &cfg.monte_carlo)?;
+    let scenario = id.build(cfg)?;
     Ok((id, scenario))
 }
 

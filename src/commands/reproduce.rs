@@ -263,7 +263,7 @@ fn figures(
         ("fig3_4_training.png", training, ScenarioId::Train),
         ("fig5_6_testing.png", testing, ScenarioId::Test),
     ] {
-        let scenario = id.build(&cfg.arm, &cfg.monte_carlo)?;
+        let scenario = id.build(cfg)?;
         let empty = Vec::new();
         let bytes = plot::render_comparison(
             format,
@@ -283,7 +283,7 @@ fn figures(
     // The reference paths only: the geometric path of each trajectory, sampled at 101 points.
     let mut paths = Vec::with_capacity(mc.count);
     for i in 0..mc.count {
-        let scenario = ScenarioId::MonteCarlo(i).build(&cfg.arm, &cfg.monte_carlo)?;
+        let scenario = ScenarioId::MonteCarlo(i).build(cfg)?;
         let path: Vec<[f64; 2]> = (0..=100)
             .map(|k| {
                 let p = scenario.trajectory.path(f64::from(k) / 100.0)[0];

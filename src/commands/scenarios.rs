@@ -22,7 +22,7 @@ pub fn run(args: &ScenariosArgs) -> Result<String> {
         .chain((0..shown_mc).map(ScenarioId::MonteCarlo));
     let scenarios = ids
         .map(|id| {
-            id.build(&cfg.arm, mc)
+            id.build(&cfg)
                 .with_context(|| format!("cannot build scenario `{id}`"))
         })
         .collect::<Result<Vec<_>>>()?;

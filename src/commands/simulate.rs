@@ -52,7 +52,7 @@ pub fn run(args: &SimulateArgs) -> Result<String> {
         (Controller::Clik, _) => None,
     };
     // The error names the scenario and the accepted range.
-    let scenario = args.scenario.build(&cfg.arm, &cfg.monte_carlo)?;
+    let scenario = args.scenario.build(&cfg)?;
     let prepared = PreparedScenario::new(&cfg, &scenario)
         .with_context(|| format!("cannot prepare scenario `{}`", args.scenario))?;
 

@@ -40,7 +40,7 @@ pub struct Objective {
 impl Objective {
     /// Prepares scenario `id` under `cfg`.
     pub fn new(cfg: &Config, id: &ScenarioId) -> Result<Self> {
-        let scenario = id.build(&cfg.arm, &cfg.monte_carlo)?;
+        let scenario = id.build(cfg)?;
         Self::from_scenario(cfg, &scenario)
     }
 

@@ -474,10 +474,9 @@ impl Study {
                 .context("`monte_carlo` makes the configuration invalid")?;
         }
         for id in scenarios.iter().chain(std::iter::once(&test_scenario)) {
-            id.build(&config.arm, &config.monte_carlo)
-                .with_context(|| {
-                    format!("scenario `{id}` does not exist under this configuration")
-                })?;
+            id.build(&config).with_context(|| {
+                format!("scenario `{id}` does not exist under this configuration")
+            })?;
         }
         let Some(tables) = top.optimizers else {
             bail!("missing `[[optimizers]]` tables: expected at least one optimizer entry");

@@ -142,7 +142,7 @@ impl ScenarioPicker {
         cfg.validate()?;
         let fixed = match source {
             ScenarioSource::Fixed(id) => {
-                let scenario = id.build(&cfg.arm, &cfg.monte_carlo)?;
+                let scenario = id.build(&cfg)?;
                 Some(PreparedScenario::new(&cfg, &scenario)?)
             }
             ScenarioSource::RandomMonteCarlo => None,
@@ -176,7 +176,7 @@ impl ScenarioPicker {
                         return Ok(p.clone());
                     }
                 }
-                let scenario = id.build(&self.cfg.arm, &self.cfg.monte_carlo)?;
+                let scenario = id.build(&self.cfg)?;
                 let p = PreparedScenario::new(&self.cfg, &scenario)?;
                 self.override_cache = Some((id, p.clone()));
                 Ok(p)

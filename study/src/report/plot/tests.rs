@@ -64,7 +64,7 @@ struct Episodes {
 
 fn episodes(id: ScenarioId) -> Episodes {
     let cfg = Config::default();
-    let scenario = id.build(&cfg.arm, &cfg.monte_carlo).expect("scenario");
+    let scenario = id.build(&cfg).expect("scenario");
     let prepared = PreparedScenario::new(&cfg, &scenario).expect("prepared");
     let clik = episode::run(&prepared, &mut ConstantScheduler, true);
     let mut fuzzy = FuzzyScheduler::new(some_genome(), cfg.scheduler.gain_scale);
