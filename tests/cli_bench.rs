@@ -88,7 +88,10 @@ fn runs_plugins_writes_the_board_and_resumes() {
     let recs = records(&res);
     assert_eq!(recs.len(), 4);
     for r in &recs {
-        assert_eq!(r["schema"], "gfsclik.study.run/1");
+        assert_eq!(r["schema"], "gfsclik.study.run/2");
+        assert_eq!(r["task"], "paper");
+        // The paper task holds out `test` and the 4 Monte Carlo trajectories.
+        assert_eq!(r["evaluation"]["heldout"]["count"], 5);
         assert_eq!(r["budget"], 30);
         assert!(r["episodes"].as_u64().unwrap() <= 30);
         assert_eq!(r["solution"]["genome_raw"].as_array().unwrap().len(), 62);
@@ -129,7 +132,7 @@ fn runs_plugins_writes_the_board_and_resumes() {
             "LEADERBOARD.md lacks {needle:?}:\n{md}"
         );
     }
-    assert!(fs::read_to_string(res.join("convergence.svg"))
+    assert!(fs::read_to_string(res.join("convergence-paper.svg"))
         .unwrap()
         .starts_with("<svg"));
 
@@ -413,4 +416,69 @@ fn the_help_example_config_is_accepted_by_the_ga() {
         dir.path(),
     );
     assert!(out.contains("1 run(s) done now"), "{config}: {out}");
+}
+
+#[test]
+fn a_task_run_trains_on_its_training_set_and_is_scored_on_its_held_out_set() {
+    let dir = study_dir(
+        r#"
+out = "results"
+seeds = 1
+budget = 21
+monte_carlo = 2
+tasks = ["paper", "payload"]
+
+[config.tasks.payload]
+train_count = 2
+heldout_count = 3
+
+[[optimizers]]
+id = "random"
+kind = "plugin"
+config = { batch_size = 4 }
+"#,
+    );
+    ok(
+        &["bench", "--config", "study.toml", "--no-progress"],
+        dir.path(),
+    );
+    let res = dir.path().join("results");
+    let recs = records(&res);
+    assert_eq!(recs.len(), 2);
+    let (paper, payload) = (&recs[0], &recs[1]);
+    assert_eq!(paper["task"], "paper");
+    assert_eq!(paper["scenario"], "train");
+    assert_eq!(payload["task"], "payload");
+    assert_eq!(payload["scenario"], "payload/train");
+    // Budgets are in episodes: 10 evaluations of 2 episodes fit in 21.
+    assert_eq!(payload["episodes"], 20);
+    assert_eq!(paper["episodes"], 21);
+    let held = &payload["evaluation"]["heldout"];
+    assert_eq!(held["count"], 4);
+    assert_eq!(held["task"], "payload");
+    assert_eq!(held["clik_violations"], 0);
+    assert!(payload["evaluation"].get("train").is_none());
+    assert!(payload["evaluation"]["monte_carlo"].is_null());
+    assert_ne!(paper["task_hash"], payload["task_hash"]);
+    // The training set's J is the curve's best (the best genome, re-evaluated).
+    let best = payload["curve"].as_array().unwrap().last().unwrap()[1].clone();
+    assert_eq!(payload["evaluation"]["train_set"]["mean_fitness"], best);
+    let board: Value =
+        serde_json::from_str(&fs::read_to_string(res.join("leaderboard.json")).unwrap()).unwrap();
+    let tasks: Vec<_> = board["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| r["task"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(tasks, ["paper", "payload"]);
+    assert_eq!(board["plain_clik"][1]["heldout_count"], 4);
+    let md = fs::read_to_string(res.join("LEADERBOARD.md")).unwrap();
+    assert!(
+        md.contains("## Task `payload`: trained on `payload/train`"),
+        "{md}"
+    );
+    for f in ["convergence-paper.svg", "convergence-payload.png"] {
+        assert!(res.join(f).exists(), "{f} missing");
+    }
 }

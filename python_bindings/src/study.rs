@@ -6,7 +6,6 @@
 
 use crate::convert::json_to_py;
 use crate::errors::{study_error, ConfigError, StudyError};
-use gfsclik_env::scenario::ScenarioId;
 use gfsclik_study::progress::{DecileLines, Progress, Silent};
 use gfsclik_study::report::{self as board_report, git_provenance};
 use gfsclik_study::{
@@ -43,10 +42,11 @@ pub struct StudyCore {
 }
 
 impl StudyCore {
-    fn planned(&self, run_key: &str) -> PyResult<(PlannedRun, &study::Entry, ScenarioId)> {
+    fn planned(&self, run_key: &str) -> PyResult<(PlannedRun, &study::Entry)> {
         let run = self
             .study
             .plan()
+            .map_err(err)?
             .into_iter()
             .find(|p| p.run_key == run_key)
             .ok_or_else(|| {
@@ -56,11 +56,7 @@ impl StudyCore {
             .study
             .entry(&run.optimizer)
             .ok_or_else(|| StudyError::new_err("plan names no entry (a bug)"))?;
-        let scenario: ScenarioId = run
-            .scenario
-            .parse()
-            .map_err(|e: gfsclik_env::EnvError| StudyError::new_err(e.to_string()))?;
-        Ok((run, entry, scenario))
+        Ok((run, entry))
     }
 }
 
@@ -101,7 +97,13 @@ impl StudyCore {
         self.study.budget
     }
 
-    /// Monte Carlo trajectories per evaluation.
+    /// The benchmark tasks.
+    #[getter]
+    fn tasks(&self) -> Vec<String> {
+        self.study.tasks.iter().map(ToString::to_string).collect()
+    }
+
+    /// Monte Carlo trajectories in the `paper` task's held-out set.
     #[getter]
     fn monte_carlo(&self) -> usize {
         self.study.monte_carlo
@@ -146,18 +148,24 @@ impl StudyCore {
         Ok(list)
     }
 
-    /// Every planned run: `run_key`, `optimizer`, `kind`, `scenario`, `seed` and `done`
-    /// (recorded in the output directory's `runs.jsonl`).
+    /// Every planned run: `run_key`, `optimizer`, `kind`, `task`, `scenario` (what it trains
+    /// on: the `paper` task's training scenario, or `<task>/train`), `seed`,
+    /// `train_instances` and `heldout_instances` (the scenario names of its two sets, in the
+    /// order a policy's per-instance evaluation must follow) and `done` (recorded in the
+    /// output directory's `runs.jsonl`).
     fn plan<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let file = RecordFile::open(&self.study.out).map_err(err)?;
         let list = PyList::empty(py);
-        for p in self.study.plan() {
+        for p in self.study.plan().map_err(err)? {
             let v = json!({
                 "run_key": p.run_key,
                 "optimizer": p.optimizer,
                 "kind": p.kind.name(),
+                "task": p.task,
                 "scenario": p.scenario,
                 "seed": p.seed,
+                "train_instances": p.train_instances,
+                "heldout_instances": p.heldout_instances,
                 "done": file.get(&p.run_key).is_some(),
             });
             list.append(json_to_py(py, &v)?)?;
@@ -168,14 +176,14 @@ impl StudyCore {
     /// Records in `runs.jsonl` that belong to no run of this study.
     fn foreign_records(&self) -> PyResult<usize> {
         let file = RecordFile::open(&self.study.out).map_err(err)?;
-        Ok(study::foreign_records(&self.study, &file))
+        study::foreign_records(&self.study, &file).map_err(err)
     }
 
     /// Runs plugin run `run_key` (the interpreter is released) and records it. Returns the
     /// record as JSON text.
     #[pyo3(signature = (run_key, progress=false))]
     fn run_plugin(&self, py: Python<'_>, run_key: &str, progress: bool) -> PyResult<String> {
-        let (run, entry, scenario) = self.planned(run_key)?;
+        let (run, entry) = self.planned(run_key)?;
         if run.kind != EntryKind::Plugin {
             return Err(StudyError::new_err(format!(
                 "run {run_key} is of a {} entry, not a plugin",
@@ -190,7 +198,14 @@ impl StudyCore {
             let stop = AtomicBool::new(false);
             let sink = progress_sink(progress);
             let record = study
-                .run_plugin(&evaluator, entry, &scenario, run.seed, sink.as_ref(), &stop)?
+                .run_plugin(
+                    &evaluator,
+                    entry,
+                    &run.target,
+                    run.seed,
+                    sink.as_ref(),
+                    &stop,
+                )?
                 .ok_or(gfsclik_study::StudyError::Interrupted)?;
             let text = serde_json::to_string(&record)?;
             file.append(record)?;
@@ -209,7 +224,7 @@ impl StudyCore {
         output_json: &str,
         progress: bool,
     ) -> PyResult<String> {
-        let (run, entry, scenario) = self.planned(run_key)?;
+        let (run, entry) = self.planned(run_key)?;
         let output: study::RunOutput = serde_json::from_str(output_json).map_err(|e| {
             StudyError::new_err(format!("the output of run {run_key} is invalid: {e}"))
         })?;
@@ -222,7 +237,7 @@ impl StudyCore {
             let record = study.finish_run(
                 &evaluator,
                 entry,
-                &scenario,
+                &run.target,
                 run.seed,
                 output,
                 sink.as_ref(),
@@ -235,7 +250,7 @@ impl StudyCore {
     }
 
     /// Builds the leaderboard from the records, writes `leaderboard.json`, `LEADERBOARD.md` and
-    /// `convergence.svg` atomically, and returns the board as JSON text.
+    /// the figures atomically, and returns the board as JSON text.
     fn report(&self, py: Python<'_>) -> PyResult<String> {
         let study = &self.study;
         py.detach(|| {

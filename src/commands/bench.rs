@@ -7,7 +7,6 @@ use crate::progress::Bars;
 use crate::report::num;
 use crate::Interrupted;
 use anyhow::{bail, Context, Result};
-use gfsclik_env::scenario::ScenarioId;
 use gfsclik_study::report::{self as board_report, git_provenance};
 use gfsclik_study::{self as study, leaderboard, EntryKind, Evaluator, RecordFile, Study};
 use std::sync::atomic::Ordering;
@@ -37,39 +36,48 @@ fn load(args: &BenchArgs) -> Result<Study> {
     Ok(study)
 }
 
-/// A short text board for the terminal.
+/// A short text board for the terminal: per run target, ranked by held-out J as the board.
 fn board_text(board: &leaderboard::Leaderboard) -> String {
     let mut out = String::new();
-    for (scenario, clik) in &board.plain_clik.train {
+    for clik in &board.plain_clik {
         out.push_str(&format!(
-            "{:<16} {:>5}  {:>12}  {:>10}  {:>11}  {:>8}\n",
-            format!("on {scenario}"),
+            "{:<16} {:>5}  {:>12}  {:>10}  {:>12}  {:>8}\n",
+            format!("on {}", clik.scenario),
             "runs",
-            "train J",
+            "held-out J",
             "IQR",
-            "test J",
+            "train J",
             "p vs ref"
         ));
         out.push_str(&format!(
-            "{:<16} {:>5}  {:>12}  {:>10}  {:>11}  {:>8}\n",
+            "{:<16} {:>5}  {:>12}  {:>10}  {:>12}  {:>8}\n",
             "plain CLIK",
             "-",
-            num(clik.fitness),
+            num(clik.heldout_j),
             "-",
-            num(board.plain_clik.test.fitness),
+            num(clik.train_j),
             "-"
         ));
-        for r in board.rows.iter().filter(|r| &r.scenario == scenario) {
+        let mut rows: Vec<_> = board
+            .rows
+            .iter()
+            .filter(|r| r.scenario == clik.scenario && r.task == clik.task)
+            .collect();
+        rows.sort_by(|a, b| {
+            let key = |r: &leaderboard::Row| r.heldout_j.map_or(f64::INFINITY, |s| s.median);
+            key(a).total_cmp(&key(b))
+        });
+        for r in rows {
             let (med, iqr) = r
-                .train_j
+                .heldout_j
                 .map_or(("-".into(), "-".into()), |s| (num(s.median), num(s.iqr())));
             out.push_str(&format!(
-                "{:<16} {:>5}  {:>12}  {:>10}  {:>11}  {:>8}\n",
+                "{:<16} {:>5}  {:>12}  {:>10}  {:>12}  {:>8}\n",
                 r.id,
                 format!("{}/{}", r.runs, r.runs + r.missing_seeds.len()),
                 med,
                 iqr,
-                r.test_j.map_or("-".into(), |s| num(s.median)),
+                r.train_j.map_or("-".into(), |s| num(s.median)),
                 r.rank_sum
                     .as_ref()
                     .map_or("-".into(), |t| format!("{:.3}", t.p_value)),
@@ -89,7 +97,7 @@ pub fn run(args: &BenchArgs) -> Result<String> {
     std::fs::create_dir_all(&study.out)
         .with_context(|| format!("cannot create output directory `{}`", study.out.display()))?;
     let mut file = RecordFile::open(&study.out)?;
-    let foreign = study::foreign_records(&study, &file);
+    let foreign = study::foreign_records(&study, &file)?;
     if foreign > 0 {
         eprintln!(
             "note: {foreign} record(s) in `{}` belong to no run of this study (an older study file?): kept, but left off the board",
@@ -99,7 +107,7 @@ pub fn run(args: &BenchArgs) -> Result<String> {
     let progress = !args.no_progress;
     let bars = Bars::new(progress);
     let evaluator = Evaluator::new(&study);
-    let plan = study.plan();
+    let plan = study.plan()?;
     let selected = |id: &str| args.only.is_empty() || args.only.iter().any(|o| o == id);
     let mut interrupted = false;
     let mut ran = 0usize;
@@ -124,7 +132,6 @@ pub fn run(args: &BenchArgs) -> Result<String> {
             let entry = study
                 .entry(&p.optimizer)
                 .context("plan names no entry (a bug)")?;
-            let scenario: ScenarioId = p.scenario.parse().map_err(anyhow::Error::msg)?;
             if progress {
                 eprintln!(
                     "[{}/{}] {} on {} seed {}",
@@ -135,7 +142,7 @@ pub fn run(args: &BenchArgs) -> Result<String> {
                     p.seed
                 );
             }
-            match study.run_plugin(&evaluator, entry, &scenario, p.seed, &bars, &STOP)? {
+            match study.run_plugin(&evaluator, entry, &p.target, p.seed, &bars, &STOP)? {
                 Some(record) => {
                     file.append(record)?;
                     ran += 1;
@@ -155,7 +162,7 @@ pub fn run(args: &BenchArgs) -> Result<String> {
     board_report::write(&study, &board)?;
     let mut text = board_text(&board);
     text.push_str(&format!(
-        "\n{ran} run(s) done now; records, leaderboard.json, LEADERBOARD.md and convergence.svg in `{}`\n",
+        "\n{ran} run(s) done now; records, leaderboard.json, LEADERBOARD.md and the figures in `{}`\n",
         study.out.display()
     ));
     if skipped_python > 0 {

@@ -3,31 +3,33 @@
 //! plain CLIK) — the one place that turns a run's output into a [`RunRecord`], whichever runner
 //! produced it.
 
-use crate::comparison::{over_monte_carlo, wins};
+use crate::comparison::wins;
 use crate::error::{bail, Result, ResultExt};
 use crate::objective::Objective;
 use crate::optimizers;
 use crate::progress::Progress;
 use crate::record::{EpisodeMetrics, Evaluation, RunRecord, Solution, Timing, RECORD_SCHEMA};
-use crate::spec::{plugin_reference, Entry, Study};
+use crate::spec::{plugin_reference, Entry, RunTarget, Study};
+use crate::task::evaluate_set;
 use crate::text::num;
 use crate::train::{execute, source_text, TrainSpec};
-use gfsclik_env::episode::EpisodeResult;
 use gfsclik_env::genome::Genome;
 use gfsclik_env::scenario::ScenarioId;
+use gfsclik_env::task::{Split, TaskSet};
 use gfsclik_optimizer::StopReason;
 use serde::Deserialize;
 use serde_json::{json, Value};
+use std::collections::HashMap;
 use std::sync::atomic::AtomicBool;
-use std::sync::OnceLock;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
-/// Evaluates solutions under one study's settings; plain CLIK's Monte Carlo results are
-/// computed once and shared.
+/// Evaluates solutions under one study's settings: each target's training and held-out sets
+/// (with plain CLIK's episodes on them) are built once and shared.
 #[derive(Debug)]
 pub struct Evaluator<'a> {
     study: &'a Study,
-    clik_mc: OnceLock<Vec<EpisodeMetrics>>,
+    sets: Mutex<HashMap<(RunTarget, Split), Arc<TaskSet>>>,
 }
 
 impl<'a> Evaluator<'a> {
@@ -35,95 +37,109 @@ impl<'a> Evaluator<'a> {
     pub fn new(study: &'a Study) -> Self {
         Self {
             study,
-            clik_mc: OnceLock::new(),
+            sets: Mutex::new(HashMap::new()),
         }
-    }
-
-    fn objective(&self, id: &ScenarioId) -> Result<Objective> {
-        Objective::new(&self.study.config, id)
     }
 
     /// Plain CLIK (hand-tuned gains) on one scenario.
     pub fn clik(&self, id: &ScenarioId) -> Result<EpisodeMetrics> {
-        Ok(EpisodeMetrics::from(&self.objective(id)?.run_clik(false)))
+        Ok(EpisodeMetrics::from(
+            &Objective::new(&self.study.config, id)?.run_clik(false),
+        ))
     }
 
-    /// Plain CLIK on every Monte Carlo trajectory of the study.
-    pub fn clik_monte_carlo(&self, progress: &dyn Progress) -> Result<&[EpisodeMetrics]> {
-        if let Some(v) = self.clik_mc.get() {
-            return Ok(v);
+    /// A target's training and held-out sets ([`Study::instance_ids`]).
+    pub fn sets(&self, target: &RunTarget) -> Result<[Arc<TaskSet>; 2]> {
+        let ids = self.study.instance_ids(target);
+        let mut out = Vec::with_capacity(2);
+        for (split, ids) in [Split::Train, Split::Heldout].into_iter().zip(ids) {
+            let key = (*target, split);
+            let cached = self.lock().get(&key).cloned();
+            let set = match cached {
+                Some(set) => set,
+                None => {
+                    // Built outside the lock: two threads may both build it, identically.
+                    let set = Arc::new(
+                        TaskSet::from_ids(&self.study.config, target.task, split, &ids)
+                            .with_context(|| format!("cannot build the {split} set of {target}"))?,
+                    );
+                    self.lock().entry(key).or_insert(set).clone()
+                }
+            };
+            out.push(set);
         }
-        let v = self.monte_carlo(progress, "plain CLIK", |o| o.run_clik(false))?;
-        Ok(self.clik_mc.get_or_init(|| v))
+        let heldout = out.pop();
+        match (out.pop(), heldout) {
+            (Some(train), Some(heldout)) => Ok([train, heldout]),
+            _ => bail!("the sets of {target} could not be built (a bug)"),
+        }
     }
 
-    fn monte_carlo(
-        &self,
-        progress: &dyn Progress,
-        label: &str,
-        run: impl Fn(&Objective) -> EpisodeResult + Sync,
-    ) -> Result<Vec<EpisodeMetrics>> {
-        over_monte_carlo(
-            &self.study.config,
-            self.study.monte_carlo,
-            &format!("monte carlo ({label})"),
-            progress,
-            |o| EpisodeMetrics::from(&run(o)),
-        )
+    fn lock(&self) -> std::sync::MutexGuard<'_, HashMap<(RunTarget, Split), Arc<TaskSet>>> {
+        // An insert cannot be left half-done by a panic elsewhere.
+        self.sets.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    /// A genome's evaluation: J on `scenario` (its training scenario), the testing scenario
-    /// and the Monte Carlo comparison.
+    /// A genome's evaluation on the target's training and held-out sets.
     pub fn evaluate_genome(
         &self,
-        scenario: &ScenarioId,
+        target: &RunTarget,
         genome: &Genome,
         progress: &dyn Progress,
     ) -> Result<Evaluation> {
-        let train = EpisodeMetrics::from(&self.objective(scenario)?.run_genome(genome, false));
-        let test = EpisodeMetrics::from(
-            &self
-                .objective(&self.study.test_scenario)?
-                .run_genome(genome, false),
-        );
-        let mc = if self.study.monte_carlo > 0 {
-            Some(self.monte_carlo(progress, "solution", |o| o.run_genome(genome, false))?)
+        let [train, heldout] = self.sets(target)?;
+        let run = |set: &TaskSet| -> Vec<EpisodeMetrics> {
+            set.run_genome(genome, false)
+                .iter()
+                .map(EpisodeMetrics::from)
+                .collect()
+        };
+        progress.begin("held-out set (solution)", heldout.len() as u64);
+        let (train_runs, heldout_runs) = (run(&train), run(&heldout));
+        progress.finish(&format!("{} instances", heldout.len()));
+        self.evaluation(target, train_runs, heldout_runs)
+    }
+
+    /// The evaluation of a solution from its episodes on every instance of the target's
+    /// training and held-out sets, in set order (run here for a genome; by the runner for an
+    /// RL policy in Python).
+    pub fn evaluation(
+        &self,
+        target: &RunTarget,
+        train: Vec<EpisodeMetrics>,
+        heldout: Vec<EpisodeMetrics>,
+    ) -> Result<Evaluation> {
+        let [train_set, heldout_set] = self.sets(target)?;
+        let train_eval = evaluate_set(&train_set, &train).context("on the training set")?;
+        let heldout_eval = evaluate_set(&heldout_set, &heldout).context("on the held-out set")?;
+        let paper = target.scenario.is_some();
+        let test = if paper {
+            heldout.first()
+        } else {
+            heldout.last()
+        };
+        let Some(&test) = test else {
+            bail!("the held-out set of {target} is empty");
+        };
+        let monte_carlo = if paper && self.study.monte_carlo > 0 {
+            let clik: Vec<EpisodeMetrics> = heldout_set.instances[1..]
+                .iter()
+                .map(|i| i.clik.into())
+                .collect();
+            Some(wins(
+                &heldout[1..],
+                &clik,
+                self.study.config.monte_carlo.seed,
+            )?)
         } else {
             None
         };
-        self.evaluation(train, test, mc, progress)
-    }
-
-    /// The evaluation of a solution whose episodes were run elsewhere (an RL policy in
-    /// Python): `mc` must hold one result per Monte Carlo trajectory, in index order.
-    pub fn evaluation(
-        &self,
-        train: EpisodeMetrics,
-        test: EpisodeMetrics,
-        mc: Option<Vec<EpisodeMetrics>>,
-        progress: &dyn Progress,
-    ) -> Result<Evaluation> {
-        train.check("the training episode")?;
-        test.check("the testing episode")?;
-        let monte_carlo = match (self.study.monte_carlo, mc) {
-            (0, None) => None,
-            (0, Some(v)) if v.is_empty() => None,
-            (count, Some(v)) if v.len() == count => {
-                for (i, m) in v.iter().enumerate() {
-                    m.check(&format!("Monte Carlo trajectory {i}"))?;
-                }
-                let clik = self.clik_monte_carlo(progress)?;
-                Some(wins(&v, clik, self.study.config.monte_carlo.seed)?)
-            }
-            (count, v) => bail!(
-                "{} Monte Carlo results given: expected {count} (the study's `monte_carlo`)",
-                v.map_or(0, |v| v.len())
-            ),
-        };
         Ok(Evaluation {
-            train,
+            train: paper.then(|| train[0]),
             test,
             monte_carlo,
+            train_set: train_eval,
+            heldout: heldout_eval,
         })
     }
 }
@@ -141,8 +157,9 @@ pub struct RunOutput {
     pub curve: Vec<(u64, f64)>,
     /// The genome (evaluated here) or the policy (evaluated by the runner).
     pub solution: Solution,
-    /// For policies: `{"train": m, "test": m, "monte_carlo": [m, ...]}` with `m` an
-    /// [`EpisodeMetrics`]; absent for genomes (evaluated here).
+    /// For policies: `{"train_set": [m, ...], "heldout": [m, ...]}` with `m` an
+    /// [`EpisodeMetrics`] per instance of the run's sets, in set order (the planned run's
+    /// `train_instances` and `heldout_instances`); absent for genomes (evaluated here).
     #[serde(default)]
     pub evaluation: Option<PolicyEvaluation>,
     /// Runner-specific details.
@@ -162,13 +179,10 @@ pub struct RunOutput {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PolicyEvaluation {
-    /// Training scenario.
-    pub train: EpisodeMetrics,
-    /// Testing scenario.
-    pub test: EpisodeMetrics,
-    /// Every Monte Carlo trajectory, in index order.
-    #[serde(default)]
-    pub monte_carlo: Vec<EpisodeMetrics>,
+    /// One per training instance, in set order.
+    pub train_set: Vec<EpisodeMetrics>,
+    /// One per held-out instance, in set order.
+    pub heldout: Vec<EpisodeMetrics>,
 }
 
 /// Keeps the improving points of an anytime curve and its last point.
@@ -188,18 +202,18 @@ pub fn thin_curve(points: &[(u64, f64)]) -> Vec<(u64, f64)> {
 }
 
 impl Study {
-    /// Turns a runner's output for run (`entry`, `scenario`, `seed`) into its record: the
+    /// Turns a runner's output for run (`entry`, `target`, `seed`) into its record: the
     /// solution is evaluated (a genome here; a policy from the episodes the runner ran).
     pub fn finish_run(
         &self,
         evaluator: &Evaluator<'_>,
         entry: &Entry,
-        scenario: &ScenarioId,
+        target: &RunTarget,
         seed: u64,
         output: RunOutput,
         progress: &dyn Progress,
     ) -> Result<RunRecord> {
-        let run = format!("run {} on {scenario} with seed {seed}", entry.id);
+        let run = format!("run {} on {target} with seed {seed}", entry.id);
         if output.stop_reason == StopReason::Interrupted {
             bail!(
                 "{run}: stop reason \"interrupted\": expected \"budget_exhausted\" or \"optimizer_finished\" (interrupted runs are not recorded)"
@@ -216,14 +230,11 @@ impl Study {
             (Solution::Genome { genome_raw }, None) => {
                 let genome = Genome::from_raw(genome_raw)
                     .with_context(|| format!("{run}: the solution is not a valid genome"))?;
-                evaluator.evaluate_genome(scenario, &genome, progress)?
+                evaluator.evaluate_genome(target, &genome, progress)?
             }
-            (Solution::Policy { .. }, Some(p)) => {
-                let mc = (self.monte_carlo > 0).then_some(p.monte_carlo);
-                evaluator
-                    .evaluation(p.train, p.test, mc, progress)
-                    .with_context(|| format!("{run}: invalid policy evaluation"))?
-            }
+            (Solution::Policy { .. }, Some(p)) => evaluator
+                .evaluation(target, p.train_set, p.heldout)
+                .with_context(|| format!("{run}: invalid policy evaluation"))?,
             (Solution::Genome { .. }, Some(_)) => {
                 bail!(
                     "{run}: a genome solution is evaluated by the study: expected no `evaluation`"
@@ -236,12 +247,14 @@ impl Study {
         let record = RunRecord {
             schema: RECORD_SCHEMA.to_string(),
             study: self.name.clone(),
-            run_key: self.run_key(entry, scenario, seed),
+            run_key: self.run_key(entry, target, seed)?,
             optimizer: entry.id.clone(),
             kind: entry.kind().name().to_string(),
             entry: Value::Object(entry.table.clone()),
             optimizer_config: entry.effective_config.clone(),
-            scenario: scenario.to_string(),
+            task: target.task,
+            task_hash: self.task_hash(target.task)?,
+            scenario: target.to_string(),
             seed,
             budget: self.budget,
             episodes: output.episodes,
@@ -272,7 +285,7 @@ impl Study {
         &self,
         evaluator: &Evaluator<'_>,
         entry: &Entry,
-        scenario: &ScenarioId,
+        target: &RunTarget,
         seed: u64,
         progress: &dyn Progress,
         stop: &AtomicBool,
@@ -291,18 +304,20 @@ impl Study {
             plugin_name,
             &crate::files::parent_dir(&self.path),
         ))?;
+        let [train_set, _] = evaluator.sets(target)?;
         let spec = TrainSpec {
             cfg: &self.config,
-            target: crate::train::TrainTarget::Scenario(scenario),
+            target: crate::train::TrainTarget::Set(&train_set),
             plugin,
             optimizer_config: entry.effective_config.clone(),
             seed,
             budget: self.budget,
         };
         progress.begin(&format!("train {}", plugin.name()), self.budget);
+        let per_eval = train_set.len() as u64;
         let run = execute(&spec, stop, |record, _| {
             progress.advance(
-                record.evaluations,
+                record.evaluations * per_eval,
                 &format!(
                     "gen {} best J {}",
                     record.generation,
@@ -319,8 +334,8 @@ impl Study {
             }
         };
         progress.finish(&format!(
-            "{} evaluations, best J {} ({})",
-            run.outcome.evaluations,
+            "{} episodes, best J {} ({})",
+            run.outcome.evaluations * per_eval,
             num(run.outcome.best_fitness),
             crate::train::stop_text(run.outcome.stop_reason)
         ));
@@ -328,9 +343,14 @@ impl Study {
             return Ok(None);
         }
         let output = RunOutput {
-            episodes: run.outcome.evaluations,
+            episodes: run.outcome.evaluations * per_eval,
             stop_reason: run.outcome.stop_reason,
-            curve: run.outcome.curve.clone(),
+            curve: run
+                .outcome
+                .curve
+                .iter()
+                .map(|&(e, j)| (e * per_eval, j))
+                .collect(),
             solution: Solution::Genome {
                 genome_raw: run.outcome.best.clone(),
             },
@@ -343,7 +363,7 @@ impl Study {
             threads: rayon::current_num_threads(),
             setup_s: None,
         };
-        self.finish_run(evaluator, entry, scenario, seed, output, progress)
+        self.finish_run(evaluator, entry, target, seed, output, progress)
             .map(Some)
     }
 }

@@ -1,21 +1,24 @@
-//! The leaderboard of a study: every entry's runs summarised over seeds (median and quartiles
-//! of the solution's training J, its testing J, effort and RMSE, its Monte Carlo wins against
-//! plain CLIK, the anytime curve, wall time, a rank-sum test against the reference entry), beside
-//! plain CLIK (measured) and the paper's GFS (reported, not measured): the data of the board.
+//! The leaderboard of a study: one section per task, every entry's runs summarised over seeds
+//! (median and quartiles of the solution's held-out mean J — what the board ranks on —, its
+//! training J, its held-out effort and RMSE ratios to plain CLIK, its wins and violations there,
+//! its testing J, the `paper` task's Monte Carlo wins, the anytime curve, wall time, a rank-sum
+//! test of held-out J against the reference entry), beside plain CLIK (measured) and the paper's
+//! GFS (reported, not measured): the data of the board.
 //! Its Markdown, its figure and writing the files together are in `report` (feature `report`).
 
 use crate::error::{Result, StudyError};
 use crate::execute::Evaluator;
 use crate::record::{EpisodeMetrics, MonteCarloWins, RecordFile, RunRecord};
-use crate::spec::{Entry, Study};
+use crate::spec::{Entry, RunTarget, Study};
 use crate::stats::{rank_sum, RankSum, Summary};
-use gfsclik_env::scenario::ScenarioId;
+use crate::task::SetEvaluation;
+use gfsclik_env::task::TaskName;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::path::Path;
 
 /// The `schema` of `leaderboard.json`.
-pub const LEADERBOARD_SCHEMA: &str = "gfsclik.leaderboard/1";
+pub const LEADERBOARD_SCHEMA: &str = "gfsclik.leaderboard/2";
 /// Points of the median anytime curve.
 const CURVE_POINTS: u64 = 50;
 
@@ -37,8 +40,16 @@ pub struct AnytimePoint {
 pub struct SeedResult {
     /// Seed.
     pub seed: u64,
-    /// The solution's training J.
+    /// The solution's training J (mean over the training set).
     pub train_j: f64,
+    /// Its held-out mean J.
+    pub heldout_j: f64,
+    /// Its median held-out effort ratio to plain CLIK.
+    pub heldout_effort_ratio: f64,
+    /// Its median held-out RMSE ratio to plain CLIK.
+    pub heldout_rmse_ratio: f64,
+    /// Held-out instances on which it incurred a penalty.
+    pub heldout_violations: usize,
     /// Its testing J.
     pub test_j: f64,
     /// Monte Carlo trajectories with lower effort than plain CLIK.
@@ -47,7 +58,7 @@ pub struct SeedResult {
     pub mc_rmse_better: Option<usize>,
 }
 
-/// One entry on one training scenario.
+/// One entry on one run target (a task; the `paper` task once per training scenario).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Row {
     /// Entry id.
@@ -56,13 +67,30 @@ pub struct Row {
     pub kind: String,
     /// What it is.
     pub description: String,
-    /// Training scenario.
+    /// The task.
+    pub task: TaskName,
+    /// What it trained on: the `paper` task's training scenario, or `<task>/train`.
     pub scenario: String,
     /// Finished runs.
     pub runs: usize,
     /// Seeds without a record yet.
     pub missing_seeds: Vec<u64>,
-    /// J of each run's solution on the training scenario.
+    /// Each run's solution's mean J on the held-out set (the rank).
+    pub heldout_j: Option<Summary>,
+    /// Median over the held-out instances of its effort / plain CLIK's.
+    pub heldout_effort_ratio: Option<Summary>,
+    /// Median over the held-out instances of its RMSE / plain CLIK's.
+    pub heldout_rmse_ratio: Option<Summary>,
+    /// Held-out instances where its effort is lower than plain CLIK's.
+    pub heldout_effort_lower: Option<Summary>,
+    /// … where its RMSE is lower.
+    pub heldout_rmse_better: Option<Summary>,
+    /// Held-out instances on which it incurred a penalty.
+    pub heldout_violations: Option<Summary>,
+    /// Instances of the held-out set.
+    pub heldout_count: usize,
+    /// Mean J of each run's solution on the training set (J on the training scenario for
+    /// `paper`).
     pub train_j: Option<Summary>,
     /// Best training J seen during each run (the anytime curve's end; equals `train_j` for
     /// genome optimizers, and is a stochastic episode for RL agents on the per-step env).
@@ -81,7 +109,7 @@ pub struct Row {
     pub episodes: Option<Summary>,
     /// Wall time of the optimization (s): not reproducible, excluded from comparisons.
     pub wall_s: Option<Summary>,
-    /// Rank-sum test of `train_j` against the reference entry's.
+    /// Rank-sum test of `heldout_j` against the reference entry's.
     pub rank_sum: Option<RankSum>,
     /// Median anytime curve.
     pub anytime: Vec<AnytimePoint>,
@@ -89,12 +117,27 @@ pub struct Row {
     pub seeds: Vec<SeedResult>,
 }
 
-/// Plain CLIK on the study's scenarios (measured).
+/// Plain CLIK on one run target's sets (measured).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Baseline {
-    /// On each training scenario: (scenario, metrics).
-    pub train: Vec<(String, EpisodeMetrics)>,
-    /// On the testing scenario.
+    /// The task.
+    pub task: TaskName,
+    /// The target (as in [`Row::scenario`]).
+    pub scenario: String,
+    /// Instances of the training set.
+    pub train_count: usize,
+    /// Instances of the held-out set.
+    pub heldout_count: usize,
+    /// Candidates drawn to generate the held-out set (rejection: plain CLIK keeps every limit
+    /// on a generated instance).
+    pub heldout_attempts: usize,
+    /// Mean J on the training set.
+    pub train_j: f64,
+    /// Mean J on the held-out set.
+    pub heldout_j: f64,
+    /// Held-out instances on which plain CLIK incurs a penalty (0 on generated sets).
+    pub heldout_violations: usize,
+    /// On the testing path.
     pub test: EpisodeMetrics,
 }
 
@@ -123,19 +166,21 @@ pub struct Leaderboard {
     pub budget: u64,
     /// Seeds.
     pub seeds: Vec<u64>,
-    /// Training scenarios.
+    /// Benchmark tasks.
+    pub tasks: Vec<TaskName>,
+    /// The `paper` task's training scenarios.
     pub scenarios: Vec<String>,
-    /// Testing scenario.
+    /// The `paper` task's testing scenario.
     pub test_scenario: String,
     /// Monte Carlo trajectories per evaluation.
     pub monte_carlo: usize,
     /// Rank-sum reference entry.
     pub reference: Option<String>,
-    /// Plain CLIK (measured).
-    pub plain_clik: Baseline,
+    /// Plain CLIK on every run target (measured), in study order.
+    pub plain_clik: Vec<Baseline>,
     /// The paper's figures (reported, not measured).
     pub reported: Value,
-    /// One row per entry and training scenario, in study order.
+    /// One row per entry and run target, in study order.
     pub rows: Vec<Row>,
 }
 
@@ -200,11 +245,11 @@ fn summary(records: &[&RunRecord], f: impl Fn(&RunRecord) -> Option<f64>) -> Opt
     }
 }
 
-fn row(study: &Study, entry: &Entry, scenario: &ScenarioId, file: &RecordFile) -> Row {
+fn row(study: &Study, entry: &Entry, target: &RunTarget, file: &RecordFile) -> Result<Row> {
     let mut records = Vec::new();
     let mut missing = Vec::new();
     for &seed in &study.seeds {
-        match file.get(&study.run_key(entry, scenario, seed)) {
+        match file.get(&study.run_key(entry, target, seed)?) {
             Some(r) => records.push(r),
             None => missing.push(seed),
         }
@@ -212,14 +257,24 @@ fn row(study: &Study, entry: &Entry, scenario: &ScenarioId, file: &RecordFile) -
     let mc = |f: fn(&MonteCarloWins) -> usize| {
         move |r: &RunRecord| r.evaluation.monte_carlo.as_ref().map(|m| f(m) as f64)
     };
-    Row {
+    let held = |f: fn(&SetEvaluation) -> f64| move |r: &RunRecord| Some(f(&r.evaluation.heldout));
+    let [_, heldout_ids] = study.instance_ids(target);
+    Ok(Row {
         id: entry.id.clone(),
         kind: entry.kind().name().to_string(),
         description: entry.describe(),
-        scenario: scenario.to_string(),
+        task: target.task,
+        scenario: target.to_string(),
         runs: records.len(),
         missing_seeds: missing,
-        train_j: summary(&records, |r| Some(r.evaluation.train.fitness)),
+        heldout_j: summary(&records, held(|e| e.mean_fitness)),
+        heldout_effort_ratio: summary(&records, held(|e| e.median_effort_ratio)),
+        heldout_rmse_ratio: summary(&records, held(|e| e.median_rmse_ratio)),
+        heldout_effort_lower: summary(&records, held(|e| e.effort_lower as f64)),
+        heldout_rmse_better: summary(&records, held(|e| e.rmse_better as f64)),
+        heldout_violations: summary(&records, held(|e| e.violations as f64)),
+        heldout_count: heldout_ids.len(),
+        train_j: summary(&records, |r| Some(r.evaluation.train_set.mean_fitness)),
         best_seen_j: summary(&records, |r| Some(r.best_seen())),
         test_j: summary(&records, |r| Some(r.evaluation.test.fitness)),
         test_effort: summary(&records, |r| Some(r.evaluation.test.effort)),
@@ -232,15 +287,22 @@ fn row(study: &Study, entry: &Entry, scenario: &ScenarioId, file: &RecordFile) -
         anytime: anytime(&records, study.budget),
         seeds: records
             .iter()
-            .map(|r| SeedResult {
-                seed: r.seed,
-                train_j: r.evaluation.train.fitness,
-                test_j: r.evaluation.test.fitness,
-                mc_effort_lower: r.evaluation.monte_carlo.map(|m| m.effort_lower),
-                mc_rmse_better: r.evaluation.monte_carlo.map(|m| m.rmse_better),
+            .map(|r| {
+                let h = &r.evaluation.heldout;
+                SeedResult {
+                    seed: r.seed,
+                    train_j: r.evaluation.train_set.mean_fitness,
+                    heldout_j: h.mean_fitness,
+                    heldout_effort_ratio: h.median_effort_ratio,
+                    heldout_rmse_ratio: h.median_rmse_ratio,
+                    heldout_violations: h.violations,
+                    test_j: r.evaluation.test.fitness,
+                    mc_effort_lower: r.evaluation.monte_carlo.map(|m| m.effort_lower),
+                    mc_rmse_better: r.evaluation.monte_carlo.map(|m| m.rmse_better),
+                }
             })
             .collect(),
-    }
+    })
 }
 
 /// Where the code that made a board came from: the git commit of the tree and whether it had
@@ -261,34 +323,59 @@ pub fn build(
     evaluator: &Evaluator<'_>,
     provenance: Provenance,
 ) -> Result<Leaderboard> {
+    let targets = study.targets();
     let mut rows = Vec::new();
     for entry in &study.entries {
-        for scenario in &study.scenarios {
-            rows.push(row(study, entry, scenario, file));
+        for target in &targets {
+            rows.push(row(study, entry, target, file)?);
         }
     }
     if let Some(reference) = &study.reference {
-        for scenario in &study.scenarios {
-            let name = scenario.to_string();
+        for target in &targets {
+            let name = target.to_string();
             let reference_j: Vec<f64> = rows
                 .iter()
                 .find(|r| &r.id == reference && r.scenario == name)
-                .map(|r| r.seeds.iter().map(|s| s.train_j).collect())
+                .map(|r| r.seeds.iter().map(|s| s.heldout_j).collect())
                 .unwrap_or_default();
             for r in rows
                 .iter_mut()
                 .filter(|r| &r.id != reference && r.scenario == name)
             {
-                let x: Vec<f64> = r.seeds.iter().map(|s| s.train_j).collect();
+                let x: Vec<f64> = r.seeds.iter().map(|s| s.heldout_j).collect();
                 r.rank_sum = rank_sum(&x, &reference_j);
             }
         }
     }
-    let train = study
-        .scenarios
-        .iter()
-        .map(|s| Ok((s.to_string(), evaluator.clik(s)?)))
-        .collect::<Result<Vec<_>>>()?;
+    let mut plain_clik = Vec::new();
+    for target in &targets {
+        let [train, heldout] = evaluator.sets(target)?;
+        let test = if target.scenario.is_some() {
+            heldout.instances.first()
+        } else {
+            heldout.instances.last()
+        };
+        let Some(test) = test else {
+            return Err(StudyError::invalid(format!(
+                "the held-out set of {target} is empty"
+            )));
+        };
+        plain_clik.push(Baseline {
+            task: target.task,
+            scenario: target.to_string(),
+            train_count: train.len(),
+            heldout_count: heldout.len(),
+            heldout_attempts: heldout.attempts,
+            train_j: train.clik_fitness(),
+            heldout_j: heldout.clik_fitness(),
+            heldout_violations: heldout
+                .instances
+                .iter()
+                .filter(|i| i.clik.joint_limit_violated || i.clik.tracking_limit_exceeded)
+                .count(),
+            test: test.clik.into(),
+        });
+    }
     let Provenance { commit, dirty } = provenance;
     Ok(Leaderboard {
         schema: LEADERBOARD_SCHEMA.to_string(),
@@ -302,14 +389,12 @@ pub fn build(
         dirty,
         budget: study.budget,
         seeds: study.seeds.clone(),
+        tasks: study.tasks.clone(),
         scenarios: study.scenarios.iter().map(ToString::to_string).collect(),
         test_scenario: study.test_scenario.to_string(),
         monte_carlo: study.monte_carlo,
         reference: study.reference.clone(),
-        plain_clik: Baseline {
-            train,
-            test: evaluator.clik(&study.test_scenario)?,
-        },
+        plain_clik,
         reported: crate::paper::leaderboard_json(),
         rows,
     })
@@ -319,10 +404,6 @@ pub fn build(
 pub const JSON_NAME: &str = "leaderboard.json";
 /// The Markdown board.
 pub const MD_NAME: &str = "LEADERBOARD.md";
-/// The figure.
-pub const SVG_NAME: &str = "convergence.svg";
-/// The figure as a bitmap.
-pub const PNG_NAME: &str = "convergence.png";
 
 /// The command that regenerates a study's board (it runs every kind of entry).
 pub fn regenerate_command(study: &Study) -> String {

@@ -50,12 +50,12 @@ macro_rules! differs {
 }
 
 /// Records of planned runs only, by key, without wall-clock figures.
-fn comparable_records(study: &Study, file: &RecordFile) -> Vec<RunRecord> {
-    study
-        .plan()
+fn comparable_records(study: &Study, file: &RecordFile) -> Result<Vec<RunRecord>> {
+    Ok(study
+        .plan()?
         .iter()
         .filter_map(|p| file.get(&p.run_key).map(RunRecord::without_timing))
-        .collect()
+        .collect())
 }
 
 /// Fails unless the study's records and board equal those in `other` (wall times and commit
@@ -64,8 +64,8 @@ pub fn compare_outputs(study: &Study, other: &Path) -> Result<String> {
     let mine = RecordFile::open(&study.out)?;
     let theirs = RecordFile::open(other)?;
     let (a, b) = (
-        comparable_records(study, &mine),
-        comparable_records(study, &theirs),
+        comparable_records(study, &mine)?,
+        comparable_records(study, &theirs)?,
     );
     if a.len() != b.len() {
         differs!(
@@ -113,11 +113,12 @@ pub fn compare_outputs(study: &Study, other: &Path) -> Result<String> {
 
 /// Records in the file that belong to no run of the study (an older version of the study
 /// file, or another study): kept in the file, left off the board.
-pub fn foreign_records(study: &Study, file: &RecordFile) -> usize {
+pub fn foreign_records(study: &Study, file: &RecordFile) -> Result<usize> {
     let keys: std::collections::HashSet<String> =
-        study.plan().into_iter().map(|p| p.run_key).collect();
-    file.records()
+        study.plan()?.into_iter().map(|p| p.run_key).collect();
+    Ok(file
+        .records()
         .iter()
         .filter(|r| !keys.contains(&r.run_key))
-        .count()
+        .count())
 }

@@ -4,14 +4,16 @@
 
 use crate::error::{bail, Result, ResultExt, StudyError};
 use crate::files;
+use crate::task::SetEvaluation;
 use gfsclik_env::episode::{EpisodeResult, EpisodeSummary};
+use gfsclik_env::task::TaskName;
 use gfsclik_optimizer::StopReason;
 use serde::{Deserialize, Serialize, Serializer};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 /// The `schema` of every record.
-pub const RECORD_SCHEMA: &str = "gfsclik.study.run/1";
+pub const RECORD_SCHEMA: &str = "gfsclik.study.run/2";
 
 /// One episode's numbers, as the study keeps them.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -121,17 +123,24 @@ pub struct MonteCarloWins {
     pub median_rmse: f64,
 }
 
-/// How a run's solution did: J on the training scenario (re-evaluated), the testing scenario,
-/// and the Monte Carlo comparison (None when the study has `monte_carlo = 0`).
+/// How a run's solution did: on its task's training set (re-evaluated) and held-out set
+/// against plain CLIK; for the `paper` task also J on the training scenario, and the Monte
+/// Carlo comparison (None when the study has `monte_carlo = 0`); for every task the paper's
+/// testing path (the `paper` task's first held-out instance, the others' last).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Evaluation {
-    /// Training scenario.
-    pub train: EpisodeMetrics,
-    /// Testing scenario.
+    /// The `paper` task's training scenario (None for the other tasks).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub train: Option<EpisodeMetrics>,
+    /// The testing path.
     pub test: EpisodeMetrics,
-    /// Monte Carlo comparison against plain CLIK.
+    /// The `paper` task's Monte Carlo comparison against plain CLIK.
     pub monte_carlo: Option<MonteCarloWins>,
+    /// The training set against plain CLIK.
+    pub train_set: SetEvaluation,
+    /// The held-out set against plain CLIK: what the leaderboard ranks on.
+    pub heldout: SetEvaluation,
 }
 
 /// Wall-clock figures: the only part of a record that differs between identical runs.
@@ -167,7 +176,11 @@ pub struct RunRecord {
     pub entry: Value,
     /// The effective configuration of the optimizer.
     pub optimizer_config: Value,
-    /// Training scenario.
+    /// The benchmark task.
+    pub task: TaskName,
+    /// The hash of the task's definition ([`crate::task::definition_hash`]).
+    pub task_hash: String,
+    /// What it trained on: the `paper` task's training scenario, or `<task>/train`.
     pub scenario: String,
     /// Run seed.
     pub seed: u64,
@@ -250,8 +263,28 @@ impl RunRecord {
                 );
             }
         }
-        self.evaluation.train.check("`evaluation.train`")?;
+        if let Some(train) = &self.evaluation.train {
+            train.check("`evaluation.train`")?;
+        }
         self.evaluation.test.check("`evaluation.test`")?;
+        for (name, e) in [
+            ("train_set", &self.evaluation.train_set),
+            ("heldout", &self.evaluation.heldout),
+        ] {
+            if e.task != self.task {
+                bail!(
+                    "`evaluation.{name}.task` = `{}`: expected the run's task `{}`",
+                    e.task,
+                    self.task
+                );
+            }
+            if !(e.mean_fitness.is_finite() && e.mean_fitness >= 0.0) {
+                bail!(
+                    "`evaluation.{name}.mean_fitness` = {}: expected a finite number >= 0",
+                    e.mean_fitness
+                );
+            }
+        }
         Ok(())
     }
 

@@ -1,6 +1,6 @@
-//! The study file: what to run (optimizers × seeds × training scenarios at one budget, every
-//! solution evaluated on the testing scenario and the Monte Carlo set), parsed and checked once,
-//! and the plan of runs it expands to, each with a stable key.
+//! The study file: what to run (optimizers × tasks × seeds at one budget, every solution scored
+//! on its task's held-out set), parsed and checked once, and the plan of runs it expands to,
+//! each with a stable key.
 //!
 //! ```toml
 //! name = "leaderboard"        # names the study in records and reports (default: file stem)
@@ -8,9 +8,10 @@
 //! out = "../leaderboard"      # output directory, relative to this file (default: `<name>-study`)
 //! seeds = 10                  # seeds 1..=10, or an explicit list: seeds = [1, 2, 7]
 //! budget = 2000               # closed-loop episodes per run
-//! scenarios = ["train"]       # training scenarios (default ["train"])
-//! test_scenario = "test"      # where each run's solution is tested (default "test")
-//! monte_carlo = 200           # Monte Carlo trajectories each solution is compared on (0: none)
+//! tasks = ["paper", "paths"]  # benchmark tasks (default ["paper"]; `gfsclik tasks` lists them)
+//! scenarios = ["train"]       # the `paper` task's training scenarios (default ["train"])
+//! test_scenario = "test"      # the `paper` task's testing scenario (default "test")
+//! monte_carlo = 200           # Monte Carlo trajectories in the `paper` task's held-out set
 //! reference = "ga"            # the row the rank-sum test compares against (default "ga")
 //!
 //! [config]                    # optional environment settings over the defaults (`gfsclik config`)
@@ -27,13 +28,14 @@ use crate::objective::genome_space;
 use crate::optimizers;
 use gfsclik_env::config::Config;
 use gfsclik_env::scenario::ScenarioId;
+use gfsclik_env::task::TaskName;
 use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
 
 /// Version of the study semantics (budget counting, evaluation protocol, record layout). Part
 /// of every run key and of the config hash.
-pub const STUDY_VERSION: &str = "1";
+pub const STUDY_VERSION: &str = "2";
 
 /// The most seeds or episodes a study may ask for (a typo guard, not a resource limit).
 const MAX_SEEDS: u64 = 10_000;
@@ -182,11 +184,13 @@ pub struct Study {
     pub seeds: Vec<u64>,
     /// Closed-loop episodes per run.
     pub budget: u64,
-    /// Training scenarios.
+    /// Benchmark tasks, in file order.
+    pub tasks: Vec<TaskName>,
+    /// The `paper` task's training scenarios.
     pub scenarios: Vec<ScenarioId>,
-    /// Testing scenario.
+    /// The `paper` task's testing scenario (first in its held-out set).
     pub test_scenario: ScenarioId,
-    /// Monte Carlo trajectories per evaluation.
+    /// Monte Carlo trajectories in the `paper` task's held-out set.
     pub monte_carlo: usize,
     /// Id of the rank-sum reference row (None when the study has no such entry).
     pub reference: Option<String>,
@@ -199,6 +203,26 @@ pub struct Study {
     pub warnings: Vec<String>,
 }
 
+/// What one run trains on: a task's training set, or for the `paper` task one of the study's
+/// training scenarios.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct RunTarget {
+    /// The task.
+    pub task: TaskName,
+    /// The `paper` task's training scenario (None for the other tasks).
+    pub scenario: Option<ScenarioId>,
+}
+
+impl std::fmt::Display for RunTarget {
+    /// The training scenario, or `<task>/train` for a generated task's training set.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self.scenario {
+            Some(id) => write!(f, "{id}"),
+            None => write!(f, "{}/train", self.task),
+        }
+    }
+}
+
 /// One planned run.
 #[derive(Debug, Clone, Serialize)]
 pub struct PlannedRun {
@@ -208,10 +232,19 @@ pub struct PlannedRun {
     pub optimizer: String,
     /// Entry kind.
     pub kind: EntryKind,
-    /// Training scenario.
+    /// The task.
+    pub task: TaskName,
+    /// What it trains on: the `paper` task's training scenario, or `<task>/train`.
     pub scenario: String,
     /// Seed.
     pub seed: u64,
+    /// Names of the training set's instances (scenario ids), in order.
+    pub train_instances: Vec<String>,
+    /// Names of the held-out set's instances, in order.
+    pub heldout_instances: Vec<String>,
+    /// The target itself.
+    #[serde(skip)]
+    pub target: RunTarget,
 }
 
 /// 64-bit FNV-1a of `bytes`, as 16 hex digits: stable across platforms, versions and languages.
@@ -321,6 +354,7 @@ struct StudyFile {
     out: Option<String>,
     seeds: Option<Seeds>,
     budget: Option<i64>,
+    tasks: Option<Vec<String>>,
     scenarios: Option<Vec<String>>,
     test_scenario: Option<String>,
     monte_carlo: Option<i64>,
@@ -452,6 +486,34 @@ impl Study {
                 ))
             }
         };
+        let tasks = match top.tasks {
+            None => vec![TaskName::Paper],
+            Some(list) if !list.is_empty() => {
+                let mut tasks = Vec::new();
+                for t in &list {
+                    let task: TaskName = t.parse().map_err(|e: gfsclik_env::EnvError| {
+                        StudyError::from(e).context(format!("`tasks` = {list:?}"))
+                    })?;
+                    if tasks.contains(&task) {
+                        bail!("`tasks` lists `{task}` twice");
+                    }
+                    tasks.push(task);
+                }
+                tasks
+            }
+            Some(_) => return Err(StudyError::value(
+                "tasks",
+                "[]",
+                "a non-empty list of task names (`paper`, `paths`, `paths-accurate`, `payload`)",
+            )),
+        };
+        if let Some(w) = scenarios
+            .iter()
+            .enumerate()
+            .find(|(i, s)| scenarios[..*i].contains(s))
+        {
+            bail!("`scenarios` lists `{}` twice", w.1);
+        }
         let test_scenario = match non_empty(top.test_scenario, "test_scenario", what)? {
             None => ScenarioId::Test,
             Some(s) => scenario(&s, "test_scenario")?,
@@ -523,6 +585,7 @@ impl Study {
             out,
             seeds,
             budget,
+            tasks,
             scenarios,
             test_scenario,
             monte_carlo,
@@ -548,6 +611,7 @@ impl Study {
             "name": self.name,
             "seeds": self.seeds,
             "budget": self.budget,
+            "tasks": self.tasks,
             "scenarios": self.scenarios.iter().map(ToString::to_string).collect::<Vec<_>>(),
             "test_scenario": self.test_scenario.to_string(),
             "monte_carlo": self.monte_carlo,
@@ -565,9 +629,9 @@ impl Study {
         hash_json(&self.identity())
     }
 
-    /// The key of one run: entry, scenario, seed and every setting shared by all runs.
-    pub fn run_key(&self, entry: &Entry, scenario: &ScenarioId, seed: u64) -> String {
-        hash_json(&json!({
+    /// The key of one run: entry, target, seed and every setting shared by all runs.
+    pub fn run_key(&self, entry: &Entry, target: &RunTarget, seed: u64) -> Result<String> {
+        Ok(hash_json(&json!({
             "study_version": STUDY_VERSION,
             "env_version": gfsclik_env::ENV_VERSION,
             "fitness_version": gfsclik_env::FITNESS_VERSION,
@@ -577,28 +641,85 @@ impl Study {
             "config": self.config,
             "table": entry.table,
             "effective_config": entry.effective_config,
-            "scenario": scenario.to_string(),
+            "task": target.task,
+            "task_hash": self.task_hash(target.task)?,
+            "scenario": target.to_string(),
             "seed": seed,
-        }))
+        })))
     }
 
-    /// Every run, entry by entry, then scenario, then seed.
-    pub fn plan(&self) -> Vec<PlannedRun> {
+    /// The hash of a task's definition under the study's config.
+    pub fn task_hash(&self, task: TaskName) -> Result<String> {
+        crate::task::definition_hash(&self.config, task)
+    }
+
+    /// Every run target, task by task (the `paper` task once per training scenario).
+    pub fn targets(&self) -> Vec<RunTarget> {
+        self.tasks
+            .iter()
+            .flat_map(|&task| match task {
+                TaskName::Paper => self
+                    .scenarios
+                    .iter()
+                    .map(|&s| RunTarget {
+                        task,
+                        scenario: Some(s),
+                    })
+                    .collect::<Vec<_>>(),
+                _ => vec![RunTarget {
+                    task,
+                    scenario: None,
+                }],
+            })
+            .collect()
+    }
+
+    /// The names of a target's training and held-out instances, in set order: for `paper`,
+    /// `[scenario]` and `[test_scenario, mc:0, …]`; for a generated task its sets' instances.
+    pub fn instance_ids(&self, target: &RunTarget) -> [Vec<ScenarioId>; 2] {
+        use gfsclik_env::task::{instance_count, Split};
+        match target.scenario {
+            Some(s) => [
+                vec![s],
+                std::iter::once(self.test_scenario)
+                    .chain((0..self.monte_carlo).map(ScenarioId::MonteCarlo))
+                    .collect(),
+            ],
+            None => [Split::Train, Split::Heldout].map(|split| {
+                (0..instance_count(&self.config, target.task, split))
+                    .map(|index| ScenarioId::Instance {
+                        task: target.task,
+                        split,
+                        index,
+                    })
+                    .collect()
+            }),
+        }
+    }
+
+    /// Every run, entry by entry, then target, then seed.
+    pub fn plan(&self) -> Result<Vec<PlannedRun>> {
         let mut runs = Vec::new();
         for entry in &self.entries {
-            for scenario in &self.scenarios {
+            for target in self.targets() {
+                let [train, heldout] = self.instance_ids(&target);
+                let names = |v: &[ScenarioId]| v.iter().map(ToString::to_string).collect();
                 for &seed in &self.seeds {
                     runs.push(PlannedRun {
-                        run_key: self.run_key(entry, scenario, seed),
+                        run_key: self.run_key(entry, &target, seed)?,
                         optimizer: entry.id.clone(),
                         kind: entry.kind(),
-                        scenario: scenario.to_string(),
+                        task: target.task,
+                        scenario: target.to_string(),
                         seed,
+                        train_instances: names(&train),
+                        heldout_instances: names(&heldout),
+                        target,
                     });
                 }
             }
         }
-        runs
+        Ok(runs)
     }
 }
 
@@ -797,7 +918,7 @@ mod tests {
         assert_eq!(s.name, "s");
         assert_eq!(s.out, Path::new("dir/s-study"));
         assert_eq!(s.reference.as_deref(), Some("ga"));
-        let plan = s.plan();
+        let plan = s.plan().unwrap();
         let seeds: Vec<_> = plan
             .iter()
             .map(|p| (p.optimizer.as_str(), p.seed))
@@ -810,13 +931,64 @@ mod tests {
         // Keys and the hash are stable, ignore the description and output directory, and
         // follow everything that changes results.
         let again = study("description = \"x\"\nout = \"elsewhere\"");
-        assert_eq!(again.plan()[0].run_key, plan[0].run_key);
+        assert_eq!(again.plan().unwrap()[0].run_key, plan[0].run_key);
         assert_eq!(again.config_hash(), s.config_hash());
         let cfg = study("[config]\nsimulation = { dt_s = 0.002 }");
-        assert_ne!(cfg.plan()[0].run_key, plan[0].run_key);
+        assert_ne!(cfg.plan().unwrap()[0].run_key, plan[0].run_key);
         assert_ne!(cfg.config_hash(), s.config_hash());
         // The GA's effective configuration (its defaults) is part of its entry.
         assert_eq!(s.entries[0].effective_config["population_size"], 20);
+        // A task's settings change its runs' keys (through the task hash) and the hash.
+        let sized = study("[config.tasks.paths]\ntrain_count = 3");
+        assert_ne!(sized.plan().unwrap()[0].run_key, plan[0].run_key);
+    }
+
+    #[test]
+    fn tasks_expand_to_targets_with_their_instances() {
+        let s = study("tasks = [\"paths\", \"paper\"]\n[config.tasks.paths]\ntrain_count = 2\nheldout_count = 3");
+        let plan = s.plan().unwrap();
+        let targets: Vec<_> = plan
+            .iter()
+            .map(|p| (p.optimizer.as_str(), p.scenario.as_str(), p.seed))
+            .collect();
+        assert_eq!(
+            targets,
+            [
+                ("ga", "paths/train", 3),
+                ("ga", "paths/train", 1),
+                ("ga", "train", 3),
+                ("ga", "train", 1),
+                ("p", "paths/train", 3),
+                ("p", "paths/train", 1),
+                ("p", "train", 3),
+                ("p", "train", 1),
+            ]
+        );
+        assert_eq!(plan[0].train_instances, ["paths/train:0", "paths/train:1"]);
+        assert_eq!(
+            plan[0].heldout_instances,
+            [
+                "paths/heldout:0",
+                "paths/heldout:1",
+                "paths/heldout:2",
+                "paths/heldout:3"
+            ]
+        );
+        // `monte_carlo = 0`: the paper task holds out its testing scenario only.
+        assert_eq!(plan[2].train_instances, ["train"]);
+        assert_eq!(plan[2].heldout_instances, ["test"]);
+        for (extra, needle) in [
+            ("tasks = [\"paths\", \"paths\"]", "`paths` twice"),
+            ("tasks = []", "non-empty list of task names"),
+            ("tasks = [\"path\"]", "`path`"),
+            ("scenarios = [\"train\", \"train\"]", "`train` twice"),
+        ] {
+            let text = format!("seeds = 1\nbudget = 10\n{extra}\n[[optimizers]]\nid = \"ga\"\n");
+            let err = Study::from_toml(Path::new("s.toml"), &text)
+                .unwrap_err()
+                .chain();
+            assert!(err.contains(needle), "{extra}: {err}");
+        }
     }
 
     fn entry_error(value: Value) -> String {
