@@ -4,7 +4,7 @@
 # CMA-ES and random search, pycma, and stable-baselines3 agents on both environments — 10 seeds
 # × 2000 closed-loop episodes. Sets up .venv/ first (as the test command does). Resumable: a
 # killed run continues where it stopped. Extra arguments go to `python -m gfsclik.bench`
-# (e.g. --jobs 2 to run two runs at once, --only ga). About 50 min with --jobs 2 on 2 cores.
+# (e.g. --jobs 2 to run two runs at once, --only ga). Its wall time: docs/PERFORMANCE.md, Studies.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --locked -p gfsclik

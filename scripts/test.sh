@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Runs every test of the project: the Rust workspace (unit, integration, CLI end-to-end and doc
 # tests), then the Python package's pytest suite (env checkers, determinism, SB3, references
-# against MuJoCo / scikit-fuzzy / pyfuzzylite, stubs) in .venv/, which scripts/python_env.sh
-# creates or updates first. Extra arguments go to pytest (e.g. `-k vector`).
+# against MuJoCo / scikit-fuzzy / pyfuzzylite, stubs, and every sh/bash/python block of the
+# documentation, test_docs.py) in .venv/, which scripts/python_env.sh creates or updates first.
+# Skipped tests are listed with their reasons. Extra arguments go to pytest (e.g. `-k vector`).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 echo "== Rust tests"
@@ -12,4 +13,4 @@ cargo build --release --locked -p gfsclik
 echo "== Python environment"
 bash scripts/python_env.sh
 echo "== Python tests"
-.venv/bin/python -m pytest -q python_bindings/tests "$@"
+.venv/bin/python -m pytest -q -rs python_bindings/tests "$@"

@@ -379,6 +379,12 @@ fn reproduce_end_to_end_with_a_tiny_budget() {
     let r = read_json(&out_dir.join("reproduce.json"));
     assert_eq!(r["table2"], false);
     assert_eq!(r["ga"]["evaluations"], 6 + 5);
+    // The budget is what the GA spends (issue 17: it said one more), and the table says so.
+    assert_eq!(r["ga"]["budget"], 6 + 5);
+    assert!(
+        stdout.contains("11 evaluations in 2 generations (every generation)"),
+        "{stdout}"
+    );
     assert_eq!(r["monte_carlo"]["count"], 8);
     assert_eq!(r["paper"]["monte_carlo"]["rmse_better"], 127);
     for f in [

@@ -234,7 +234,10 @@ def table(results: Dict[str, Any]) -> str:
 def main(argv: Optional[List[str]] = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--out", type=pathlib.Path, help="write the results as JSON here")
-    parser.add_argument("--quick", action="store_true", help="fewer steps and repeats (smoke run)")
+    parser.add_argument(
+        "--quick", action="store_true",
+        help="fewer steps and repeats (smoke run; also with GFSCLIK_QUICK=1 in the environment)",
+    )
     parser.add_argument("--repeats", type=int, default=None, help="repeats per figure (best kept)")
     parser.add_argument("--num-envs", type=int, default=64, help="sub-envs of part (b) (default 64)")
     parser.add_argument("--cli", help="path of the release `gfsclik` binary for part (c)")
@@ -242,6 +245,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         "--parts", default="abc", help="which parts to run, e.g. `b` or `ac` (default abc)"
     )
     args = parser.parse_args(argv)
+    if os.environ.get("GFSCLIK_QUICK") == "1":  # the docs test's smoke-run switch
+        args.quick = True
     if args.repeats is None:
         args.repeats = 2 if args.quick else 5
     if args.repeats < 1 or args.num_envs < 1:

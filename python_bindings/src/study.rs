@@ -299,9 +299,18 @@ fn check_entry<'py>(
     json_to_py(py, &spec)
 }
 
+/// A number as every report, board and progress message of the project writes it (the study
+/// crate's `text::num`: about 6 significant digits, `6.50001e15` for large ones), so that the
+/// Python runner's text board reads like `gfsclik bench`'s.
+#[pyfunction]
+fn format_number(value: f64) -> String {
+    gfsclik_study::text::num(value)
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<StudyCore>()?;
     m.add_function(wrap_pyfunction!(check_entry, m)?)?;
     m.add_function(wrap_pyfunction!(rank_sum, m)?)?;
+    m.add_function(wrap_pyfunction!(format_number, m)?)?;
     Ok(())
 }

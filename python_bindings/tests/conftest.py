@@ -24,3 +24,13 @@ def cli() -> pathlib.Path:
     if not exe.exists():
         pytest.fail(f"{exe} not built: run `cargo build --release` (scripts/test.sh does)")
     return exe
+
+
+def pytest_terminal_summary(terminalreporter) -> None:  # type: ignore[no-untyped-def]
+    """After a run of test_docs.py: its blocks per file, run and skipped, with the skip reasons."""
+    import sys
+
+    docblocks = sys.modules.get("docblocks")
+    if docblocks is not None and docblocks.RESULTS:
+        terminalreporter.write_sep("-", "documentation blocks (test_docs.py)")
+        terminalreporter.write(docblocks.summary(docblocks.RESULTS))

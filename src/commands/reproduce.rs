@@ -55,9 +55,9 @@ pub fn run(args: &ReproduceArgs) -> Result<String> {
         plugin,
         optimizer_config,
         seed: args.seed,
-        // One more than the GA spends, so that it is the GA that ends the run (after its last
-        // generation), not the budget.
-        budget: budget + 1,
+        // Exactly what the GA spends: its generations end the run, at the budget (so the
+        // driver reports the budget as spent, as `gfsclik train --budget 1802` does).
+        budget,
     };
     train::install_ctrlc(&STOP);
     let run = train::execute(&spec, !args.no_progress, &STOP, |_| Ok(()))?;
@@ -209,7 +209,10 @@ fn tables(
         spec.seed,
         run.outcome.evaluations,
         run.outcome.generations,
-        train::stop_text(run.outcome.stop_reason),
+        match run.outcome.stop_reason {
+            StopReason::Interrupted => "interrupted",
+            _ => "every generation",
+        },
         num(run.outcome.best_fitness),
         num(run.baseline.fitness),
         num(run.wall_s),

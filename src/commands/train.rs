@@ -14,6 +14,7 @@ use crate::cli::TrainArgs;
 use crate::optimizers;
 use crate::progress::Progress;
 use crate::report::{num, Table};
+use gfsclik_study::text::counted;
 use crate::{files, Interrupted};
 use anyhow::{bail, Context, Result};
 use gfsclik_optimizer::StopReason;
@@ -110,9 +111,9 @@ pub fn summary_table(spec: &TrainSpec<'_>, run: &TrainRun) -> Table {
     t.row(
         "wall time",
         &format!(
-            "{} s on {} threads",
+            "{} s on {}",
             num(run.wall_s),
-            rayon::current_num_threads()
+            counted(rayon::current_num_threads(), "thread")
         ),
     );
     t

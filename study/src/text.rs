@@ -22,9 +22,26 @@ pub fn num(v: f64) -> String {
     }
 }
 
+/// `n` and the noun, singular for one: `counted(1, "thread")` is "1 thread", `counted(2,
+/// "thread")` "2 threads".
+pub fn counted(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn counts_read_in_the_singular_for_one() {
+        assert_eq!(counted(1, "thread"), "1 thread");
+        assert_eq!(counted(0, "thread"), "0 threads");
+        assert_eq!(counted(2, "thread"), "2 threads");
+    }
 
     #[test]
     fn numbers_are_readable() {
