@@ -74,7 +74,9 @@ echo made > made.txt
 
 <!-- test: env ONLY_HERE=1 -->
 ```bash
-test "$FOO" = bar && test "$(basename "$PWD")" = sub && test "$ONLY_HERE" = 1
+test "$FOO" = bar
+test "$(basename "$PWD")" = sub
+test "$ONLY_HERE" = 1
 printf 'a 1\\nb 2\\n'
 ```
 
@@ -139,26 +141,29 @@ def test_harness_runs_a_good_document(fake_root: pathlib.Path) -> None:
     ], [(o.block.name, o.status, o.detail) for o in outs]
     text = summary(outs)
     assert "doc.md: 4 run (4 passed, 0 failed), 1 skipped, 1 files written" in text
-    assert "skipped doc.md:52: needs a robot" in text
+    skip = next(b for b in parse(DOC, "doc.md") if b.skip)
+    assert f"skipped {skip.name}: needs a robot" in text
 
 
 @pytest.mark.parametrize(
     "old, new, failing, why",
     [
-        ('test "$FOO" = bar', 'test "$FOO" = baz', "doc.md:10", "exit status 1"),
-        ("b ...", "c ...", "doc.md:10", "output differs from the stated output at doc.md:16"),
-        ("print(VALUE + 1)", "print(VALUE + 2)", "doc.md:28", "output differs"),
-        ("from x import VALUE", "from x import VALUES", "doc.md:28", "ImportError"),
-        (">>> 6 * 7\n42", ">>> 6 * 7\n43", "doc.md:43", "Expected:"),
+        ('test "$FOO" = bar', 'test "$FOO" = baz', 'test "$ONLY_HERE"', "exit status 1"),
+        ("b ...", "c ...", "printf", "output differs from the stated output"),
+        ("print(VALUE + 1)", "print(VALUE + 2)", "print(VALUE", "output differs"),
+        ("from x import VALUE", "from x import VALUES", "print(VALUE", "ImportError"),
+        (">>> 6 * 7\n42", ">>> 6 * 7\n43", ">>> 6 * 7", "Expected:"),
     ],
 )
 def test_harness_fails_a_broken_document(
     fake_root: pathlib.Path, old: str, new: str, failing: str, why: str
 ) -> None:
-    """A broken command, a wrong stated output or a failing script fails its block, and the
-    blocks after it are not run."""
+    """A broken command, a wrong stated output or a failing script fails its block (`failing`:
+    a snippet of it), and the blocks after it are not run."""
     assert old in DOC
-    outs = _run(DOC.replace(old, new), fake_root)
+    broken = DOC.replace(old, new)
+    failing = next(b.name for b in parse(broken, "doc.md") if failing in b.code and b.kind)
+    outs = _run(broken, fake_root)
     failed = [o for o in outs if o.status == "failed"]
     assert [o.block.name for o in failed] == [failing]
     assert why in failed[0].detail, failed[0].detail
