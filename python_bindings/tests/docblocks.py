@@ -26,6 +26,14 @@ share one comment, separated by ``;``; a ``skip`` takes the rest of the comment 
   equal);
 - ``<!-- test: timeout SECONDS -->``: instead of the default 600 s.
 
+Tools: pytest collects (``test_docs.py``: one parametrized item per block, so ``-k`` selects,
+``-rs`` lists the skip reasons), :mod:`doctest` checks stated outputs (its ``OutputChecker``) and
+runs ``>>>`` blocks, bash and python run the rest as subprocesses. Markdown plugins exist
+(pytest-codeblocks, pytest-markdown-docs, phmdoctest, mktestdocs) but run Python blocks inside
+the test process (so a missing ``__main__`` guard or a leaked import goes unnoticed) and shell
+blocks, if at all, one by one in the repository itself, with no shared terminal state, no
+per-block environment and no blocks that are files; these few hundred lines do what they lack.
+
 The scratch copy keeps the files' modification times and shares ``target/release``,
 ``target/debug`` and ``.venv`` with the working tree through symlinks, so cargo finds every
 build fresh and ``target/release`` holds the release CLI the test command built (a ``git clone``
