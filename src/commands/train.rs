@@ -17,6 +17,7 @@ use crate::report::{num, Table};
 use crate::{files, Interrupted};
 use anyhow::{bail, Context, Result};
 use gfsclik_optimizer::StopReason;
+use gfsclik_study::text::counted;
 pub use gfsclik_study::train::{result_json, source_text, stop_text, TrainRun, TrainSpec};
 use gfsclik_study::StudyError;
 use std::io::Write;
@@ -110,9 +111,9 @@ pub fn summary_table(spec: &TrainSpec<'_>, run: &TrainRun) -> Table {
     t.row(
         "wall time",
         &format!(
-            "{} s on {} threads",
+            "{} s on {}",
             num(run.wall_s),
-            rayon::current_num_threads()
+            counted(rayon::current_num_threads(), "thread")
         ),
     );
     t
