@@ -161,6 +161,26 @@ fn erfc(x: f64) -> f64 {
     }
 }
 
+/// Spearman's rank correlation of paired samples `x` and `y` (midranks for ties): the
+/// Pearson correlation of their ranks. None unless both have the same length ≥ 2 and neither is
+/// constant.
+pub fn spearman(x: &[f64], y: &[f64]) -> Option<f64> {
+    if x.len() != y.len() || x.len() < 2 {
+        return None;
+    }
+    let (rx, _) = ranks(x);
+    let (ry, _) = ranks(y);
+    let n = x.len() as f64;
+    let (mx, my) = (rx.iter().sum::<f64>() / n, ry.iter().sum::<f64>() / n);
+    let (mut sxy, mut sxx, mut syy) = (0.0, 0.0, 0.0);
+    for (a, b) in rx.iter().zip(&ry) {
+        sxy += (a - mx) * (b - my);
+        sxx += (a - mx) * (a - mx);
+        syy += (b - my) * (b - my);
+    }
+    (sxx > 0.0 && syy > 0.0).then(|| sxy / (sxx * syy).sqrt())
+}
+
 /// The two-sided rank-sum test of `x` against `y` (None if either is empty).
 pub fn rank_sum(x: &[f64], y: &[f64]) -> Option<RankSum> {
     let (m, n) = (x.len(), y.len());
@@ -249,5 +269,23 @@ mod tests {
         assert!((erfc(0.0) - 1.0).abs() < 1e-7);
         assert!((erfc(1.0) - 0.157_299_207_050_285_1).abs() < 1e-7 * 0.16);
         assert!((erfc(-1.0) - 1.842_700_792_949_715).abs() < 1e-7);
+    }
+
+    #[test]
+    fn spearman_matches_the_textbook_example() {
+        // IQ against hours of TV per week (the Wikipedia example): ρ = −29/165.
+        let iq = [106.0, 86.0, 100.0, 101.0, 99.0, 103.0, 97.0, 113.0, 112.0, 110.0];
+        let tv = [7.0, 0.0, 27.0, 50.0, 28.0, 29.0, 20.0, 12.0, 6.0, 17.0];
+        let rho = spearman(&iq, &tv).unwrap();
+        assert!((rho - (-29.0 / 165.0)).abs() < 1e-12, "{rho}");
+        // Monotone maps give ±1, ties use midranks, degenerate inputs give None.
+        let x = [1.0, 2.0, 3.0, 4.0];
+        assert!((spearman(&x, &[1.0, 8.0, 27.0, 64.0]).unwrap() - 1.0).abs() < 1e-12);
+        assert!((spearman(&x, &[4.0, 3.0, 2.0, 1.0]).unwrap() + 1.0).abs() < 1e-12);
+        let tied = spearman(&x, &[1.0, 1.0, 2.0, 2.0]).unwrap();
+        assert!((tied - 0.894_427_190_999_915_9).abs() < 1e-12, "{tied}");
+        assert_eq!(spearman(&x, &[1.0; 4]), None);
+        assert_eq!(spearman(&x[..1], &x[..1]), None);
+        assert_eq!(spearman(&x, &x[..3]), None);
     }
 }
