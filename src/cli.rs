@@ -2,6 +2,7 @@
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use gfsclik_env::scenario::ScenarioId;
+use gfsclik_env::task::TaskName;
 use std::path::PathBuf;
 
 const ABOUT: &str =
@@ -21,6 +22,9 @@ Examples:
   gfsclik simulate --scenario train --controller clik
   gfsclik simulate --scenario test --controller gfs --genome best.json --plot test.png
   gfsclik scenarios --all --json
+  gfsclik tasks
+  gfsclik train --task paths --budget 3200 --out runs/paths-ga-1
+  gfsclik evaluate --task paths --genome runs/paths-ga-1/best_genome.json --plot paths.png
   gfsclik config > my.toml        # edit, then: gfsclik simulate ... --config my.toml";
 
 /// The `gfsclik` command line.
@@ -41,6 +45,10 @@ pub enum Command {
     /// List the training, testing and Monte Carlo scenarios.
     #[command(long_about = SCENARIOS_LONG_ABOUT)]
     Scenarios(ScenariosArgs),
+    /// List the benchmark tasks (paper, paths, paths-accurate, payload): parameters, instance
+    /// counts of the training and held-out sets, rejection rates, plain CLIK's set fitness.
+    #[command(long_about = TASKS_LONG_ABOUT)]
+    Tasks(TasksArgs),
     /// Print the full configuration (defaults, or a config file merged over them) as TOML or JSON.
     #[command(long_about = CONFIG_LONG_ABOUT)]
     Config(ConfigArgs),
@@ -53,10 +61,11 @@ pub enum Command {
     #[command(long_about = EXPORT_LONG_ABOUT)]
     Export(ExportArgs),
     /// Optimize the 62 fuzzy parameters with an optimizer (GA, CMA-ES, random search or a
-    /// plugin) on one scenario's fitness J.
+    /// plugin) on one scenario's fitness J, or on a task's training set (--task).
     #[command(long_about = TRAIN_LONG_ABOUT)]
     Train(TrainArgs),
-    /// Score a genome against plain CLIK on the training, testing and Monte Carlo scenarios.
+    /// Score a genome against plain CLIK on the training, testing and Monte Carlo scenarios, or
+    /// on a task's training and held-out sets (--task).
     #[command(long_about = EVALUATE_LONG_ABOUT)]
     Evaluate(EvaluateArgs),
     /// Reproduce the paper: GA training (Table 2), plain CLIK vs GFS on training and testing,
@@ -166,9 +175,46 @@ poses, with our pick-and-place paths) and the seeded Monte Carlo scenarios `mc:0
 pose q0, the end-effector position it puts the arm at, pick and place points, path length and \
 duration.
 
+Every instance of a benchmark task is a scenario too, named `<task>/<split>:<index>` with task \
+`paths`, `paths-accurate` or `payload`, split `train` (index 0..train_count, default 16) or \
+`heldout` (index 0..=heldout_count, default 200; the last one is the paper's `test` path under \
+the task's rules), e.g. `paths/heldout:3`. `gfsclik tasks` lists the sets; `--task` lists a \
+task's instances here (building them costs one plain-CLIK episode per candidate).
+
 Examples:
   gfsclik scenarios
-  gfsclik scenarios --all --json";
+  gfsclik scenarios --all --json
+  gfsclik scenarios --task payload --limit 3
+  gfsclik simulate --scenario paths/heldout:3 --controller clik";
+
+const TASKS_LONG_ABOUT: &str = "\
+List the benchmark tasks. A task is a training set of scenario instances, a held-out set, and \
+the fitness over a set: the mean over its instances of each episode's J (eq. 15), so one \
+evaluation of a genome on an N-instance set costs N closed-loop episodes.
+
+  paper           train on `train`; held out: `test` and the Monte Carlo `mc:0` … `mc:<count-1>`
+  paths           N generated trajectories (default 16); held out: 200 others and `test`
+  paths-accurate  as paths, but the position penalty also applies when an episode's RMSE \
+exceeds rmse_ratio (default 1) × plain CLIK's RMSE on the same instance
+  payload         as paths, each instance with an unknown payload (default 0-0.5 kg) and \
+link-mass errors (default ±10 %) in the plant; the controller keeps the nominal model
+
+Generated instances (every task but paper) are drawn from the Monte Carlo path family \
+(`monte_carlo` in the config) with their own seeded streams (`tasks.seed`), disjoint from every \
+other set's; a candidate is kept only when plain CLIK keeps every limit on it, so the listing \
+gives the candidates drawn and the rejection rate. Instance i of a set is the scenario \
+`<task>/<split>:<i>` (see `gfsclik scenarios --help`).
+
+For each task: its parameters (config keys; change them in a --config file, e.g. \
+`[tasks.paths] train_count = 32`), the instance counts of both sets, the candidates drawn, plain \
+CLIK's set fitness and violations on both, and the hash of the task definition that training \
+results record. Building the sets runs plain CLIK on every candidate (about a second per \
+generated set on 2 cores).
+
+Examples:
+  gfsclik tasks
+  gfsclik tasks --task paths --json
+  gfsclik tasks --config my.toml";
 
 const CONFIG_LONG_ABOUT: &str = "\
 Print the full configuration as TOML (or JSON with --json): every key with its default value, \
@@ -250,9 +296,31 @@ pub struct ScenariosArgs {
     #[arg(long)]
     pub all: bool,
 
-    /// How many Monte Carlo scenarios to list without --all.
+    /// How many Monte Carlo scenarios (or instances of each set of --task) to list without
+    /// --all.
     #[arg(long, value_name = "N", default_value_t = 5)]
     pub limit: usize,
+
+    /// List the instances of this task's training and held-out sets instead (`paths`,
+    /// `paths-accurate` or `payload`; the `paper` task's are the scenarios listed without it).
+    #[arg(long, value_name = "NAME", value_parser = parse_task)]
+    pub task: Option<TaskName>,
+
+    /// Print the list as JSON instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `gfsclik tasks`.
+#[derive(Debug, Args)]
+pub struct TasksArgs {
+    /// Configuration file (.toml or .json): the `[tasks]` section and the Monte Carlo generator.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+
+    /// List only this task (repeatable): `paper`, `paths`, `paths-accurate` or `payload`.
+    #[arg(long, value_name = "NAME", value_parser = parse_task)]
+    pub task: Vec<TaskName>,
 
     /// Print the list as JSON instead of a table.
     #[arg(long)]
@@ -346,12 +414,17 @@ pub struct ExportArgs {
 
 const TRAIN_LONG_ABOUT: &str = "\
 Optimize the 62 fuzzy parameters (σ1…σ62: 12 membership-function vertices and 50 rule outputs) \
-to minimise the fitness J of eq. 15 on one scenario. The optimizer asks for a batch of genomes, \
-gfsclik simulates each one as a closed-loop GFS-CLIK episode (in parallel, one thread per core \
-or RAYON_NUM_THREADS / --threads) and tells it the fitness values.
+to minimise the fitness J of eq. 15 on one scenario (--scenario), or the set fitness of a \
+task's training set (--task: the mean J over its N instances; see `gfsclik tasks`). The \
+optimizer asks for a batch of genomes, gfsclik simulates each one as closed-loop GFS-CLIK \
+episodes (in parallel, one thread per core or RAYON_NUM_THREADS / --threads) and tells it the \
+fitness values.
 
-The budget counts evaluations (closed-loop episodes). The same --seed gives bit-identical \
-results whatever the number of threads. Ctrl-C stops after the current generation and writes a \
+The budget counts closed-loop episodes. On a scenario one evaluation is one episode; on a \
+task's N-instance training set one evaluation costs N episodes, so the optimizer gets \
+budget / N evaluations (the budget must cover at least one), and the progress bar counts \
+episodes (evaluations × N). The same --seed gives bit-identical results whatever the number of \
+threads. Ctrl-C stops after the current generation and writes a \
 valid partial result (exit code 130); a second Ctrl-C aborts without writing.
 
 Optimizers: `ga` (the paper's genetic algorithm, Table 2), `cmaes`, `random`, a plugin found on \
@@ -362,13 +435,16 @@ values are errors.
 
 Writes into --out: log.jsonl (one JSON object per generation; log.jsonl.partial while running), \
 best_genome.json (labelled; `gfsclik simulate --controller gfs --genome` reads it) and \
-result.json (identity, configuration, best fitness, its episode, the anytime curve, timing). \
-All three are replaced together at the end, so an existing run in --out stays intact until the \
+result.json (identity, configuration, best fitness, its episode, the anytime curve, timing; \
+with --task also `task`, `task_hash`, `episodes`, `episodes_per_evaluation` and `train_set`, \
+the best genome against plain CLIK on every training instance). On a task the curve and \
+log.jsonl count evaluations, and each log line also has `episodes`. All three are replaced together at the end, so an existing run in --out stays intact until the \
 new one is complete.
 
 Examples:
   gfsclik train --optimizer ga --seed 1 --out runs/ga-1
   gfsclik train --optimizer cmaes --budget 2000 --seed 1 --out runs/cmaes-1
+  gfsclik train --task paths --optimizer cmaes --budget 3200 --out runs/paths-cmaes-1
   gfsclik train --optimizer ./libmy_optimizer.so --optimizer-config my.toml --out runs/mine";
 
 const EVALUATE_LONG_ABOUT: &str = "\
@@ -378,9 +454,17 @@ default 200). For single scenarios it prints effort, RMSE, J and joint-limit vio
 controllers; for `mc` how often the GFS has the lower effort (N/200) and the lower RMSE (M/200), \
 as in the paper's Monte Carlo study.
 
+With --task NAME (instead of --scenario): the genome and plain CLIK on the task's training set \
+and held-out set (see `gfsclik tasks`): the set fitness (mean J) of both, the medians over the \
+instances of the genome's effort and RMSE ratios to plain CLIK on the same instance, on how \
+many instances the genome has the lower effort, RMSE and J, and how many instances each \
+controller violates a limit on. --plot OUT.png|OUT.svg draws the held-out set: per instance \
+the genome's effort ratio against its RMSE ratio, plain CLIK at (1, 1).
+
 Examples:
   gfsclik evaluate --genome runs/ga-1/best_genome.json
-  gfsclik evaluate --genome best.json --scenario test --scenario mc --json";
+  gfsclik evaluate --genome best.json --scenario test --scenario mc --json
+  gfsclik evaluate --task paths --genome best.json --plot paths-heldout.png";
 
 const REPRODUCE_LONG_ABOUT: &str = "\
 Run the paper's whole protocol and print its tables with the paper's figures beside ours:
@@ -464,12 +548,19 @@ pub struct TrainArgs {
     #[arg(long, value_name = "FILE")]
     pub optimizer_config: Option<PathBuf>,
 
-    /// Scenario whose fitness is minimised: `train`, `test` or `mc:<index>`.
+    /// Scenario whose fitness is minimised: `train`, `test`, `mc:<index>` or a task instance
+    /// `<task>/<split>:<index>`.
     #[arg(long, value_name = "ID", value_parser = parse_scenario, default_value = "train")]
     pub scenario: ScenarioId,
 
-    /// Maximum number of evaluations (closed-loop episodes). The GA of Table 2 stops by itself
-    /// after 100 generations (1802 evaluations).
+    /// Minimise the set fitness of this task's training set instead of one scenario: `paper`,
+    /// `paths`, `paths-accurate` or `payload` (see `gfsclik tasks`). Not with --scenario.
+    #[arg(long, value_name = "NAME", value_parser = parse_task, conflicts_with = "scenario")]
+    pub task: Option<TaskName>,
+
+    /// Maximum number of closed-loop episodes (on a task: N per evaluation of an N-instance
+    /// training set). The GA of Table 2 stops by itself after 100 generations (1802
+    /// evaluations).
     #[arg(long, value_name = "N", default_value_t = 2000)]
     pub budget: u64,
 
@@ -532,10 +623,21 @@ pub struct EvaluateArgs {
     #[arg(long, value_name = "FILE")]
     pub genome: PathBuf,
 
-    /// Scenario (repeatable): `train`, `test`, `mc:<index>`, or `mc` for the whole Monte Carlo
-    /// set. Default: train, test and mc.
+    /// Scenario (repeatable): `train`, `test`, `mc:<index>`, a task instance
+    /// `<task>/<split>:<index>`, or `mc` for the whole Monte Carlo set. Default: train, test
+    /// and mc.
     #[arg(long, value_name = "ID", value_parser = parse_target)]
     pub scenario: Vec<EvalTarget>,
+
+    /// Evaluate on this task's training and held-out sets instead (`paper`, `paths`,
+    /// `paths-accurate` or `payload`; see `gfsclik tasks`). Not with --scenario.
+    #[arg(long, value_name = "NAME", value_parser = parse_task, conflicts_with = "scenario")]
+    pub task: Option<TaskName>,
+
+    /// With --task: draw the held-out set, the genome's effort ratio against its RMSE ratio to
+    /// plain CLIK per instance (`.png` or `.svg`).
+    #[arg(long, value_name = "OUT.png|OUT.svg", requires = "task")]
+    pub plot: Option<PathBuf>,
 
     /// Environment configuration file (.toml or .json); see `gfsclik config`.
     #[arg(long, value_name = "FILE")]
@@ -604,6 +706,10 @@ pub struct OptimizersArgs {
 }
 
 fn parse_scenario(s: &str) -> Result<ScenarioId, gfsclik_env::EnvError> {
+    s.parse()
+}
+
+fn parse_task(s: &str) -> Result<TaskName, gfsclik_env::EnvError> {
     s.parse()
 }
 

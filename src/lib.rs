@@ -21,6 +21,7 @@ pub fn run_cli(cli: &cli::Cli) -> ExitCode {
     let result = match &cli.command {
         cli::Command::Simulate(args) => commands::simulate::run(args),
         cli::Command::Scenarios(args) => commands::scenarios::run(args),
+        cli::Command::Tasks(args) => commands::tasks::run(args),
         cli::Command::Config(args) => commands::config::run(args),
         cli::Command::Genome(args) => commands::genome::run(args),
         cli::Command::Export(args) => commands::export::run(args),

@@ -9,4 +9,5 @@ pub mod optimizers;
 pub mod reproduce;
 pub mod scenarios;
 pub mod simulate;
+pub mod tasks;
 pub mod train;

@@ -4,28 +4,35 @@ use crate::cli::ScenariosArgs;
 use crate::files;
 use anyhow::{Context, Result};
 use gfsclik_env::arm::ArmParams;
+use gfsclik_env::config::Config;
 use gfsclik_env::scenario::{Scenario, ScenarioId};
+use gfsclik_env::task::{self, Split, TaskName};
+use rayon::prelude::*;
 use serde_json::{json, Value};
 use std::fmt::Write;
 
 /// Runs the command and returns what goes to stdout.
 pub fn run(args: &ScenariosArgs) -> Result<String> {
     let cfg = files::load_config(args.config.as_deref())?;
+    match args.task {
+        Some(task) if task != TaskName::Paper => task_instances(args, &cfg, task),
+        _ => paper_scenarios(args, &cfg),
+    }
+}
+
+/// The paper's scenarios and the Monte Carlo set.
+fn paper_scenarios(args: &ScenariosArgs, cfg: &Config) -> Result<String> {
     let mc = &cfg.monte_carlo;
     let shown_mc = if args.all {
         mc.count
     } else {
         args.limit.min(mc.count)
     };
-    let ids = [ScenarioId::Train, ScenarioId::Test]
+    let ids: Vec<ScenarioId> = [ScenarioId::Train, ScenarioId::Test]
         .into_iter()
-        .chain((0..shown_mc).map(ScenarioId::MonteCarlo));
-    let scenarios = ids
-        .map(|id| {
-            id.build(&cfg)
-                .with_context(|| format!("cannot build scenario `{id}`"))
-        })
-        .collect::<Result<Vec<_>>>()?;
+        .chain((0..shown_mc).map(ScenarioId::MonteCarlo))
+        .collect();
+    let scenarios = build(cfg, &ids)?;
 
     if args.json {
         let list: Vec<Value> = scenarios.iter().map(|s| describe(s, &cfg.arm)).collect();
@@ -49,6 +56,80 @@ pub fn run(args: &ScenariosArgs) -> Result<String> {
         mc.count,
         mc.seed
     );
+    let _ = writeln!(
+        out,
+        "Task instances are scenarios too: <task>/<split>:<index>, e.g. paths/heldout:3 \
+         (`gfsclik scenarios --task NAME`, `gfsclik tasks`)."
+    );
+    out.push_str(&table(&scenarios, cfg));
+    if shown_mc < mc.count {
+        let _ = writeln!(
+            out,
+            "… and {} more Monte Carlo scenarios (use --all to list every one).",
+            mc.count - shown_mc
+        );
+    }
+    Ok(out)
+}
+
+/// The instances of a generated task's two sets.
+fn task_instances(args: &ScenariosArgs, cfg: &Config, task: TaskName) -> Result<String> {
+    let counts = [Split::Train, Split::Heldout].map(|s| task::instance_count(cfg, task, s));
+    let shown = counts.map(|n| if args.all { n } else { args.limit.min(n) });
+    let ids: Vec<ScenarioId> = [Split::Train, Split::Heldout]
+        .into_iter()
+        .zip(shown)
+        .flat_map(|(split, n)| (0..n).map(move |index| ScenarioId::Instance { task, split, index }))
+        .collect();
+    let scenarios = build(cfg, &ids)?;
+    if args.json {
+        let list: Vec<Value> = scenarios.iter().map(|s| describe(s, &cfg.arm)).collect();
+        let value = json!({
+            "task": task,
+            "train_count": counts[0],
+            "heldout_count": counts[1],
+            "train_listed": shown[0],
+            "heldout_listed": shown[1],
+            "scenarios": list,
+        });
+        let mut text = serde_json::to_string_pretty(&value)?;
+        text.push('\n');
+        return Ok(text);
+    }
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "Instances of task `{task}` for `gfsclik simulate --scenario ID`: {task}/train:0 … \
+         {task}/train:{} and {task}/heldout:0 … {task}/heldout:{} (the last is the paper's \
+         `test` path under the task's rules).",
+        counts[0] - 1,
+        counts[1] - 1,
+    );
+    out.push_str(&table(&scenarios, cfg));
+    if shown[0] < counts[0] || shown[1] < counts[1] {
+        let _ = writeln!(
+            out,
+            "… and {} more instances (use --all to list every one).",
+            counts[0] + counts[1] - shown[0] - shown[1]
+        );
+    }
+    Ok(out)
+}
+
+/// Builds every scenario of `ids` (in parallel: a task instance runs plain CLIK on its
+/// candidates), in order.
+fn build(cfg: &Config, ids: &[ScenarioId]) -> Result<Vec<Scenario>> {
+    ids.par_iter()
+        .map(|id| {
+            id.build(cfg)
+                .with_context(|| format!("cannot build scenario `{id}`"))
+        })
+        .collect()
+}
+
+/// The table of `scenarios`, after a line on units.
+fn table(scenarios: &[Scenario], cfg: &Config) -> String {
+    let mut out = String::new();
     let _ = writeln!(
         out,
         "Positions in m, angles in rad; the arm starts at rest at q0, its end effector at x0.\n"
@@ -105,21 +186,14 @@ pub fn run(args: &ScenariosArgs) -> Result<String> {
         let cells: Vec<&str> = row.iter().map(String::as_str).collect();
         out.push_str(&line(&cells));
     }
-    if shown_mc < mc.count {
-        let _ = writeln!(
-            out,
-            "… and {} more Monte Carlo scenarios (use --all to list every one).",
-            mc.count - shown_mc
-        );
-    }
-    Ok(out)
+    out
 }
 
 /// One scenario as JSON: the scenario itself plus derived points.
 fn describe(s: &Scenario, arm: &ArmParams) -> Value {
     let x0 = s.start_end_effector(arm);
     let (pick, place) = (s.trajectory.start(), s.trajectory.end());
-    json!({
+    let mut v = json!({
         "name": s.name,
         "q0_rad": s.q0_rad,
         "start_end_effector_m": [x0.x, x0.y],
@@ -129,5 +203,9 @@ fn describe(s: &Scenario, arm: &ArmParams) -> Value {
         "path_length_m": s.trajectory.length_m(),
         "waypoints_m": s.trajectory.waypoints_m,
         "plant": s.plant,
-    })
+    });
+    if let (Some(limit), Some(obj)) = (s.rmse_limit_m, v.as_object_mut()) {
+        obj.insert("rmse_limit_m".into(), json!(limit));
+    }
+    v
 }

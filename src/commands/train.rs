@@ -1,5 +1,5 @@
-//! `gfsclik train`: run one optimizer on the fitness of one scenario and write the best genome,
-//! a per-generation JSONL log and a result JSON.
+//! `gfsclik train`: run one optimizer on the fitness of one scenario (or of a task's training
+//! set) and write the best genome, a per-generation JSONL log and a result JSON.
 //!
 //! Output directory layout (all files replaced atomically at the end of the run, so a crash
 //! leaves the previous run's files intact and a Ctrl-C leaves a complete, valid partial run):
@@ -17,7 +17,10 @@ use crate::report::{num, Table};
 use crate::{files, Interrupted};
 use anyhow::{bail, Context, Result};
 use gfsclik_optimizer::StopReason;
-pub use gfsclik_study::train::{result_json, source_text, stop_text, TrainRun, TrainSpec};
+use gfsclik_env::task::{Split, TaskSet};
+pub use gfsclik_study::train::{
+    result_json, source_text, stop_text, TrainRun, TrainSpec, TrainTarget,
+};
 use gfsclik_study::StudyError;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -31,6 +34,8 @@ pub fn execute(
     stop: &AtomicBool,
     mut on_line: impl FnMut(&str) -> Result<(), StudyError>,
 ) -> Result<TrainRun> {
+    // The bar counts closed-loop episodes, like the budget: evaluations × N on a task's set.
+    let per_eval = spec.target.episodes_per_evaluation() as u64;
     let mut bar = Progress::new(
         &format!("train {}", spec.plugin.name()),
         spec.budget,
@@ -38,7 +43,7 @@ pub fn execute(
     );
     let run = gfsclik_study::train::execute(spec, stop, |record, line| {
         bar.update(
-            record.evaluations,
+            record.evaluations * per_eval,
             &format!(
                 "gen {} best J {}",
                 record.generation,
@@ -49,9 +54,17 @@ pub fn execute(
     });
     match run {
         Ok(run) => {
+            let spent = if per_eval == 1 {
+                format!("{} evaluations", run.outcome.evaluations)
+            } else {
+                format!(
+                    "{} episodes ({} evaluations × {per_eval})",
+                    run.outcome.evaluations * per_eval,
+                    run.outcome.evaluations
+                )
+            };
             bar.finish(&format!(
-                "{} evaluations, best J {} ({})",
-                run.outcome.evaluations,
+                "{spent}, best J {} ({})",
                 num(run.outcome.best_fitness),
                 stop_text(run.outcome.stop_reason)
             ));
@@ -71,42 +84,103 @@ pub fn summary_table(spec: &TrainSpec<'_>, run: &TrainRun) -> Table {
         "optimizer",
         &format!("{} ({})", spec.plugin.name(), source_text(spec.plugin)),
     );
-    t.row("scenario", &spec.target.to_string());
     t.row("seed", &spec.seed.to_string());
-    t.row(
-        "evaluations",
-        &format!(
-            "{} of budget {} in {} generations ({})",
-            run.outcome.evaluations,
-            spec.budget,
-            run.outcome.generations,
-            stop_text(run.outcome.stop_reason)
-        ),
-    );
-    t.row(
-        "best J",
-        &format!(
-            "{} (plain CLIK: {})",
-            num(run.outcome.best_fitness),
-            num(run.baseline.fitness)
-        ),
-    );
-    t.row(
-        "best effort",
-        &format!(
-            "{} N²·m²·s (plain CLIK: {})",
-            num(run.best_episode.effort),
-            num(run.baseline.effort)
-        ),
-    );
-    t.row(
-        "best RMSE",
-        &format!(
-            "{} m (plain CLIK: {} m)",
-            num(run.best_episode.rmse),
-            num(run.baseline.rmse)
-        ),
-    );
+    match (spec.target, &run.set_evaluation) {
+        (TrainTarget::Set(set), Some(e)) => {
+            let per_eval = run.episodes_per_evaluation;
+            t.row(
+                "task",
+                &format!(
+                    "{} (training set: {} instances)",
+                    set.task,
+                    set.len()
+                ),
+            );
+            t.row(
+                "episodes",
+                &format!(
+                    "{} of budget {} ({} evaluations × {per_eval}) in {} generations ({})",
+                    run.outcome.evaluations * per_eval,
+                    spec.budget,
+                    run.outcome.evaluations,
+                    run.outcome.generations,
+                    stop_text(run.outcome.stop_reason)
+                ),
+            );
+            t.row(
+                "best set J",
+                &format!(
+                    "{} (plain CLIK: {}; mean J over the training set)",
+                    num(run.outcome.best_fitness),
+                    num(e.clik_mean_fitness)
+                ),
+            );
+            t.row(
+                "median ratios",
+                &format!(
+                    "effort {}, RMSE {} (to plain CLIK on the same instance)",
+                    num(e.median_effort_ratio),
+                    num(e.median_rmse_ratio)
+                ),
+            );
+            t.row(
+                "lower than CLIK",
+                &format!(
+                    "effort on {n}/{c}, RMSE on {r}/{c}, J on {j}/{c}",
+                    n = e.effort_lower,
+                    r = e.rmse_better,
+                    j = e.fitness_better,
+                    c = e.count
+                ),
+            );
+            t.row(
+                "violations",
+                &format!(
+                    "best genome {}/{c}, plain CLIK {}/{c}",
+                    e.violations,
+                    e.clik_violations,
+                    c = e.count
+                ),
+            );
+        }
+        _ => {
+            t.row("scenario", &spec.target.to_string());
+            t.row(
+                "evaluations",
+                &format!(
+                    "{} of budget {} in {} generations ({})",
+                    run.outcome.evaluations,
+                    spec.budget,
+                    run.outcome.generations,
+                    stop_text(run.outcome.stop_reason)
+                ),
+            );
+            t.row(
+                "best J",
+                &format!(
+                    "{} (plain CLIK: {})",
+                    num(run.outcome.best_fitness),
+                    num(run.baseline.fitness)
+                ),
+            );
+            t.row(
+                "best effort",
+                &format!(
+                    "{} N²·m²·s (plain CLIK: {})",
+                    num(run.best_episode.effort),
+                    num(run.baseline.effort)
+                ),
+            );
+            t.row(
+                "best RMSE",
+                &format!(
+                    "{} m (plain CLIK: {} m)",
+                    num(run.best_episode.rmse),
+                    num(run.baseline.rmse)
+                ),
+            );
+        }
+    }
     t.row(
         "wall time",
         &format!(
@@ -165,7 +239,7 @@ pub static STOP: AtomicBool = AtomicBool::new(false);
 /// Runs the command and returns what goes to stdout.
 pub fn run(args: &TrainArgs) -> Result<String> {
     if args.budget == 0 {
-        bail!("--budget 0: expected at least 1 evaluation");
+        bail!("--budget 0: expected at least 1 closed-loop episode");
     }
     let cfg = files::load_config(args.config.as_deref())?;
     let mut registry = optimizers::registry(&args.plugin)?;
@@ -178,10 +252,32 @@ pub fn run(args: &TrainArgs) -> Result<String> {
     let optimizer_config =
         optimizers::effective_config(&plugin.default_config_json()?, given.as_ref())?;
     crate::set_threads(args.threads)?;
+    let set = args
+        .task
+        .map(|task| {
+            TaskSet::build(&cfg, task, Split::Train)
+                .with_context(|| format!("cannot build the training set of task `{task}`"))
+        })
+        .transpose()?;
+    if let Some(set) = &set {
+        // Refused before anything is written (the study refuses it too).
+        if args.budget < set.len() as u64 {
+            bail!(
+                "--budget {}: expected at least {n} closed-loop episodes, one evaluation on the \
+                 {n} training instances of task `{}`",
+                args.budget,
+                set.task,
+                n = set.len()
+            );
+        }
+    }
     prepare_out_dir(&args.out)?;
     let spec = TrainSpec {
         cfg: &cfg,
-        target: gfsclik_study::train::TrainTarget::Scenario(&args.scenario),
+        target: match &set {
+            Some(set) => TrainTarget::Set(set),
+            None => TrainTarget::Scenario(&args.scenario),
+        },
         plugin,
         optimizer_config,
         seed: args.seed,

@@ -44,7 +44,19 @@ pub struct SetEvaluation {
     pub clik_violations: usize,
 }
 
-fn violated(m: &EpisodeMetrics) -> bool {
+/// A solution's value of a metric over plain CLIK's on the same instance (1 when plain CLIK's
+/// is 0: both perfect).
+pub fn ratio(solution: f64, clik: f64) -> f64 {
+    if clik > 0.0 {
+        solution / clik
+    } else {
+        1.0
+    }
+}
+
+/// Whether an episode incurred a penalty (a joint or tracking limit, the relative RMSE limit, or
+/// a divergence).
+pub fn violated(m: &EpisodeMetrics) -> bool {
     m.joint_limit_violated || m.tracking_limit_exceeded
 }
 
@@ -71,7 +83,7 @@ pub fn evaluate_set(set: &TaskSet, solution: &[EpisodeMetrics]) -> Result<SetEva
         solution
             .iter()
             .zip(&clik)
-            .map(|(g, c)| if f(c) > 0.0 { f(g) / f(c) } else { 1.0 })
+            .map(|(g, c)| ratio(f(g), f(c)))
             .collect()
     };
     let count = |f: &dyn Fn(&EpisodeMetrics, &EpisodeMetrics) -> bool| {

@@ -27,6 +27,16 @@ pub enum TrainTarget<'a> {
     Set(&'a TaskSet),
 }
 
+impl TrainTarget<'_> {
+    /// Closed-loop episodes one evaluation costs (1 on a scenario, N on an N-instance set).
+    pub fn episodes_per_evaluation(&self) -> usize {
+        match self {
+            Self::Scenario(_) => 1,
+            Self::Set(set) => set.len(),
+        }
+    }
+}
+
 impl std::fmt::Display for TrainTarget<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
@@ -119,6 +129,9 @@ pub fn execute(
         |record| {
             let mut value = serde_json::to_value(record).unwrap_or(Value::Null);
             if let Some(obj) = value.as_object_mut() {
+                if let TrainTarget::Set(_) = spec.target {
+                    obj.insert("episodes".into(), json!(record.evaluations * per_eval));
+                }
                 obj.insert("elapsed_s".into(), json!(start.elapsed().as_secs_f64()));
             }
             let line = value.to_string();

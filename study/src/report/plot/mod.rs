@@ -21,10 +21,12 @@ mod axis;
 mod comparison;
 mod convergence;
 mod monte_carlo;
+mod task;
 
 pub use comparison::{render_comparison, ComparisonPlotInput};
 pub use convergence::{render_convergence, ConvergencePlotInput};
 pub use monte_carlo::{render_monte_carlo, MonteCarloPlotInput};
+pub use task::{render_task, TaskPlotInput};
 
 /// DejaVu Sans (see study/assets/fonts/DejaVu-LICENSE.txt), embedded so the figure needs no system font.
 static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");

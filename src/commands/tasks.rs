@@ -1,0 +1,209 @@
+//! `gfsclik tasks`: the benchmark tasks, their parameters and both sets of each (instance
+//! counts, candidates drawn, plain CLIK's set fitness and violations), built under the config.
+
+use crate::cli::TasksArgs;
+use crate::files;
+use crate::report::num;
+use anyhow::{Context, Result};
+use gfsclik_env::config::Config;
+use gfsclik_env::task::{SetSizes, Split, TaskName, TaskSet};
+use gfsclik_study::task::definition_hash;
+use serde::Serialize;
+use serde_json::{json, Map, Value};
+use std::fmt::Write;
+
+/// The config keys that parametrize `task` (beyond the path family `monte_carlo` and the rest
+/// of the environment, which every task shares), with their values under `cfg`.
+pub fn parameters(cfg: &Config, task: TaskName) -> Vec<(&'static str, Value)> {
+    let t = &cfg.tasks;
+    let generated = |[train, heldout]: [&'static str; 2], s: SetSizes| {
+        vec![
+            ("tasks.seed", json!(t.seed)),
+            ("tasks.max_attempts", json!(t.max_attempts)),
+            (train, json!(s.train_count)),
+            (heldout, json!(s.heldout_count)),
+        ]
+    };
+    match task {
+        TaskName::Paper => vec![
+            ("monte_carlo.count", json!(cfg.monte_carlo.count)),
+            ("monte_carlo.seed", json!(cfg.monte_carlo.seed)),
+        ],
+        TaskName::Paths => generated(
+            ["tasks.paths.train_count", "tasks.paths.heldout_count"],
+            t.paths.sizes,
+        ),
+        TaskName::PathsAccurate => {
+            let mut v = generated(
+                [
+                    "tasks.paths-accurate.train_count",
+                    "tasks.paths-accurate.heldout_count",
+                ],
+                t.paths_accurate.sizes,
+            );
+            v.push((
+                "tasks.paths-accurate.rmse_ratio",
+                json!(t.paths_accurate.rmse_ratio),
+            ));
+            v
+        }
+        TaskName::Payload => {
+            let mut v = generated(
+                ["tasks.payload.train_count", "tasks.payload.heldout_count"],
+                t.payload.sizes,
+            );
+            v.push(("tasks.payload.payload_kg", json!(t.payload.payload_kg)));
+            v.push(("tasks.payload.mass_error", json!(t.payload.mass_error)));
+            v
+        }
+    }
+}
+
+/// One built set, as the listing shows it.
+#[derive(Debug, Serialize)]
+pub struct SetInfo {
+    /// Instances.
+    pub count: usize,
+    /// The first instance's name (a scenario id).
+    pub first: String,
+    /// The last instance's name.
+    pub last: String,
+    /// Candidates drawn to generate the set.
+    pub attempts: usize,
+    /// 1 − count / attempts.
+    pub rejection_rate: f64,
+    /// Plain CLIK's set fitness (mean J).
+    pub clik_mean_fitness: f64,
+    /// Instances on which plain CLIK incurs a penalty.
+    pub clik_violations: usize,
+}
+
+impl SetInfo {
+    fn of(set: &TaskSet) -> Self {
+        let names = set.names();
+        Self {
+            count: set.len(),
+            first: names.first().cloned().unwrap_or_default(),
+            last: names.last().cloned().unwrap_or_default(),
+            attempts: set.attempts,
+            rejection_rate: 1.0 - set.len() as f64 / set.attempts.max(1) as f64,
+            clik_mean_fitness: set.clik_fitness(),
+            clik_violations: set
+                .instances
+                .iter()
+                .filter(|i| i.clik.joint_limit_violated || i.clik.tracking_limit_exceeded)
+                .count(),
+        }
+    }
+}
+
+/// One task as the listing shows it.
+#[derive(Debug, Serialize)]
+pub struct TaskInfo {
+    /// The task.
+    pub name: TaskName,
+    /// What it measures.
+    pub description: &'static str,
+    /// Its config keys and values ([`parameters`]).
+    pub parameters: Map<String, Value>,
+    /// [`definition_hash`] under the config.
+    pub definition_hash: String,
+    /// The training set.
+    pub train: SetInfo,
+    /// The held-out set.
+    pub heldout: SetInfo,
+}
+
+/// Every task of `tasks` with both sets built under `cfg`.
+pub fn describe(cfg: &Config, tasks: &[TaskName]) -> Result<Vec<TaskInfo>> {
+    tasks
+        .iter()
+        .map(|&task| {
+            let build = |split: Split| {
+                TaskSet::build(cfg, task, split)
+                    .with_context(|| format!("cannot build the {split} set of task `{task}`"))
+            };
+            Ok(TaskInfo {
+                name: task,
+                description: task.description(),
+                parameters: parameters(cfg, task)
+                    .into_iter()
+                    .map(|(k, v)| (k.to_string(), v))
+                    .collect(),
+                definition_hash: definition_hash(cfg, task)?,
+                train: SetInfo::of(&build(Split::Train)?),
+                heldout: SetInfo::of(&build(Split::Heldout)?),
+            })
+        })
+        .collect()
+}
+
+/// Runs the command and returns what goes to stdout.
+pub fn run(args: &TasksArgs) -> Result<String> {
+    let cfg = files::load_config(args.config.as_deref())?;
+    let tasks: Vec<TaskName> = if args.task.is_empty() {
+        TaskName::ALL.to_vec()
+    } else {
+        TaskName::ALL
+            .into_iter()
+            .filter(|t| args.task.contains(t))
+            .collect()
+    };
+    let list = describe(&cfg, &tasks)?;
+    if args.json {
+        let mut text = serde_json::to_string_pretty(&json!({
+            "env_version": gfsclik_env::ENV_VERSION,
+            "fitness_version": gfsclik_env::FITNESS_VERSION,
+            "path_generator": cfg.monte_carlo,
+            "tasks": list,
+        }))?;
+        text.push('\n');
+        return Ok(text);
+    }
+    let mut out = String::from(
+        "Benchmark tasks (`gfsclik train --task NAME`, `gfsclik evaluate --task NAME --genome F`).\n\
+         A set's fitness is the mean J over its instances; one evaluation on N instances costs N \
+         episodes.\n\
+         Generated instances come from the `monte_carlo` path family with their own streams; a \
+         candidate is kept\nonly when plain CLIK keeps every limit on it (rejected = candidates \
+         drawn − instances).\n",
+    );
+    for t in &list {
+        let _ = writeln!(out, "\n{} — {}", t.name, t.description);
+        let params: Vec<String> = parameters(&cfg, t.name)
+            .iter()
+            .map(|(k, v)| format!("{k} = {v}"))
+            .collect();
+        let _ = writeln!(out, "  parameters       {}", params.join(", "));
+        for (label, s) in [("training set", &t.train), ("held-out set", &t.heldout)] {
+            let range = if s.count == 1 {
+                s.first.clone()
+            } else {
+                format!("{} … {}", s.first, s.last)
+            };
+            let _ = writeln!(
+                out,
+                "  {label:<16} {}: {range}\n  {:<16} {} drawn ({:.1} % rejected); plain CLIK: \
+                 J {}, a limit violated on {}/{}",
+                plural(s.count, "instance"),
+                "",
+                plural(s.attempts, "candidate"),
+                100.0 * s.rejection_rate,
+                num(s.clik_mean_fitness),
+                s.clik_violations,
+                s.count,
+            );
+        }
+        let _ = writeln!(out, "  definition hash  {}", t.definition_hash);
+    }
+    Ok(out)
+}
+
+/// `n thing` or `n things`.
+fn plural(n: usize, thing: &str) -> String {
+    if n == 1 {
+        format!("1 {thing}")
+    } else {
+        format!("{n} {thing}s")
+    }
+}

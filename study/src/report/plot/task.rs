@@ -1,0 +1,241 @@
+//! A solution on a task's set against plain CLIK (`gfsclik evaluate --task … --plot`): per
+//! instance the solution's control-effort ratio against its RMSE ratio to plain CLIK on the same
+//! instance, plain CLIK at (1, 1), the medians marked, the quadrants counted.
+
+use super::axis::{sci, Axis};
+use super::{
+    check_finite, check_finite_scalar, quiet_corner, render_figure, Figure, PlotFormat, C_BLUE,
+    C_GREY, C_GRID, C_GRID_BOLD, C_ORANGE, C_PURPLE, FAMILY,
+};
+use crate::error::{bail, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+const SIZE: (u32, u32) = (1500, 1200);
+/// Lower effort and lower RMSE than plain CLIK.
+const C_BOTH: RGBColor = RGBColor(44, 140, 44);
+/// Higher (or equal) effort and RMSE.
+const C_NEITHER: RGBColor = RGBColor(214, 39, 40);
+
+/// What the task figure shows. The per-instance slices are in the same order and equally long
+/// (at least one instance); the ratios are the solution's value over plain CLIK's
+/// ([`crate::task::ratio`]).
+#[derive(Debug)]
+pub struct TaskPlotInput<'a> {
+    /// The task's name.
+    pub task: &'a str,
+    /// The set (`train` or `heldout`).
+    pub split: &'a str,
+    /// What the solution is (a genome file name).
+    pub solution: &'a str,
+    /// Effort ratio to plain CLIK per instance.
+    pub effort_ratio: &'a [f64],
+    /// RMSE ratio to plain CLIK per instance.
+    pub rmse_ratio: &'a [f64],
+    /// Whether the solution violated a limit on the instance.
+    pub violated: &'a [bool],
+    /// The median effort ratio over the instances.
+    pub median_effort_ratio: f64,
+    /// The median RMSE ratio over the instances.
+    pub median_rmse_ratio: f64,
+}
+
+/// Renders the task figure in `format`. Fails, naming the value, on mismatched lengths, no
+/// instances, or a non-finite or negative ratio.
+pub fn render_task(format: PlotFormat, input: &TaskPlotInput<'_>) -> Result<Vec<u8>> {
+    validate(input)?;
+    render_figure(format, SIZE, &TaskFigure(input))
+}
+
+fn validate(input: &TaskPlotInput<'_>) -> Result<()> {
+    let n = input.effort_ratio.len();
+    if n == 0 {
+        bail!("cannot plot the task's set: effort_ratio is empty (no instances)");
+    }
+    for (name, len) in [
+        ("rmse_ratio", input.rmse_ratio.len()),
+        ("violated", input.violated.len()),
+    ] {
+        if len != n {
+            bail!(
+                "cannot plot the task's set: {name} has {len} values but effort_ratio has {n}; \
+                 every instance needs one of each"
+            );
+        }
+    }
+    for (name, s) in [
+        ("effort_ratio", input.effort_ratio),
+        ("rmse_ratio", input.rmse_ratio),
+    ] {
+        check_finite(name, s.iter().copied())?;
+        if let Some(i) = s.iter().position(|&v| v < 0.0) {
+            bail!(
+                "cannot plot the task's set: {name}[{i}] is {}; a ratio of efforts or RMSEs is \
+                 never negative",
+                s[i]
+            );
+        }
+    }
+    check_finite_scalar("median_effort_ratio", input.median_effort_ratio)?;
+    check_finite_scalar("median_rmse_ratio", input.median_rmse_ratio)?;
+    Ok(())
+}
+
+struct TaskFigure<'a, 'b>(&'a TaskPlotInput<'b>);
+
+impl Figure for TaskFigure<'_, '_> {
+    fn draw<DB>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB: DrawingBackend,
+        DB::ErrorType: 'static,
+    {
+        draw(root, self.0)
+    }
+}
+
+/// Which quadrant an instance is in: (effort lower, RMSE lower) than plain CLIK, strictly.
+fn quadrant(e: f64, r: f64) -> (bool, bool) {
+    (e < 1.0, r < 1.0)
+}
+
+fn draw<DB>(root: &DrawingArea<DB, Shift>, input: &TaskPlotInput<'_>) -> Result<()>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let n = input.effort_ratio.len();
+    let title = format!(
+        "task {} · {} set ({n} instances) · {} against plain CLIK",
+        input.task,
+        if input.split == "heldout" { "held-out" } else { input.split },
+        input.solution
+    );
+    let title_size = (30.0 * 90.0 / title.chars().count().max(1) as f64).clamp(16.0, 30.0);
+    let body = root
+        .margin(14, 0, 0, 0)
+        .titled(&title, (FAMILY, title_size).into_font().color(&BLACK))?;
+    let with_one = |v: &[f64]| -> Vec<f64> { v.iter().copied().chain([1.0]).collect() };
+    let xa = Axis::auto(&with_one(input.effort_ratio), 2.0, 0.06);
+    let ya = Axis::auto(&with_one(input.rmse_ratio), 2.0, 0.06);
+    let scale = match (xa.is_log(), ya.is_log()) {
+        (true, true) => " (log axes)",
+        (true, false) => " (log effort axis)",
+        (false, true) => " (log RMSE axis)",
+        (false, false) => "",
+    };
+    let violations = input.violated.iter().filter(|&&v| v).count();
+    let caption = format!(
+        "one point per instance · median ratios: effort {:.3}, RMSE {:.3} · a limit violated \
+         on {violations}/{n}{scale}",
+        input.median_effort_ratio, input.median_rmse_ratio
+    );
+    let frac = |a: &Axis, v: f64| f64::from(a.map(&a.clamp(v), (0, 1000))) / 1000.0;
+    let corner = quiet_corner(
+        input
+            .effort_ratio
+            .iter()
+            .zip(input.rmse_ratio)
+            .map(|(&e, &r)| (frac(&xa, e), frac(&ya, r))),
+        &(0.0..1.0),
+        &(0.0..1.0),
+        (0.45, 0.32),
+    );
+    let mut chart = ChartBuilder::on(&body)
+        .caption(caption, (FAMILY, 22))
+        .margin(16)
+        .margin_right(36)
+        .x_label_area_size(64)
+        .y_label_area_size(100)
+        .build_cartesian_2d(xa.clone(), ya.clone())?;
+    chart
+        .configure_mesh()
+        .x_desc("control effort ÷ plain CLIK's on the same instance")
+        .y_desc("RMSE ÷ plain CLIK's on the same instance")
+        .label_style((FAMILY, 18))
+        .axis_desc_style((FAMILY, 21))
+        .bold_line_style(C_GRID_BOLD)
+        .light_line_style(C_GRID)
+        .x_labels(8)
+        .y_labels(8)
+        .x_label_formatter(&|v| sci(*v))
+        .y_label_formatter(&|v| sci(*v))
+        .draw()?;
+    // The lines ratio = 1: plain CLIK's effort and RMSE.
+    for (a, b) in [
+        ((1.0, ya.lo()), (1.0, ya.hi())),
+        ((xa.lo(), 1.0), (xa.hi(), 1.0)),
+    ] {
+        chart.draw_series(DashedLineSeries::new(
+            [a, b],
+            10,
+            6,
+            C_GREY.stroke_width(2),
+        ))?;
+    }
+    let groups = [
+        ((true, true), C_BOTH, "lower effort, lower RMSE"),
+        ((true, false), C_BLUE, "lower effort only"),
+        ((false, true), C_ORANGE, "lower RMSE only"),
+        ((false, false), C_NEITHER, "neither lower"),
+    ];
+    let points = || input.effort_ratio.iter().zip(input.rmse_ratio);
+    for (q, colour, label) in groups {
+        let pts: Vec<(f64, f64)> = points()
+            .filter(|(&e, &r)| quadrant(e, r) == q)
+            .map(|(&e, &r)| (xa.clamp(e), ya.clamp(r)))
+            .collect();
+        let count = pts.len();
+        chart
+            .draw_series(
+                pts.into_iter()
+                    .map(|p| Circle::new(p, 5, colour.mix(0.7).filled())),
+            )?
+            .label(format!("{label}: {count}/{n}"))
+            .legend(move |(x, y)| Circle::new((x + 10, y), 6, colour.filled()));
+    }
+    if violations > 0 {
+        let pts: Vec<(f64, f64)> = points()
+            .zip(input.violated)
+            .filter(|(_, &v)| v)
+            .map(|((&e, &r), _)| (xa.clamp(e), ya.clamp(r)))
+            .collect();
+        chart
+            .draw_series(
+                pts.into_iter()
+                    .map(|p| Cross::new(p, 8, BLACK.stroke_width(2))),
+            )?
+            .label(format!("a limit violated: {violations}/{n}"))
+            .legend(|(x, y)| Cross::new((x + 10, y), 6, BLACK.stroke_width(2)));
+    }
+    chart
+        .draw_series(std::iter::once(
+            EmptyElement::at((1.0, 1.0)) + Rectangle::new([(-8, -8), (8, 8)], BLACK.filled()),
+        ))?
+        .label("plain CLIK (1, 1)")
+        .legend(|(x, y)| Rectangle::new([(x + 4, y - 6), (x + 16, y + 6)], BLACK.filled()));
+    let median = (
+        xa.clamp(input.median_effort_ratio),
+        ya.clamp(input.median_rmse_ratio),
+    );
+    chart.draw_series(std::iter::once(TriangleMarker::new(median, 19, BLACK.filled())))?;
+    chart
+        .draw_series(std::iter::once(TriangleMarker::new(
+            median,
+            15,
+            C_PURPLE.filled(),
+        )))?
+        .label(format!(
+            "medians ({:.3}, {:.3})",
+            input.median_effort_ratio, input.median_rmse_ratio
+        ))
+        .legend(|(x, y)| TriangleMarker::new((x + 10, y), 9, C_PURPLE.filled()));
+    chart
+        .configure_series_labels()
+        .position(corner)
+        .background_style(WHITE.mix(0.88))
+        .border_style(C_GRID_BOLD)
+        .label_font((FAMILY, 19))
+        .draw()?;
+    Ok(())
+}
