@@ -3,9 +3,9 @@
 
 use crate::cli::{EvalTarget, EvaluateArgs};
 use crate::files;
+use crate::plot::{self, PlotFormat, TaskPlotInput};
 use crate::progress::Bars;
 use crate::report::num;
-use crate::plot::{self, PlotFormat, TaskPlotInput};
 use anyhow::{Context, Result};
 use gfsclik_env::episode::EpisodeResult;
 use gfsclik_env::task::{Split, TaskName, TaskSet};
@@ -91,10 +91,10 @@ fn run_task(args: &EvaluateArgs, task: TaskName) -> Result<String> {
     let (held, held_runs, held_eval) = &sets[1];
     if let (Some(path), Some(format)) = (&args.plot, plot_format) {
         let clik: Vec<EpisodeMetrics> = held.instances.iter().map(|i| i.clik.into()).collect();
-        let genome_name = args
-            .genome
-            .file_name()
-            .map_or_else(|| args.genome.display().to_string(), |n| n.to_string_lossy().into());
+        let genome_name = args.genome.file_name().map_or_else(
+            || args.genome.display().to_string(),
+            |n| n.to_string_lossy().into(),
+        );
         let ratios = |f: fn(&EpisodeMetrics) -> f64| -> Vec<f64> {
             held_runs
                 .iter()
@@ -173,16 +173,30 @@ pub fn set_table(evals: &[&SetEvaluation]) -> String {
     row("instances", &|e| e.count.to_string());
     row("mean J, gfs", &|e| num(e.mean_fitness));
     row("mean J, clik", &|e| num(e.clik_mean_fitness));
-    row("median effort ratio gfs/clik", &|e| num(e.median_effort_ratio));
+    row("median effort ratio gfs/clik", &|e| {
+        num(e.median_effort_ratio)
+    });
     row("median RMSE ratio gfs/clik", &|e| num(e.median_rmse_ratio));
-    row("gfs effort lower", &|e| format!("{}/{}", e.effort_lower, e.count));
-    row("gfs RMSE lower", &|e| format!("{}/{}", e.rmse_better, e.count));
-    row("gfs J lower", &|e| format!("{}/{}", e.fitness_better, e.count));
-    row("violations, gfs", &|e| format!("{}/{}", e.violations, e.count));
+    row("gfs effort lower", &|e| {
+        format!("{}/{}", e.effort_lower, e.count)
+    });
+    row("gfs RMSE lower", &|e| {
+        format!("{}/{}", e.rmse_better, e.count)
+    });
+    row("gfs J lower", &|e| {
+        format!("{}/{}", e.fitness_better, e.count)
+    });
+    row("violations, gfs", &|e| {
+        format!("{}/{}", e.violations, e.count)
+    });
     row("violations, clik", &|e| {
         format!("{}/{}", e.clik_violations, e.count)
     });
-    let label_w = rows.iter().map(|(l, _)| l.chars().count()).max().unwrap_or(0);
+    let label_w = rows
+        .iter()
+        .map(|(l, _)| l.chars().count())
+        .max()
+        .unwrap_or(0);
     let col_w = rows
         .iter()
         .flat_map(|(_, c)| c.iter().map(|s| s.chars().count()))

@@ -16,8 +16,8 @@ use crate::progress::Progress;
 use crate::report::{num, Table};
 use crate::{files, Interrupted};
 use anyhow::{bail, Context, Result};
-use gfsclik_optimizer::StopReason;
 use gfsclik_env::task::{Split, TaskSet};
+use gfsclik_optimizer::StopReason;
 pub use gfsclik_study::train::{
     result_json, source_text, stop_text, TrainRun, TrainSpec, TrainTarget,
 };
@@ -90,11 +90,7 @@ pub fn summary_table(spec: &TrainSpec<'_>, run: &TrainRun) -> Table {
             let per_eval = run.episodes_per_evaluation;
             t.row(
                 "task",
-                &format!(
-                    "{} (training set: {} instances)",
-                    set.task,
-                    set.len()
-                ),
+                &format!("{} (training set: {} instances)", set.task, set.len()),
             );
             t.row(
                 "episodes",

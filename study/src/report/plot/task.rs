@@ -108,7 +108,11 @@ where
     let title = format!(
         "task {} · {} set ({n} instances) · {} against plain CLIK",
         input.task,
-        if input.split == "heldout" { "held-out" } else { input.split },
+        if input.split == "heldout" {
+            "held-out"
+        } else {
+            input.split
+        },
         input.solution
     );
     let title_size = (30.0 * 90.0 / title.chars().count().max(1) as f64).clamp(16.0, 30.0);
@@ -166,12 +170,7 @@ where
         ((1.0, ya.lo()), (1.0, ya.hi())),
         ((xa.lo(), 1.0), (xa.hi(), 1.0)),
     ] {
-        chart.draw_series(DashedLineSeries::new(
-            [a, b],
-            10,
-            6,
-            C_GREY.stroke_width(2),
-        ))?;
+        chart.draw_series(DashedLineSeries::new([a, b], 10, 6, C_GREY.stroke_width(2)))?;
     }
     let groups = [
         ((true, true), C_BOTH, "lower effort, lower RMSE"),
@@ -218,7 +217,11 @@ where
         xa.clamp(input.median_effort_ratio),
         ya.clamp(input.median_rmse_ratio),
     );
-    chart.draw_series(std::iter::once(TriangleMarker::new(median, 19, BLACK.filled())))?;
+    chart.draw_series(std::iter::once(TriangleMarker::new(
+        median,
+        19,
+        BLACK.filled(),
+    )))?;
     chart
         .draw_series(std::iter::once(TriangleMarker::new(
             median,
@@ -238,4 +241,86 @@ where
         .label_font((FAMILY, 19))
         .draw()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn input<'a>(e: &'a [f64], r: &'a [f64], v: &'a [bool]) -> TaskPlotInput<'a> {
+        TaskPlotInput {
+            task: "paths",
+            split: "heldout",
+            solution: "genome g.json",
+            effort_ratio: e,
+            rmse_ratio: r,
+            violated: v,
+            median_effort_ratio: 1.0,
+            median_rmse_ratio: 1.0,
+        }
+    }
+
+    fn render(format: PlotFormat, input: &TaskPlotInput<'_>) -> Vec<u8> {
+        let bytes = render_task(format, input).unwrap_or_else(|e| panic!("{e:#}"));
+        match format {
+            PlotFormat::Png => assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n"),
+            PlotFormat::Svg => assert!(bytes.starts_with(b"<svg")),
+        }
+        bytes
+    }
+
+    #[test]
+    fn renders_normal_wide_and_single_sets() {
+        let n = 201;
+        let e: Vec<f64> = (0..n)
+            .map(|i| 0.9 + 0.2 * ((i * 37) % n) as f64 / n as f64)
+            .collect();
+        let r: Vec<f64> = (0..n)
+            .map(|i| 0.8 + 0.5 * ((i * 11) % n) as f64 / n as f64)
+            .collect();
+        let v: Vec<bool> = (0..n).map(|i| i % 50 == 7).collect();
+        for format in [PlotFormat::Svg, PlotFormat::Png] {
+            let svg = render(format, &input(&e, &r, &v));
+            if format == PlotFormat::Svg {
+                let text = String::from_utf8(svg).unwrap_or_default();
+                for needle in [
+                    "plain CLIK (1, 1)",
+                    "a limit violated: 4/201",
+                    "held-out set",
+                ] {
+                    assert!(text.contains(needle), "no `{needle}` in the SVG");
+                }
+            }
+        }
+        // Three decades of RMSE ratio (a diverging run) → log axis; a zero ratio; one point.
+        let mut wide = r.clone();
+        wide[3] = 2e3;
+        wide[4] = 0.0;
+        render(PlotFormat::Png, &input(&e, &wide, &v));
+        render(PlotFormat::Svg, &input(&[1.0], &[1.0], &[false]));
+    }
+
+    #[test]
+    fn bad_input_is_refused_with_the_value() {
+        let err = |e: &[f64], r: &[f64], v: &[bool]| {
+            format!(
+                "{:#}",
+                render_task(PlotFormat::Svg, &input(e, r, v)).unwrap_err()
+            )
+        };
+        assert!(err(&[], &[], &[]).contains("empty"));
+        let msg = err(&[1.0, 2.0], &[1.0], &[false, false]);
+        assert!(
+            msg.contains("rmse_ratio has 1 values but effort_ratio has 2"),
+            "{msg}"
+        );
+        let msg = err(&[1.0, f64::NAN], &[1.0, 1.0], &[false, false]);
+        assert!(msg.contains("effort_ratio[1] is NaN"), "{msg}");
+        let msg = err(&[1.0], &[-0.5], &[false]);
+        assert!(msg.contains("rmse_ratio[0] is -0.5"), "{msg}");
+        let mut i = input(&[1.0], &[1.0], &[false]);
+        i.median_rmse_ratio = f64::INFINITY;
+        let msg = format!("{:#}", render_task(PlotFormat::Svg, &i).unwrap_err());
+        assert!(msg.contains("median_rmse_ratio"), "{msg}");
+    }
 }
