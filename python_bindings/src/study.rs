@@ -10,7 +10,7 @@ use gfsclik_env::scenario::ScenarioId;
 use gfsclik_study::progress::{DecileLines, Progress, Silent};
 use gfsclik_study::report::{self as board_report, git_provenance};
 use gfsclik_study::{
-    self as study, leaderboard, EntryKind, Evaluator, PlannedRun, RecordFile, Study,
+    self as study, leaderboard, EntryKind, Evaluator, PlannedRun, RecordFile, RunRecord, Study,
 };
 use pyo3::prelude::*;
 use pyo3::types::PyList;
@@ -62,6 +62,68 @@ impl StudyCore {
             .map_err(|e: gfsclik_env::EnvError| StudyError::new_err(e.to_string()))?;
         Ok((run, entry, scenario))
     }
+
+    /// Trains and evaluates plugin run `run_key` (the interpreter released); records nothing.
+    fn plugin_record(&self, py: Python<'_>, run_key: &str, progress: bool) -> PyResult<RunRecord> {
+        let (run, entry, scenario) = self.planned(run_key)?;
+        if run.kind != EntryKind::Plugin {
+            return Err(StudyError::new_err(format!(
+                "run {run_key} is of a {} entry, not a plugin",
+                run.kind.name()
+            )));
+        }
+        let study = &self.study;
+        py.detach(|| {
+            let evaluator = Evaluator::new(study);
+            let stop = AtomicBool::new(false);
+            let sink = progress_sink(progress);
+            study
+                .run_plugin(&evaluator, entry, &scenario, run.seed, sink.as_ref(), &stop)?
+                .ok_or(gfsclik_study::StudyError::Interrupted)
+        })
+        .map_err(err)
+    }
+
+    /// Evaluates a runner's output for run `run_key` into its record; records nothing.
+    fn evaluated(
+        &self,
+        py: Python<'_>,
+        run_key: &str,
+        output_json: &str,
+        progress: bool,
+    ) -> PyResult<RunRecord> {
+        let (run, entry, scenario) = self.planned(run_key)?;
+        let output: study::RunOutput = serde_json::from_str(output_json).map_err(|e| {
+            StudyError::new_err(format!("the output of run {run_key} is invalid: {e}"))
+        })?;
+        let study = &self.study;
+        py.detach(|| {
+            let evaluator = Evaluator::new(study);
+            let sink = progress_sink(progress);
+            study.finish_run(
+                &evaluator,
+                entry,
+                &scenario,
+                run.seed,
+                output,
+                sink.as_ref(),
+            )
+        })
+        .map_err(err)
+    }
+
+    /// Appends `record` to the output directory's `runs.jsonl` (atomically); returns it as JSON.
+    fn append(&self, py: Python<'_>, record: RunRecord) -> PyResult<String> {
+        let study = &self.study;
+        py.detach(|| {
+            create_out(study)?;
+            let mut file = RecordFile::open(&study.out)?;
+            let text = serde_json::to_string(&record)?;
+            file.append(record)?;
+            Ok(text)
+        })
+        .map_err(err)
+    }
 }
 
 #[pymethods]
@@ -71,6 +133,19 @@ impl StudyCore {
     #[pyo3(signature = (path, out=None))]
     fn new(path: PathBuf, out: Option<PathBuf>) -> PyResult<Self> {
         let mut study = Study::load(&path).map_err(err)?;
+        if let Some(out) = out {
+            study.out = out;
+        }
+        Ok(Self { study })
+    }
+
+    /// The study whose file text is `text` (TOML), as if read from `path` (which anchors its
+    /// relative paths and need not exist): how a cluster worker that lacks the study file
+    /// gets the same study as the driver.
+    #[staticmethod]
+    #[pyo3(signature = (path, text, out=None))]
+    fn from_text(path: PathBuf, text: &str, out: Option<PathBuf>) -> PyResult<Self> {
+        let mut study = Study::from_toml(&path, text).map_err(err)?;
         if let Some(out) = out {
             study.out = out;
         }
@@ -128,7 +203,8 @@ impl StudyCore {
     /// Every entry: `id`, `kind`, `description`, `table` (as written, with `kind` filled in),
     /// `effective_config`, and `spec`: the entry typed and checked by the study crate, every
     /// default filled in (a plugin's `plugin`; an SB3 entry's `reward`, `policy`,
-    /// `hyperparameters`; a Python entry's `config`).
+    /// `hyperparameters`, `n_envs`; a Python entry's `config`), and `num_cpus` (CPUs one run
+    /// asks a cluster for).
     fn entries<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let list = PyList::empty(py);
         for e in &self.study.entries {
@@ -140,6 +216,7 @@ impl StudyCore {
                 "table": e.table,
                 "effective_config": e.effective_config,
                 "spec": spec,
+                "num_cpus": e.num_cpus,
             });
             list.append(json_to_py(py, &v)?)?;
         }
@@ -175,28 +252,17 @@ impl StudyCore {
     /// record as JSON text.
     #[pyo3(signature = (run_key, progress=false))]
     fn run_plugin(&self, py: Python<'_>, run_key: &str, progress: bool) -> PyResult<String> {
-        let (run, entry, scenario) = self.planned(run_key)?;
-        if run.kind != EntryKind::Plugin {
-            return Err(StudyError::new_err(format!(
-                "run {run_key} is of a {} entry, not a plugin",
-                run.kind.name()
-            )));
-        }
-        let study = &self.study;
-        py.detach(|| {
-            create_out(study)?;
-            let mut file = RecordFile::open(&study.out)?;
-            let evaluator = Evaluator::new(study);
-            let stop = AtomicBool::new(false);
-            let sink = progress_sink(progress);
-            let record = study
-                .run_plugin(&evaluator, entry, &scenario, run.seed, sink.as_ref(), &stop)?
-                .ok_or(gfsclik_study::StudyError::Interrupted)?;
-            let text = serde_json::to_string(&record)?;
-            file.append(record)?;
-            Ok(text)
-        })
-        .map_err(err)
+        let record = self.plugin_record(py, run_key, progress)?;
+        self.append(py, record)
+    }
+
+    /// Runs plugin run `run_key` and evaluates it like [`Self::run_plugin`], but records
+    /// nothing: returns the record as JSON text, for the process that keeps the record file
+    /// ([`Self::record_run`]; a cluster worker runs this).
+    #[pyo3(signature = (run_key, progress=false))]
+    fn plugin_run_record(&self, py: Python<'_>, run_key: &str, progress: bool) -> PyResult<String> {
+        let record = self.plugin_record(py, run_key, progress)?;
+        serde_json::to_string(&record).map_err(|e| err(e.into()))
     }
 
     /// Evaluates a Python runner's output (JSON of `RunOutput`, see docs/STUDIES.md) for run
@@ -209,29 +275,73 @@ impl StudyCore {
         output_json: &str,
         progress: bool,
     ) -> PyResult<String> {
-        let (run, entry, scenario) = self.planned(run_key)?;
-        let output: study::RunOutput = serde_json::from_str(output_json).map_err(|e| {
-            StudyError::new_err(format!("the output of run {run_key} is invalid: {e}"))
-        })?;
-        let study = &self.study;
-        py.detach(|| {
-            create_out(study)?;
-            let mut file = RecordFile::open(&study.out)?;
-            let evaluator = Evaluator::new(study);
-            let sink = progress_sink(progress);
-            let record = study.finish_run(
-                &evaluator,
-                entry,
-                &scenario,
-                run.seed,
-                output,
-                sink.as_ref(),
-            )?;
-            let text = serde_json::to_string(&record)?;
-            file.append(record)?;
-            Ok(text)
-        })
-        .map_err(err)
+        let record = self.evaluated(py, run_key, output_json, progress)?;
+        self.append(py, record)
+    }
+
+    /// Evaluates a Python runner's output like [`Self::finish_run`], but records nothing:
+    /// returns the record as JSON text (for [`Self::record_run`] in the recording process).
+    #[pyo3(signature = (run_key, output_json, progress=false))]
+    fn evaluate_run(
+        &self,
+        py: Python<'_>,
+        run_key: &str,
+        output_json: &str,
+        progress: bool,
+    ) -> PyResult<String> {
+        let record = self.evaluated(py, run_key, output_json, progress)?;
+        serde_json::to_string(&record).map_err(|e| err(e.into()))
+    }
+
+    /// Appends a record made elsewhere (by [`Self::plugin_run_record`] or
+    /// [`Self::evaluate_run`], possibly on another machine) to `runs.jsonl`, atomically, after
+    /// checking it: it must be a valid record of a planned run of this study (its key, entry,
+    /// scenario and seed), made by this gfsclik, env and fitness version. Returns the record
+    /// as JSON text.
+    fn record_run(&self, py: Python<'_>, record_json: &str) -> PyResult<String> {
+        let record: RunRecord = serde_json::from_str(record_json)
+            .map_err(|e| StudyError::new_err(format!("a run record is invalid: {e}")))?;
+        let (run, _, _) = self.planned(&record.run_key)?;
+        let expected = [
+            (
+                "optimizer",
+                run.optimizer.as_str(),
+                record.optimizer.as_str(),
+            ),
+            ("scenario", run.scenario.as_str(), record.scenario.as_str()),
+            ("study", self.study.name.as_str(), record.study.as_str()),
+            (
+                "gfsclik_version",
+                gfsclik_study::GFSCLIK_VERSION,
+                record.gfsclik_version.as_str(),
+            ),
+            (
+                "env_version",
+                gfsclik_env::ENV_VERSION,
+                record.env_version.as_str(),
+            ),
+            (
+                "fitness_version",
+                gfsclik_env::FITNESS_VERSION,
+                record.fitness_version.as_str(),
+            ),
+        ];
+        for (field, want, got) in expected {
+            if want != got {
+                return Err(StudyError::new_err(format!(
+                    "the record of run {} has `{field}` = {got:?}: expected {want:?} (was it made by another version of gfsclik or of the study file?)",
+                    record.run_key
+                )));
+            }
+        }
+        if record.seed != run.seed {
+            return Err(StudyError::new_err(format!(
+                "the record of run {} has `seed` = {}: expected {}",
+                record.run_key, record.seed, run.seed
+            )));
+        }
+        record.check().map_err(err)?;
+        self.append(py, record)
     }
 
     /// Builds the leaderboard from the records, writes `leaderboard.json`, `LEADERBOARD.md` and

@@ -38,6 +38,14 @@ pub const STUDY_VERSION: &str = "1";
 /// The most seeds or episodes a study may ask for (a typo guard, not a resource limit).
 const MAX_SEEDS: u64 = 10_000;
 const MAX_BUDGET: u64 = 100_000_000;
+/// The most CPUs one run may ask a cluster for (`num_cpus`; a typo guard).
+pub const MAX_NUM_CPUS: u64 = 1024;
+/// The most sub-envs an SB3 entry may train on (`n_envs`; a typo guard, far below the core's
+/// `gym::vector::MAX_ENVS`).
+pub const MAX_SB3_N_ENVS: u64 = 1024;
+/// The `n_envs` of an SB3 entry on `GfsClikSchedule-v0` that does not say (on `GfsClik-v0` the
+/// default is one env, trained without the vector env).
+pub const DEFAULT_SCHEDULE_N_ENVS: u64 = 8;
 
 /// How an optimizer entry is run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -105,6 +113,11 @@ pub enum EntrySpec {
         /// Constructor arguments of the algorithm.
         #[serde(default, deserialize_with = "hyperparameter_table")]
         hyperparameters: Map<String, Value>,
+        /// Sub-envs of the native vector env it trains on (`gfsclik.sb3`); after loading,
+        /// always set on `GfsClikSchedule-v0` (default [`DEFAULT_SCHEDULE_N_ENVS`]), `None` on
+        /// `GfsClik-v0` unless given (one env, no vector env).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        n_envs: Option<u64>,
     },
     /// A Python ask/tell optimizer.
     Python {
@@ -142,6 +155,10 @@ pub struct Entry {
     /// For plugins: the optimizer's defaults with `config` laid over them. For the other kinds,
     /// `config`/`hyperparameters` as given.
     pub effective_config: Value,
+    /// CPUs one run of this entry asks a cluster for (`num_cpus`, default 1; the Ray backend
+    /// of `python -m gfsclik.bench`). Scheduling only: results do not depend on it, so it is
+    /// not part of `table`, the run key or the record.
+    pub num_cpus: u64,
 }
 
 impl Entry {
@@ -637,6 +654,17 @@ fn parse_entry(
     }
     let what = format!("optimizer `{id}`");
     let mut table = table.clone();
+    // Scheduling only (results do not depend on it): kept out of the table, hence out of the
+    // run key, the config hash and the record.
+    let num_cpus = match table.remove("num_cpus") {
+        None => 1,
+        Some(v) => match v.as_u64() {
+            Some(n) if (1..=MAX_NUM_CPUS).contains(&n) => n,
+            _ => bail!(
+                "`num_cpus` = {v} in {what}: expected an integer in 1..={MAX_NUM_CPUS} (CPUs one run asks a cluster for)"
+            ),
+        },
+    };
     // An entry without `kind` is a plugin: the tag is inserted before the typed parse.
     let kind = table
         .entry("kind")
@@ -702,6 +730,7 @@ fn parse_entry(
             reward,
             policy,
             hyperparameters,
+            n_envs,
             ..
         } => {
             if !SB3_ALGORITHMS.contains(&algorithm.as_str()) {
@@ -747,6 +776,17 @@ fn parse_entry(
             } else {
                 *policy = "MlpPolicy".to_string();
             }
+            if let Some(n) = *n_envs {
+                if !(1..=MAX_SB3_N_ENVS).contains(&n) {
+                    bail!(
+                        "`n_envs` = {n} in {what}: expected an integer in 1..={MAX_SB3_N_ENVS} (sub-envs of the vector env it trains on)"
+                    );
+                }
+            } else if env == "GfsClikSchedule-v0" {
+                // Filled in, so the default is part of the run key.
+                *n_envs = Some(DEFAULT_SCHEDULE_N_ENVS);
+                table.insert("n_envs".into(), json!(DEFAULT_SCHEDULE_N_ENVS));
+            }
             Value::Object(hyperparameters.clone())
         }
     };
@@ -755,6 +795,7 @@ fn parse_entry(
         spec,
         table,
         effective_config,
+        num_cpus,
     })
 }
 

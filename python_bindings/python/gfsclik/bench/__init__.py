@@ -7,11 +7,14 @@ a worked example. The plan, records, evaluation and leaderboard are the Rust stu
 (the same code as ``gfsclik bench``); this package adds the Python runners.
 """
 
+from gfsclik.bench._executors import RayOptions, StudyRunsFailed
 from gfsclik.bench._runners import RunOutput, run_python_optimizer, run_sb3
 from gfsclik.bench._study import StudyInterrupted, check_study, compare_studies, run_study
 
 __all__ = [
+    "RayOptions",
     "RunOutput",
+    "StudyRunsFailed",
     "StudyInterrupted",
     "check_study",
     "compare_studies",

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from typing import List, Optional
 
 from gfsclik._core import GfsClikError
 
+from ._executors import StudyRunsFailed
 from ._study import StudyInterrupted, check_study, compare_studies, run_study
 
 DESCRIPTION = """\
@@ -76,6 +78,7 @@ examples:
   python -m gfsclik.bench --config studies/ci.toml --out target/a --only pycma
   python -m gfsclik.bench --config studies/leaderboard.toml --check
   python -m gfsclik.bench --config studies/ci.toml --out target/b --compare target/a
+  python -m gfsclik.bench --config studies/ci.toml --backend ray --ray-address auto
 """
 
 
@@ -110,6 +113,28 @@ def _parser() -> argparse.ArgumentParser:
         "--jobs", type=int, default=1, metavar="N",
         help="train up to N sb3/python runs at once, each in its own process (default 1; "
         "results do not depend on it)",
+    )
+    p.add_argument(
+        "--backend", choices=("local", "ray"), default="local",
+        help="where the runs execute: `local` (this process, and --jobs workers) or `ray` (one "
+        "Ray task per run on a Ray cluster; needs `pip install 'gfsclik[ray]'`). Results do "
+        "not depend on it",
+    )
+    p.add_argument(
+        "--ray-address", metavar="ADDR",
+        help="with --backend ray: `auto` or HOST:PORT joins a running cluster (`ray start`); "
+        "default: a local Ray instance started for the study",
+    )
+    p.add_argument(
+        "--ray-retries", type=int, default=2, metavar="N",
+        help="with --backend ray: times a run whose worker or node died is retried before it "
+        "is reported failed (default 2)",
+    )
+    p.add_argument(
+        "--ray-runtime-env", metavar="JSON",
+        help="with --backend ray: the job's Ray runtime environment as JSON, e.g. "
+        "'{\"pip\": [\"/shared/gfsclik-0.1.0-cp311-linux_x86_64.whl\"]}' when the nodes "
+        "lack the package (docs/STUDIES.md)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bars on stderr")
     p.add_argument(
@@ -147,6 +172,23 @@ def main(argv: Optional[List[str]] = None) -> int:
                 _parser().error("--check runs nothing: it takes only --config and --out")
             sys.stdout.write(check_study(args.config, args.out))
             return 0
+        ray_options = None
+        if args.backend == "ray":
+            from ._executors import RayOptions
+
+            runtime_env = None
+            if args.ray_runtime_env is not None:
+                try:
+                    runtime_env = json.loads(args.ray_runtime_env)
+                except ValueError as e:
+                    _parser().error(f"--ray-runtime-env is not JSON: {e}")
+                if not isinstance(runtime_env, dict):
+                    _parser().error("--ray-runtime-env: expected a JSON object")
+            ray_options = RayOptions(
+                address=args.ray_address, max_retries=args.ray_retries, runtime_env=runtime_env
+            )
+        elif args.ray_address or args.ray_runtime_env or args.ray_retries != 2:
+            _parser().error("--ray-address, --ray-retries and --ray-runtime-env need --backend ray")
         try:
             board = run_study(
                 args.config,
@@ -156,11 +198,17 @@ def main(argv: Optional[List[str]] = None) -> int:
                 progress=False if args.no_progress else None,
                 save_policies=not args.no_policies,
                 jobs=args.jobs,
+                backend=args.backend,
+                ray=ray_options,
             )
         except StudyInterrupted as e:
             sys.stdout.write(_board_text(e.board))
             sys.stderr.write(f"{e}\n")
             return 130
+        except StudyRunsFailed as e:
+            sys.stdout.write(_board_text(e.board))
+            sys.stderr.write(f"error: {e}\n")
+            return 1
         sys.stdout.write(_board_text(board))
         out = args.out
         if out is None:

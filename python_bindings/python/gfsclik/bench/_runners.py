@@ -65,8 +65,9 @@ class RunOutput:
         wall_s: wall time of the training (not of the evaluation), s.
         setup_s: wall time of building the agent or optimizer (torch's one-off imports land
             here, not in ``wall_s``), s.
-        threads: worker threads of the training: 1 for SB3 (one torch thread); the rayon
-            pool's size for ``evaluate_batch`` in Python optimizers.
+        threads: worker threads of the training: 1 for SB3 on one env (one torch thread); the
+            rayon pool's size for ``evaluate_batch`` in Python optimizers and for SB3 on the
+            native vector env (which steps its sub-envs on that pool).
     """
 
     episodes: int
@@ -204,12 +205,16 @@ class _Sb3Spec:
     policy: str
     decision_interval_ms: Optional[float]
     hyperparameters: Dict[str, Any]
+    #: Sub-envs of the native vector env (``gfsclik.sb3``); None: one gymnasium env.
+    n_envs: Optional[int] = None
 
 
 def _sb3_spec(entry: Any) -> _Sb3Spec:
     spec = _checked_spec(entry, "sb3")
     interval = spec.get("decision_interval_ms")
+    n_envs = spec.get("n_envs")
     return _Sb3Spec(
+        n_envs=None if n_envs is None else int(n_envs),
         eid=spec["id"],
         algorithm=spec["algorithm"],
         env=spec["env"],
@@ -390,6 +395,50 @@ def _action_recorder() -> Any:
     return ActionRecorder
 
 
+def _vec_action_recorder(venv: Any) -> Any:
+    """``venv`` wrapped to remember the actions passed to ``step_async`` (SB3's clipped or
+    rescaled actions, one row per sub-env)."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    class VecActionRecorder(VecEnvWrapper):  # type: ignore[misc]
+        """Remembers the last actions stepped."""
+
+        last_actions: Optional[npt.NDArray[Any]] = None
+
+        def reset(self) -> Any:
+            return self.venv.reset()
+
+        def step_async(self, actions: Any) -> None:
+            self.last_actions = np.array(actions, copy=True)
+            self.venv.step_async(actions)
+
+        def step_wait(self) -> Any:
+            return self.venv.step_wait()
+
+    return VecActionRecorder(venv)
+
+
+def _make_vec_env(
+    spec: _Sb3Spec, n_envs: int, *, scenario: str, config: ConfigLike, k: Optional[int]
+) -> Any:
+    """The native SB3 vector env of ``n_envs`` sub-envs the entry trains on."""
+    from gfsclik.sb3 import GfsClikSb3VecEnv
+
+    if spec.env == "GfsClik-v0":
+        return GfsClikSb3VecEnv(
+            spec.env, n_envs=n_envs, scenario=scenario, reward=spec.reward, config=config
+        )
+    return GfsClikSb3VecEnv(
+        spec.env,
+        n_envs=n_envs,
+        scenario=scenario,
+        decision_interval=k,
+        end_on_violation=True,
+        config=config,
+        reward=_SCHEDULE_ENV_REWARDS[spec.reward],
+    )
+
+
 def _rollout(model: Any, env: Any, scenario: str, seed: int) -> Dict[str, Any]:
     obs, _ = env.reset(seed=seed, options={"scenario": scenario})
     while True:
@@ -413,11 +462,16 @@ def run_sb3(
 ) -> RunOutput:
     """Train the ``kind = "sb3"`` entry for exactly ``budget`` episodes on ``scenario``.
 
-    One env (no vectorization), ``device="cpu"``, ``seed=seed`` on the model and one torch
-    thread for the run (restored after), so the same seed gives bit-identical results. A
-    callback counts finished episodes (every step of ``GfsClik-v0``; every ended episode of
-    ``GfsClikSchedule-v0``), records each one's true J (``info["fitness"]``) and stops training
-    exactly at ``budget``.
+    With ``n_envs`` (the default on ``GfsClikSchedule-v0``: 8) the agent trains on the native
+    vector env (:class:`gfsclik.sb3.GfsClikSb3VecEnv`, the sub-envs stepped in Rust), so one
+    policy forward pass serves ``n_envs`` envs; without, on one gymnasium env. ``device="cpu"``,
+    ``seed=seed`` on the model (sub-env ``i`` seeded ``seed + i``) and one torch thread for the
+    run (restored after), so the same seed and ``n_envs`` give bit-identical results. A callback
+    counts finished episodes across all sub-envs (every step of ``GfsClik-v0``; every ended
+    episode of ``GfsClikSchedule-v0``), records each one's true J (``info["fitness"]``) and stops
+    training exactly at ``budget``: episodes that end in the same vector step after the
+    budget's last one are not counted (nor the unfinished episodes of the other sub-envs, whose
+    steps the agent may already have learned from: fewer than ``n_envs`` episodes).
 
     ``GfsClik-v0``: the solution is the genome of the best episode (the action actually passed
     to the env, decoded by ``Genome.from_normalized``); ``extra`` has the final deterministic
@@ -447,17 +501,24 @@ def run_sb3(
     base = _make_env(
         spec.env, scenario=scenario, config=config, reward=spec.reward, decision_interval=k
     )
-    recorder = None
+    recorder: Any = None
+    n_envs = spec.n_envs
     if spec.env == "GfsClik-v0":
-        recorder = ActionRecorder(base)
-        env: Any = recorder
-        total_timesteps = budget
+        total_timesteps = budget + (n_envs or 0)
+    else:
+        base.reset(seed=seed)
+        decisions = int(base.unwrapped.episode_decisions)
+        total_timesteps = (budget + (n_envs or 0)) * decisions
+    if n_envs is not None:
+        base.close()
+        env: Any = _make_vec_env(spec, n_envs, scenario=scenario, config=config, k=k)
+        if spec.env == "GfsClik-v0":
+            env = recorder = _vec_action_recorder(env)
+    elif spec.env == "GfsClik-v0":
+        env = recorder = ActionRecorder(base)
     else:
         # The env's own reward transform (the core's `signed_log` or `neg_j`).
         env = base
-        env.reset(seed=seed)
-        decisions = base.unwrapped.episode_decisions
-        total_timesteps = budget * int(decisions)
     action_dim = int(np.prod(env.action_space.shape))
     kwargs = _sb3_kwargs(spec, algo_cls, action_dim)
 
@@ -469,13 +530,17 @@ def run_sb3(
         def _on_step(self) -> bool:
             infos = self.locals["infos"]
             dones = self.locals["dones"]
-            for done, info in zip(dones, infos):
-                if not done:
+            for i, (done, info) in enumerate(zip(dones, infos)):
+                if not done or curve.episodes >= budget:
                     continue
                 improved = curve.record(float(info["fitness"]))
                 if improved and recorder is not None:
-                    assert recorder.last_action is not None
-                    best_action[0] = recorder.last_action.copy()
+                    if n_envs is None:
+                        assert recorder.last_action is not None
+                        best_action[0] = recorder.last_action.copy()
+                    else:
+                        assert recorder.last_actions is not None
+                        best_action[0] = recorder.last_actions[i].copy()
                 bar.update(1, curve.best)
             return curve.episodes < budget
 
@@ -528,6 +593,7 @@ def run_sb3(
             "policy": spec.policy,
             "reward": spec.reward,
             "hyperparameters": spec.hyperparameters,
+            "n_envs": 1 if n_envs is None else n_envs,
             "sb3_version": str(sb3.__version__),
             "torch_version": str(torch.__version__),
             "best_training_fitness": curve.best,
@@ -540,8 +606,13 @@ def run_sb3(
                 "kind": "genome",
                 "genome_raw": [float(v) for v in genome],
             }
-            obs, _ = env.reset(seed=seed)
+            single = base if n_envs is None else _make_env(
+                spec.env, scenario=scenario, config=config, reward=spec.reward
+            )
+            obs, _ = single.reset(seed=seed)
             action, _ = model.predict(obs, deterministic=True)
+            if single is not base:
+                single.close()
             z = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
             final = Genome.from_normalized(z).to_vector()
             extra["final_policy_genome_raw"] = [float(v) for v in final]
@@ -589,7 +660,7 @@ def run_sb3(
         extra=extra,
         wall_s=wall_s,
         setup_s=setup_s,
-        threads=1,
+        threads=1 if n_envs is None else _rayon_threads(),
     )
 
 
@@ -671,7 +742,9 @@ def run_python_optimizer(
     """Drive the ``kind = "python"`` entry's ask/tell optimizer for at most ``budget`` episodes.
 
     The factory is called as ``factory(lower, upper, integer, seed, config)`` with the raw
-    genome space of :func:`gfsclik.optimize.genome_space`; the optimizer is driven by
+    genome space of :func:`gfsclik.optimize.genome_space` (and ``budget=budget`` when it has a
+    parameter named ``budget``: some optimizers, e.g. Nevergrad's NGOpt, plan for it); the
+    optimizer is driven by
     :func:`gfsclik.optimize.run` with ``batch=True`` and the objective
     ``evaluate_batch(X, scenario, config=config)``, the Rust driver's budget semantics (a batch
     the budget cuts is evaluated in part and not told). The curve has a point at every
@@ -690,8 +763,9 @@ def run_python_optimizer(
     factory = _load_factory(spec["factory"], eid)
     opt_config = spec["config"]
     lower, upper, integer = genome_space()
+    extra_args = {"budget": budget} if _takes_budget(factory) else {}
     try:
-        optimizer = factory(lower, upper, integer, seed, dict(opt_config))
+        optimizer = factory(lower, upper, integer, seed, dict(opt_config), **extra_args)
     except TypeError as e:
         raise ConfigError(
             f"optimizer {eid!r}: key `factory` = {spec['factory']!r} cannot be called as "
@@ -737,6 +811,15 @@ def run_python_optimizer(
         wall_s=result.wall_s,
         threads=_rayon_threads(),
     )
+
+
+def _takes_budget(factory: Callable[..., Any]) -> bool:
+    """Whether the factory has a parameter named ``budget`` (a class: its ``__init__``)."""
+    try:
+        params = inspect.signature(factory).parameters
+    except (TypeError, ValueError):  # pragma: no cover - builtins without a signature
+        return False
+    return "budget" in params
 
 
 def _rayon_threads() -> int:

@@ -11,11 +11,14 @@ import json
 import os
 import sys
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence
 
 from gfsclik._core import StudyCore, StudyError
 
 from ._runners import RunOutput, run_python_optimizer, run_sb3
+
+if TYPE_CHECKING:
+    from ._executors import RayOptions
 
 PathLike = "os.PathLike[str] | str"
 
@@ -126,6 +129,8 @@ def run_study(
     progress: Optional[bool] = None,
     save_policies: bool = True,
     jobs: int = 1,
+    backend: str = "local",
+    ray: "Optional[RayOptions]" = None,
 ) -> Dict[str, Any]:
     """Runs every unfinished run of the study file ``config`` and writes its leaderboard.
 
@@ -139,6 +144,10 @@ def run_study(
         jobs: runs of ``sb3``/``python`` entries trained at once, each in its own process (SB3
             agents use one thread each; plugin runs and every evaluation stay in this process,
             which alone writes the records). Results do not depend on it.
+        backend: ``"local"`` (this process and ``jobs`` workers) or ``"ray"``: every run is a
+            Ray task on the cluster of ``ray`` (:class:`RayOptions`; default: a local Ray
+            instance), this process alone writing the records; results do not depend on it.
+        ray: the Ray backend's cluster address, retries and runtime environment.
 
     Returns:
         The leaderboard (the content of ``leaderboard.json``).
@@ -147,11 +156,22 @@ def run_study(
         StudyError: a bad study file, a corrupt record file, a failed run.
         ConfigError: a bad ``sb3`` or ``python`` entry (found when its first run starts).
         StudyInterrupted: Ctrl-C; finished runs are kept and the board is written.
+        StudyRunsFailed: (Ray backend) runs that failed after Ray's retries; the others are
+            recorded and the board is written.
     """
     if progress is None:
         progress = sys.stderr.isatty()
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise StudyError(f"jobs = {jobs!r}: expected an integer >= 1")
+    if backend not in ("local", "ray"):
+        raise StudyError(f"backend = {backend!r}: expected \"local\" or \"ray\"")
+    if backend == "ray" and jobs != 1:
+        raise StudyError(
+            f"jobs = {jobs} with backend \"ray\": expected 1 (Ray schedules the runs on the "
+            "cluster's CPUs)"
+        )
+    if ray is not None and backend != "ray":
+        raise StudyError(f"Ray options {ray!r} given with backend {backend!r}: expected \"ray\"")
     core = StudyCore(os.fspath(config), None if out is None else os.fspath(out))
     entries = {e["id"]: e for e in core.entries()}
     for o in only:
@@ -178,9 +198,14 @@ def run_study(
         "policy_dir": policy_dir,
     }
     interrupted = False
+    failed: List[Any] = []
     if not report_only:
         try:
-            if jobs <= 1:
+            if backend == "ray":
+                from ._executors import RayOptions, run_on_ray
+
+                failed = run_on_ray(core, entries, todo, settings, ray or RayOptions(), progress)
+            elif jobs <= 1:
                 for i, p in enumerate(todo):
                     _say(progress, f"[{i + 1}/{len(todo)}] {p['optimizer']} on {p['scenario']} "
                          f"seed {p['seed']}")
@@ -202,6 +227,18 @@ def run_study(
             board,
             f"interrupted: finished runs are recorded in {core.out}/runs.jsonl and the board "
             "was written; run the same command again to resume",
+        )
+    if failed:
+        from ._executors import StudyRunsFailed
+
+        names = "; ".join(
+            f"{p['optimizer']} on {p['scenario']} seed {p['seed']}: {m}" for p, m in failed
+        )
+        raise StudyRunsFailed(
+            board,
+            failed,
+            f"{len(failed)} run(s) failed (the others are recorded in {core.out}/runs.jsonl and "
+            f"the board was written; run the same command again to retry them): {names}",
         )
     return board
 

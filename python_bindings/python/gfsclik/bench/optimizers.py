@@ -1,7 +1,8 @@
 """Python ask/tell optimizers for ``kind = "python"`` study entries.
 
 A study entry names a factory ``"module:attribute"``; the runner calls it as
-``factory(lower, upper, integer, seed, config)`` with the raw genome space of
+``factory(lower, upper, integer, seed, config)`` (plus ``budget=`` when the factory has a
+``budget`` parameter) with the raw genome space of
 :func:`gfsclik.optimize.genome_space`, the run seed and the entry's ``config`` table, and drives
 the returned object with :func:`gfsclik.optimize.run` (``ask() -> (k, 62)`` raw genomes,
 ``tell(fitness)``; an empty batch means finished).
@@ -15,6 +16,29 @@ the returned object with :func:`gfsclik.optimize.run` (``ask() -> (k, 62)`` raw 
     kind = "python"
     factory = "gfsclik.bench.optimizers:PyCma"
     config = { sigma0 = 0.3, popsize = 20 }
+
+:class:`Nevergrad` (``NGOpt``, ``TwoPointsDE`` or any optimizer of Nevergrad's registry) and
+:class:`Optuna` (``TPESampler`` or ``CmaEsSampler`` through ``study.ask()/tell()``) search the
+same normalized space, the 50 rule genes as **discretized scalars**: each is a continuous
+z ∈ [-1, 1] that the core's shared decoder bins to a consequent 1..5, exactly as for pycma, the
+GA and CMA-ES. The consequents are ordinal (the output sets are ordered from the smallest to the
+largest gain change), so a scalar keeps "3 is between 2 and 4", which a Nevergrad
+``Choice`` / Optuna categorical (unordered, one-hot or softmax) would throw away; and one
+encoding for every optimizer makes the board compare optimizers, not encodings.
+
+.. code-block:: toml
+
+    [[optimizers]]
+    id = "ngopt"
+    kind = "python"
+    factory = "gfsclik.bench.optimizers:Nevergrad"
+    config = { optimizer = "NGOpt", batch = 20 }
+
+    [[optimizers]]
+    id = "optuna-tpe"
+    kind = "python"
+    factory = "gfsclik.bench.optimizers:Optuna"
+    config = { sampler = "TPESampler" }
 """
 
 from __future__ import annotations
@@ -28,7 +52,66 @@ import numpy.typing as npt
 
 from gfsclik._core import GENOME_LEN, ConfigError, Genome
 
-__all__ = ["PyCma"]
+__all__ = ["Nevergrad", "Optuna", "PyCma"]
+
+
+def _check_seed(seed: Any) -> int:
+    """The run seed as an int >= 0 (ConfigError otherwise)."""
+    if isinstance(seed, bool):
+        raise ConfigError(f"invalid seed {seed!r}: expected an integer >= 0")
+    try:
+        seed = operator.index(seed)
+    except TypeError:
+        raise ConfigError(f"invalid seed {seed!r}: expected an integer >= 0") from None
+    if seed < 0:
+        raise ConfigError(f"invalid seed {seed!r}: expected an integer >= 0")
+    return int(seed)
+
+
+def _check_space(name: str, lower: Any, upper: Any, integer: Any) -> None:
+    for what, arr in (("lower", lower), ("upper", upper), ("integer", integer)):
+        if np.shape(arr) != (GENOME_LEN,):
+            raise ConfigError(
+                f"{name} searches the {GENOME_LEN}-gene genome space: `{what}` has shape "
+                f"{np.shape(arr)}, expected ({GENOME_LEN},)"
+            )
+
+
+def _config(name: str, defaults: Mapping[str, Any], config: Optional[Mapping[str, Any]]) -> Dict[str, Any]:
+    """``defaults`` with ``config`` laid over them; an unknown key is a ConfigError."""
+    given = dict(config or {})
+    unknown = sorted(set(given) - set(defaults))
+    if unknown:
+        raise ConfigError(
+            f"unknown {name} config key(s) {unknown}: expected only {sorted(defaults)}"
+        )
+    return {**defaults, **given}
+
+
+def _positive_int(name: str, key: str, value: Any, minimum: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise ConfigError(
+            f"invalid {name} config `{key}` = {value!r}: expected an integer >= {minimum}"
+        )
+    return value
+
+
+def _decode(z: Any) -> npt.NDArray[np.float64]:
+    """Normalized candidates (k, 62) → raw genomes through the core's shared decoder (clipping
+    only the rounding at the box's edges: the decoder refuses anything outside [-1, 1])."""
+    z = np.clip(np.asarray(z, dtype=np.float64).reshape(-1, GENOME_LEN), -1.0, 1.0)
+    if len(z) == 0:
+        return np.empty((0, GENOME_LEN), dtype=np.float64)
+    return np.stack([Genome.from_normalized(zi).to_vector() for zi in z])
+
+
+def _log_fitness(fitness: Any, expected: int, name: str) -> List[float]:
+    """``log10(J)`` of each candidate (the ranking is J's; the logarithm keeps model-based
+    optimizers sane next to the 1e10-1e16 penalties)."""
+    j = np.asarray(fitness, dtype=np.float64)
+    if j.shape != (expected,):
+        raise ConfigError(f"{name}.tell got fitness of shape {j.shape}: expected ({expected},)")
+    return [float(v) for v in np.log10(np.maximum(j, 1e-300))]
 
 
 class PyCma:
@@ -72,14 +155,7 @@ class PyCma:
     ) -> None:
         import cma  # type: ignore[import-untyped]
 
-        cfg = dict(self.DEFAULTS)
-        given = dict(config or {})
-        unknown = sorted(set(given) - set(self.DEFAULTS))
-        if unknown:
-            raise ConfigError(
-                f"unknown PyCma config key(s) {unknown}: expected only {sorted(self.DEFAULTS)}"
-            )
-        cfg.update(given)
+        cfg = _config("PyCma", self.DEFAULTS, config)
         sigma0 = cfg["sigma0"]
         if (
             isinstance(sigma0, bool)
@@ -91,25 +167,9 @@ class PyCma:
                 f"invalid PyCma config `sigma0` = {sigma0!r}: expected a number in (0, 2] "
                 "(step size in normalized genome units)"
             )
-        popsize = cfg["popsize"]
-        if isinstance(popsize, bool) or not isinstance(popsize, int) or popsize < 2:
-            raise ConfigError(
-                f"invalid PyCma config `popsize` = {popsize!r}: expected an integer >= 2"
-            )
-        if isinstance(seed, bool):
-            raise ConfigError(f"invalid seed {seed!r}: expected an integer >= 0")
-        try:
-            seed = operator.index(seed)
-        except TypeError:
-            raise ConfigError(f"invalid seed {seed!r}: expected an integer >= 0") from None
-        if seed < 0:
-            raise ConfigError(f"invalid seed {seed!r}: expected an integer >= 0")
-        for what, arr in (("lower", lower), ("upper", upper), ("integer", integer)):
-            if np.shape(arr) != (GENOME_LEN,):
-                raise ConfigError(
-                    f"PyCma searches the {GENOME_LEN}-gene genome space: `{what}` has shape "
-                    f"{np.shape(arr)}, expected ({GENOME_LEN},)"
-                )
+        popsize = _positive_int("PyCma", "popsize", cfg["popsize"], 2)
+        seed = _check_seed(seed)
+        _check_space("PyCma", lower, upper, integer)
         self.seed = seed
         self.sigma0 = float(sigma0)
         self.popsize = popsize
@@ -156,22 +216,14 @@ class PyCma:
                 self._stop = {str(k): v for k, v in dict(stop).items()}
                 return np.empty((0, GENOME_LEN), dtype=np.float64)
             self._pending = self._es.ask()
-        # pycma's boundary handling keeps candidates in the box; clip rounding at the edges
-        # (the decoder refuses anything outside [-1, 1] rather than clamping it).
-        z = np.clip(np.asarray(self._pending, dtype=np.float64), -1.0, 1.0)
-        return np.stack([Genome.from_normalized(zi).to_vector() for zi in z])
+        # pycma's boundary handling keeps candidates in the box.
+        return _decode(self._pending)
 
     def tell(self, fitness: Any) -> None:
         """The fitness J (minimised) of each candidate of the last :meth:`ask`, in order."""
         if self._pending is None:
             raise ConfigError("PyCma.tell called without a pending ask")
-        j = np.asarray(fitness, dtype=np.float64)
-        if j.shape != (len(self._pending),):
-            raise ConfigError(
-                f"PyCma.tell got fitness of shape {j.shape}: expected ({len(self._pending)},)"
-            )
-        values = np.log10(np.maximum(j, 1e-300))
-        self._es.tell(self._pending, [float(v) for v in values])
+        self._es.tell(self._pending, _log_fitness(fitness, len(self._pending), "PyCma"))
         self._pending = None
 
     def status(self) -> Dict[str, Any]:
@@ -182,4 +234,177 @@ class PyCma:
             "sigma": float(self._es.sigma),
             "stop": dict(self._stop),
             "pycma_version": self.pycma_version,
+        }
+
+
+class Nevergrad:
+    """A Nevergrad optimizer (``NGOpt``, ``TwoPointsDE``, or any name of
+    ``nevergrad.optimizers.registry``) over the normalized genome space z ∈ [-1, 1]^62.
+
+    The parametrization is ``ng.p.Array(init=0, lower=-1, upper=1)`` (the neutral genome, plain
+    CLIK's gains, is z = 0), its random state seeded with the run seed, and the optimizer is
+    built with ``budget`` (the study's, which NGOpt's choice of algorithm depends on) and
+    ``num_workers = batch``: each :meth:`ask` returns ``batch`` candidates, evaluated in
+    parallel, and :meth:`tell` tells each its ``log10(J)``. The rule genes are discretized
+    scalars (see the module docstring). Nevergrad never stops a run early.
+
+    Args:
+        lower, upper, integer: the raw genome space (checked to have 62 entries).
+        seed: the run seed (an integer >= 0): ``numpy.random.RandomState(seed % 2**32)``.
+        config: ``optimizer`` (default ``"NGOpt"``) and ``batch`` (int >= 1, default 20).
+        budget: the run's budget in episodes (default: unknown to Nevergrad).
+    """
+
+    name = "nevergrad"
+
+    #: The config keys and their defaults.
+    DEFAULTS: Dict[str, Any] = {"optimizer": "NGOpt", "batch": 20}
+
+    def __init__(
+        self,
+        lower: Any,
+        upper: Any,
+        integer: Any,
+        seed: int,
+        config: Optional[Mapping[str, Any]] = None,
+        budget: Optional[int] = None,
+    ) -> None:
+        import nevergrad as ng  # type: ignore[import-untyped]
+
+        cfg = _config("Nevergrad", self.DEFAULTS, config)
+        self.batch = _positive_int("Nevergrad", "batch", cfg["batch"])
+        name = cfg["optimizer"]
+        if not isinstance(name, str) or name not in ng.optimizers.registry:
+            raise ConfigError(
+                f"invalid Nevergrad config `optimizer` = {name!r}: expected a name of "
+                "nevergrad.optimizers.registry, e.g. 'NGOpt', 'TwoPointsDE', 'CMA', 'PSO'"
+            )
+        if budget is not None:
+            budget = _positive_int("Nevergrad", "budget", budget)
+        self.seed = _check_seed(seed)
+        _check_space("Nevergrad", lower, upper, integer)
+        self.optimizer_name = name
+        self.nevergrad_version = str(getattr(ng, "__version__", "unknown"))
+        param = ng.p.Array(init=np.zeros(GENOME_LEN), lower=-1.0, upper=1.0)
+        param.random_state = np.random.RandomState(self.seed % 2**32)
+        self._opt = ng.optimizers.registry[name](
+            parametrization=param, budget=budget, num_workers=self.batch
+        )
+        self._pending: Optional[List[Any]] = None
+
+    def ask(self) -> npt.NDArray[np.float64]:
+        """The next ``batch`` candidates as raw genomes, ``(batch, 62)``."""
+        if self._pending is None:
+            self._pending = [self._opt.ask() for _ in range(self.batch)]
+        return _decode(np.stack([c.value for c in self._pending]))
+
+    def tell(self, fitness: Any) -> None:
+        """The fitness J (minimised) of each candidate of the last :meth:`ask`, in order."""
+        if self._pending is None:
+            raise ConfigError("Nevergrad.tell called without a pending ask")
+        for cand, value in zip(self._pending, _log_fitness(fitness, len(self._pending), "Nevergrad")):
+            self._opt.tell(cand, value)
+        self._pending = None
+
+    def status(self) -> Dict[str, Any]:
+        """The optimizer, the algorithm NGOpt chose (if any), asks and tells, and the version."""
+        chosen = getattr(self._opt, "optim", None)
+        return {
+            "optimizer": self.optimizer_name,
+            "chosen": None if chosen is None else type(chosen).__name__,
+            "num_ask": int(self._opt.num_ask),
+            "num_tell": int(self._opt.num_tell),
+            "nevergrad_version": self.nevergrad_version,
+        }
+
+
+class Optuna:
+    """An Optuna sampler (``TPESampler`` or ``CmaEsSampler``, seeded with the run seed) driven
+    through ``study.ask()`` / ``study.tell()`` over the normalized genome space: 62 float
+    parameters ``z00 .. z61`` in [-1, 1] (the rule genes as discretized scalars, see the module
+    docstring), each trial told its ``log10(J)``.
+
+    Each :meth:`ask` asks ``batch`` trials before any is told (evaluated in parallel). For
+    ``TPESampler`` the default is 1 (sequential TPE, as designed); for ``CmaEsSampler`` a batch is
+    one generation, ``popsize`` (default 20), and it starts at Optuna's default, the box's center
+    (z = 0: the neutral genome) with σ0 = 1/6 of the range. Optuna never stops a run early.
+
+    Args:
+        lower, upper, integer: the raw genome space (checked to have 62 entries).
+        seed: the run seed (an integer >= 0), the sampler's ``seed`` (``seed % 2**32``).
+        config: ``sampler`` (``"TPESampler"`` (default) or ``"CmaEsSampler"``), ``batch``
+            (int >= 1; TPE only), ``popsize`` (int >= 2; CMA-ES only), ``n_startup_trials``
+            (int >= 0, TPE's random trials first; Optuna's default 10).
+    """
+
+    name = "optuna"
+
+    #: The samplers and their config keys with defaults.
+    SAMPLERS: Dict[str, Dict[str, Any]] = {
+        "TPESampler": {"batch": 1, "n_startup_trials": 10},
+        "CmaEsSampler": {"popsize": 20},
+    }
+
+    def __init__(
+        self,
+        lower: Any,
+        upper: Any,
+        integer: Any,
+        seed: int,
+        config: Optional[Mapping[str, Any]] = None,
+    ) -> None:
+        import optuna
+
+        given = dict(config or {})
+        sampler_name = given.pop("sampler", "TPESampler")
+        if sampler_name not in self.SAMPLERS:
+            raise ConfigError(
+                f"invalid Optuna config `sampler` = {sampler_name!r}: expected one of "
+                f"{sorted(self.SAMPLERS)}"
+            )
+        cfg = _config(f"Optuna {sampler_name}", self.SAMPLERS[sampler_name], given)
+        self.seed = _check_seed(seed)
+        _check_space("Optuna", lower, upper, integer)
+        optuna.logging.set_verbosity(optuna.logging.WARNING)
+        sampler: Any
+        if sampler_name == "TPESampler":
+            self.batch = _positive_int("Optuna", "batch", cfg["batch"])
+            startup = _positive_int("Optuna", "n_startup_trials", cfg["n_startup_trials"], 0)
+            sampler = optuna.samplers.TPESampler(
+                seed=self.seed % 2**32, n_startup_trials=startup
+            )
+        else:
+            self.batch = _positive_int("Optuna", "popsize", cfg["popsize"], 2)
+            sampler = optuna.samplers.CmaEsSampler(seed=self.seed % 2**32, popsize=self.batch)
+        self.sampler_name = sampler_name
+        self.optuna_version = str(optuna.__version__)
+        self._study = optuna.create_study(direction="minimize", sampler=sampler)
+        self._space = {
+            f"z{i:02d}": optuna.distributions.FloatDistribution(-1.0, 1.0)
+            for i in range(GENOME_LEN)
+        }
+        self._names = sorted(self._space)
+        self._pending: Optional[List[Any]] = None
+
+    def ask(self) -> npt.NDArray[np.float64]:
+        """The next ``batch`` trials as raw genomes, ``(batch, 62)``."""
+        if self._pending is None:
+            self._pending = [self._study.ask(self._space) for _ in range(self.batch)]
+        z = [[t.params[n] for n in self._names] for t in self._pending]
+        return _decode(z)
+
+    def tell(self, fitness: Any) -> None:
+        """The fitness J (minimised) of each trial of the last :meth:`ask`, in order."""
+        if self._pending is None:
+            raise ConfigError("Optuna.tell called without a pending ask")
+        for trial, value in zip(self._pending, _log_fitness(fitness, len(self._pending), "Optuna")):
+            self._study.tell(trial, value)
+        self._pending = None
+
+    def status(self) -> Dict[str, Any]:
+        """The sampler, the trials told and the version."""
+        return {
+            "sampler": self.sampler_name,
+            "trials": len(self._study.trials),
+            "optuna_version": self.optuna_version,
         }
