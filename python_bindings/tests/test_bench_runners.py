@@ -62,6 +62,8 @@ TD3_SCHEDULE = {
     "env": "GfsClikSchedule-v0",
     "decision_interval_ms": 200,
     "reward": "raw",
+    # One env: SB3 trains every episode only on one env (the default is 8 sub-envs).
+    "n_envs": 1,
     "hyperparameters": {
         "learning_starts": 40,
         "train_freq": [1, "episode"],

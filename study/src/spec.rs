@@ -866,6 +866,44 @@ mod tests {
     }
 
     #[test]
+    fn num_cpus_schedules_without_changing_keys_and_n_envs_is_part_of_them() {
+        let parse = |v: Value| Entry::parse(&v, Path::new(".")).unwrap().0;
+        let py = json!({"id": "p", "kind": "python", "factory": "m:f"});
+        let plain = parse(py.clone());
+        assert_eq!(plain.num_cpus, 1);
+        let mut with = py.clone();
+        with["num_cpus"] = json!(4);
+        let four = parse(with);
+        assert_eq!(four.num_cpus, 4);
+        // Scheduling only: not in the table, so not in the run key, hash or record.
+        assert_eq!(four.table, plain.table);
+        for bad in [json!(0), json!(1025), json!(1.5), json!("2")] {
+            let mut v = py.clone();
+            v["num_cpus"] = bad.clone();
+            let e = entry_error(v);
+            assert!(e.contains("`num_cpus`") && e.contains("1..=1024"), "{bad}: {e}");
+        }
+        // The per-step env trains on 8 sub-envs unless told, and the default is in the table
+        // (a run key follows it); GfsClik-v0 keeps one env and its table.
+        let sched = json!({"id": "s", "kind": "sb3", "algorithm": "PPO",
+            "env": "GfsClikSchedule-v0", "decision_interval_ms": 50});
+        let e = parse(sched.clone());
+        assert!(matches!(e.spec, EntrySpec::Sb3 { n_envs: Some(8), .. }));
+        assert_eq!(e.table["n_envs"], json!(8));
+        let mut one = sched.clone();
+        one["n_envs"] = json!(1);
+        assert_ne!(parse(one).table, e.table);
+        let genome = parse(json!({"id": "g", "kind": "sb3", "algorithm": "PPO",
+            "env": "GfsClik-v0"}));
+        assert!(matches!(genome.spec, EntrySpec::Sb3 { n_envs: None, .. }));
+        assert!(!genome.table.contains_key("n_envs"));
+        let mut bad = sched;
+        bad["n_envs"] = json!(0);
+        let e = entry_error(bad);
+        assert!(e.contains("`n_envs` = 0") && e.contains("1..=1024"), "{e}");
+    }
+
+    #[test]
     fn one_entry_is_checked_as_a_study_file_entry_and_its_errors_name_key_and_value() {
         let sb3 = json!({"id": "a", "kind": "sb3", "algorithm": "PPO", "env": "GfsClikSchedule-v0",
             "decision_interval_ms": 50});

@@ -302,6 +302,13 @@ def _sb3_kwargs(spec: _Sb3Spec, algo_cls: Any, action_dim: int) -> Dict[str, Any
             value = pk
         elif key == "train_freq" and isinstance(value, list):
             value = tuple(value)
+            if (spec.n_envs or 1) > 1 and len(value) == 2 and value[1] == "episode":
+                raise ConfigError(
+                    f"{where}: hyperparameter `train_freq` = {list(value)!r} counts episodes, "
+                    f"which SB3 allows on one env only, but `n_envs` = {spec.n_envs}: expected "
+                    "a number of vector steps (e.g. 15: 120 transitions of 8 sub-envs, one "
+                    "episode's worth at a decision every 50 ms) or n_envs = 1"
+                )
         elif key == "action_noise" and value is not None:
             value = _action_noise(value, action_dim, spec.eid)
         kwargs[key] = value

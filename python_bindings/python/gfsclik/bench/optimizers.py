@@ -312,6 +312,7 @@ class Nevergrad:
         return {
             "optimizer": self.optimizer_name,
             "chosen": None if chosen is None else type(chosen).__name__,
+            "budget": self._opt.budget,
             "num_ask": int(self._opt.num_ask),
             "num_tell": int(self._opt.num_tell),
             "nevergrad_version": self.nevergrad_version,
