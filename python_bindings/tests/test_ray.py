@@ -11,10 +11,7 @@ from __future__ import annotations
 
 import json
 import os
-import secrets
-import shutil
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -28,9 +25,10 @@ from gfsclik import StudyError
 from gfsclik.bench import compare_studies, run_study
 from gfsclik._core import StudyCore
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from ray_cluster import LocalCluster, RayStartError  # noqa: E402
+
 REPO = Path(__file__).resolve().parents[2]
-MARKER = "GFSCLIK_RAY_TEST"
-NODE = "GFSCLIK_RAY_TEST_NODE"
 
 #: The entries of studies/ci.toml the cluster study keeps: one of each way a run is made (a
 #: plugin, a Python ask/tell optimizer, an SB3 agent whose solution is a genome, one whose
@@ -38,152 +36,22 @@ NODE = "GFSCLIK_RAY_TEST_NODE"
 KEPT = ("ga", "pycma", "ppo-genome", "ppo-schedule")
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-def _environ(pid: int) -> Dict[str, str]:
-    try:
-        raw = Path(f"/proc/{pid}/environ").read_bytes()
-    except OSError:
-        return {}
-    out = {}
-    for item in raw.split(b"\0"):
-        key, sep, value = item.partition(b"=")
-        if sep:
-            out[key.decode(errors="replace")] = value.decode(errors="replace")
-    return out
-
-
-def _cmdline(pid: int) -> str:
-    try:
-        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode(
-            errors="replace"
-        ).strip()
-    except OSError:
-        return ""
-
-
-def _uses(pid: int, temp_dir: str) -> bool:
-    """Whether the process names or holds open a file of the cluster's temp dir (Ray's agents
-    blank their environment, so the marker alone does not find them)."""
-    if temp_dir in _cmdline(pid):
-        return True
-    try:
-        fds = list(Path(f"/proc/{pid}/fd").iterdir())
-    except OSError:
-        return False
-    for fd in fds:
-        try:
-            if os.readlink(fd).startswith(temp_dir):
-                return True
-        except OSError:
-            pass
-    return False
-
-
-def _cluster_pids(marker: str, temp_dir: str) -> List[int]:
-    """Every process of this cluster (its daemons, agents and workers): those carrying its
-    marker in their environment or using its temp dir."""
-    pids = []
-    for d in Path("/proc").iterdir():
-        if d.name.isdigit() and int(d.name) != os.getpid():
-            pid = int(d.name)
-            if _environ(pid).get(MARKER) == marker or _uses(pid, temp_dir):
-                pids.append(pid)
-    return pids
-
-
-def _stop(marker: str, temp_dir: str) -> None:
-    for sig, wait in ((signal.SIGTERM, 15.0), (signal.SIGKILL, 5.0)):
-        for pid in _cluster_pids(marker, temp_dir):
-            try:
-                os.kill(pid, sig)
-            except ProcessLookupError:
-                pass
-        deadline = time.monotonic() + wait
-        while time.monotonic() < deadline and _cluster_pids(marker, temp_dir):
-            time.sleep(0.2)
-
-
-class Cluster:
-    """A running two-node cluster: its address and the environment its clients need."""
-
-    def __init__(self, address: str, env: Dict[str, str], marker: str, temp_dir: str) -> None:
-        self.address = address
-        self.env = env
-        self.marker = marker
-        self.temp_dir = temp_dir
-
-    def bench(self, *args: str) -> "subprocess.Popen[str]":
-        """``python -m gfsclik.bench ARGS --backend ray --ray-address <this cluster>``."""
-        return subprocess.Popen(
-            [sys.executable, "-m", "gfsclik.bench", *args, "--backend", "ray",
-             "--ray-address", self.address],
-            env=self.env,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.PIPE,
-            text=True,
-        )
-
-    def task_processes(self, node: str, name: str) -> List[int]:
-        """Worker processes of ``node`` running a task whose name contains ``name``."""
-        pids = []
-        for pid in _cluster_pids(self.marker, self.temp_dir):
-            cmd = _cmdline(pid)
-            if cmd.startswith("ray::gfsclik-run") and name in cmd and (
-                _environ(pid).get(NODE) == node
-            ):
-                pids.append(pid)
-        return pids
-
-
 @pytest.fixture(scope="module")
-def cluster(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Cluster]:
+def cluster() -> Iterator[LocalCluster]:
+    """A head and a second node, one CPU each, stopped at the end even if a test fails."""
     pytest.importorskip("ray", reason="the Ray backend's tests need `ray` (gfsclik[ray])")
-    ray_exe = Path(sys.executable).parent / "ray"
-    if not ray_exe.exists():
+    c = LocalCluster()
+    if not c.ray_exe.exists():
         pytest.skip(f"no `ray` executable beside {sys.executable}")
-    tmp = tmp_path_factory.mktemp("ray")
-    # Short: Ray's socket paths must fit in 107 bytes.
-    temp_dir = Path("/tmp") / f"gfsclik-ray-{secrets.token_hex(4)}"
-    marker = secrets.token_hex(8)
-    env = dict(os.environ)
-    env.update(
-        {
-            MARKER: marker,
-            # Token authentication (Ray >= 2.52; the default since 2.61), this cluster's own
-            # token, never written to ~/.ray.
-            "RAY_AUTH_TOKEN": secrets.token_hex(32),
-            "RAY_USAGE_STATS_ENABLED": "0",
-        }
-    )
-    port = _free_port()
-    address = f"127.0.0.1:{port}"
-    common = ["--num-cpus", "1", "--node-ip-address", "127.0.0.1", "--disable-usage-stats"]
-    starts = [
-        ([str(ray_exe), "start", "--head", "--port", str(port), "--temp-dir", str(temp_dir),
-          "--include-dashboard=false", *common], "head"),
-        ([str(ray_exe), "start", "--address", address, *common], "2"),
-    ]
     try:
-        for cmd, node in starts:
-            try:
-                r = subprocess.run(
-                    cmd, env={**env, NODE: node}, capture_output=True, text=True, timeout=180
-                )
-            except subprocess.TimeoutExpired:
-                pytest.skip(f"Ray cannot start here: `{' '.join(cmd)}` took over 180 s")
-            if r.returncode != 0:
-                tail = "\n".join((r.stdout + r.stderr).strip().splitlines()[-8:])
-                pytest.skip(f"Ray cannot start here: `{' '.join(cmd)}` failed:\n{tail}")
-        yield Cluster(address, env, marker, str(temp_dir))
+        try:
+            c.start_head(num_cpus=1)
+            c.add_node("2", num_cpus=1)
+        except RayStartError as e:
+            pytest.skip(f"Ray cannot start here: {e}")
+        yield c
     finally:
-        _stop(marker, str(temp_dir))
-        shutil.rmtree(temp_dir, ignore_errors=True)
-        shutil.rmtree(tmp, ignore_errors=True)
+        c.stop()
 
 
 def _write_study(path: Path, entries: Optional[List[Dict[str, Any]]] = None) -> Path:
@@ -238,7 +106,7 @@ def _wait(proc: "subprocess.Popen[str]", timeout: float = 900) -> "tuple[int, st
 
 
 def test_the_cluster_study_equals_the_serial_run(
-    cluster: Cluster, serial: Dict[str, Path], tmp_path: Path
+    cluster: LocalCluster, serial: Dict[str, Path], tmp_path: Path
 ) -> None:
     out = tmp_path / "ray"
     rc, stdout, stderr = _wait(cluster.bench("--config", str(serial["study"]), "--out", str(out)))
@@ -254,7 +122,7 @@ def test_the_cluster_study_equals_the_serial_run(
 
 
 def test_a_worker_killed_mid_run_is_retried_and_every_run_recorded_once(
-    cluster: Cluster, serial: Dict[str, Path], tmp_path: Path
+    cluster: LocalCluster, serial: Dict[str, Path], tmp_path: Path
 ) -> None:
     out = tmp_path / "ray-killed"
     proc = cluster.bench("--config", str(serial["study"]), "--out", str(out))
@@ -280,7 +148,7 @@ def test_a_worker_killed_mid_run_is_retried_and_every_run_recorded_once(
 
 
 def test_a_failing_run_is_reported_and_the_study_goes_on(
-    cluster: Cluster, tmp_path: Path
+    cluster: LocalCluster, tmp_path: Path
 ) -> None:
     # pycma refuses popsize = 1 when its run starts (on the worker): both of its runs fail,
     # the GA's are recorded, the board is written, the exit status is 1.
