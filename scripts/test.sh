@@ -12,4 +12,5 @@ cargo build --release --locked -p gfsclik
 echo "== Python environment"
 bash scripts/python_env.sh
 echo "== Python tests"
-.venv/bin/python -m pytest -q python_bindings/tests "$@"
+# -rs: a skipped test says why (e.g. the Ray cluster tests when Ray cannot start here).
+.venv/bin/python -m pytest -q -rs python_bindings/tests "$@"

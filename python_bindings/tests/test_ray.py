@@ -188,3 +188,31 @@ def test_backend_arguments_are_checked(tmp_path: Path) -> None:
         run_study(study, out=tmp_path / "o", backend="spark")
     with pytest.raises(StudyError, match=r"jobs = 2 with backend \"ray\""):
         run_study(study, out=tmp_path / "o", backend="ray", jobs=2)
+
+
+def test_records_made_elsewhere_are_checked_before_the_driver_appends_them(tmp_path: Path) -> None:
+    study = _write_study(tmp_path / "s.toml", [{"id": "ga", "kind": "plugin", "plugin": "ga"}])
+    core = StudyCore(str(study), str(tmp_path / "o"))
+    plan = core.plan()
+    # A worker's record: made from the study file's text alone, nothing written.
+    worker = StudyCore.from_text("/nowhere/s.toml", study.read_text())
+    text = worker.plugin_run_record(plan[0]["run_key"])
+    assert not (tmp_path / "o" / "runs.jsonl").exists()
+    record = json.loads(text)
+    for field, value, match in [
+        ("gfsclik_version", "0.0.0-other", r"`gfsclik_version` = \"0.0.0-other\""),
+        ("env_version", "other", r"`env_version` = \"other\""),
+        ("seed", 99, r"`seed` = 99: expected 1"),
+        ("run_key", "0123456789abcdef", r"not a run of this study"),
+    ]:
+        with pytest.raises(StudyError, match=match):
+            core.record_run(json.dumps({**record, field: value}))
+    assert not (tmp_path / "o" / "runs.jsonl").exists()
+    core.record_run(text)
+    assert [p["done"] for p in core.plan()] == [True, False]
+    # The record equals the one the serial runner makes.
+    serial = StudyCore(str(study), str(tmp_path / "serial"))
+    serial.run_plugin(plan[0]["run_key"])
+    core.report()
+    serial.report()
+    assert "identical: 1 records" in compare_studies(study, tmp_path / "o", tmp_path / "serial")

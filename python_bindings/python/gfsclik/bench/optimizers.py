@@ -380,7 +380,7 @@ class Optuna:
         self.sampler_name = sampler_name
         self.optuna_version = str(optuna.__version__)
         self._study = optuna.create_study(direction="minimize", sampler=sampler)
-        self._space = {
+        self._space: Dict[str, Any] = {
             f"z{i:02d}": optuna.distributions.FloatDistribution(-1.0, 1.0)
             for i in range(GENOME_LEN)
         }
