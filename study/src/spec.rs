@@ -881,14 +881,23 @@ mod tests {
             let mut v = py.clone();
             v["num_cpus"] = bad.clone();
             let e = entry_error(v);
-            assert!(e.contains("`num_cpus`") && e.contains("1..=1024"), "{bad}: {e}");
+            assert!(
+                e.contains("`num_cpus`") && e.contains("1..=1024"),
+                "{bad}: {e}"
+            );
         }
         // The per-step env trains on 8 sub-envs unless told, and the default is in the table
         // (a run key follows it); GfsClik-v0 keeps one env and its table.
         let sched = json!({"id": "s", "kind": "sb3", "algorithm": "PPO",
             "env": "GfsClikSchedule-v0", "decision_interval_ms": 50});
         let e = parse(sched.clone());
-        assert!(matches!(e.spec, EntrySpec::Sb3 { n_envs: Some(8), .. }));
+        assert!(matches!(
+            e.spec,
+            EntrySpec::Sb3 {
+                n_envs: Some(8),
+                ..
+            }
+        ));
         assert_eq!(e.table["n_envs"], json!(8));
         let mut one = sched.clone();
         one["n_envs"] = json!(1);
