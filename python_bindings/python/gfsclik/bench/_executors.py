@@ -17,7 +17,6 @@ Ray is optional (``pip install 'gfsclik[ray]'``) and imported only here, only wi
 from __future__ import annotations
 
 import os
-import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -132,11 +131,6 @@ def _write_atomically(path: Path, data: bytes) -> None:
         raise
 
 
-def _say(text: str) -> None:
-    sys.stderr.write(text + "\n")
-    sys.stderr.flush()
-
-
 def _describe(run: Mapping[str, Any]) -> str:
     return f"{run['optimizer']} on {run['scenario']} seed {run['seed']}"
 
@@ -160,6 +154,8 @@ def run_on_ray(
     thread pool sized to match), recording each in this process as it finishes. Returns the
     failed runs with their messages. KeyboardInterrupt cancels the pending tasks and propagates
     (the finished runs are recorded)."""
+    from ._study import _say
+
     ray = _import_ray()
     if isinstance(options.max_retries, bool) or not isinstance(options.max_retries, int) or (
         options.max_retries < 0
@@ -197,7 +193,7 @@ def run_on_ray(
         start = time.perf_counter()
         if progress:
             cpus = ray.cluster_resources().get("CPU", 0)
-            _say(f"ray: {total} runs submitted to a cluster of {cpus:g} CPUs")
+            _say(True, f"ray: {total} runs submitted to a cluster of {cpus:g} CPUs")
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             for ref in ready:
@@ -211,11 +207,10 @@ def run_on_ray(
                 except (ray.exceptions.RayError, StudyError) as e:
                     message = _first_line(e)
                     failures.append((p, message))
-                    _say(f"[{finished}/{total}] FAILED: {_describe(p)}: {message}")
+                    _say(True, f"[{finished}/{total}] FAILED: {_describe(p)}: {message}")
                     continue
-                if progress:
-                    _say(f"[{finished}/{total}] done: {_describe(p)} "
-                         f"({time.perf_counter() - start:.1f} s)")
+                _say(progress, f"[{finished}/{total}] done: {_describe(p)} "
+                     f"({time.perf_counter() - start:.1f} s)")
     except BaseException:
         for ref in pending:
             try:

@@ -236,8 +236,43 @@ class PyCma:
             "pycma_version": self.pycma_version,
         }
 
+class _Batched:
+    """The ask/tell bookkeeping of an optimizer asked ``batch`` candidates at a time: a
+    subclass says how to ask one (``_ask_one``), read its normalized genome (``_z``) and tell
+    it a value (``_tell_one``)."""
 
-class Nevergrad:
+    name = "batched"
+    batch: int
+    _pending: Optional[List[Any]] = None
+
+    def _ask_one(self) -> Any:
+        raise NotImplementedError
+
+    def _z(self, candidate: Any) -> Any:
+        raise NotImplementedError
+
+    def _tell_one(self, candidate: Any, value: float) -> None:
+        raise NotImplementedError
+
+    def ask(self) -> npt.NDArray[np.float64]:
+        """The next ``batch`` candidates as raw genomes, ``(batch, 62)`` (the same ones again
+        until they are told)."""
+        if self._pending is None:
+            self._pending = [self._ask_one() for _ in range(self.batch)]
+        return _decode([self._z(c) for c in self._pending])
+
+    def tell(self, fitness: Any) -> None:
+        """The fitness J (minimised) of each candidate of the last :meth:`ask`, in order; each
+        is told ``log10(J)``."""
+        if self._pending is None:
+            raise ConfigError(f"{type(self).__name__}.tell called without a pending ask")
+        values = _log_fitness(fitness, len(self._pending), type(self).__name__)
+        for candidate, value in zip(self._pending, values):
+            self._tell_one(candidate, value)
+        self._pending = None
+
+
+class Nevergrad(_Batched):
     """A Nevergrad optimizer (``NGOpt``, ``TwoPointsDE``, or any name of
     ``nevergrad.optimizers.registry``) over the normalized genome space z ∈ [-1, 1]^62.
 
@@ -290,21 +325,15 @@ class Nevergrad:
         self._opt = ng.optimizers.registry[name](
             parametrization=param, budget=budget, num_workers=self.batch
         )
-        self._pending: Optional[List[Any]] = None
 
-    def ask(self) -> npt.NDArray[np.float64]:
-        """The next ``batch`` candidates as raw genomes, ``(batch, 62)``."""
-        if self._pending is None:
-            self._pending = [self._opt.ask() for _ in range(self.batch)]
-        return _decode(np.stack([c.value for c in self._pending]))
+    def _ask_one(self) -> Any:
+        return self._opt.ask()
 
-    def tell(self, fitness: Any) -> None:
-        """The fitness J (minimised) of each candidate of the last :meth:`ask`, in order."""
-        if self._pending is None:
-            raise ConfigError("Nevergrad.tell called without a pending ask")
-        for cand, value in zip(self._pending, _log_fitness(fitness, len(self._pending), "Nevergrad")):
-            self._opt.tell(cand, value)
-        self._pending = None
+    def _z(self, candidate: Any) -> Any:
+        return candidate.value
+
+    def _tell_one(self, candidate: Any, value: float) -> None:
+        self._opt.tell(candidate, value)
 
     def status(self) -> Dict[str, Any]:
         """The optimizer, the algorithm NGOpt chose (if any), asks and tells, and the version."""
@@ -319,7 +348,7 @@ class Nevergrad:
         }
 
 
-class Optuna:
+class Optuna(_Batched):
     """An Optuna sampler (``TPESampler`` or ``CmaEsSampler``, seeded with the run seed) driven
     through ``study.ask()`` / ``study.tell()`` over the normalized genome space: 62 float
     parameters ``z00 .. z61`` in [-1, 1] (the rule genes as discretized scalars, see the module
@@ -385,22 +414,15 @@ class Optuna:
             for i in range(GENOME_LEN)
         }
         self._names = sorted(self._space)
-        self._pending: Optional[List[Any]] = None
 
-    def ask(self) -> npt.NDArray[np.float64]:
-        """The next ``batch`` trials as raw genomes, ``(batch, 62)``."""
-        if self._pending is None:
-            self._pending = [self._study.ask(self._space) for _ in range(self.batch)]
-        z = [[t.params[n] for n in self._names] for t in self._pending]
-        return _decode(z)
+    def _ask_one(self) -> Any:
+        return self._study.ask(self._space)
 
-    def tell(self, fitness: Any) -> None:
-        """The fitness J (minimised) of each trial of the last :meth:`ask`, in order."""
-        if self._pending is None:
-            raise ConfigError("Optuna.tell called without a pending ask")
-        for trial, value in zip(self._pending, _log_fitness(fitness, len(self._pending), "Optuna")):
-            self._study.tell(trial, value)
-        self._pending = None
+    def _z(self, candidate: Any) -> Any:
+        return [candidate.params[n] for n in self._names]
+
+    def _tell_one(self, candidate: Any, value: float) -> None:
+        self._study.tell(candidate, value)
 
     def status(self) -> Dict[str, Any]:
         """The sampler, the trials told and the version."""
