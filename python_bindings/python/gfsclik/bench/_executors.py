@@ -164,6 +164,9 @@ def run_on_ray(
             f"ray max_retries = {options.max_retries!r}: expected an integer >= 0"
         )
     study_text = Path(core.path).read_text(encoding="utf-8")
+    # Absolute: a worker's working directory is not the driver's (a plugin library named by a
+    # relative path is found at the same absolute path on every node).
+    study_path = os.path.abspath(core.path)
     task_settings = {k: v for k, v in settings.items() if k != "policy_dir"}
     task_settings["save_policies"] = settings.get("policy_dir") is not None
     started_here = not ray.is_initialized()
@@ -187,7 +190,7 @@ def run_on_ray(
                 retry_exceptions=False,
                 name=f"gfsclik-run {p['optimizer']} seed {p['seed']}",
                 runtime_env={"env_vars": {"RAYON_NUM_THREADS": str(n)}},
-            ).remote(core.path, study_text, entries[p["optimizer"]], p, task_settings)
+            ).remote(study_path, study_text, entries[p["optimizer"]], p, task_settings)
             pending[ref] = p
         total, finished = len(todo), 0
         start = time.perf_counter()
