@@ -13,4 +13,5 @@ cargo build --release --locked -p gfsclik
 echo "== Python environment"
 bash scripts/python_env.sh
 echo "== Python tests"
+# -rs: a skipped test says why (e.g. the Ray cluster tests when Ray cannot start here).
 .venv/bin/python -m pytest -q -rs python_bindings/tests "$@"
