@@ -99,6 +99,32 @@ impl PreparedScenario {
         &self.0.scheduler_cfg
     }
 
+    /// The FIS inputs `[e, ė]` a scheduler is given at control step `k` in the state `(q, dq)`:
+    /// the controller's observation against the reference at step `k`, normalised by
+    /// [`SchedulerConfig::fis_inputs`], exactly as [`Episode::step`] computes them (`k` is
+    /// limited to [`steps`](Self::steps)).
+    pub fn fis_inputs_at(&self, k: usize, q: &[f64; 3], dq: &[f64; 3]) -> [f64; 2] {
+        let p = &*self.0;
+        let reference = &p.reference[k.min(self.steps())];
+        let obs = p.clik.observe(
+            &nalgebra::Vector3::from(*q),
+            &nalgebra::Vector3::from(*dq),
+            reference,
+        );
+        let (e, edot) = p.scheduler_cfg.fis_inputs(&obs.e, &obs.edot);
+        [e, edot]
+    }
+
+    /// The operating points `[e, ė]` of the FIS along a trace of this scenario: row `i` of an
+    /// episode's trace is control step `i`, so this is what the scheduler saw at every step
+    /// (see [`fis_inputs_at`](Self::fis_inputs_at)).
+    pub fn fis_inputs_of_trace(&self, rows: &[TraceRow]) -> Vec<[f64; 2]> {
+        rows.iter()
+            .enumerate()
+            .map(|(k, row)| self.fis_inputs_at(k, &row.q, &row.dq))
+            .collect()
+    }
+
     /// The fitness settings.
     pub fn fitness_config(&self) -> &FitnessConfig {
         &self.0.fitness_cfg

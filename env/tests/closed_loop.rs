@@ -104,6 +104,36 @@ fn fuzzy_scheduler_with_the_neutral_genome_equals_plain_clik() {
 }
 
 #[test]
+fn fis_inputs_of_a_trace_are_what_the_scheduler_saw() {
+    // A non-neutral genome, so that the recorded gains depend on the inputs.
+    let x: Vec<f64> = (0..gfsclik_env::genome::GENOME_LEN)
+        .map(|i| (0.37 * (i as f64 + 1.0)).sin() * 0.6)
+        .collect();
+    let genome = Genome::from_normalized(&x).unwrap();
+    let cfg = Config::default();
+    let p = prepared(&cfg, ScenarioId::Test);
+    let mut gfs = FuzzyScheduler::new(genome.clone(), cfg.scheduler.gain_scale);
+    let r = episode::run(&p, &mut gfs, true);
+    let rows = r.trace.unwrap();
+    let points = p.fis_inputs_of_trace(&rows);
+    assert_eq!(points.len(), rows.len());
+    for (row, [e, edot]) in rows.iter().zip(&points) {
+        assert!((0.0..=1.0).contains(e) && (-1.0..=1.0).contains(edot));
+        let [u1, u2] = genome.fis_outputs(*e, *edot);
+        assert_eq!(
+            (cfg.scheduler.gain_scale * u1).to_bits(),
+            row.kp.to_bits(),
+            "t = {}",
+            row.t
+        );
+        assert_eq!((cfg.scheduler.gain_scale * u2).to_bits(), row.kd.to_bits());
+    }
+    // The testing path starts 19.9 cm away: e starts near 1 and the error closes (ė < 0).
+    assert!(points[0][0] > 0.9, "{:?}", points[0]);
+    assert!(points.iter().any(|p| p[1] < -0.1));
+}
+
+#[test]
 fn a_diverging_simulation_is_a_finite_penalised_fitness() {
     let mut cfg = Config::default();
     cfg.controller.kp0 = 1e6; // far beyond what a 1 ms loop can stabilise
