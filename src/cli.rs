@@ -294,7 +294,12 @@ rules each (Mamdani: min, min, max, centroid). Its descriptions record the input
 numbers (--config). --json OUT.json writes the labelled genome (the format `simulate --genome` \
 reads). --samples N also writes our FIS outputs (e, edot, u1, u2) on an N×N grid of inputs to \
 --samples-out (default: beside the first output, x.fll → x.samples.json), to compare with \
-fuzzylite (python_bindings/tests/fll_check.py, docs/EXPORT.md).
+fuzzylite (python_bindings/tests/fll_check.py, docs/EXPORT.md). --plot OUT.png (or .svg) draws \
+the controller sheet: the membership functions of both FIS as in the paper's Fig. 2 (the neutral \
+genome faint behind), both rule tables as Table 1 (rows edot, columns e) coloured by output label \
+with the share of control steps at which each rule fired, and the control surfaces K_p/K_p0 and \
+K_d/K_d0 over (e, edot) with the operating points of the genome's episodes on the training and \
+testing scenarios of --config.
 
 Files are written atomically: on any error (bad genome or config, bad output path) nothing is \
 written.
@@ -302,11 +307,12 @@ written.
 Examples:
   gfsclik export --genome best.json --fll best.fll
   gfsclik export --genome best.json --fll best.fll --samples 41
+  gfsclik export --genome best.json --plot best.png
   python3 python_bindings/tests/fll_check.py best.fll best.samples.json";
 
 /// Arguments of `gfsclik export`.
 #[derive(Debug, Args)]
-#[command(group = clap::ArgGroup::new("export_output").args(["fll", "json"]).required(true).multiple(true))]
+#[command(group = clap::ArgGroup::new("export_output").args(["fll", "json", "plot"]).required(true).multiple(true))]
 pub struct ExportArgs {
     /// Genome JSON file to export (e.g. a training run's best_genome.json).
     #[arg(long, value_name = "FILE")]
@@ -324,6 +330,12 @@ pub struct ExportArgs {
     /// Write the labelled genome JSON here (must end in .json).
     #[arg(long, value_name = "OUT.json")]
     pub json: Option<PathBuf>,
+
+    /// Draw the controller sheet here (.png or .svg): the membership functions (the paper's
+    /// Fig. 2), both rule tables and the control surfaces K_p/K_p0, K_d/K_d0 over (e, edot)
+    /// with the operating points of the genome's training and testing episodes.
+    #[arg(long, value_name = "OUT.png")]
+    pub plot: Option<PathBuf>,
 
     /// Engine name in the FLL (default: the genome file's stem).
     #[arg(long, value_name = "NAME")]
@@ -392,7 +404,9 @@ violations; Fig. 3-6);
 
 Writes into --out: the training run (train/), reproduce.json (every number printed), the \
 evolved controller (gfs_controller.json, gfs_controller.fll for fuzzylite) and figures \
-(fig3-6 per scenario and controller, fig7 Monte Carlo, convergence). Files are written \
+(fig2_membership: the evolved membership functions as the paper's Fig. 2; \
+fig2_rules_surfaces: its rule tables and control surfaces with the visited operating points; \
+fig3-6 per scenario and controller, fig7 Monte Carlo, convergence). Files are written \
 atomically.
 
 Examples:

@@ -229,3 +229,98 @@ fn bad_outputs_are_refused_before_any_work() {
     );
     assert_eq!(files_in(dir.path()), [dir.path().join("g.json")]);
 }
+
+#[test]
+fn export_plot_draws_the_controller_sheet() {
+    let dir = tempfile::tempdir().unwrap();
+    // A non-neutral genome: one vertex and one rule changed.
+    let mut raw = Genome::neutral().to_raw();
+    raw[0] = 0.1;
+    raw[12] = 5.0;
+    let text = Genome::from_raw(&raw).unwrap().to_json();
+    fs::write(dir.path().join("g.json"), text).unwrap();
+    let report = ok(
+        &["export", "--genome", "g.json", "--plot", "sheet.png"],
+        dir.path(),
+    );
+    assert!(report.contains("sheet.png"), "{report}");
+    let png = fs::read(dir.path().join("sheet.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"));
+    let img = image::load_from_memory(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (1800, 2300));
+    // With the other outputs, and as SVG.
+    ok(
+        &[
+            "export",
+            "--genome",
+            "g.json",
+            "--plot",
+            "sheet.svg",
+            "--fll",
+            "g.fll",
+        ],
+        dir.path(),
+    );
+    let svg = fs::read_to_string(dir.path().join("sheet.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("Fig. 2"));
+    assert!(dir.path().join("g.fll").exists());
+    // Bad plot paths are refused before any work.
+    let err = fails(
+        &["export", "--genome", "g.json", "--plot", "sheet.txt"],
+        dir.path(),
+    );
+    assert!(err.contains("sheet.txt") && err.contains(".png"), "{err}");
+    let err = fails(
+        &["export", "--genome", "g.json", "--plot", "g.json"],
+        dir.path(),
+    );
+    assert!(err.contains("expected `.svg` or `.png`"), "{err}");
+    let err = fails(
+        &[
+            "export", "--genome", "g.json", "--plot", "a.png", "--json", "a.png",
+        ],
+        dir.path(),
+    );
+    assert!(err.contains(".json"), "{err}");
+    let err = fails(
+        &["export", "--genome", "g.json", "--plot", "nodir/a.png"],
+        dir.path(),
+    );
+    assert!(err.contains("nodir"), "{err}");
+    assert!(!dir.path().join("a.png").exists());
+}
+
+#[test]
+fn export_plot_refuses_bad_genomes_as_simulate_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad_gene = Genome::neutral()
+        .to_json()
+        .replacen("\"a\": 0.25", "\"a\": 0.75", 1);
+    fs::write(dir.path().join("gene.json"), bad_gene).unwrap();
+    fs::write(dir.path().join("syntax.json"), "{ not json").unwrap();
+    let bad_label = Genome::neutral()
+        .to_json()
+        .replacen("\"M\", \"M\"]", "\"M\", \"XL\"]", 1);
+    fs::write(dir.path().join("label.json"), bad_label).unwrap();
+    for genome in ["gene.json", "syntax.json", "label.json", "missing.json"] {
+        let export = fails(
+            &["export", "--genome", genome, "--plot", "out.png"],
+            dir.path(),
+        );
+        let simulate = fails(
+            &[
+                "simulate",
+                "--scenario",
+                "train",
+                "--controller",
+                "gfs",
+                "--genome",
+                genome,
+            ],
+            dir.path(),
+        );
+        assert_eq!(export, simulate, "{genome}");
+        assert!(export.contains(genome), "{export}");
+    }
+    assert!(!dir.path().join("out.png").exists());
+}

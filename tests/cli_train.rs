@@ -386,6 +386,8 @@ fn reproduce_end_to_end_with_a_tiny_budget() {
         "train/best_genome.json",
         "gfs_controller.json",
         "gfs_controller.fll",
+        "fig2_membership.png",
+        "fig2_rules_surfaces.png",
         "fig3_4_training.png",
         "fig5_6_testing.png",
         "fig7_monte_carlo.png",
@@ -394,9 +396,21 @@ fn reproduce_end_to_end_with_a_tiny_budget() {
         let p = out_dir.join(f);
         assert!(p.exists() && fs::metadata(&p).unwrap().len() > 0, "{f}");
     }
-    assert!(fs::read(out_dir.join("fig7_monte_carlo.png"))
+    for f in [
+        "fig7_monte_carlo.png",
+        "fig2_membership.png",
+        "fig2_rules_surfaces.png",
+    ] {
+        assert!(
+            fs::read(out_dir.join(f)).unwrap().starts_with(b"\x89PNG"),
+            "{f}"
+        );
+    }
+    assert!(r["files"]
+        .as_array()
         .unwrap()
-        .starts_with(b"\x89PNG"));
+        .iter()
+        .any(|f| f.as_str().unwrap().ends_with("fig2_membership.png")));
     // The GFS numbers in the report are those of the exported genome.
     let sim: Value = serde_json::from_str(&ok(
         &[

@@ -1,10 +1,14 @@
 //! `gfsclik export`: a genome as a fuzzylite FLL document and/or labelled JSON, optionally with
-//! the FIS outputs on a grid of inputs (to check the FLL against fuzzylite).
+//! the FIS outputs on a grid of inputs (to check the FLL against fuzzylite) and its controller
+//! sheet (`--plot`).
 
 use crate::cli::ExportArgs;
 use crate::files;
-use anyhow::{bail, Result};
+use crate::plot::PlotFormat;
+use anyhow::{bail, Context, Result};
 use gfsclik_env::fll::{self, FllOptions};
+use gfsclik_env::scenario::ScenarioId;
+use gfsclik_study::report::controllers;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -21,6 +25,13 @@ pub fn run(args: &ExportArgs) -> Result<String> {
     if let Some(p) = &args.json {
         check_output(p, "genome JSON", "json")?;
     }
+    let plot_format = match &args.plot {
+        Some(p) => {
+            files::check_output_path(p, "plot")?;
+            Some(PlotFormat::from_path(p)?)
+        }
+        None => None,
+    };
     let samples = match args.samples {
         Some(n) => {
             let path = match &args.samples_out {
@@ -42,6 +53,9 @@ pub fn run(args: &ExportArgs) -> Result<String> {
     }
     if let Some((_, p)) = &samples {
         outputs.push((p, "--samples-out"));
+    }
+    if let Some(p) = &args.plot {
+        outputs.push((p, "--plot"));
     }
     check_distinct(&args.genome, &outputs)?;
 
@@ -87,6 +101,21 @@ pub fn run(args: &ExportArgs) -> Result<String> {
         let _ = writeln!(
             report,
             "wrote samples `{}`: FIS outputs on a {n}x{n} grid of (e, edot)",
+            p.display()
+        );
+    }
+    if let (Some(p), Some(format)) = (&args.plot, plot_format) {
+        let scenarios = controllers::default_scenarios();
+        let scenarios: Vec<(&str, &ScenarioId)> =
+            scenarios.iter().map(|(l, id)| (*l, id)).collect();
+        let title = format!("genome `{}`", args.genome.display());
+        let bytes = controllers::render_sheet(format, &cfg, &genome, &title, &scenarios)
+            .with_context(|| format!("cannot draw `{}`", p.display()))?;
+        files_out.push((p, bytes));
+        let _ = writeln!(
+            report,
+            "wrote controller sheet `{}`: membership functions, rule tables and control \
+             surfaces, with the operating points of the training and testing episodes",
             p.display()
         );
     }

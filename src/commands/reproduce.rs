@@ -1,7 +1,8 @@
 //! `gfsclik reproduce`: the paper's whole protocol in one command.
 //!
 //! 1. GA training with Table 2 on the training scenario (the same code path as `train`);
-//! 2. plain CLIK vs GFS-CLIK on the training and testing scenarios (Fig. 3–6);
+//! 2. plain CLIK vs GFS-CLIK on the training and testing scenarios (Fig. 3–6), and the evolved
+//!    controller itself (Fig. 2: membership functions; its rule tables and control surfaces);
 //! 3. the Monte Carlo study (Fig. 7): effort lower in N/200, RMSE better in M/200.
 //!
 //! Every number is printed beside the paper's and saved in `reproduce.json`.
@@ -16,7 +17,7 @@ use crate::report::num;
 use crate::{files, Interrupted};
 use anyhow::{Context, Result};
 use gfsclik_env::config::Config;
-use gfsclik_env::episode::EpisodeResult;
+use gfsclik_env::episode::{EpisodeResult, PreparedScenario};
 use gfsclik_env::scenario::ScenarioId;
 use gfsclik_optimizer::StopReason;
 use gfsclik_study::comparison::{self, Comparison, MonteCarloRun, MonteCarloSummary};
@@ -91,7 +92,7 @@ pub fn run(args: &ReproduceArgs) -> Result<String> {
             "GA (custom configuration)"
         };
         outputs.extend(figures(
-            &cfg, &args.out, &training, &testing, &mc, &run, label,
+            &cfg, &args.out, &training, &testing, &mc, &run, label, args.seed,
         )?);
     }
     let report = json!({
@@ -246,7 +247,8 @@ fn tables(
     out
 }
 
-/// Fig. 3-6 (one comparison figure per scenario), Fig. 7 and the GA convergence.
+/// Fig. 2 (membership functions; rules and surfaces), Fig. 3-6 (one comparison figure per
+/// scenario), Fig. 7 and the GA convergence.
 #[allow(clippy::too_many_arguments)]
 fn figures(
     cfg: &Config,
@@ -256,9 +258,41 @@ fn figures(
     mc: &MonteCarloSummary,
     run: &train::TrainRun,
     ga_label: &str,
+    seed: u64,
 ) -> Result<Vec<(PathBuf, Vec<u8>)>> {
     let format = PlotFormat::Png;
     let mut figs = Vec::new();
+    // The operating points of the GFS episodes, from their traces.
+    let mut visits = Vec::new();
+    for (label, c, id) in [
+        ("training episode", training, ScenarioId::Train),
+        ("testing episode", testing, ScenarioId::Test),
+    ] {
+        let scenario = id.build(&cfg.arm, &cfg.monte_carlo)?;
+        let prepared = PreparedScenario::new(cfg, &scenario)?;
+        let rows = c.gfs.trace.as_deref().unwrap_or_default();
+        visits.push((label, prepared.fis_inputs_of_trace(rows)));
+    }
+    let sets: Vec<plot::OperatingPoints<'_>> = visits
+        .iter()
+        .map(|(label, points)| plot::OperatingPoints { label, points })
+        .collect();
+    let name = format!("the genome evolved by the {ga_label}, seed {seed}");
+    let controller = plot::ControllerPlotInput {
+        genome: &run.genome,
+        gain_scale: cfg.scheduler.gain_scale,
+        name: &name,
+        visits: &sets,
+    };
+    figs.push((
+        out_dir.join("fig2_membership.png"),
+        plot::render_membership(format, &controller).context("cannot draw fig2_membership.png")?,
+    ));
+    figs.push((
+        out_dir.join("fig2_rules_surfaces.png"),
+        plot::render_rules_surfaces(format, &controller)
+            .context("cannot draw fig2_rules_surfaces.png")?,
+    ));
     for (name, c, id) in [
         ("fig3_4_training.png", training, ScenarioId::Train),
         ("fig5_6_testing.png", testing, ScenarioId::Test),

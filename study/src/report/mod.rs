@@ -3,6 +3,7 @@
 //! a board (which runs `git`). The default build of the crate has none of this: no plotters,
 //! no embedded font, no subprocess.
 
+pub mod controllers;
 pub mod plot;
 
 use crate::error::Result;
@@ -240,12 +241,23 @@ pub fn convergence_figure(board: &Leaderboard, format: PlotFormat) -> Result<Opt
     .map(Some)
 }
 
-/// Writes the three files into the study's output directory, atomically together.
+/// Writes the board's files into the study's output directory, atomically together:
+/// `leaderboard.json`, `LEADERBOARD.md`, the convergence figure and the controller sheets
+/// (`controllers/<entry>.png`, see [`controllers::board_sheets`]).
 pub fn write(study: &Study, board: &Leaderboard) -> Result<()> {
     let regenerate = regenerate_command(study);
     let mut json = serde_json::to_string_pretty(board)?;
     json.push('\n');
-    let md = markdown(board, &regenerate);
+    let mut md = markdown(board, &regenerate);
+    let sheets = controllers::board_sheets(study, &crate::RecordFile::open(&study.out)?)?;
+    md.push_str(&controllers::sheets_markdown(&sheets));
+    let sheet_paths: Vec<std::path::PathBuf> =
+        sheets.iter().map(|s| study.out.join(&s.path)).collect();
+    if !sheets.is_empty() {
+        let dir = study.out.join(controllers::CONTROLLERS_DIR);
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| crate::StudyError::io("create directory", &dir, e))?;
+    }
     let svg = convergence_figure(board, PlotFormat::Svg)?;
     let png = convergence_figure(board, PlotFormat::Png)?;
     let json_path = study.out.join(JSON_NAME);
@@ -259,6 +271,9 @@ pub fn write(study: &Study, board: &Leaderboard) -> Result<()> {
     }
     if let Some(png) = &png {
         list.push((&png_path, png));
+    }
+    for (path, sheet) in sheet_paths.iter().zip(&sheets) {
+        list.push((path, &sheet.png));
     }
     files::write_all_atomic(&list)
 }

@@ -19,10 +19,15 @@ use crate::text::num;
 
 mod axis;
 mod comparison;
+mod controller;
 mod convergence;
 mod monte_carlo;
 
 pub use comparison::{render_comparison, ComparisonPlotInput};
+pub use controller::{
+    controller_data, render_controller_sheet, render_membership, render_rules_surfaces,
+    ControllerData, ControllerPlotInput, OperatingPoints, RuleCell, Surface, SURFACE_POINTS,
+};
 pub use convergence::{render_convergence, ConvergencePlotInput};
 pub use monte_carlo::{render_monte_carlo, MonteCarloPlotInput};
 

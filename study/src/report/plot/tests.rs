@@ -345,3 +345,196 @@ fn convergence_degenerate_and_bad_input() {
     let msg = error_of(render_convergence(PlotFormat::Svg, &input));
     assert!(msg.contains("baseline `plain CLIK` is inf"), "{msg}");
 }
+
+/// The operating points of the GFS episode of `e` (its trace through the scenario's own
+/// `fis_inputs_of_trace`).
+fn operating_points(e: &Episodes) -> Vec<[f64; 2]> {
+    let prepared = PreparedScenario::new(&e.cfg, &e.scenario).expect("prepared");
+    prepared.fis_inputs_of_trace(e.gfs.trace.as_deref().unwrap_or_default())
+}
+
+fn controller_input<'a>(
+    genome: &'a Genome,
+    name: &'a str,
+    visits: &'a [OperatingPoints<'a>],
+) -> ControllerPlotInput<'a> {
+    ControllerPlotInput {
+        genome,
+        gain_scale: Config::default().scheduler.gain_scale,
+        name,
+        visits,
+    }
+}
+
+#[test]
+fn neutral_surfaces_are_flat_at_one() {
+    let neutral = Genome::neutral();
+    let data = controller_data(&controller_input(&neutral, "neutral", &[])).expect("data");
+    for s in &data.surfaces {
+        assert_eq!(s.e.len(), SURFACE_POINTS);
+        assert_eq!(s.edot.len(), SURFACE_POINTS);
+        assert_eq!(s.e.first().map(|v| v.to_bits()), Some(0.0_f64.to_bits()));
+        assert_eq!(s.e.last().map(|v| v.to_bits()), Some(1.0_f64.to_bits()));
+        assert_eq!(
+            s.edot.first().map(|v| v.to_bits()),
+            Some((-1.0_f64).to_bits())
+        );
+        assert_eq!(s.edot.last().map(|v| v.to_bits()), Some(1.0_f64.to_bits()));
+        assert_eq!(s.values.len(), SURFACE_POINTS);
+        for row in &s.values {
+            assert_eq!(row.len(), SURFACE_POINTS);
+            for v in row {
+                assert!((v - 1.0).abs() <= 1e-12, "{v}");
+            }
+        }
+        let (lo, hi) = s.range();
+        assert!(hi - lo <= 2e-12, "{lo} .. {hi}");
+    }
+    // Every rule of the neutral genome says M.
+    for cells in &data.rules {
+        assert!(cells
+            .iter()
+            .all(|c| c.label == gfsclik_env::fuzzy::Label::M));
+        assert!(cells.iter().all(|c| c.fired.is_none()));
+    }
+}
+
+#[test]
+fn surfaces_are_the_genomes_fis_outputs() {
+    let g = some_genome();
+    let data = controller_data(&controller_input(&g, "g", &[])).expect("data");
+    let (lo, hi) = data.surfaces[0].range();
+    assert!(
+        hi - lo > 0.1,
+        "a non-neutral genome has a non-flat K_p surface"
+    );
+    for (f, s) in data.surfaces.iter().enumerate() {
+        for j in (0..SURFACE_POINTS).step_by(7) {
+            for i in (0..SURFACE_POINTS).step_by(5) {
+                let u = g.fis_outputs(s.e[i], s.edot[j])[f];
+                assert_eq!(s.values[j][i].to_bits(), (2.0 * u).to_bits());
+            }
+        }
+    }
+}
+
+#[test]
+fn rule_grid_matches_the_genome() {
+    let g = some_genome();
+    let raw = g.to_raw();
+    let data = controller_data(&controller_input(&g, "g", &[])).expect("data");
+    for (f, cells) in data.rules.iter().enumerate() {
+        assert_eq!(cells.len(), 25);
+        let mut seen = std::collections::BTreeSet::new();
+        for c in cells {
+            // The gene's own name says which rule it is: Table 1 has rows ė and columns e.
+            let spec = gfsclik_env::genome::gene_spec(c.sigma - 1);
+            let fis = if f == 0 { "FIS1 (Kp)" } else { "FIS2 (Kd)" };
+            let labels = gfsclik_env::fuzzy::LABELS;
+            assert_eq!(
+                spec.name,
+                format!("{fis} rule e={}, edot={}", labels[c.col], labels[c.row])
+            );
+            assert_eq!(
+                c.label.index() as f64 + 1.0,
+                raw[c.sigma - 1],
+                "σ{}",
+                c.sigma
+            );
+            seen.insert(c.sigma);
+        }
+        let first = 13 + 25 * f;
+        assert_eq!(seen, (first..first + 25).collect());
+    }
+    // σ13 (FIS1, e = VS, ė = VS) is the top-left cell; σ14 (ė = S) the one below it.
+    assert_eq!((data.rules[0][0].row, data.rules[0][0].col), (0, 0));
+    assert_eq!(data.rules[0][0].sigma, 13);
+    assert_eq!(data.rules[0][5].sigma, 14);
+    assert_eq!(data.rules[1][1].sigma, 43);
+}
+
+#[test]
+fn rule_firing_counts_the_operating_points() {
+    let e = episodes(ScenarioId::Test);
+    let points = operating_points(&e);
+    let g = some_genome();
+    let visits = [OperatingPoints {
+        label: "testing",
+        points: &points,
+    }];
+    let data = controller_data(&controller_input(&g, "g", &visits)).expect("data");
+    for (f, cells) in data.rules.iter().enumerate() {
+        let fis = if f == 0 { g.fis_kp() } else { g.fis_kd() };
+        // The rules that fire at the first point (the start error) fired at least once.
+        let mu_e = fis.e.memberships(points[0][0]);
+        let mu_d = fis.edot.memberships(points[0][1]);
+        for c in cells {
+            let share = c.fired.expect("visits given");
+            assert!((0.0..=1.0).contains(&share));
+            if mu_e[c.col].min(mu_d[c.row]) > 0.0 {
+                assert!(share > 0.0, "σ{}", c.sigma);
+            }
+        }
+        // Each point fires 1 to 4 rules.
+        let total: f64 = cells.iter().map(|c| c.fired.unwrap_or(0.0)).sum();
+        assert!((1.0 - 1e-9..=4.0 + 1e-9).contains(&total), "{total}");
+    }
+}
+
+#[test]
+fn controller_figures_render() {
+    let train = episodes(ScenarioId::Train);
+    let test = episodes(ScenarioId::Test);
+    let (p_train, p_test) = (operating_points(&train), operating_points(&test));
+    let visits = [
+        OperatingPoints {
+            label: "training",
+            points: &p_train,
+        },
+        OperatingPoints {
+            label: "testing",
+            points: &p_test,
+        },
+    ];
+    let g = some_genome();
+    let input = controller_input(&g, "a fixed test genome", &visits);
+    both("controller_membership", |f| render_membership(f, &input));
+    both("controller_rules_surfaces", |f| {
+        render_rules_surfaces(f, &input)
+    });
+    both("controller_sheet", |f| render_controller_sheet(f, &input));
+    let neutral = Genome::neutral();
+    let input = controller_input(&neutral, "the neutral genome", &[]);
+    both("controller_sheet_neutral", |f| {
+        render_controller_sheet(f, &input)
+    });
+}
+
+#[test]
+fn controller_bad_input_is_refused() {
+    let g = some_genome();
+    let bad = [[0.5, 1.5]];
+    let visits = [OperatingPoints {
+        label: "odd",
+        points: &bad,
+    }];
+    let msg = error_of(render_controller_sheet(
+        PlotFormat::Png,
+        &controller_input(&g, "g", &visits),
+    ));
+    assert!(msg.contains("odd") && msg.contains("1.5"), "{msg}");
+    let nan = [[f64::NAN, 0.0]];
+    let visits = [OperatingPoints {
+        label: "nan",
+        points: &nan,
+    }];
+    let msg = error_of(render_membership(
+        PlotFormat::Png,
+        &controller_input(&g, "g", &visits),
+    ));
+    assert!(msg.contains("NaN"), "{msg}");
+    let mut input = controller_input(&g, "g", &[]);
+    input.gain_scale = 0.0;
+    let msg = error_of(render_rules_surfaces(PlotFormat::Svg, &input));
+    assert!(msg.contains("gain scale"), "{msg}");
+}

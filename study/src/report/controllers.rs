@@ -1,0 +1,203 @@
+//! Controller sheets: the picture of what a genome does ([`plot::render_controller_sheet`]:
+//! the paper's Fig. 2, the rule grids and the control surfaces with the operating points of
+//! its episodes), for `gfsclik export --plot`, `Genome.plot()` in Python and the leaderboard,
+//! which links one sheet per genome-producing entry, drawn from the entry's median run
+//! (`leaderboard/controllers/<entry>.png`).
+
+use super::plot::{self, ControllerPlotInput, OperatingPoints, PlotFormat};
+use crate::error::{Result, ResultExt};
+use crate::record::{RecordFile, RunRecord, Solution};
+use crate::spec::Study;
+use gfsclik_env::config::Config;
+use gfsclik_env::control::FuzzyScheduler;
+use gfsclik_env::episode::{self, PreparedScenario};
+use gfsclik_env::genome::Genome;
+use gfsclik_env::scenario::ScenarioId;
+use std::path::PathBuf;
+
+/// The directory of the controller sheets inside a study's output directory.
+pub const CONTROLLERS_DIR: &str = "controllers";
+
+/// The operating points of one episode, labelled for the legend.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Visits {
+    /// Legend label, e.g. "training (train)".
+    pub label: String,
+    /// `[e, ė]` at every control step.
+    pub points: Vec<[f64; 2]>,
+}
+
+/// The FIS inputs `[e, ė]` at every control step of the GFS-CLIK episode of `genome` on
+/// scenario `id` under `cfg` (the episode is simulated with its trace).
+pub fn operating_points(cfg: &Config, genome: &Genome, id: &ScenarioId) -> Result<Vec<[f64; 2]>> {
+    let scenario = id.build(&cfg.arm, &cfg.monte_carlo)?;
+    let prepared = PreparedScenario::new(cfg, &scenario)
+        .with_context(|| format!("cannot prepare scenario `{id}`"))?;
+    let mut scheduler = FuzzyScheduler::new(genome.clone(), cfg.scheduler.gain_scale);
+    let result = episode::run(&prepared, &mut scheduler, true);
+    Ok(prepared.fis_inputs_of_trace(result.trace.as_deref().unwrap_or_default()))
+}
+
+/// The operating points of `genome` on each of `scenarios` (`(label, id)`), simulated in turn.
+pub fn visits(
+    cfg: &Config,
+    genome: &Genome,
+    scenarios: &[(&str, &ScenarioId)],
+) -> Result<Vec<Visits>> {
+    scenarios
+        .iter()
+        .map(|&(label, id)| {
+            Ok(Visits {
+                label: label.to_string(),
+                points: operating_points(cfg, genome, id)?,
+            })
+        })
+        .collect()
+}
+
+/// The scenarios a sheet shows by default: the training and the testing scenario.
+pub fn default_scenarios() -> [(&'static str, ScenarioId); 2] {
+    [
+        ("training episode (train)", ScenarioId::Train),
+        ("testing episode (test)", ScenarioId::Test),
+    ]
+}
+
+/// The controller sheet of `genome` in `format`, titled `name`, with the operating points of
+/// its episodes on `scenarios` (`(label, id)`, at most 4; none for a sheet without them).
+pub fn render_sheet(
+    format: PlotFormat,
+    cfg: &Config,
+    genome: &Genome,
+    name: &str,
+    scenarios: &[(&str, &ScenarioId)],
+) -> Result<Vec<u8>> {
+    let visits = visits(cfg, genome, scenarios)?;
+    let sets: Vec<OperatingPoints<'_>> = visits
+        .iter()
+        .map(|v| OperatingPoints {
+            label: &v.label,
+            points: &v.points,
+        })
+        .collect();
+    plot::render_controller_sheet(
+        format,
+        &ControllerPlotInput {
+            genome,
+            gain_scale: cfg.scheduler.gain_scale,
+            name,
+            visits: &sets,
+        },
+    )
+}
+
+/// The leaderboard's sheet of entry `entry`: its path relative to the study's output
+/// directory (`controllers/<entry>.png`) and its PNG bytes, drawn from `genome` (the median
+/// run's) under the study's `cfg`, with the operating points on `scenarios`. The caller writes
+/// it (with the board's other files, atomically) and links it.
+pub fn controller_sheet(
+    entry: &str,
+    genome: &Genome,
+    cfg: &Config,
+    scenarios: &[(&str, &ScenarioId)],
+) -> Result<(PathBuf, Vec<u8>)> {
+    let name = format!("entry `{entry}` (its median run)");
+    let bytes = render_sheet(PlotFormat::Png, cfg, genome, &name, scenarios)
+        .with_context(|| format!("cannot draw the controller sheet of `{entry}`"))?;
+    Ok((sheet_path(entry), bytes))
+}
+
+/// `controllers/<entry>.png` (entry ids are letters, digits, `-`, `_` and `.` only).
+pub fn sheet_path(entry: &str) -> PathBuf {
+    PathBuf::from(CONTROLLERS_DIR).join(format!("{entry}.png"))
+}
+
+/// The median run of `records` by training J, with its genome: with an even number of runs
+/// the lower of the two middle ones; ties go to the lower seed. `None` when no record has a
+/// genome solution (an RL policy), or a recorded genome is invalid.
+pub fn median_genome_run<'a>(records: &[&'a RunRecord]) -> Option<(&'a RunRecord, Genome)> {
+    let mut runs: Vec<(&RunRecord, &Vec<f64>)> = records
+        .iter()
+        .filter_map(|r| match &r.solution {
+            Solution::Genome { genome_raw } => Some((*r, genome_raw)),
+            Solution::Policy { .. } => None,
+        })
+        .collect();
+    runs.sort_by(|a, b| {
+        a.0.evaluation
+            .train
+            .fitness
+            .total_cmp(&b.0.evaluation.train.fitness)
+            .then(a.0.seed.cmp(&b.0.seed))
+    });
+    let (record, raw) = *runs.get(runs.len().checked_sub(1)? / 2)?;
+    Genome::from_raw(raw).ok().map(|g| (record, g))
+}
+
+/// One sheet of a board.
+#[derive(Debug, Clone)]
+pub struct BoardSheet {
+    /// Entry id.
+    pub entry: String,
+    /// Training scenario of the row.
+    pub scenario: String,
+    /// Seed of the median run drawn.
+    pub seed: u64,
+    /// Path relative to the output directory.
+    pub path: PathBuf,
+    /// PNG bytes.
+    pub png: Vec<u8>,
+}
+
+/// The sheets of a study's board: one per genome-producing entry (its median run on the first
+/// training scenario), drawn with the operating points on that scenario and the testing one.
+pub fn board_sheets(study: &Study, file: &RecordFile) -> Result<Vec<BoardSheet>> {
+    let Some(scenario) = study.scenarios.first() else {
+        return Ok(Vec::new());
+    };
+    let mut out = Vec::new();
+    for entry in &study.entries {
+        let records: Vec<&RunRecord> = study
+            .seeds
+            .iter()
+            .filter_map(|&seed| file.get(&study.run_key(entry, scenario, seed)))
+            .collect();
+        let Some((record, genome)) = median_genome_run(&records) else {
+            continue;
+        };
+        let train = format!("training episode ({scenario})");
+        let test = format!("testing episode ({})", study.test_scenario);
+        let (path, png) = controller_sheet(
+            &entry.id,
+            &genome,
+            &study.config,
+            &[(&train, scenario), (&test, &study.test_scenario)],
+        )?;
+        out.push(BoardSheet {
+            entry: entry.id.clone(),
+            scenario: scenario.to_string(),
+            seed: record.seed,
+            path,
+            png,
+        });
+    }
+    Ok(out)
+}
+
+/// The board's Markdown section linking the sheets (empty without sheets).
+pub fn sheets_markdown(sheets: &[BoardSheet]) -> String {
+    if sheets.is_empty() {
+        return String::new();
+    }
+    let mut md = String::from(
+        "## Controllers\n\nWhat each optimizer learned: the membership functions (the paper's Fig. 2), the rule tables and the control surfaces of the genome of its median run (by train J), with the operating points of its training and testing episodes.\n\n",
+    );
+    for s in sheets {
+        md.push_str(&format!(
+            "- **{}**: [controller sheet]({CONTROLLERS_DIR}/{}.png) (seed {}, trained on `{}`)\n",
+            s.entry, s.entry, s.seed, s.scenario
+        ));
+    }
+    md.push('\n');
+    md
+}
