@@ -132,6 +132,16 @@ fn runs_plugins_writes_the_board_and_resumes() {
     assert!(fs::read_to_string(res.join("convergence.svg"))
         .unwrap()
         .starts_with("<svg"));
+    // One controller sheet per entry with genomes (pycma has no runs yet), linked.
+    for id in ["ga", "random"] {
+        let sheet = res.join("controllers").join(format!("{id}.png"));
+        assert!(fs::read(&sheet).unwrap().starts_with(b"\x89PNG"), "{id}");
+        assert!(
+            md.contains(&format!("[controller sheet](controllers/{id}.png)")),
+            "{md}"
+        );
+    }
+    assert!(!res.join("controllers").join("pycma.png").exists());
 
     // Resuming redoes nothing and keeps the records byte for byte.
     let before = fs::read(res.join("runs.jsonl")).unwrap();

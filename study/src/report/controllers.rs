@@ -201,3 +201,130 @@ pub fn sheets_markdown(sheets: &[BoardSheet]) -> String {
     md.push('\n');
     md
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use crate::record::{EpisodeMetrics, Evaluation, Timing};
+    use gfsclik_optimizer::StopReason;
+    use serde_json::Value;
+
+    fn record(seed: u64, train_j: f64, solution: Solution) -> RunRecord {
+        let m = EpisodeMetrics {
+            fitness: train_j,
+            effort: train_j,
+            rmse: 0.01,
+            joint_limit_violated: false,
+            tracking_limit_exceeded: false,
+        };
+        RunRecord {
+            schema: String::new(),
+            study: "s".into(),
+            run_key: format!("k{seed}"),
+            optimizer: "x".into(),
+            kind: "plugin".into(),
+            entry: Value::Null,
+            optimizer_config: Value::Null,
+            scenario: "train".into(),
+            seed,
+            budget: 10,
+            episodes: 10,
+            stop_reason: StopReason::BudgetExhausted,
+            gfsclik_version: String::new(),
+            env_version: String::new(),
+            fitness_version: String::new(),
+            curve: vec![(10, train_j)],
+            solution,
+            evaluation: Evaluation {
+                train: m,
+                test: m,
+                monte_carlo: None,
+            },
+            extra: Value::Null,
+            timing: Timing {
+                wall_s: 1.0,
+                evaluation_s: 1.0,
+                threads: 1,
+                setup_s: None,
+            },
+        }
+    }
+
+    /// The neutral genome with σ1 = `a`, to tell runs apart.
+    fn genome(a: f64) -> Solution {
+        let mut raw = Genome::neutral().to_raw();
+        raw[0] = a;
+        Solution::Genome {
+            genome_raw: raw.to_vec(),
+        }
+    }
+
+    #[test]
+    fn median_run_is_the_lower_middle_by_train_j() {
+        let recs = [
+            record(1, 72.0, genome(0.1)),
+            record(2, 70.0, genome(0.2)),
+            record(3, 74.0, genome(0.3)),
+            record(4, 71.0, genome(0.4)),
+        ];
+        let refs: Vec<&RunRecord> = recs.iter().collect();
+        // Sorted: 70 (2), 71 (4), 72 (1), 74 (3): the lower middle is seed 4.
+        let (r, g) = median_genome_run(&refs).unwrap();
+        assert_eq!(r.seed, 4);
+        assert_eq!(g.to_raw()[0].to_bits(), 0.4_f64.to_bits());
+        // Odd count: the middle one.
+        let (r, _) = median_genome_run(&refs[..3]).unwrap();
+        assert_eq!(r.seed, 1);
+        // Ties go to the lower seed.
+        let tied = [record(5, 70.0, genome(0.1)), record(3, 70.0, genome(0.2))];
+        let refs: Vec<&RunRecord> = tied.iter().collect();
+        assert_eq!(median_genome_run(&refs).unwrap().0.seed, 3);
+        assert!(median_genome_run(&[]).is_none());
+    }
+
+    #[test]
+    fn policies_have_no_sheet() {
+        let policy = Solution::Policy {
+            algorithm: "PPO".into(),
+            env: "GfsClikSchedule-v0".into(),
+            decision_interval_steps: 50,
+            path: None,
+        };
+        let recs = [record(1, 72.0, policy)];
+        let refs: Vec<&RunRecord> = recs.iter().collect();
+        assert!(median_genome_run(&refs).is_none());
+    }
+
+    #[test]
+    fn sheet_path_and_links() {
+        assert_eq!(sheet_path("ga"), PathBuf::from("controllers/ga.png"));
+        let sheet = BoardSheet {
+            entry: "cmaes".into(),
+            scenario: "train".into(),
+            seed: 3,
+            path: sheet_path("cmaes"),
+            png: Vec::new(),
+        };
+        let md = sheets_markdown(&[sheet]);
+        assert!(
+            md.contains("[controller sheet](controllers/cmaes.png)"),
+            "{md}"
+        );
+        assert!(md.contains("seed 3"), "{md}");
+        assert!(sheets_markdown(&[]).is_empty());
+    }
+
+    #[test]
+    fn sheet_of_a_genome_with_its_episodes() {
+        let cfg = Config::default();
+        let [train, _] = default_scenarios();
+        let g = Genome::neutral();
+        let (path, png) = controller_sheet("ga", &g, &cfg, &[(train.0, &train.1)]).unwrap();
+        assert_eq!(path, sheet_path("ga"));
+        assert!(png.starts_with(b"\x89PNG"));
+        let points = operating_points(&cfg, &g, &ScenarioId::Train).unwrap();
+        // The training path starts 5.6 cm from the arm: e = 0.056 / 0.2 m.
+        assert!((points[0][0] - 0.28).abs() < 0.01, "{:?}", points[0]);
+    }
+}
