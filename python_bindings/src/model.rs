@@ -621,6 +621,91 @@ impl PyGenome {
         Ok((u1, u2))
     }
 
+    /// The genome's controller sheet, drawn by the same Rust renderer as
+    /// ``gfsclik export --plot`` (identical bytes): the membership functions of both FIS as
+    /// in the paper's Fig. 2 (the neutral genome faint behind), both rule tables as Table 1
+    /// (rows ė, columns e) coloured by output label with the share of control steps at which
+    /// each rule fired, and the control surfaces K_p/K_p⁰ and K_d/K_d⁰ over (e, ė) with the
+    /// operating points of the genome's episodes on ``scenarios``.
+    ///
+    /// Args:
+    ///     path: also write the sheet there, atomically (``.png`` or ``.svg``, which sets the
+    ///         format).
+    ///     format: ``"png"`` (default) or ``"svg"`` when no ``path`` is given.
+    ///     config: as for :func:`simulate` (the scenarios, the input normalisation and the
+    ///         gain scale).
+    ///     scenarios: the episodes whose operating points are drawn (at most 4; ``()`` for
+    ///         none), by default the training and testing scenarios.
+    ///     name: the title (default ``"Genome"``).
+    ///
+    /// Returns:
+    ///     bytes: the PNG or SVG document (``IPython.display.Image(genome.plot())`` shows it).
+    ///
+    /// Raises:
+    ///     ConfigError: a bad format, scenario or config. StudyError: a bad output path.
+    #[pyo3(signature = (path=None, *, format=None, config=None, scenarios=None, name=None))]
+    fn plot<'py>(
+        &self,
+        py: Python<'py>,
+        path: Option<std::path::PathBuf>,
+        format: Option<&str>,
+        config: Option<&Bound<'_, PyAny>>,
+        scenarios: Option<Vec<String>>,
+        name: Option<String>,
+    ) -> Result<Bound<'py, pyo3::types::PyBytes>> {
+        use gfsclik_study::report::{controllers, plot::PlotFormat};
+        let format = match (&path, format) {
+            (Some(p), None) => {
+                gfsclik_study::files::check_output_path(p, "plot")?;
+                PlotFormat::from_path(p)?
+            }
+            (None, None | Some("png")) => PlotFormat::Png,
+            (None, Some("svg")) => PlotFormat::Svg,
+            (Some(_), Some(_)) => {
+                return Err(arg_error(
+                    "format",
+                    "is given with a path",
+                    "either a path (whose extension sets the format) or a format",
+                ))
+            }
+            (None, Some(other)) => {
+                return Err(arg_error(
+                    "format",
+                    format!("is {other:?}"),
+                    "'png' or 'svg'",
+                ))
+            }
+        };
+        let cfg = load_config(config)?;
+        let names = scenarios.unwrap_or_else(|| vec!["train".into(), "test".into()]);
+        if names.len() > 4 {
+            return Err(arg_error(
+                "scenarios",
+                format!("has {} scenarios", names.len()),
+                "at most 4",
+            ));
+        }
+        let ids: Vec<(String, gfsclik_env::scenario::ScenarioId)> = names
+            .iter()
+            .map(|n| {
+                let id = convert::scenario(&cfg, n)?.0;
+                Ok((controllers::scenario_label(&id), id))
+            })
+            .collect::<Result<_>>()?;
+        let name = name.unwrap_or_else(|| "Genome".into());
+        let genome = &self.inner;
+        let bytes = py.detach(|| -> Result<Vec<u8>> {
+            let sets: Vec<(&str, &gfsclik_env::scenario::ScenarioId)> =
+                ids.iter().map(|(l, id)| (l.as_str(), id)).collect();
+            let bytes = controllers::render_sheet(format, &cfg, genome, &name, &sets)?;
+            if let Some(p) = &path {
+                gfsclik_study::files::write_all_atomic(&[(p.as_path(), &bytes)])?;
+            }
+            Ok(bytes)
+        })?;
+        Ok(pyo3::types::PyBytes::new(py, &bytes))
+    }
+
     fn __len__(&self) -> usize {
         GENOME_LEN
     }

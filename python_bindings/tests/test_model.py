@@ -255,6 +255,57 @@ def test_genome_gene_errors_name_sigma():
 
 
 # ---------------------------------------------------------------------------------------------
+# Genome.plot: the Rust renderer's bytes
+# ---------------------------------------------------------------------------------------------
+
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def test_genome_plot_is_the_cli_sheet(cli, tmp_path):
+    genome = near_neutral_genome(7)
+    (tmp_path / "g.json").write_text(genome.to_json())
+    out = subprocess.run(
+        [str(cli), "export", "--genome", "g.json", "--plot", "cli.png"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    assert out.returncode == 0, out.stderr
+    ours = genome.plot(name="genome `g.json`")
+    assert ours.startswith(PNG_MAGIC)
+    assert ours == (tmp_path / "cli.png").read_bytes()
+
+
+def test_genome_plot_formats_paths_and_options(tmp_path):
+    g = Genome.neutral()
+    svg = g.plot(format="svg", scenarios=())
+    assert svg.startswith(b"<svg") and b"flat at 1.000" in svg
+    path = tmp_path / "sheet.svg"
+    assert g.plot(path, scenarios=["mc:3"]) == path.read_bytes()
+    assert b"episode on mc:3" in path.read_bytes()
+    assert g.plot(str(tmp_path / "s.png"), scenarios=()).startswith(PNG_MAGIC)
+
+
+@pytest.mark.parametrize(
+    "kwargs, error, match",
+    [
+        ({"format": "jpg"}, gfsclik.ConfigError, "'png' or 'svg'"),
+        ({"path": "x.png", "format": "png"}, gfsclik.ConfigError, "either a path"),
+        ({"path": "x.txt"}, gfsclik.StudyError, r"expected `\.svg` or `\.png`"),
+        ({"path": "nodir/x.png"}, gfsclik.StudyError, "nodir"),
+        ({"scenarios": ["nope"]}, gfsclik.ConfigError, "nope"),
+        ({"scenarios": ["train"] * 5}, gfsclik.ConfigError, "at most 4"),
+        ({"config": {"scheduler": {"gain_scale": -1.0}}}, gfsclik.ConfigError, "gain_scale"),
+    ],
+)
+def test_genome_plot_errors(tmp_path, monkeypatch, kwargs, error, match):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(error, match=match):
+        Genome.neutral().plot(**kwargs)
+    assert list(tmp_path.iterdir()) == []
+
+
+# ---------------------------------------------------------------------------------------------
 # simulate vs the CLI
 # ---------------------------------------------------------------------------------------------
 

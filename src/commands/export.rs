@@ -107,7 +107,7 @@ pub fn run(args: &ExportArgs) -> Result<String> {
     if let (Some(p), Some(format)) = (&args.plot, plot_format) {
         let scenarios = controllers::default_scenarios();
         let scenarios: Vec<(&str, &ScenarioId)> =
-            scenarios.iter().map(|(l, id)| (*l, id)).collect();
+            scenarios.iter().map(|(l, id)| (l.as_str(), id)).collect();
         let title = format!("genome `{}`", args.genome.display());
         let bytes = controllers::render_sheet(format, &cfg, &genome, &title, &scenarios)
             .with_context(|| format!("cannot draw `{}`", p.display()))?;

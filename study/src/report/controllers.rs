@@ -55,12 +55,20 @@ pub fn visits(
         .collect()
 }
 
-/// The scenarios a sheet shows by default: the training and the testing scenario.
-pub fn default_scenarios() -> [(&'static str, ScenarioId); 2] {
-    [
-        ("training episode (train)", ScenarioId::Train),
-        ("testing episode (test)", ScenarioId::Test),
-    ]
+/// The legend label of the episode on `id`: "training episode (train)", "testing episode
+/// (test)", else "episode on <id>".
+pub fn scenario_label(id: &ScenarioId) -> String {
+    match id {
+        ScenarioId::Train => format!("training episode ({id})"),
+        ScenarioId::Test => format!("testing episode ({id})"),
+        _ => format!("episode on {id}"),
+    }
+}
+
+/// The scenarios a sheet shows by default, with their labels: the training and the testing
+/// scenario.
+pub fn default_scenarios() -> [(String, ScenarioId); 2] {
+    [ScenarioId::Train, ScenarioId::Test].map(|id| (scenario_label(&id), id))
 }
 
 /// The controller sheet of `genome` in `format`, titled `name`, with the operating points of
@@ -320,7 +328,7 @@ mod tests {
         let cfg = Config::default();
         let [train, _] = default_scenarios();
         let g = Genome::neutral();
-        let (path, png) = controller_sheet("ga", &g, &cfg, &[(train.0, &train.1)]).unwrap();
+        let (path, png) = controller_sheet("ga", &g, &cfg, &[(&train.0, &train.1)]).unwrap();
         assert_eq!(path, sheet_path("ga"));
         assert!(png.starts_with(b"\x89PNG"));
         let points = operating_points(&cfg, &g, &ScenarioId::Train).unwrap();

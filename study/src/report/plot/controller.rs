@@ -473,12 +473,17 @@ where
             LABEL_LINE[k].stroke_width(3),
         ))?;
     }
+    // Data units per pixel, to keep the σ boxes inside the panel.
+    let (plot_w, _) = chart.plotting_area().dim_in_pixel();
+    let per_px = 1.02 * span / f64::from(plot_w.max(1));
     for (i, x) in [ours.a(), ours.b()].into_iter().enumerate() {
         let text = format!("σ{} = {}", first_sigma + i, tick(x));
         let y = if i == 0 { 0.08 } else { 0.2 };
         let half = 5 * text.chars().count() as i32;
+        let margin = f64::from(half + 4) * per_px;
+        let at = x.clamp(lo + margin, hi - margin);
         chart.draw_series(std::iter::once(
-            EmptyElement::at((x, y))
+            EmptyElement::at((at, y))
                 + Rectangle::new([(-half, -11), (half, 11)], WHITE.mix(0.9).filled())
                 + Text::new(
                     text,
@@ -810,7 +815,7 @@ where
         .x_label_formatter(&|v| tick(*v))
         .y_label_formatter(&|v| tick(*v))
         .draw()?;
-    // Contours every 0.25 of the multiplier; the hand-tuned gain (1) bold.
+    // Contours every 0.25 of the multiplier, grey; the hand-tuned gain (1) darker.
     let steps = (max / 0.25).round() as i64;
     for k in 1..steps {
         let level = 0.25 * k as f64;
@@ -819,7 +824,11 @@ where
             continue;
         }
         let neutral = (level - 0.5 * max).abs() < 1e-12;
-        let style = RGBColor(40, 40, 40).stroke_width(if neutral { 3 } else { 1 });
+        let style = if neutral {
+            RGBColor(70, 70, 70).stroke_width(2)
+        } else {
+            RGBColor(120, 120, 120).stroke_width(1)
+        };
         chart.draw_series(
             segments
                 .iter()
@@ -846,7 +855,7 @@ where
         let path = decimate_points(v.points);
         chart.draw_series(LineSeries::new(
             path.iter().copied(),
-            colour.stroke_width(2),
+            colour.stroke_width(3),
         ))?;
         if let Some(&start) = path.first() {
             chart.draw_series(std::iter::once(Circle::new(start, 7, colour.filled())))?;
