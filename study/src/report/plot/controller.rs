@@ -781,7 +781,7 @@ where
         format!("{gain} over (e, ė): from {lo:.3} to {hi:.3}")
     };
     let (w, _) = area.dim_in_pixel();
-    let (plot, side) = area.split_horizontally(w.saturating_sub(250));
+    let (plot, side) = area.split_horizontally(w.saturating_sub(330));
     let mut chart = ChartBuilder::on(&plot)
         .caption(&caption, (FAMILY, 22))
         .margin(10)
@@ -916,16 +916,16 @@ where
     ))?;
     let mut y = y0 + 110;
     for (v, colour) in input.visits.iter().zip(PATH_COLOURS) {
-        let x = bar_x + bar_w + 52;
+        let x = bar_x + bar_w + 50;
         side.draw(&PathElement::new(
-            vec![(x, y), (x + 26, y)],
+            vec![(x, y), (x + 22, y)],
             colour.stroke_width(3),
         ))?;
         side.draw(&Circle::new((x, y), 6, colour.filled()))?;
         side.draw(&Text::new(
             v.label,
-            (x + 34, y),
-            (FAMILY, 16)
+            (x + 28, y),
+            (FAMILY, 15)
                 .into_font()
                 .color(&BLACK)
                 .pos(Pos::new(HPos::Left, VPos::Center)),
