@@ -228,20 +228,18 @@ pub fn controller_data(input: &ControllerPlotInput<'_>) -> Result<ControllerData
                 }
             }
         }
-        let mut cells = Vec::with_capacity(25);
-        for row in 0..5 {
-            for col in 0..5 {
-                let k = usize::from(fis.rules[col][row]);
-                cells.push(RuleCell {
-                    row,
-                    col,
-                    sigma: N_REAL_GENES + 1 + 25 * f + 5 * col + row,
-                    label: Label::from_index(k).unwrap_or(Label::M),
-                    fired: (total > 0).then(|| counts[col][row] as f64 / total as f64),
-                });
-            }
-        }
-        cells
+        // Row by row: row = the ė label, column = the e label (Table 1).
+        (0..5)
+            .flat_map(|row| (0..5).map(move |col| (row, col)))
+            .map(|(row, col)| RuleCell {
+                row,
+                col,
+                sigma: N_REAL_GENES + 1 + 25 * f + 5 * col + row,
+                // A genome's rule entries are label indices 0..=4.
+                label: Label::ALL[usize::from(fis.rules[col][row])],
+                fired: (total > 0).then(|| counts[col][row] as f64 / total as f64),
+            })
+            .collect::<Vec<_>>()
     });
     Ok(ControllerData { surfaces, rules })
 }
@@ -467,10 +465,10 @@ where
             RGBColor(110, 110, 110).stroke_width(1),
         ))?;
     }
-    for k in 0..5 {
+    for (k, colour) in LABEL_LINE.iter().enumerate() {
         chart.draw_series(LineSeries::new(
             triangle_path(ours, k),
-            LABEL_LINE[k].stroke_width(3),
+            colour.stroke_width(3),
         ))?;
     }
     // Data units per pixel, to keep the σ boxes inside the panel.

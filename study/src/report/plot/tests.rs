@@ -436,8 +436,8 @@ fn rule_grid_matches_the_genome() {
                 format!("{fis} rule e={}, edot={}", labels[c.col], labels[c.row])
             );
             assert_eq!(
-                c.label.index() as f64 + 1.0,
-                raw[c.sigma - 1],
+                (c.label.index() as f64 + 1.0).to_bits(),
+                raw[c.sigma - 1].to_bits(),
                 "σ{}",
                 c.sigma
             );
