@@ -121,9 +121,9 @@ pub fn sheet_path(entry: &str) -> PathBuf {
 }
 
 /// The median run of `records` by training J, with its genome: with an even number of runs
-/// the lower of the two middle ones; ties go to the lower seed. `None` when no record has a
-/// genome solution (an RL policy), or a recorded genome is invalid.
-pub fn median_genome_run<'a>(records: &[&'a RunRecord]) -> Option<(&'a RunRecord, Genome)> {
+/// the lower of the two middle ones; ties go to the lower seed. `Ok(None)` when no record has
+/// a genome solution (an RL policy); an error, naming the run, when its genome is invalid.
+pub fn median_genome_run<'a>(records: &[&'a RunRecord]) -> Result<Option<(&'a RunRecord, Genome)>> {
     let mut runs: Vec<(&RunRecord, &Vec<f64>)> = records
         .iter()
         .filter_map(|r| match &r.solution {
@@ -138,8 +138,17 @@ pub fn median_genome_run<'a>(records: &[&'a RunRecord]) -> Option<(&'a RunRecord
             .total_cmp(&b.0.evaluation.train.fitness)
             .then(a.0.seed.cmp(&b.0.seed))
     });
-    let (record, raw) = *runs.get(runs.len().checked_sub(1)? / 2)?;
-    Genome::from_raw(raw).ok().map(|g| (record, g))
+    let Some(last) = runs.len().checked_sub(1) else {
+        return Ok(None);
+    };
+    let (record, raw) = runs[last / 2];
+    let genome = Genome::from_raw(raw).with_context(|| {
+        format!(
+            "the genome of run {} (`{}`, seed {}) in the records",
+            record.run_key, record.optimizer, record.seed
+        )
+    })?;
+    Ok(Some((record, genome)))
 }
 
 /// One sheet of a board.
@@ -170,7 +179,7 @@ pub fn board_sheets(study: &Study, file: &RecordFile) -> Result<Vec<BoardSheet>>
             .iter()
             .filter_map(|&seed| file.get(&study.run_key(entry, scenario, seed)))
             .collect();
-        let Some((record, genome)) = median_genome_run(&records) else {
+        let Some((record, genome)) = median_genome_run(&records)? else {
             continue;
         };
         let train = format!("training episode ({scenario})");
@@ -278,17 +287,22 @@ mod tests {
         ];
         let refs: Vec<&RunRecord> = recs.iter().collect();
         // Sorted: 70 (2), 71 (4), 72 (1), 74 (3): the lower middle is seed 4.
-        let (r, g) = median_genome_run(&refs).unwrap();
+        let (r, g) = median_genome_run(&refs).unwrap().unwrap();
         assert_eq!(r.seed, 4);
         assert_eq!(g.to_raw()[0].to_bits(), 0.4_f64.to_bits());
         // Odd count: the middle one.
-        let (r, _) = median_genome_run(&refs[..3]).unwrap();
+        let (r, _) = median_genome_run(&refs[..3]).unwrap().unwrap();
         assert_eq!(r.seed, 1);
         // Ties go to the lower seed.
         let tied = [record(5, 70.0, genome(0.1)), record(3, 70.0, genome(0.2))];
         let refs: Vec<&RunRecord> = tied.iter().collect();
-        assert_eq!(median_genome_run(&refs).unwrap().0.seed, 3);
-        assert!(median_genome_run(&[]).is_none());
+        assert_eq!(median_genome_run(&refs).unwrap().unwrap().0.seed, 3);
+        assert!(median_genome_run(&[]).unwrap().is_none());
+        // An invalid recorded genome is an error naming the run.
+        let bad = [record(7, 70.0, genome(0.9))];
+        let refs: Vec<&RunRecord> = bad.iter().collect();
+        let msg = median_genome_run(&refs).unwrap_err().chain();
+        assert!(msg.contains("k7") && msg.contains("σ1"), "{msg}");
     }
 
     #[test]
@@ -301,7 +315,7 @@ mod tests {
         };
         let recs = [record(1, 72.0, policy)];
         let refs: Vec<&RunRecord> = recs.iter().collect();
-        assert!(median_genome_run(&refs).is_none());
+        assert!(median_genome_run(&refs).unwrap().is_none());
     }
 
     #[test]
