@@ -3,6 +3,7 @@
 //! a board (which runs `git`). The default build of the crate has none of this: no plotters,
 //! no embedded font, no subprocess.
 
+pub mod controllers;
 pub mod plot;
 
 use crate::error::Result;
@@ -276,13 +277,21 @@ pub fn convergence_figure(
     .map(Some)
 }
 
-/// Writes the board's files (JSON, Markdown, each run target's figures) into the study's
-/// output directory, atomically together.
+/// Writes the board's files into the study's output directory, atomically together:
+/// `leaderboard.json`, `LEADERBOARD.md`, each run target's convergence figure and the
+/// controller sheets (`controllers/<entry>.png`, see [`controllers::board_sheets`]).
 pub fn write(study: &Study, board: &Leaderboard) -> Result<()> {
     let regenerate = regenerate_command(study);
     let mut json = serde_json::to_string_pretty(board)?;
     json.push('\n');
-    let md = markdown(board, &regenerate);
+    let mut md = markdown(board, &regenerate);
+    let sheets = controllers::board_sheets(study, &crate::RecordFile::open(&study.out)?)?;
+    md.push_str(&controllers::sheets_markdown(&sheets));
+    if !sheets.is_empty() {
+        let dir = study.out.join(controllers::CONTROLLERS_DIR);
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| crate::StudyError::io("create directory", &dir, e))?;
+    }
     let mut files_out: Vec<(std::path::PathBuf, Vec<u8>)> = vec![
         (study.out.join(JSON_NAME), json.into_bytes()),
         (study.out.join(MD_NAME), md.into_bytes()),
@@ -294,6 +303,9 @@ pub fn write(study: &Study, board: &Leaderboard) -> Result<()> {
                 files_out.push((study.out.join(format!("convergence-{stem}.{ext}")), bytes));
             }
         }
+    }
+    for sheet in sheets {
+        files_out.push((study.out.join(&sheet.path), sheet.png));
     }
     let list: Vec<(&Path, &[u8])> = files_out
         .iter()
