@@ -371,6 +371,20 @@ pub fn instance_count(cfg: &Config, task: TaskName, split: Split) -> usize {
     }
 }
 
+/// The scenario ids of split `split` of `task` under `cfg`, in set order (what
+/// [`TaskSet::build`] builds; their names are the instances' names, without building them).
+pub fn ids(cfg: &Config, task: TaskName, split: Split) -> Vec<ScenarioId> {
+    match (task, split) {
+        (TaskName::Paper, Split::Train) => vec![ScenarioId::Train],
+        (TaskName::Paper, Split::Heldout) => std::iter::once(ScenarioId::Test)
+            .chain((0..cfg.monte_carlo.count).map(ScenarioId::MonteCarlo))
+            .collect(),
+        _ => (0..instance_count(cfg, task, split))
+            .map(|index| ScenarioId::Instance { task, split, index })
+            .collect(),
+    }
+}
+
 /// The definition of `task` under `cfg` (for hashing into records).
 pub fn definition(cfg: &Config, task: TaskName) -> TaskDefinition {
     TaskDefinition {
@@ -412,16 +426,7 @@ impl TaskSet {
     /// the thread count).
     pub fn build(cfg: &Config, task: TaskName, split: Split) -> Result<Self> {
         cfg.validate()?;
-        let ids: Vec<ScenarioId> = match (task, split) {
-            (TaskName::Paper, Split::Train) => vec![ScenarioId::Train],
-            (TaskName::Paper, Split::Heldout) => std::iter::once(ScenarioId::Test)
-                .chain((0..cfg.monte_carlo.count).map(ScenarioId::MonteCarlo))
-                .collect(),
-            _ => (0..instance_count(cfg, task, split))
-                .map(|index| ScenarioId::Instance { task, split, index })
-                .collect(),
-        };
-        Self::from_ids(cfg, task, split, &ids)
+        Self::from_ids(cfg, task, split, &ids(cfg, task, split))
     }
 
     /// A set of the scenarios `ids` (in order), as `split` of `task`: how a study lays out the

@@ -20,9 +20,11 @@ use crate::episode::{Episode, EpisodeResult, PreparedScenario};
 use crate::error::{fmt_num, EnvError, Result};
 use crate::genome::Genome;
 use crate::scenario::{monte_carlo, MonteCarloConfig, Scenario, ScenarioId};
-use rand::{RngCore, SeedableRng};
+use crate::task::{Split, TaskName, TaskSet};
+use rand::{Rng, RngCore, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use std::sync::Arc;
 
 pub mod vector;
 
@@ -34,6 +36,64 @@ pub enum ScenarioSource {
     /// A fresh Monte Carlo scenario per reset, drawn with a generator seed taken from the
     /// environment's RNG (so not one of the 200 evaluation trajectories, except by chance).
     RandomMonteCarlo,
+    /// An instance of a benchmark task's set per reset, its index drawn uniformly from the
+    /// environment's RNG (the set is built once, when the environment is: [`TaskSet::build`]).
+    Task(TaskName, Split),
+}
+
+/// Task sets built once and shared by several environments (the sub-envs of a vector env), so
+/// N environments on one task cost one set, not N.
+#[derive(Debug, Clone, Default)]
+pub struct SharedSets {
+    sets: Vec<Arc<TaskSet>>,
+}
+
+impl SharedSets {
+    /// No set.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Builds, once each, the set of every [`ScenarioSource::Task`] among `sources`, under
+    /// `cfg`.
+    pub fn for_sources(cfg: &Config, sources: &[ScenarioSource]) -> Result<Self> {
+        let mut shared = Self::new();
+        for source in sources {
+            if let ScenarioSource::Task(task, split) = *source {
+                if shared.get(task, split).is_none() {
+                    shared
+                        .sets
+                        .push(Arc::new(TaskSet::build(cfg, task, split)?));
+                }
+            }
+        }
+        Ok(shared)
+    }
+
+    /// The set of `task`'s split `split`, if built.
+    pub fn get(&self, task: TaskName, split: Split) -> Option<Arc<TaskSet>> {
+        self.sets
+            .iter()
+            .find(|s| s.task == task && s.split == split)
+            .cloned()
+    }
+}
+
+/// The position of the scenario `id` in `set` (the instance's own prepared scenario is then
+/// reused instead of being generated again).
+fn position_in(set: &TaskSet, id: ScenarioId) -> Option<usize> {
+    match id {
+        ScenarioId::Instance { task, split, index } => {
+            (task == set.task && split == set.split && index < set.len()).then_some(index)
+        }
+        _ if set.task == TaskName::Paper => {
+            let name = id.to_string();
+            set.instances
+                .iter()
+                .position(|i| i.prepared.scenario().name == name)
+        }
+        _ => None,
+    }
 }
 
 /// How an environment's reward is made from its untransformed reward r: r = −J in
@@ -133,32 +193,55 @@ struct ScenarioPicker {
     source: ScenarioSource,
     rng: ChaCha8Rng,
     fixed: Option<PreparedScenario>,
+    /// The set of a [`ScenarioSource::Task`] source.
+    set: Option<Arc<TaskSet>>,
     /// The last fixed scenario asked for by a per-reset override, kept to skip re-preparing it.
     override_cache: Option<(ScenarioId, PreparedScenario)>,
+    /// The last task set asked for by a per-reset override (not the env's own).
+    override_set: Option<Arc<TaskSet>>,
 }
 
 impl ScenarioPicker {
-    fn new(cfg: Config, source: ScenarioSource) -> Result<Self> {
+    fn new(cfg: Config, source: ScenarioSource, shared: &SharedSets) -> Result<Self> {
         cfg.validate()?;
-        let fixed = match source {
+        let (fixed, set) = match source {
             ScenarioSource::Fixed(id) => {
                 let scenario = id.build(&cfg)?;
-                Some(PreparedScenario::new(&cfg, &scenario)?)
+                (Some(PreparedScenario::new(&cfg, &scenario)?), None)
             }
-            ScenarioSource::RandomMonteCarlo => None,
+            ScenarioSource::RandomMonteCarlo => (None, None),
+            ScenarioSource::Task(task, split) => match shared.get(task, split) {
+                Some(set) => (None, Some(set)),
+                None => (None, Some(Arc::new(TaskSet::build(&cfg, task, split)?))),
+            },
         };
         Ok(Self {
             cfg,
             source,
             rng: ChaCha8Rng::seed_from_u64(0),
             fixed,
+            set,
             override_cache: None,
+            override_set: None,
         })
+    }
+
+    /// The set of `task`'s split `split`: the env's own, or built (and kept) for an override.
+    fn task_set(&mut self, task: TaskName, split: Split) -> Result<Arc<TaskSet>> {
+        for set in [&self.set, &self.override_set].into_iter().flatten() {
+            if set.task == task && set.split == split {
+                return Ok(Arc::clone(set));
+            }
+        }
+        let set = Arc::new(TaskSet::build(&self.cfg, task, split)?);
+        self.override_set = Some(Arc::clone(&set));
+        Ok(set)
     }
 
     /// The next episode's scenario: from `source` when given (this reset only), else from the
     /// environment's own source. The seed, when given, reseeds the stream first; only random
-    /// Monte Carlo scenarios draw from it.
+    /// Monte Carlo scenarios and task instances draw from it. A fixed scenario that is an
+    /// instance of the env's own set is that instance (not generated again).
     fn next(
         &mut self,
         seed: Option<u64>,
@@ -171,6 +254,11 @@ impl ScenarioPicker {
         match (source, &self.fixed) {
             (ScenarioSource::Fixed(_), Some(p)) if self.source == source => Ok(p.clone()),
             (ScenarioSource::Fixed(id), _) => {
+                if let Some(set) = &self.set {
+                    if let Some(i) = position_in(set, id) {
+                        return Ok(set.instances[i].prepared.clone());
+                    }
+                }
                 if let Some((cached, p)) = &self.override_cache {
                     if *cached == id {
                         return Ok(p.clone());
@@ -193,6 +281,12 @@ impl ScenarioPicker {
                     ..scenario
                 };
                 PreparedScenario::new(&self.cfg, &scenario)
+            }
+            (ScenarioSource::Task(task, split), _) => {
+                let set = self.task_set(task, split)?;
+                // Drawn as a u64, so the index does not depend on the platform's usize.
+                let index = self.rng.gen_range(0..set.len() as u64) as usize;
+                Ok(set.instances[index].prepared.clone())
             }
         }
     }
@@ -297,10 +391,21 @@ impl GenomeEnv {
 
     /// An environment over `cfg` taking scenarios from `source`.
     pub fn new(cfg: Config, source: ScenarioSource, reward: RewardTransform) -> Result<Self> {
+        Self::with_sets(cfg, source, reward, &SharedSets::new())
+    }
+
+    /// As [`new`](Self::new), taking the set of a [`ScenarioSource::Task`] from `shared` when it
+    /// is there (built under the same config) instead of building it.
+    pub fn with_sets(
+        cfg: Config,
+        source: ScenarioSource,
+        reward: RewardTransform,
+        shared: &SharedSets,
+    ) -> Result<Self> {
         let bounds = genome_observation_bounds(&cfg);
         Ok(Self {
             bounds,
-            picker: ScenarioPicker::new(cfg, source)?,
+            picker: ScenarioPicker::new(cfg, source, shared)?,
             reward,
             current: None,
             open: false,
@@ -342,6 +447,11 @@ impl GenomeEnv {
     /// The scenario of the current episode (still available after its step).
     pub fn scenario(&self) -> Option<&Scenario> {
         self.current.as_ref().map(|p| p.scenario())
+    }
+
+    /// The set a [`ScenarioSource::Task`] environment draws its instances from.
+    pub fn task_set(&self) -> Option<&TaskSet> {
+        self.picker.set.as_deref()
     }
 
     /// The prepared scenario of the current episode (still available after its step).
@@ -445,6 +555,17 @@ impl ScheduleEnv {
 
     /// An environment over `cfg` taking scenarios from `source`.
     pub fn new(cfg: Config, source: ScenarioSource, opts: ScheduleEnvConfig) -> Result<Self> {
+        Self::with_sets(cfg, source, opts, &SharedSets::new())
+    }
+
+    /// As [`new`](Self::new), taking the set of a [`ScenarioSource::Task`] from `shared` when it
+    /// is there (built under the same config) instead of building it.
+    pub fn with_sets(
+        cfg: Config,
+        source: ScenarioSource,
+        opts: ScheduleEnvConfig,
+        shared: &SharedSets,
+    ) -> Result<Self> {
         if !(1..=1_000_000).contains(&opts.decision_interval_steps) {
             return Err(EnvError::InvalidParameter {
                 name: "decision_interval_steps".into(),
@@ -465,7 +586,7 @@ impl ScheduleEnv {
         let bounds = schedule_observation_bounds(&cfg);
         Ok(Self {
             bounds,
-            picker: ScenarioPicker::new(cfg, source)?,
+            picker: ScenarioPicker::new(cfg, source, shared)?,
             opts,
             episode: None,
             ended: false,
@@ -566,6 +687,11 @@ impl ScheduleEnv {
     /// The scenario of the current episode (still available after it ended).
     pub fn scenario(&self) -> Option<&Scenario> {
         self.episode.as_ref().map(|e| e.prepared().scenario())
+    }
+
+    /// The set a [`ScenarioSource::Task`] environment draws its instances from.
+    pub fn task_set(&self) -> Option<&TaskSet> {
+        self.picker.set.as_deref()
     }
 
     /// The current episode (still available after it ended, until the next reset).
@@ -719,6 +845,124 @@ mod tests {
                 Some(ScenarioSource::Fixed(ScenarioId::MonteCarlo(999)))
             )
             .is_err());
+    }
+
+    fn small_tasks() -> Config {
+        let mut cfg = Config::default();
+        let sizes = crate::task::SetSizes {
+            train_count: 5,
+            heldout_count: 3,
+        };
+        cfg.tasks.paths.sizes = sizes;
+        cfg.tasks.payload.sizes = sizes;
+        cfg.monte_carlo.count = 3;
+        cfg
+    }
+
+    /// The instance names of `n` resets (the first with `seed`).
+    fn draws(env: &mut GenomeEnv, seed: u64, n: usize) -> Vec<String> {
+        (0..n)
+            .map(|k| {
+                env.reset((k == 0).then_some(seed)).unwrap();
+                env.scenario().unwrap().name.clone()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn task_envs_draw_seeded_instances_of_their_set() {
+        let cfg = small_tasks();
+        let source = ScenarioSource::Task(TaskName::Paths, Split::Train);
+        let mut env = GenomeEnv::new(cfg.clone(), source, RewardTransform::NegJ).unwrap();
+        let set = TaskSet::build(&cfg, TaskName::Paths, Split::Train).unwrap();
+        assert_eq!(env.task_set().unwrap().names(), set.names());
+        let a = draws(&mut env, 3, 40);
+        // Same seed, same sequence; the draw is the uniform index of the env's ChaCha8 stream.
+        assert_eq!(draws(&mut env, 3, 40), a);
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let expected: Vec<String> = (0..40)
+            .map(|_| format!("paths/train:{}", rng.gen_range(0..5u64)))
+            .collect();
+        assert_eq!(a, expected);
+        assert_ne!(draws(&mut env, 4, 40), a);
+        // Every instance drawn is the set's own (prepared alike), and 40 draws reach all five.
+        let mut seen = std::collections::BTreeSet::new();
+        for name in &a {
+            env.reset_from(None, Some(ScenarioSource::Fixed(name.parse().unwrap())))
+                .unwrap();
+            let i: usize = name.rsplit(':').next().unwrap().parse().unwrap();
+            assert_eq!(
+                env.scenario().unwrap(),
+                set.instances[i].prepared.scenario()
+            );
+            seen.insert(i);
+        }
+        assert_eq!(seen.len(), 5);
+        // The observation describes the instance drawn.
+        let obs = env.reset(Some(3)).unwrap();
+        let first: usize = a[0].rsplit(':').next().unwrap().parse().unwrap();
+        let mut want = scenario_observation(&set.instances[first].prepared);
+        clip_observation(&mut want, &env.observation_bounds());
+        assert_eq!(obs, want);
+        // A step runs the episode on that instance: J as the set's own episode.
+        let out = env.step(&Genome::neutral().to_normalized()).unwrap();
+        assert_eq!(out.info.scenario, a[0]);
+        assert_eq!(
+            out.info.fitness.to_bits(),
+            set.run_genome(&Genome::neutral(), false)[first]
+                .fitness
+                .to_bits()
+        );
+    }
+
+    #[test]
+    fn task_envs_take_overrides_and_the_paper_task() {
+        let cfg = small_tasks();
+        let mut env = ScheduleEnv::new(
+            cfg.clone(),
+            ScenarioSource::Task(TaskName::Paper, Split::Heldout),
+            ScheduleEnvConfig::default(),
+        )
+        .unwrap();
+        assert_eq!(
+            env.task_set().unwrap().names(),
+            ["test", "mc:0", "mc:1", "mc:2"]
+        );
+        for _ in 0..10 {
+            env.reset(None).unwrap();
+            let name = env.scenario().unwrap().name.clone();
+            assert!(
+                ["test", "mc:0", "mc:1", "mc:2"].contains(&name.as_str()),
+                "{name}"
+            );
+        }
+        // A task override for one episode, then the env's own set again.
+        env.reset_from(
+            Some(1),
+            Some(ScenarioSource::Task(TaskName::Payload, Split::Heldout)),
+        )
+        .unwrap();
+        assert!(env.scenario().unwrap().name.starts_with("payload/heldout:"));
+        env.reset_from(None, Some(ScenarioSource::Fixed(ScenarioId::MonteCarlo(1))))
+            .unwrap();
+        assert_eq!(env.scenario().unwrap().name, "mc:1");
+        env.reset(None).unwrap();
+        assert!(!env.scenario().unwrap().name.starts_with("payload"));
+        // Bad settings are refused when the env is built, naming the value.
+        let mut bad = cfg;
+        bad.tasks.paths.sizes.train_count = 0;
+        let err = GenomeEnv::new(
+            bad,
+            ScenarioSource::Task(TaskName::Paths, Split::Train),
+            RewardTransform::NegJ,
+        )
+        .err()
+        .unwrap()
+        .to_string();
+        assert!(
+            err.contains("tasks.paths.train_count") && err.contains('0'),
+            "{err}"
+        );
     }
 
     #[test]

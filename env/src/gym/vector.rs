@@ -18,7 +18,9 @@
 //! allocated); after a parallel step of cheap control steps the pool's workers spin for at most
 //! [`WARM_SPIN`] waiting for the next step.
 
-use super::{GenomeEnv, RewardTransform, ScenarioSource, ScheduleEnv, ScheduleEnvConfig};
+use super::{
+    GenomeEnv, RewardTransform, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, SharedSets,
+};
 use super::{GENOME_OBS_DIM, SCHEDULE_OBS_DIM};
 use crate::config::Config;
 use crate::episode::EpisodeResult;
@@ -377,29 +379,35 @@ pub type GenomeVectorEnv = VectorEnv<GenomeEnv>;
 pub type ScheduleVectorEnv = VectorEnv<ScheduleEnv>;
 
 impl VectorEnv<GenomeEnv> {
-    /// One [`GenomeEnv`] over `cfg` per entry of `sources`.
+    /// One [`GenomeEnv`] over `cfg` per entry of `sources`; the set of each task source is
+    /// built once and shared by the sub-envs on it.
     pub fn genome(
         cfg: &Config,
         sources: &[ScenarioSource],
         reward: RewardTransform,
         mode: Autoreset,
     ) -> Result<Self> {
+        check_num_envs(sources.len())?;
+        let shared = SharedSets::for_sources(cfg, sources)?;
         Self::new(sources, mode, |source| {
-            GenomeEnv::new(cfg.clone(), source, reward)
+            GenomeEnv::with_sets(cfg.clone(), source, reward, &shared)
         })
     }
 }
 
 impl VectorEnv<ScheduleEnv> {
-    /// One [`ScheduleEnv`] over `cfg` with options `opts` per entry of `sources`.
+    /// One [`ScheduleEnv`] over `cfg` with options `opts` per entry of `sources`; the set of
+    /// each task source is built once and shared by the sub-envs on it.
     pub fn schedule(
         cfg: &Config,
         sources: &[ScenarioSource],
         opts: &ScheduleEnvConfig,
         mode: Autoreset,
     ) -> Result<Self> {
+        check_num_envs(sources.len())?;
+        let shared = SharedSets::for_sources(cfg, sources)?;
         Self::new(sources, mode, |source| {
-            ScheduleEnv::new(cfg.clone(), source, opts.clone())
+            ScheduleEnv::with_sets(cfg.clone(), source, opts.clone(), &shared)
         })
     }
 }
@@ -666,6 +674,59 @@ mod tests {
         let start = Instant::now();
         stay_warm(&epoch, 2);
         assert!(start.elapsed() < WARM_SPIN, "{:?}", start.elapsed());
+    }
+
+    #[test]
+    fn task_sub_envs_share_one_set_and_do_not_depend_on_the_thread_count() {
+        use crate::task::{Split, TaskName};
+        let mut cfg = Config::default();
+        cfg.tasks.paths.sizes.train_count = 6;
+        let task = ScenarioSource::Task(TaskName::Paths, Split::Train);
+        let sources = [task, ScenarioSource::RandomMonteCarlo, task, task];
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let opts = ScheduleEnvConfig {
+                    decision_interval_steps: 1500,
+                    ..Default::default()
+                };
+                let mut env =
+                    VectorEnv::schedule(&cfg, &sources, &opts, Autoreset::SameStep).unwrap();
+                let sets: Vec<_> = env.envs().filter_map(|e| e.task_set()).collect();
+                assert_eq!(sets.len(), 3);
+                assert!(
+                    sets.iter().all(|s| std::ptr::eq(*s, sets[0])),
+                    "built twice"
+                );
+                env.reset(&[Some(1), Some(2), Some(3), Some(4)], None)
+                    .unwrap();
+                let mut names = vec![env.scenario_names()];
+                let mut js = Vec::new();
+                for _ in 0..12 {
+                    for o in env.step(&[[1.0, 1.0]; 4]).unwrap() {
+                        if let Some(r) = o.episode_result() {
+                            js.push((r.scenario.clone(), r.fitness.to_bits()));
+                        }
+                    }
+                    names.push(env.scenario_names());
+                }
+                (names, js)
+            })
+        };
+        let (names, js) = run(1);
+        assert_eq!(run(3), (names.clone(), js.clone()));
+        assert!(!js.is_empty());
+        for row in &names {
+            for i in [0, 2, 3] {
+                assert!(
+                    row[i].as_deref().unwrap().starts_with("paths/train:"),
+                    "{row:?}"
+                );
+            }
+        }
     }
 
     #[test]
