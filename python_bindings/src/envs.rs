@@ -45,6 +45,38 @@ pub(crate) fn scenario_source(name: &str) -> Result<ScenarioSource> {
         })
 }
 
+/// The scenario source of an environment: `task` (with its `split`: a seeded instance of the
+/// task's set per reset) or `scenario` (default `train`), not both.
+pub(crate) fn env_source(
+    scenario: Option<&str>,
+    task: Option<&str>,
+    split: &str,
+) -> Result<ScenarioSource> {
+    match (scenario, task) {
+        (Some(scenario), Some(task)) => Err(crate::errors::config_error(
+            "task",
+            format!("{task:?} together with `scenario` = {scenario:?}"),
+            "either a task (each reset draws an instance of its set) or a scenario, not both",
+        )),
+        (_, Some(task)) => Ok(ScenarioSource::Task(task.parse()?, split.parse()?)),
+        (scenario, None) => {
+            if split != "train" {
+                return Err(crate::errors::config_error(
+                    "split",
+                    format!("{split:?} without a task"),
+                    "a split only with `task`",
+                ));
+            }
+            scenario_source(scenario.unwrap_or("train"))
+        }
+    }
+}
+
+/// The instance names of a task env's set (None for other sources).
+fn instance_names(set: Option<&gfsclik_env::task::TaskSet>) -> Option<Vec<String>> {
+    set.map(gfsclik_env::task::TaskSet::names)
+}
+
 /// Parses a reward transform name: `neg_j`, `neg_log_j` or `signed_log` (see
 /// [`RewardTransform`]; the schedule envs refuse `neg_log_j`).
 pub(crate) fn reward_transform(name: &str) -> Result<RewardTransform> {
@@ -144,7 +176,8 @@ fn render_data<'py>(
 #[pyclass(module = "gfsclik._core", name = "GenomeEnvCore")]
 pub struct PyGenomeEnvCore {
     env: GenomeEnv,
-    scenario: String,
+    scenario: Option<String>,
+    task: Option<(String, String)>,
     reward: String,
     record_trace: bool,
     bounds: Bounds<GENOME_OBS_DIM>,
@@ -154,24 +187,29 @@ pub struct PyGenomeEnvCore {
 
 #[pymethods]
 impl PyGenomeEnvCore {
-    /// GenomeEnvCore(config_json=None, scenario="train", reward="neg_j", record_trace=False)
+    /// GenomeEnvCore(config_json=None, scenario=None, reward="neg_j", record_trace=False,
+    /// task=None, split="train"): `scenario` (default `train`) or `task` and `split`.
     #[new]
-    #[pyo3(signature = (config_json=None, scenario="train", reward="neg_j", record_trace=false))]
+    #[pyo3(signature = (config_json=None, scenario=None, reward="neg_j", record_trace=false, task=None, split="train"))]
     fn new(
+        py: Python<'_>,
         config_json: Option<&str>,
-        scenario: &str,
+        scenario: Option<&str>,
         reward: &str,
         record_trace: bool,
+        task: Option<&str>,
+        split: &str,
     ) -> Result<Self> {
         let cfg = convert::config(config_json)?;
-        let source = scenario_source(scenario)?;
+        let source = env_source(scenario, task, split)?;
         let transform = reward_transform(reward)?;
-        let mut env = GenomeEnv::new(cfg, source, transform)?;
+        let mut env = py.detach(|| GenomeEnv::new(cfg, source, transform))?;
         env.set_record_trace(record_trace);
         let bounds = env.observation_bounds();
         Ok(Self {
             env,
-            scenario: scenario.to_string(),
+            scenario: task.is_none().then(|| scenario.unwrap_or("train").to_string()),
+            task: task.map(|t| (t.to_string(), split.to_string())),
             reward: reward.to_string(),
             record_trace,
             bounds,
@@ -191,10 +229,28 @@ impl PyGenomeEnvCore {
         GenomeEnv::ACTION_DIM
     }
 
-    /// The scenario name the environment was built with.
+    /// The scenario name the environment was built with (None for a task env).
     #[getter]
-    fn scenario(&self) -> &str {
-        &self.scenario
+    fn scenario(&self) -> Option<&str> {
+        self.scenario.as_deref()
+    }
+
+    /// The task the environment draws its instances from (None for a scenario env).
+    #[getter]
+    fn task(&self) -> Option<&str> {
+        self.task.as_ref().map(|t| t.0.as_str())
+    }
+
+    /// The split of the task (None for a scenario env).
+    #[getter]
+    fn split(&self) -> Option<&str> {
+        self.task.as_ref().map(|t| t.1.as_str())
+    }
+
+    /// The instance names of a task env's set, in set order (None for a scenario env).
+    #[getter]
+    fn instances(&self) -> Option<Vec<String>> {
+        instance_names(self.env.task_set())
     }
 
     /// The reward transform name.
@@ -295,7 +351,8 @@ impl PyGenomeEnvCore {
 #[pyclass(module = "gfsclik._core", name = "ScheduleEnvCore")]
 pub struct PyScheduleEnvCore {
     env: ScheduleEnv,
-    scenario: String,
+    scenario: Option<String>,
+    task: Option<(String, String)>,
     record_path: bool,
     /// Whether actions are normalized to [−1, 1] (m = (a + 1)·gain_scale/2) instead of raw
     /// multipliers in [0, gain_scale].
@@ -349,21 +406,26 @@ impl PyScheduleEnvCore {
 
 #[pymethods]
 impl PyScheduleEnvCore {
-    /// ScheduleEnvCore(config_json=None, scenario="train", decision_interval_steps=1,
-    /// end_on_violation=True, record_path=False, normalize_actions=True, reward="neg_j")
+    /// ScheduleEnvCore(config_json=None, scenario=None, decision_interval_steps=1,
+    /// end_on_violation=True, record_path=False, normalize_actions=True, reward="neg_j",
+    /// task=None, split="train"): `scenario` (default `train`) or `task` and `split`.
     #[new]
-    #[pyo3(signature = (config_json=None, scenario="train", decision_interval_steps=1, end_on_violation=true, record_path=false, normalize_actions=true, reward="neg_j"))]
+    #[pyo3(signature = (config_json=None, scenario=None, decision_interval_steps=1, end_on_violation=true, record_path=false, normalize_actions=true, reward="neg_j", task=None, split="train"))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
+        py: Python<'_>,
         config_json: Option<&str>,
-        scenario: &str,
+        scenario: Option<&str>,
         decision_interval_steps: i64,
         end_on_violation: bool,
         record_path: bool,
         normalize_actions: bool,
         reward: &str,
+        task: Option<&str>,
+        split: &str,
     ) -> Result<Self> {
         let cfg = convert::config(config_json)?;
-        let source = scenario_source(scenario)?;
+        let source = env_source(scenario, task, split)?;
         let interval = usize::try_from(decision_interval_steps)
             .ok()
             .filter(|n| (1..=1_000_000).contains(n))
@@ -380,12 +442,13 @@ impl PyScheduleEnvCore {
             normalize_actions,
             reward: reward_transform(reward)?,
         };
-        let mut env = ScheduleEnv::new(cfg, source, opts)?;
+        let mut env = py.detach(|| ScheduleEnv::new(cfg, source, opts))?;
         env.set_record_path(record_path);
         let bounds = env.observation_bounds();
         Ok(Self {
             env,
-            scenario: scenario.to_string(),
+            scenario: task.is_none().then(|| scenario.unwrap_or("train").to_string()),
+            task: task.map(|t| (t.to_string(), split.to_string())),
             record_path,
             bounds,
             obs: Vec::with_capacity(SCHEDULE_OBS_DIM),
@@ -440,10 +503,41 @@ impl PyScheduleEnvCore {
         self.env.options().reward.name()
     }
 
-    /// The scenario name the environment was built with.
+    /// The scenario name the environment was built with (None for a task env).
     #[getter]
-    fn scenario(&self) -> &str {
-        &self.scenario
+    fn scenario(&self) -> Option<&str> {
+        self.scenario.as_deref()
+    }
+
+    /// The task the environment draws its instances from (None for a scenario env).
+    #[getter]
+    fn task(&self) -> Option<&str> {
+        self.task.as_ref().map(|t| t.0.as_str())
+    }
+
+    /// The split of the task (None for a scenario env).
+    #[getter]
+    fn split(&self) -> Option<&str> {
+        self.task.as_ref().map(|t| t.1.as_str())
+    }
+
+    /// The instance names of a task env's set, in set order (None for a scenario env).
+    #[getter]
+    fn instances(&self) -> Option<Vec<String>> {
+        instance_names(self.env.task_set())
+    }
+
+    /// Decision steps of a full episode of the longest instance of a task env's set (None for
+    /// a scenario env): what bounds the agent steps of an episode budget.
+    #[getter]
+    fn max_episode_decisions(&self) -> Option<usize> {
+        let k = self.env.options().decision_interval_steps;
+        self.env.task_set().and_then(|set| {
+            set.instances
+                .iter()
+                .map(|i| i.prepared.steps().div_ceil(k))
+                .max()
+        })
     }
 
     /// Bounds (low, high) of the observation entries, as float32 arrays; observations are

@@ -8,7 +8,8 @@
 //! configs, scenarios and arrays; `model.rs` `Arm`, `Genome`, `simulate`, `evaluate_batch`;
 //! `envs.rs` the two single environments; `vector.rs` the native vector environments (numpy
 //! around the core's `gym::vector::VectorEnv`);
-//! `optimizer.rs` the optimizer plugins; `study.rs` the study runner shared with `gfsclik bench`.
+//! `optimizer.rs` the optimizer plugins; `study.rs` the study runner shared with `gfsclik bench`;
+//! `task.rs` benchmark tasks (`tasks`, `evaluate_task`, `task_evaluation`).
 
 mod convert;
 mod envs;
@@ -16,6 +17,7 @@ mod errors;
 mod model;
 mod optimizer;
 mod study;
+mod task;
 mod vector;
 
 use pyo3::prelude::*;
@@ -33,5 +35,6 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     vector::register(m)?;
     optimizer::register(m)?;
     study::register(m)?;
+    task::register(m)?;
     Ok(())
 }

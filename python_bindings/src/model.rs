@@ -123,13 +123,13 @@ pub struct NameArg {
 }
 
 impl NameArg {
-    fn of(name: &str) -> Self {
+    pub(crate) fn of(name: &str) -> Self {
         Self {
             name: Ok(name.to_string()),
         }
     }
 
-    fn get(&self, arg: &str, expected: &str) -> Result<&str> {
+    pub(crate) fn get(&self, arg: &str, expected: &str) -> Result<&str> {
         self.name
             .as_deref()
             .map_err(|t| arg_error(arg, format!("is a {t}"), expected))
@@ -148,7 +148,7 @@ impl<'a, 'py> FromPyObject<'a, 'py> for NameArg {
 /// The configuration: `None` = the defaults; a path (`str` or `os.PathLike`) is read by the
 /// study crate's reader, the one the CLI's `--config` uses; anything else (a dict of sections)
 /// goes through `gfsclik._config.config_json` and is parsed and validated by the core.
-fn load_config(config: Option<&Bound<'_, PyAny>>) -> Result<Config> {
+pub(crate) fn load_config(config: Option<&Bound<'_, PyAny>>) -> Result<Config> {
     match config {
         Some(obj) if !obj.is_none() => {
             if let Some(path) = config_path(obj)? {
@@ -966,7 +966,7 @@ fn in_batch(i: usize, e: gfsclik_env::EnvError) -> Error {
 
 /// The batch as validated genomes: an `(n, 62)` real array, or a sequence whose items are
 /// `Genome`s or real vectors of 62 values.
-fn batch_genomes(genomes: &Bound<'_, PyAny>, normalized: bool) -> Result<Vec<Genome>> {
+pub(crate) fn batch_genomes(genomes: &Bound<'_, PyAny>, normalized: bool) -> Result<Vec<Genome>> {
     let decode = |i: usize, row: &[f64]| {
         let g = if normalized {
             Genome::from_normalized(row)

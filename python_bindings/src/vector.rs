@@ -234,6 +234,32 @@ fn repr(obj: &Bound<'_, PyAny>) -> String {
         .map_or_else(|_| "?".to_string(), |r| r.to_string())
 }
 
+/// One scenario source per sub-env: the task's (`task` and `split`) for all, or from
+/// `scenario` (default `train`), not both.
+fn sources(
+    py: Python<'_>,
+    cfg: &Config,
+    scenario: Option<&Bound<'_, PyAny>>,
+    task: Option<&str>,
+    split: &str,
+    n: usize,
+) -> Result<Vec<ScenarioSource>> {
+    if task.is_some() || split != "train" {
+        let scenario = match scenario {
+            Some(s) if !s.is_none() => Some(s.extract::<String>().unwrap_or_else(|_| repr(s))),
+            _ => None,
+        };
+        let source = crate::envs::env_source(scenario.as_deref(), task, split)?;
+        return Ok(vec![source; n]);
+    }
+    let default = pyo3::types::PyString::new(py, "train").into_any();
+    let scenario = match scenario {
+        Some(s) if !s.is_none() => s,
+        _ => &default,
+    };
+    read_sources(cfg, scenario, n)
+}
+
 /// One scenario source per sub-env: `scenario` is one name for all, or a list of `n` names;
 /// each is `train`, `test`, `mc:<index>` or `random` (a fresh seeded Monte Carlo scenario per
 /// reset).
@@ -294,11 +320,12 @@ pub struct PyGenomeVectorCore {
 #[pymethods]
 impl PyGenomeVectorCore {
     /// `num_envs` sub-envs; `scenario` one name or one per sub-env (`train`, `test`,
-    /// `mc:<index>`, `random`); `reward` `"neg_j"`, `"neg_log_j"` or `"signed_log"`; `config`
-    /// JSON text;
-    /// `autoreset` `"next_step"` or `"same_step"`.
+    /// `mc:<index>`, `random`; default `train`) or `task` and `split` (every sub-env draws
+    /// instances of the task's set, built once); `reward` `"neg_j"`, `"neg_log_j"` or
+    /// `"signed_log"`; `config` JSON text; `autoreset` `"next_step"` or `"same_step"`.
     #[new]
-    #[pyo3(signature = (num_envs, scenario = None, reward = "neg_j", config = None, autoreset = "next_step"))]
+    #[pyo3(signature = (num_envs, scenario = None, reward = "neg_j", config = None, autoreset = "next_step", task = None, split = "train"))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         num_envs: i64,
@@ -306,16 +333,16 @@ impl PyGenomeVectorCore {
         reward: &str,
         config: Option<&str>,
         autoreset: &str,
+        task: Option<&str>,
+        split: &str,
     ) -> Result<Self> {
         let n = check_num_envs(num_envs)?;
         let cfg = convert::config(config)?;
         let mode: Autoreset = autoreset.parse()?;
         let reward = crate::envs::reward_transform(reward)?;
-        let default = pyo3::types::PyString::new(py, "train").into_any();
-        let sources = read_sources(&cfg, scenario.unwrap_or(&default), n)?;
-        Ok(Self {
-            env: VectorEnv::genome(&cfg, &sources, reward, mode)?,
-        })
+        let sources = sources(py, &cfg, scenario, task, split, n)?;
+        let env = py.detach(|| VectorEnv::genome(&cfg, &sources, reward, mode))?;
+        Ok(Self { env })
     }
 
     /// Number of sub-envs.
@@ -400,9 +427,10 @@ impl PyScheduleVectorCore {
     /// `mc:<index>`, `random`); `decision_interval` control steps per action; `end_on_violation`
     /// ends an episode at its first limit violation; `config` JSON text; `autoreset`
     /// `"next_step"` or `"same_step"`; `normalize_actions` actions in [−1, 1]; `reward`
-    /// `"neg_j"` or `"signed_log"`.
+    /// `"neg_j"` or `"signed_log"`; `task` and `split` instead of `scenario`: every sub-env
+    /// draws instances of the task's set (built once).
     #[new]
-    #[pyo3(signature = (num_envs, scenario = None, decision_interval = 1, end_on_violation = true, config = None, autoreset = "next_step", normalize_actions = true, reward = "neg_j"))]
+    #[pyo3(signature = (num_envs, scenario = None, decision_interval = 1, end_on_violation = true, config = None, autoreset = "next_step", normalize_actions = true, reward = "neg_j", task = None, split = "train"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -414,6 +442,8 @@ impl PyScheduleVectorCore {
         autoreset: &str,
         normalize_actions: bool,
         reward: &str,
+        task: Option<&str>,
+        split: &str,
     ) -> Result<Self> {
         let n = check_num_envs(num_envs)?;
         let cfg = convert::config(config)?;
@@ -434,11 +464,9 @@ impl PyScheduleVectorCore {
             normalize_actions,
             reward: crate::envs::reward_transform(reward)?,
         };
-        let default = pyo3::types::PyString::new(py, "train").into_any();
-        let sources = read_sources(&cfg, scenario.unwrap_or(&default), n)?;
-        Ok(Self {
-            env: VectorEnv::schedule(&cfg, &sources, &opts, mode)?,
-        })
+        let sources = sources(py, &cfg, scenario, task, split, n)?;
+        let env = py.detach(|| VectorEnv::schedule(&cfg, &sources, &opts, mode))?;
+        Ok(Self { env })
     }
 
     /// Number of sub-envs.

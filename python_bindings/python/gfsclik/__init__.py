@@ -7,6 +7,9 @@ The Rust core simulates the arm, its CLIK controller and the two fuzzy gain sche
   episode; the action is a normalized 62-gene genome) and ``GfsClikSchedule-v0`` (the agent is
   the gain scheduler, one step per decision interval), each with a native vector env;
 - the model: :class:`Arm`, :class:`Genome`, :func:`simulate`, :func:`evaluate_batch`;
+- benchmark tasks (a training set and a held-out set of scenario instances): :func:`tasks`,
+  :func:`evaluate_task`, :func:`evaluate_task_instances`, :func:`task_evaluation`, and
+  ``task=`` on every environment;
 - the Rust optimizers (GA, CMA-ES, random search, any plugin) behind :class:`Optimizer`;
 - comparison studies and leaderboards in :mod:`gfsclik.bench` (``python -m gfsclik.bench``).
 
@@ -38,6 +41,9 @@ from gfsclik._core import (
     evaluate_batch,
     simulate,
 )
+
+# --- benchmark tasks -------------------------------------------------------------------------
+from gfsclik._core import evaluate_task, evaluate_task_instances, task_evaluation, tasks
 
 # --- optimizers ------------------------------------------------------------------------------
 from gfsclik.optimize import Optimizer, RunResult, available_optimizers, genome_space, run
@@ -75,6 +81,11 @@ __all__ = [
     "TRACE_COLUMNS",
     "evaluate_batch",
     "simulate",
+    # tasks
+    "evaluate_task",
+    "evaluate_task_instances",
+    "task_evaluation",
+    "tasks",
     # optimizers
     "Optimizer",
     "RunResult",

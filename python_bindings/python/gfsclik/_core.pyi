@@ -133,6 +133,36 @@ def read_document(path: Union[str, os.PathLike[str]], what: str = "config") -> s
 
 
 
+# ===== task (benchmark tasks) ============================================================
+
+MAX_CACHED_TASK_SETS: int
+
+def tasks(config: Optional[Any] = None) -> list[dict[str, Any]]: ...
+def evaluate_task(
+    genomes: Any,
+    task: str,
+    split: str = "train",
+    config: Optional[Any] = None,
+    normalized: bool = False,
+) -> npt.NDArray[np.float64]: ...
+def evaluate_task_instances(
+    genomes: Any,
+    task: str,
+    split: str = "train",
+    config: Optional[Any] = None,
+    normalized: bool = False,
+) -> list[list[dict[str, Any]]]: ...
+def task_evaluation(
+    task: str,
+    split: str,
+    per_instance_metrics: Any,
+    config: Optional[Any] = None,
+) -> dict[str, Any]: ...
+
+# ===== end task ==========================================================================
+
+
+
 # ===== envs (the single environments' native cores) ======================================
 
 from typing import final as _envs_final
@@ -154,12 +184,20 @@ class GenomeEnvCore:
     def __new__(
         cls,
         config_json: Optional[str] = None,
-        scenario: str = "train",
+        scenario: Optional[str] = None,
         reward: str = "neg_j",
         record_trace: bool = False,
+        task: Optional[str] = None,
+        split: str = "train",
     ) -> GenomeEnvCore: ...
     @property
-    def scenario(self) -> str: ...
+    def scenario(self) -> Optional[str]: ...
+    @property
+    def task(self) -> Optional[str]: ...
+    @property
+    def split(self) -> Optional[str]: ...
+    @property
+    def instances(self) -> Optional[list[str]]: ...
     @property
     def reward(self) -> str: ...
     @property
@@ -183,12 +221,14 @@ class ScheduleEnvCore:
     def __new__(
         cls,
         config_json: Optional[str] = None,
-        scenario: str = "train",
+        scenario: Optional[str] = None,
         decision_interval_steps: int = 1,
         end_on_violation: bool = True,
         record_path: bool = False,
         normalize_actions: bool = True,
         reward: str = "neg_j",
+        task: Optional[str] = None,
+        split: str = "train",
     ) -> ScheduleEnvCore: ...
     @property
     def action_range(self) -> tuple[float, float]: ...
@@ -203,7 +243,15 @@ class ScheduleEnvCore:
     @property
     def reward(self) -> str: ...
     @property
-    def scenario(self) -> str: ...
+    def scenario(self) -> Optional[str]: ...
+    @property
+    def task(self) -> Optional[str]: ...
+    @property
+    def split(self) -> Optional[str]: ...
+    @property
+    def instances(self) -> Optional[list[str]]: ...
+    @property
+    def max_episode_decisions(self) -> Optional[int]: ...
     @property
     def record_path(self) -> bool: ...
     @property
@@ -237,6 +285,8 @@ class GenomeVectorCore:
         reward: str = "neg_j",
         config: Optional[str] = None,
         autoreset: str = "next_step",
+        task: Optional[str] = None,
+        split: str = "train",
     ) -> GenomeVectorCore: ...
     @property
     def num_envs(self) -> int: ...
@@ -275,6 +325,8 @@ class ScheduleVectorCore:
         autoreset: str = "next_step",
         normalize_actions: bool = True,
         reward: str = "neg_j",
+        task: Optional[str] = None,
+        split: str = "train",
     ) -> ScheduleVectorCore: ...
     @property
     def num_envs(self) -> int: ...

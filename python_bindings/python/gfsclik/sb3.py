@@ -39,7 +39,8 @@ def _env_id(env_id: str) -> str:
 class GfsClikSb3VecEnv(VecEnv):
     """SB3 ``VecEnv`` of ``n_envs`` native sub-envs of ``env_id`` (``GfsClik-v0`` or
     ``GfsClikSchedule-v0``, optionally ``gfsclik:``-prefixed); ``kwargs`` are the single env's
-    constructor arguments (scenario, reward / decision_interval, end_on_violation, config).
+    constructor arguments (scenario or task and split, reward / decision_interval,
+    end_on_violation, config).
 
     The sub-envs are native, so ``get_attr`` knows ``render_mode``, ``observation_space``,
     ``action_space``, ``spec``, ``metadata``, ``scenario_name`` and any attribute set with
@@ -65,21 +66,25 @@ class GfsClikSb3VecEnv(VecEnv):
         if name == "GfsClik-v0":
             self._core: Any = GenomeVectorCore(
                 n_envs,
-                kwargs.pop("scenario", "train"),
+                kwargs.pop("scenario", None),
                 kwargs.pop("reward", "neg_j"),
                 config,
                 "same_step",
+                kwargs.pop("task", None),
+                kwargs.pop("split", "train"),
             )
         else:
             self._core = ScheduleVectorCore(
                 n_envs,
-                kwargs.pop("scenario", "train"),
+                kwargs.pop("scenario", None),
                 kwargs.pop("decision_interval", 1),
                 bool(kwargs.pop("end_on_violation", True)),
                 config,
                 "same_step",
                 bool(kwargs.pop("normalize_actions", True)),
                 kwargs.pop("reward", "neg_j"),
+                kwargs.pop("task", None),
+                kwargs.pop("split", "train"),
             )
         self._schedule = name != "GfsClik-v0"
         self._spec = gymnasium.spec(name)

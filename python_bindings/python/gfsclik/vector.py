@@ -210,24 +210,30 @@ class GfsClikVectorEnv(_NativeVectorEnv):
     :class:`gymnasium.vector.SyncVectorEnv` of the single env.
 
     ## Arguments
-    ``num_envs``; ``scenario`` (``"train"``, ``"test"``, ``"mc:<i>"``, ``"random"``, or a list of
-    one per sub-env); ``reward`` (``"neg_j"``, ``"neg_log_j"`` or ``"signed_log"``); ``config``
-    (None, dict or .toml/.json path); ``render_mode`` must be None.
+    ``num_envs``; ``scenario`` (``"train"``, default, ``"test"``, ``"mc:<i>"``,
+    ``"<task>/<split>:<i>"``, ``"random"``, or a list of one per sub-env) or ``task`` with
+    ``split`` (every sub-env draws an instance of the task's set per reset, from its own seeded
+    stream; the set is built once and shared by the sub-envs); ``reward`` (``"neg_j"``,
+    ``"neg_log_j"`` or ``"signed_log"``); ``config`` (None, dict or .toml/.json path);
+    ``render_mode`` must be None.
     """
 
     def __init__(
         self,
         num_envs: int = 1,
-        scenario: Union[str, Sequence[str]] = "train",
+        scenario: Union[None, str, Sequence[str]] = None,
         reward: str = "neg_j",
         config: ConfigLike = None,
         render_mode: Optional[str] = None,
+        task: Optional[str] = None,
+        split: str = "train",
     ) -> None:
         _check_render_mode(render_mode)
         text = config_json(config)
-        core = GenomeVectorCore(num_envs, scenario, reward, text, "next_step")
+        core = GenomeVectorCore(num_envs, scenario, reward, text, "next_step", task, split)
         single = None
-        if isinstance(scenario, str):
+        if scenario is None or isinstance(scenario, str):
+            # The spaces do not depend on the scenario: a task's set is not built again.
             single = _single_spaces(
                 "gfsclik.envs.genome_env",
                 "GfsClikEnv",
@@ -270,8 +276,10 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
     limit violation; the next step resets that sub-env (``NEXT_STEP``).
 
     ## Arguments
-    ``num_envs``; ``scenario`` (``"train"``, ``"test"``, ``"mc:<i>"``, ``"random"``, or a list of
-    one per sub-env); ``decision_interval`` (control steps per action, default 1);
+    ``num_envs``; ``scenario`` (``"train"``, default, ``"test"``, ``"mc:<i>"``,
+    ``"<task>/<split>:<i>"``, ``"random"``, or a list of one per sub-env) or ``task`` with
+    ``split`` (as :class:`GfsClikVectorEnv`); ``decision_interval`` (control steps per action,
+    default 1);
     ``end_on_violation`` (default True); ``normalize_actions`` (default True); ``reward``
     (``"neg_j"``, default, or ``"signed_log"``); ``config``; ``render_mode`` must be None.
     """
@@ -279,13 +287,15 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
     def __init__(
         self,
         num_envs: int = 1,
-        scenario: Union[str, Sequence[str]] = "train",
+        scenario: Union[None, str, Sequence[str]] = None,
         decision_interval: int = 1,
         end_on_violation: bool = True,
         config: ConfigLike = None,
         render_mode: Optional[str] = None,
         normalize_actions: bool = True,
         reward: str = "neg_j",
+        task: Optional[str] = None,
+        split: str = "train",
     ) -> None:
         _check_render_mode(render_mode)
         text = config_json(config)
@@ -298,9 +308,12 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
             "next_step",
             bool(normalize_actions),
             reward,
+            task,
+            split,
         )
         single = None
-        if isinstance(scenario, str):
+        if scenario is None or isinstance(scenario, str):
+            # The spaces do not depend on the scenario: a task's set is not built again.
             single = _single_spaces(
                 "gfsclik.envs.schedule_env",
                 "GfsClikScheduleEnv",

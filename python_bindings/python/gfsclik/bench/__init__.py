@@ -7,13 +7,14 @@ a worked example. The plan, records, evaluation and leaderboard are the Rust stu
 (the same code as ``gfsclik bench``); this package adds the Python runners.
 """
 
-from gfsclik.bench._runners import RunOutput, run_python_optimizer, run_sb3
+from gfsclik.bench._runners import RunOutput, policy_set_metrics, run_python_optimizer, run_sb3
 from gfsclik.bench._study import StudyInterrupted, check_study, compare_studies, run_study
 
 __all__ = [
     "RunOutput",
     "StudyInterrupted",
     "check_study",
+    "policy_set_metrics",
     "compare_studies",
     "run_python_optimizer",
     "run_sb3",

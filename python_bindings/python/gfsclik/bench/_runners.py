@@ -7,8 +7,16 @@ stable-baselines3 agent and :func:`run_python_optimizer` drives a Python ask/tel
 for exactly ``budget`` episodes (fewer only if the optimizer finishes or the run is
 interrupted), and returns a :class:`RunOutput`: the best-so-far curve of the TRUE fitness J
 (``info["fitness"]``, whatever reward the agent is trained on), the solution (a genome, or the
-trained policy) and, for a policy, its deterministic evaluation on the training, testing and
-Monte Carlo scenarios.
+trained policy) and, for a policy, its deterministic evaluation on every instance of the
+task's training set and held-out set.
+
+``task`` (default ``"paper"``): the benchmark task of the run. On ``paper`` the runners train
+on the run's ``scenario`` and a policy is evaluated on ``[scenario]`` and ``[test_scenario,
+mc:0, …]``, as the paper does; on another task (``paths``, ``paths-accurate``, ``payload``)
+they train on the task's training set (:func:`gfsclik.tasks`) and a policy is evaluated on its
+training and held-out sets. A Python optimizer's evaluation of a genome on an N-instance set
+costs N episodes (:func:`gfsclik.evaluate_task`), so its budget buys ``budget // N``
+evaluations.
 """
 
 from __future__ import annotations
@@ -31,10 +39,18 @@ import numpy as np
 import numpy.typing as npt
 
 from gfsclik._config import ConfigLike
-from gfsclik._core import ConfigError, Genome, check_entry, evaluate_batch
+from gfsclik._core import (
+    ConfigError,
+    Genome,
+    check_entry,
+    evaluate_batch,
+    evaluate_task,
+    tasks,
+)
 
 __all__ = [
     "RunOutput",
+    "policy_set_metrics",
     "run_sb3",
     "run_python_optimizer",
 ]
@@ -57,9 +73,11 @@ class RunOutput:
             (the first episode is one), plus the final point at ``episodes``.
         solution: ``{"kind": "genome", "genome_raw": [62 floats]}`` or ``{"kind": "policy",
             "algorithm", "env", "decision_interval_steps", "path"}``.
-        evaluation: policies only: ``{"train": m, "test": m, "monte_carlo": [m, ...]}`` with
-            ``m = {"fitness", "effort", "rmse", "joint_limit_violated",
-            "tracking_limit_exceeded"}`` (whole trajectories, ``end_on_violation=False``).
+        evaluation: policies only: ``{"train_set": [m, ...], "heldout": [m, ...]}``, one ``m =
+            {"fitness", "effort", "rmse", "joint_limit_violated", "tracking_limit_exceeded"}``
+            per instance of the task's training and held-out sets, in set order (whole
+            trajectories, ``end_on_violation=False``; on ``paper`` the sets are
+            ``[scenario]`` and ``[test_scenario, mc:0, …, mc:<monte_carlo_count − 1>]``).
             ``None`` for genomes.
         extra: JSON-able details (env steps, versions, the final deterministic policy's J...).
         wall_s: wall time of the training (not of the evaluation), s.
@@ -160,15 +178,17 @@ class _Progress:
 
 
 class _Curve:
-    """The best-so-far curve of the true J, one point per improvement."""
+    """The best-so-far curve of the true J, one point per improvement; each value recorded
+    costs ``per_value`` episodes (an evaluation on an N-instance set costs N)."""
 
-    def __init__(self) -> None:
+    def __init__(self, per_value: int = 1) -> None:
+        self.per_value = per_value
         self.episodes = 0
         self.best = math.inf
         self.points: List[Tuple[int, float]] = []
 
     def record(self, j: float) -> bool:
-        self.episodes += 1
+        self.episodes += self.per_value
         if not self.points or j < self.best:
             self.best = j
             self.points.append((self.episodes, j))
@@ -190,6 +210,82 @@ _RECORDED_METRICS = ("fitness", "effort", "rmse", "joint_limit_violated", "track
 def _metrics(result: Mapping[str, Any]) -> Dict[str, Any]:
     """The recorded metrics of an episode's ``episode_result`` (the native summary)."""
     return {key: result[key] for key in _RECORDED_METRICS}
+
+
+# --- tasks -----------------------------------------------------------------------------------
+
+
+def _task_sets(task: Any, config: ConfigLike) -> Tuple[List[str], List[str]]:
+    """The instance names of ``task``'s training and held-out sets under ``config``."""
+    listed = tasks(config)
+    for t in listed:
+        if t["task"] == task:
+            return list(t["train"]), list(t["heldout"])
+    raise ConfigError(
+        f"invalid parameter `task` = {task!r}: expected one of "
+        f"{', '.join(repr(t['task']) for t in listed)}"
+    )
+
+
+def _paper_sets(
+    scenario: str, test_scenario: str, monte_carlo_count: int
+) -> Tuple[List[str], List[str]]:
+    """The ``paper`` task's sets as a study lays them out: its own training and testing
+    scenarios and Monte Carlo count."""
+    return [scenario], [test_scenario] + [f"mc:{i}" for i in range(monte_carlo_count)]
+
+
+def policy_set_metrics(
+    predict: Callable[[npt.NDArray[np.float32]], Any],
+    names: List[str],
+    *,
+    task: Optional[str] = None,
+    split: str = "heldout",
+    decision_interval: int = 1,
+    normalize_actions: bool = True,
+    config: ConfigLike = None,
+    seed: int = 0,
+    progress: Optional[Callable[[Dict[str, Any]], None]] = None,
+) -> List[Dict[str, Any]]:
+    """The recorded metrics of a per-step policy's episode on every scenario of ``names``, in
+    order: whole trajectories of ``GfsClikSchedule-v0`` (``end_on_violation=False``), the
+    action ``predict(obs)`` at every decision step.
+
+    ``names`` are scenario names: an instance list of :func:`gfsclik.tasks` (with ``task`` and
+    ``split`` set, the env is built on that set, so its instances are taken from the set
+    rather than generated again) or any scenarios (``task=None``). The result is what
+    :func:`gfsclik.task_evaluation` takes: the policy against plain CLIK on the set, as a
+    genome's evaluation.
+    """
+    import gymnasium as gym
+
+    kwargs: Dict[str, Any] = (
+        {"scenario": names[0] if names else None} if task is None else {"task": task, "split": split}
+    )
+    env = gym.make(
+        "GfsClikSchedule-v0",
+        decision_interval=decision_interval,
+        end_on_violation=False,
+        normalize_actions=normalize_actions,
+        config=config,
+        disable_env_checker=True,
+        **kwargs,
+    )
+    out: List[Dict[str, Any]] = []
+    try:
+        for name in names:
+            obs, _ = env.reset(seed=seed, options={"scenario": name})
+            while True:
+                obs, _, terminated, truncated, info = env.step(predict(obs))
+                if terminated or truncated:
+                    break
+            m = _metrics(info["episode_result"])
+            out.append(m)
+            if progress is not None:
+                progress(m)
+    finally:
+        env.close()
+    return out
 
 
 # --- sb3 entries -----------------------------------------------------------------------------
@@ -355,16 +451,21 @@ def _make_env(
     reward: str,
     decision_interval: Optional[int] = None,
     end_on_violation: bool = True,
+    task: str = "paper",
 ) -> Any:
+    """The training env: on ``scenario`` for the paper task, else on ``task``'s training set."""
     import gymnasium as gym
 
+    where: Dict[str, Any] = (
+        {"scenario": scenario} if task == "paper" else {"task": task, "split": "train"}
+    )
     if env_id == "GfsClik-v0":
         return gym.make(
-            env_id, scenario=scenario, reward=reward, config=config, disable_env_checker=True
+            env_id, reward=reward, config=config, disable_env_checker=True, **where
         )
     return gym.make(
         env_id,
-        scenario=scenario,
+        **where,
         decision_interval=decision_interval,
         end_on_violation=end_on_violation,
         config=config,
@@ -390,15 +491,6 @@ def _action_recorder() -> Any:
     return ActionRecorder
 
 
-def _rollout(model: Any, env: Any, scenario: str, seed: int) -> Dict[str, Any]:
-    obs, _ = env.reset(seed=seed, options={"scenario": scenario})
-    while True:
-        action, _ = model.predict(obs, deterministic=True)
-        obs, _, terminated, truncated, info = env.step(action)
-        if terminated or truncated:
-            return dict(info["episode_result"])
-
-
 def run_sb3(
     entry: Mapping[str, Any],
     *,
@@ -410,8 +502,11 @@ def run_sb3(
     monte_carlo_count: int = 200,
     progress: bool = False,
     policy_dir: Optional[Path] = None,
+    task: str = "paper",
 ) -> RunOutput:
-    """Train the ``kind = "sb3"`` entry for exactly ``budget`` episodes on ``scenario``.
+    """Train the ``kind = "sb3"`` entry for exactly ``budget`` episodes on ``scenario`` (task
+    ``paper``) or on ``task``'s training set (the env with ``task=``: each episode on an
+    instance drawn from the env's seeded stream).
 
     One env (no vectorization), ``device="cpu"``, ``seed=seed`` on the model and one torch
     thread for the run (restored after), so the same seed gives bit-identical results. A
@@ -421,20 +516,30 @@ def run_sb3(
 
     ``GfsClik-v0``: the solution is the genome of the best episode (the action actually passed
     to the env, decoded by ``Genome.from_normalized``); ``extra`` has the final deterministic
-    policy's genome and J. ``GfsClikSchedule-v0`` (trained with ``end_on_violation=True``): the
-    solution is the final policy, evaluated deterministically with ``end_on_violation=False`` on
-    ``scenario``, ``test_scenario`` and ``mc:0 .. mc:<monte_carlo_count - 1>``, and saved to
-    ``policy_dir / "<id>-<scenario>-seed<seed>.zip"`` (atomically) when ``policy_dir`` is given.
+    policy's genome and J. On another task the instances differ from episode to episode, so
+    the best episode says more about its instance than about the genome: the solution is then
+    the final deterministic policy's genome (its action on the first training instance), and
+    ``extra`` has its training-set fitness and the best episode's J.
+    ``GfsClikSchedule-v0`` (trained with ``end_on_violation=True``): the solution is the final
+    policy, evaluated deterministically with ``end_on_violation=False`` on every instance of
+    the training set and the held-out set (on ``paper``: ``[scenario]`` and ``[test_scenario,
+    mc:0 .. mc:<monte_carlo_count - 1>]``; ``monte_carlo_count`` and ``test_scenario`` are
+    the paper task's only), and saved to ``policy_dir / "<id>-<scenario or task>-seed<seed>.zip"``
+    (atomically) when ``policy_dir`` is given.
 
     Raises:
         ConfigError: a bad entry (unknown algorithm, env, reward, policy or hyperparameter; a
             missing, misplaced or non-multiple-of-dt ``decision_interval_ms``; an algorithm that
-            cannot handle the action space), budget, seed or Monte Carlo count.
+            cannot handle the action space), budget, seed, Monte Carlo count or task.
     """
     spec = _sb3_spec(entry)
     budget = _check_int(budget, "budget", 1)
     seed = _check_int(seed, "seed", 0, 2**32 - 1)
     monte_carlo_count = _check_int(monte_carlo_count, "monte_carlo_count", 0)
+    if task == "paper":
+        train_set, heldout = _paper_sets(scenario, test_scenario, monte_carlo_count)
+    else:
+        train_set, heldout = _task_sets(task, config)
 
     import stable_baselines3 as sb3
     import torch
@@ -445,7 +550,12 @@ def run_sb3(
     ActionRecorder = _action_recorder()
 
     base = _make_env(
-        spec.env, scenario=scenario, config=config, reward=spec.reward, decision_interval=k
+        spec.env,
+        scenario=scenario,
+        config=config,
+        reward=spec.reward,
+        decision_interval=k,
+        task=task,
     )
     recorder = None
     if spec.env == "GfsClik-v0":
@@ -456,7 +566,12 @@ def run_sb3(
         # The env's own reward transform (the core's `signed_log` or `neg_j`).
         env = base
         env.reset(seed=seed)
-        decisions = base.unwrapped.episode_decisions
+        # On a task the instances differ in length: the longest bounds every episode.
+        decisions = (
+            base.unwrapped.episode_decisions
+            if task == "paper"
+            else base.unwrapped.max_episode_decisions
+        )
         total_timesteps = budget * int(decisions)
     action_dim = int(np.prod(env.action_space.shape))
     kwargs = _sb3_kwargs(spec, algo_cls, action_dim)
@@ -532,29 +647,40 @@ def run_sb3(
             "torch_version": str(torch.__version__),
             "best_training_fitness": curve.best,
         }
+        if task != "paper":
+            extra["task"] = task
         evaluation: Optional[Dict[str, Any]]
         if spec.env == "GfsClik-v0":
             assert best_action[0] is not None
-            genome = Genome.from_normalized(best_action[0].astype(np.float64)).to_vector()
-            solution: Dict[str, Any] = {
-                "kind": "genome",
-                "genome_raw": [float(v) for v in genome],
-            }
-            obs, _ = env.reset(seed=seed)
+            options = None if task == "paper" else {"scenario": train_set[0]}
+            obs, _ = env.reset(seed=seed, options=options)
             action, _ = model.predict(obs, deterministic=True)
             z = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
             final = Genome.from_normalized(z).to_vector()
             extra["final_policy_genome_raw"] = [float(v) for v in final]
-            extra["final_policy_fitness"] = float(
-                evaluate_batch(final[None, :], scenario, config=config)[0]
-            )
+            if task == "paper":
+                genome = Genome.from_normalized(best_action[0].astype(np.float64)).to_vector()
+                extra["final_policy_fitness"] = float(
+                    evaluate_batch(final[None, :], scenario, config=config)[0]
+                )
+            else:
+                genome = final
+                extra["final_policy_fitness"] = float(
+                    evaluate_task(final[None, :], task, "train", config=config)[0]
+                )
+            solution: Dict[str, Any] = {
+                "kind": "genome",
+                "genome_raw": [float(v) for v in genome],
+            }
             evaluation = None
         else:
             assert k is not None
             path = None
             if policy_dir is not None:
                 path = _save_model_atomically(
-                    model, Path(policy_dir), _policy_file_name(spec.eid, scenario, seed)
+                    model,
+                    Path(policy_dir),
+                    _policy_file_name(spec.eid, scenario if task == "paper" else task, seed),
                 )
             solution = {
                 "kind": "policy",
@@ -568,14 +694,14 @@ def run_sb3(
                 model,
                 spec=spec,
                 k=k,
-                scenario=scenario,
-                test_scenario=test_scenario,
-                monte_carlo_count=monte_carlo_count,
+                task=task,
+                sets=(train_set, heldout),
                 config=config,
                 seed=seed,
                 progress=progress,
             )
-            extra["final_policy_fitness"] = evaluation["train"]["fitness"]
+            train_js = [m["fitness"] for m in evaluation["train_set"]]
+            extra["final_policy_fitness"] = float(sum(train_js) / len(train_js))
     finally:
         torch.set_num_threads(old_threads)
         env.close()
@@ -598,36 +724,38 @@ def _evaluate_policy(
     *,
     spec: _Sb3Spec,
     k: int,
-    scenario: str,
-    test_scenario: str,
-    monte_carlo_count: int,
+    task: str,
+    sets: Tuple[List[str], List[str]],
     config: ConfigLike,
     seed: int,
     progress: bool,
 ) -> Dict[str, Any]:
-    """The deterministic policy on whole trajectories (``end_on_violation=False``)."""
-    env = _make_env(
-        spec.env,
-        scenario=scenario,
-        config=config,
-        reward=spec.reward,
-        decision_interval=k,
-        end_on_violation=False,
-    )
-    scenarios = [scenario, test_scenario] + [f"mc:{i}" for i in range(monte_carlo_count)]
+    """The deterministic policy on whole trajectories (``end_on_violation=False``) of every
+    instance of the training set and the held-out set, in set order."""
     bar = _Progress(
-        progress, len(scenarios), f"{spec.eid} seed {seed} evaluation", "scenario", "J"
+        progress, len(sets[0]) + len(sets[1]), f"{spec.eid} seed {seed} evaluation",
+        "scenario", "J",
     )
-    results: List[Dict[str, Any]] = []
+
+    def predict(obs: npt.NDArray[np.float32]) -> Any:
+        return model.predict(obs, deterministic=True)[0]
+
+    out: Dict[str, Any] = {}
     try:
-        for name in scenarios:
-            m = _metrics(_rollout(model, env, name, seed))
-            results.append(m)
-            bar.update(1, m["fitness"])
+        for key, split, names in (("train_set", "train", sets[0]), ("heldout", "heldout", sets[1])):
+            out[key] = policy_set_metrics(
+                predict,
+                names,
+                task=None if task == "paper" else task,
+                split=split,
+                decision_interval=k,
+                config=config,
+                seed=seed,
+                progress=lambda m: bar.update(1, m["fitness"]),
+            )
     finally:
         bar.close()
-        env.close()
-    return {"train": results[0], "test": results[1], "monte_carlo": results[2:]}
+    return out
 
 
 # --- python entries --------------------------------------------------------------------------
@@ -667,6 +795,7 @@ def run_python_optimizer(
     budget: int,
     config: ConfigLike = None,
     progress: bool = False,
+    task: str = "paper",
 ) -> RunOutput:
     """Drive the ``kind = "python"`` entry's ask/tell optimizer for at most ``budget`` episodes.
 
@@ -677,9 +806,16 @@ def run_python_optimizer(
     the budget cuts is evaluated in part and not told). The curve has a point at every
     improving episode (candidates count in batch order) plus the final point.
 
+    On a task other than ``paper`` the objective is the training-set fitness
+    ``evaluate_task(X, task, "train", config=config)`` (``scenario`` is not used): one
+    evaluation costs N episodes (N the training set's size), so the optimizer gets
+    ``budget // N`` evaluations, the curve's points are at ``k·N`` episodes (k the evaluation)
+    and ``episodes`` is ``evaluations·N``.
+
     Raises:
         ConfigError: a bad entry (factory not ``module:attribute``, not importable, not
-            callable, not returning an ask/tell object; a config the optimizer refuses).
+            callable, not returning an ask/tell object; a config the optimizer refuses), an
+            unknown task, a budget below one evaluation.
     """
     from gfsclik.optimize import genome_space, run
 
@@ -687,6 +823,14 @@ def run_python_optimizer(
     eid = spec["id"]
     budget = _check_int(budget, "budget", 1)
     seed = _check_int(seed, "seed", 0)
+    per_eval = 1
+    if task != "paper":
+        per_eval = len(_task_sets(task, config)[0])
+        if budget < per_eval:
+            raise ConfigError(
+                f"invalid budget = {budget}: expected at least {per_eval} closed-loop episodes: "
+                f"one evaluation on the training set of {task!r} costs {per_eval}"
+            )
     factory = _load_factory(spec["factory"], eid)
     opt_config = spec["config"]
     lower, upper, integer = genome_space()
@@ -706,12 +850,15 @@ def run_python_optimizer(
     values: List[float] = []
 
     def objective(X: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        j = evaluate_batch(X, scenario, config=config)
+        if task == "paper":
+            j = evaluate_batch(X, scenario, config=config)
+        else:
+            j = evaluate_task(X, task, "train", config=config)
         values.extend(float(v) for v in j)
         return j
 
-    result = run(optimizer, objective, budget, batch=True, progress=progress)
-    curve = _Curve()
+    result = run(optimizer, objective, budget // per_eval, batch=True, progress=progress)
+    curve = _Curve(per_eval)
     for j in values[: result.evaluations]:
         curve.record(j)
     assert curve.best == result.best_fitness
@@ -721,6 +868,10 @@ def run_python_optimizer(
         "factory": spec["factory"],
         "config": dict(opt_config),
     }
+    if task != "paper":
+        extra.update(
+            task=task, evaluations=result.evaluations, episodes_per_evaluation=per_eval
+        )
     status = getattr(optimizer, "status", None)
     if callable(status):
         try:
@@ -728,7 +879,7 @@ def run_python_optimizer(
         except Exception:  # noqa: BLE001 - status is informational only
             pass
     return RunOutput(
-        episodes=result.evaluations,
+        episodes=result.evaluations * per_eval,
         stop_reason=result.stop_reason,
         curve=curve.final(),
         solution={"kind": "genome", "genome_raw": [float(v) for v in result.best_x]},

@@ -33,13 +33,13 @@ def _reset_scenario(options: Optional[Dict[str, Any]]) -> Optional[str]:
     if unknown:
         raise ConfigError(
             f"invalid reset options {unknown}: the only option is 'scenario' "
-            "(`train`, `test`, `mc:<index>` or `random`)"
+            "(`train`, `test`, `mc:<index>`, `<task>/<split>:<index>` or `random`)"
         )
     scenario = options["scenario"]
     if scenario is not None and not isinstance(scenario, str):
         raise ConfigError(
             f"invalid reset option `scenario` = {scenario!r}: expected a scenario name "
-            "(`train`, `test`, `mc:<index>` or `random`)"
+            "(`train`, `test`, `mc:<index>`, `<task>/<split>:<index>` or `random`)"
         )
     return scenario
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Dict, Optional
+from typing import Any, Dict, List, Optional
 
 import numpy as np
 from gymnasium import spaces
@@ -92,8 +92,18 @@ class GfsClikEnv(NativeEnv):
 
     The scenario's start pose, at rest, off the reference path. ``scenario`` picks it:
     ``"train"`` / ``"test"`` (the paper's two), ``"mc:<i>"`` (Monte Carlo trajectory *i* of the
-    seeded evaluation set, 0 ≤ i < ``monte_carlo.count``), or ``"random"``: a fresh Monte Carlo
-    scenario per reset, generated with a seed drawn from the environment's seeded stream.
+    seeded evaluation set, 0 ≤ i < ``monte_carlo.count``), ``"<task>/<split>:<i>"`` (instance *i*
+    of a benchmark task's set, :func:`gfsclik.tasks` lists them), or ``"random"``: a fresh Monte
+    Carlo scenario per reset, generated with a seed drawn from the environment's seeded stream.
+
+    Or ``task`` (``"paper"``, ``"paths"``, ``"paths-accurate"``, ``"payload"``) with ``split``
+    (``"train"``, default, or ``"heldout"`` for evaluation): the set is built once, when the
+    env is, and each reset draws an instance of it uniformly from the environment's seeded
+    stream (``info["scenario"]`` and :attr:`scenario_name` name it, e.g. ``paths/train:3``;
+    :attr:`instances` lists the set). The observation describes the instance drawn, as
+    above, so a policy can adapt to it. The instance's rules are the task's: in
+    ``paths-accurate`` the position penalty also applies above the instance's RMSE limit, in
+    ``payload`` the plant carries an unknown payload and mass errors.
 
     ## Episode End
 
@@ -109,15 +119,16 @@ class GfsClikEnv(NativeEnv):
     ``position_violation_time_s`` / ``velocity_violation_time_s`` (s or None), ``divergence``
     (time and reason, or None), ``tracking_limit_exceeded`` (a tracking limit exceeded or the
     run diverged: the core's ``EpisodeResult::summary``, what studies record), ``penalties`` (dict of the four penalties), ``steps``,
-    ``duration_s`` and ``scenario`` (the scenario id: ``train``, ``mc:17``, ``mc-seed:<seed>``).
+    ``duration_s`` and ``scenario`` (the scenario id: ``train``, ``mc:17``, ``mc-seed:<seed>``,
+    or a task's instance ``paths/train:3``).
 
     ## Seeding
 
     ``reset(seed=s)`` seeds ``self.np_random`` (gymnasium's rule) and reseeds the core's ChaCha8
     stream with ``native_seed(self.np_random)`` (``gfsclik._seeding``); ``reset()`` without a
     seed continues the stream (an env never seeded starts from the core's seed 0). Only
-    ``scenario="random"`` draws from the stream. The native vector env applies the same rule to
-    sub-env *i* with seed ``s + i``.
+    ``scenario="random"`` and ``task=`` draw from the stream (one draw per reset). The native
+    vector env applies the same rule to sub-env *i* with seed ``s + i``.
 
     ## Arguments
 
@@ -125,10 +136,14 @@ class GfsClikEnv(NativeEnv):
     import gymnasium as gym
     env = gym.make("gfsclik:GfsClik-v0", scenario="train", reward="neg_j", config=None,
                    render_mode=None)
+    env = gym.make("gfsclik:GfsClik-v0", task="paths")          # a task's training set
     ```
 
-    * ``scenario``: ``"train"`` (default), ``"test"``, ``"mc:<i>"`` or ``"random"``;
-      ``reset(options={"scenario": ...})`` overrides it for one episode.
+    * ``scenario``: ``"train"`` (default), ``"test"``, ``"mc:<i>"``, ``"<task>/<split>:<i>"`` or
+      ``"random"``; ``reset(options={"scenario": ...})`` overrides it for one episode (an
+      instance of the env's own set is taken from the set, not generated again).
+    * ``task``: a benchmark task, instead of ``scenario`` (giving both is a
+      :class:`gfsclik.ConfigError`); ``split``: its ``"train"`` (default) or ``"heldout"`` set.
     * ``reward``: ``"neg_j"`` (default), ``"neg_log_j"`` or ``"signed_log"`` (see Rewards).
     * ``config``: None (the paper's settings), a dict of config sections, or a path to a
       ``.toml`` / ``.json`` config file (as the CLI's ``--config``).
@@ -149,10 +164,12 @@ class GfsClikEnv(NativeEnv):
 
     def __init__(
         self,
-        scenario: str = "train",
+        scenario: Optional[str] = None,
         reward: str = "neg_j",
         config: ConfigLike = None,
         render_mode: Optional[str] = None,
+        task: Optional[str] = None,
+        split: str = "train",
     ) -> None:
         check_render_mode(render_mode, self.metadata["render_modes"])
         self._kwargs: Dict[str, Any] = {
@@ -160,11 +177,18 @@ class GfsClikEnv(NativeEnv):
             "reward": reward,
             "config": config,
             "render_mode": render_mode,
+            "task": task,
+            "split": split,
         }
         self.render_mode = render_mode
         self.spec = _own_spec("GfsClik-v0", self._kwargs)
         self._core = GenomeEnvCore(
-            config_json(config), scenario, reward, record_trace=render_mode is not None
+            config_json(config),
+            scenario,
+            reward,
+            record_trace=render_mode is not None,
+            task=task,
+            split=split,
         )
         self.action_space = spaces.Box(-1.0, 1.0, (GenomeEnvCore.action_dim,), np.float32)
         low, high = self._core.observation_bounds
@@ -173,5 +197,11 @@ class GfsClikEnv(NativeEnv):
 
     @property
     def scenario_name(self) -> Optional[str]:
-        """The current episode's scenario id (``train``, ``mc:17``, ``mc-seed:<seed>``)."""
+        """The current episode's scenario id (``train``, ``mc:17``, ``mc-seed:<seed>``,
+        ``paths/train:3``)."""
         return self._core.scenario_name
+
+    @property
+    def instances(self) -> Optional[List[str]]:
+        """The instance names of the task's set, in set order (None without ``task``)."""
+        return self._core.instances

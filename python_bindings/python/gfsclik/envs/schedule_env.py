@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any, Dict, Optional
+from typing import Any, Dict, List, Optional
 
 import numpy as np
 from gymnasium import spaces
@@ -100,8 +100,12 @@ class GfsClikScheduleEnv(NativeEnv):
     ## Starting State
 
     The scenario's start pose, at rest, off the reference path (t = 0). ``scenario`` picks it
-    as in ``GfsClik-v0``: ``"train"``, ``"test"``, ``"mc:<i>"`` or ``"random"`` (a fresh seeded
-    Monte Carlo scenario per reset).
+    as in ``GfsClik-v0``: ``"train"``, ``"test"``, ``"mc:<i>"``, ``"<task>/<split>:<i>"`` or
+    ``"random"`` (a fresh seeded Monte Carlo scenario per reset). Or, as in ``GfsClik-v0``,
+    ``task`` with ``split``: each reset draws an instance of the task's set (built once) from
+    the environment's seeded stream; ``info["episode_result"]["scenario"]`` and
+    :attr:`scenario_name` name it, and the observation is the arm's state on it as above
+    (its trajectory's duration sets T and the episode's length).
 
     ## Episode End
 
@@ -118,13 +122,15 @@ class GfsClikScheduleEnv(NativeEnv):
     interval), ``time_s`` (simulated time after the step, s), ``kp``, ``kd`` (the multipliers
     applied). On the terminal step also ``fitness`` (the episode's J) and ``episode_result``: the
     episode's metrics, the same dict as ``GfsClik-v0``'s info (fitness, effort, rmse, max
-    errors, violations, penalties, steps, duration, scenario id). ``reset`` returns ``{}``.
+    errors, violations, penalties, steps, duration, scenario id: ``scenario`` names the
+    episode's scenario or task instance, e.g. ``paths/train:3``). ``reset`` returns ``{}``.
 
     ## Seeding
 
     As ``GfsClik-v0``: ``reset(seed=s)`` seeds ``self.np_random`` and reseeds the core with
     ``native_seed(self.np_random)``; ``reset()`` continues the core's stream (seed 0 if never
-    seeded). The dynamics are deterministic; only ``scenario="random"`` draws from the stream.
+    seeded). The dynamics are deterministic; only ``scenario="random"`` and ``task=`` draw from
+    the stream (one draw per reset).
     The native vector env applies the same rule to sub-env *i* with seed ``s + i``.
 
     ## Arguments
@@ -134,13 +140,18 @@ class GfsClikScheduleEnv(NativeEnv):
     env = gym.make("gfsclik:GfsClikSchedule-v0", decision_interval=1, end_on_violation=True,
                    scenario="train", config=None, render_mode=None, normalize_actions=True,
                    reward="neg_j")
+    env = gym.make("gfsclik:GfsClikSchedule-v0", task="paths", split="heldout")
     ```
 
     * ``decision_interval``: control steps (1 ms) per action, 1 … 1 000 000 (default 1).
     * ``end_on_violation``: end the episode at the first violation (default True). When
       False the episode always runs to t = T and each penalty is paid once when incurred.
-    * ``scenario``: ``"train"`` (default), ``"test"``, ``"mc:<i>"`` or ``"random"``;
-      ``reset(options={"scenario": ...})`` overrides it for one episode.
+    * ``scenario``: ``"train"`` (default), ``"test"``, ``"mc:<i>"``, ``"<task>/<split>:<i>"`` or
+      ``"random"``; ``reset(options={"scenario": ...})`` overrides it for one episode (an
+      instance of the env's own set is taken from the set, not generated again).
+    * ``task``: a benchmark task (``"paper"``, ``"paths"``, ``"paths-accurate"``,
+      ``"payload"``) instead of ``scenario`` (both: :class:`gfsclik.ConfigError`); ``split``:
+      its ``"train"`` (default) or ``"heldout"`` set.
     * ``config``: None, a dict of config sections, or a ``.toml`` / ``.json`` path.
     * ``render_mode``: None, ``"rgb_array"`` or ``"human"`` (pygame). Rendering records the
       end-effector path at every control step.
@@ -167,11 +178,13 @@ class GfsClikScheduleEnv(NativeEnv):
         self,
         decision_interval: int = 1,
         end_on_violation: bool = True,
-        scenario: str = "train",
+        scenario: Optional[str] = None,
         config: ConfigLike = None,
         render_mode: Optional[str] = None,
         normalize_actions: bool = True,
         reward: str = "neg_j",
+        task: Optional[str] = None,
+        split: str = "train",
     ) -> None:
         check_render_mode(render_mode, self.metadata["render_modes"])
         self._kwargs: Dict[str, Any] = {
@@ -182,6 +195,8 @@ class GfsClikScheduleEnv(NativeEnv):
             "render_mode": render_mode,
             "normalize_actions": normalize_actions,
             "reward": reward,
+            "task": task,
+            "split": split,
         }
         self.render_mode = render_mode
         self.spec = _own_spec("GfsClikSchedule-v0", self._kwargs)
@@ -200,6 +215,8 @@ class GfsClikScheduleEnv(NativeEnv):
             record_path=render_mode is not None,
             normalize_actions=bool(normalize_actions),
             reward=reward,
+            task=task,
+            split=split,
         )
         low, high = self._core.action_bounds
         self.action_space = spaces.Box(
@@ -216,8 +233,20 @@ class GfsClikScheduleEnv(NativeEnv):
 
     @property
     def scenario_name(self) -> Optional[str]:
-        """The current episode's scenario id (``train``, ``mc:17``, ``mc-seed:<seed>``)."""
+        """The current episode's scenario id (``train``, ``mc:17``, ``mc-seed:<seed>``,
+        ``paths/train:3``)."""
         return self._core.scenario_name
+
+    @property
+    def instances(self) -> Optional[List[str]]:
+        """The instance names of the task's set, in set order (None without ``task``)."""
+        return self._core.instances
+
+    @property
+    def max_episode_decisions(self) -> Optional[int]:
+        """Steps of a whole episode on the longest instance of the task's set (None without
+        ``task``)."""
+        return self._core.max_episode_decisions
 
     @property
     def decision_interval(self) -> int:
