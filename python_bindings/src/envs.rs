@@ -208,7 +208,9 @@ impl PyGenomeEnvCore {
         let bounds = env.observation_bounds();
         Ok(Self {
             env,
-            scenario: task.is_none().then(|| scenario.unwrap_or("train").to_string()),
+            scenario: task
+                .is_none()
+                .then(|| scenario.unwrap_or("train").to_string()),
             task: task.map(|t| (t.to_string(), split.to_string())),
             reward: reward.to_string(),
             record_trace,
@@ -447,7 +449,9 @@ impl PyScheduleEnvCore {
         let bounds = env.observation_bounds();
         Ok(Self {
             env,
-            scenario: task.is_none().then(|| scenario.unwrap_or("train").to_string()),
+            scenario: task
+                .is_none()
+                .then(|| scenario.unwrap_or("train").to_string()),
             task: task.map(|t| (t.to_string(), split.to_string())),
             record_path,
             bounds,

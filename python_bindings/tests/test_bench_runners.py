@@ -197,18 +197,20 @@ def test_the_policy_is_saved_loadable_and_its_evaluation_matches_a_fresh_rollout
     assert sorted(p.name for p in path.parent.iterdir() if p.name.startswith(".")) == []
     assert runs[name]["c"].solution["path"] is None
     ev = o.evaluation
-    assert set(ev) == {"train", "test", "monte_carlo"} and len(ev["monte_carlo"]) == MC
-    for m in [ev["train"], ev["test"], *ev["monte_carlo"]]:
+    # The paper task's sets: [scenario] and [test_scenario, mc:0, ..., mc:MC-1].
+    assert set(ev) == {"train_set", "heldout"}
+    assert len(ev["train_set"]) == 1 and len(ev["heldout"]) == 1 + MC
+    for m in [*ev["train_set"], *ev["heldout"]]:
         assert set(m) == {
             "fitness", "effort", "rmse", "joint_limit_violated", "tracking_limit_exceeded"
         }
-    assert o.extra["final_policy_fitness"] == ev["train"]["fitness"]
+    assert o.extra["final_policy_fitness"] == ev["train_set"][0]["fitness"]
     model = getattr(stable_baselines3, entry["algorithm"]).load(str(path), device="cpu")
     env = gymnasium.make(
         "GfsClikSchedule-v0", decision_interval=200, end_on_violation=False, scenario="train"
     )
-    for scenario, expected in [("train", ev["train"]), ("test", ev["test"]),
-                               ("mc:1", ev["monte_carlo"][1])]:
+    for scenario, expected in [("train", ev["train_set"][0]), ("test", ev["heldout"][0]),
+                               ("mc:1", ev["heldout"][2])]:
         obs, _ = env.reset(options={"scenario": scenario})
         while True:
             action, _ = model.predict(obs, deterministic=True)
