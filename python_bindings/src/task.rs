@@ -14,6 +14,7 @@ use crate::model::{batch_genomes, load_config, NameArg};
 use gfsclik_env::config::Config;
 use gfsclik_env::control::FuzzyScheduler;
 use gfsclik_env::episode;
+use gfsclik_env::genome::Genome;
 use gfsclik_env::task::{self, Split, TaskName, TaskSet};
 use gfsclik_study::record::EpisodeMetrics;
 use numpy::{IntoPyArray, PyArray1};
@@ -67,6 +68,23 @@ pub(crate) fn task_and_split(task: &NameArg, split: &NameArg) -> Result<(TaskNam
     let task: TaskName = task.get("task", forms)?.parse()?;
     let split: Split = split.get("split", "`train` or `heldout`")?.parse()?;
     Ok((task, split))
+}
+
+/// The arguments of `evaluate_task` and `evaluate_task_instances`: the genomes, the config and
+/// the set.
+fn batch_on_set(
+    py: Python<'_>,
+    genomes: &Bound<'_, PyAny>,
+    task: &NameArg,
+    split: &NameArg,
+    config: Option<&Bound<'_, PyAny>>,
+    normalized: bool,
+) -> Result<(Vec<Genome>, Config, Arc<TaskSet>)> {
+    let (task, split) = task_and_split(task, split)?;
+    let genomes = batch_genomes(genomes, normalized)?;
+    let cfg = load_config(config)?;
+    let set = task_set(py, &cfg, task, split)?;
+    Ok((genomes, cfg, set))
 }
 
 fn metrics_dict<'py>(py: Python<'py>, m: &EpisodeMetrics) -> Result<Bound<'py, PyDict>> {
@@ -153,10 +171,7 @@ fn evaluate_task<'py>(
     config: Option<&Bound<'py, PyAny>>,
     normalized: bool,
 ) -> Result<Bound<'py, PyArray1<f64>>> {
-    let (task, split) = task_and_split(&task, &split)?;
-    let genomes = batch_genomes(genomes, normalized)?;
-    let cfg = load_config(config)?;
-    let set = task_set(py, &cfg, task, split)?;
+    let (genomes, _, set) = batch_on_set(py, genomes, &task, &split, config, normalized)?;
     let fitness = py.detach(|| set.fitness_of(&genomes));
     Ok(fitness.into_pyarray(py))
 }
@@ -180,10 +195,7 @@ fn evaluate_task_instances<'py>(
     config: Option<&Bound<'py, PyAny>>,
     normalized: bool,
 ) -> Result<Bound<'py, PyList>> {
-    let (task, split) = task_and_split(&task, &split)?;
-    let genomes = batch_genomes(genomes, normalized)?;
-    let cfg = load_config(config)?;
-    let set = task_set(py, &cfg, task, split)?;
+    let (genomes, cfg, set) = batch_on_set(py, genomes, &task, &split, config, normalized)?;
     let n = set.len();
     let gain_scale = cfg.scheduler.gain_scale;
     let runs: Vec<EpisodeMetrics> = py.detach(|| {
