@@ -8,7 +8,7 @@ a worked example. The plan, records, evaluation and leaderboard are the Rust stu
 """
 
 from gfsclik.bench._executors import RayOptions, StudyRunsFailed
-from gfsclik.bench._runners import RunOutput, run_python_optimizer, run_sb3
+from gfsclik.bench._runners import RunOutput, policy_set_metrics, run_python_optimizer, run_sb3
 from gfsclik.bench._study import StudyInterrupted, check_study, compare_studies, run_study
 
 __all__ = [
@@ -17,6 +17,7 @@ __all__ = [
     "StudyRunsFailed",
     "StudyInterrupted",
     "check_study",
+    "policy_set_metrics",
     "compare_studies",
     "run_python_optimizer",
     "run_sb3",

@@ -50,6 +50,12 @@ def _say(enabled: bool, text: str) -> None:
         sys.stderr.flush()
 
 
+def _training_scenario(p: Dict[str, Any]) -> str:
+    """The scenario a run trains on: the `paper` task's own; a generated task trains on its
+    training set, named by ``task`` (the runners' ``scenario`` is then unused)."""
+    return str(p["scenario"]) if p["task"] == "paper" else "train"
+
+
 def _run_python(
     entry: Dict[str, Any], p: Dict[str, Any], settings: Dict[str, Any], progress: bool
 ) -> RunOutput:
@@ -57,7 +63,8 @@ def _run_python(
     if p["kind"] == "sb3":
         return run_sb3(
             entry["spec"],
-            scenario=p["scenario"],
+            scenario=_training_scenario(p),
+            task=p["task"],
             seed=p["seed"],
             progress=progress,
             **settings,
@@ -65,7 +72,8 @@ def _run_python(
     if p["kind"] == "python":
         return run_python_optimizer(
             entry["spec"],
-            scenario=p["scenario"],
+            scenario=_training_scenario(p),
+            task=p["task"],
             seed=p["seed"],
             budget=settings["budget"],
             config=settings["config"],
