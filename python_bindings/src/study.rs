@@ -74,7 +74,14 @@ impl StudyCore {
             let stop = AtomicBool::new(false);
             let sink = progress_sink(progress);
             study
-                .run_plugin(&evaluator, entry, &run.target, run.seed, sink.as_ref(), &stop)?
+                .run_plugin(
+                    &evaluator,
+                    entry,
+                    &run.target,
+                    run.seed,
+                    sink.as_ref(),
+                    &stop,
+                )?
                 .ok_or(gfsclik_study::StudyError::Interrupted)
         })
         .map_err(err)
@@ -425,8 +432,18 @@ fn format_number(value: f64) -> String {
     gfsclik_study::text::num(value)
 }
 
+/// The short text board `gfsclik bench` prints, from a board's JSON (`StudyCore.report()`):
+/// the one rendering of it, so both runners print the same text.
+#[pyfunction]
+fn board_text(board_json: &str) -> PyResult<String> {
+    let board: leaderboard::Leaderboard = serde_json::from_str(board_json)
+        .map_err(|e| StudyError::new_err(format!("not a leaderboard: {e}")))?;
+    Ok(board_report::board_text(&board))
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<StudyCore>()?;
+    m.add_function(wrap_pyfunction!(board_text, m)?)?;
     m.add_function(wrap_pyfunction!(check_entry, m)?)?;
     m.add_function(wrap_pyfunction!(rank_sum, m)?)?;
     m.add_function(wrap_pyfunction!(format_number, m)?)?;

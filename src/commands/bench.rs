@@ -4,7 +4,6 @@
 use crate::cli::BenchArgs;
 use crate::commands::train::{install_ctrlc, STOP};
 use crate::progress::Bars;
-use crate::report::num;
 use crate::Interrupted;
 use anyhow::{bail, Context, Result};
 use gfsclik_study::report::{self as board_report, git_provenance};
@@ -34,57 +33,6 @@ fn load(args: &BenchArgs) -> Result<Study> {
         }
     }
     Ok(study)
-}
-
-/// A short text board for the terminal: per run target, ranked by held-out J as the board.
-fn board_text(board: &leaderboard::Leaderboard) -> String {
-    let mut out = String::new();
-    for clik in &board.plain_clik {
-        out.push_str(&format!(
-            "{:<16} {:>5}  {:>12}  {:>10}  {:>12}  {:>8}\n",
-            format!("on {}", clik.scenario),
-            "runs",
-            "held-out J",
-            "IQR",
-            "train J",
-            "p vs ref"
-        ));
-        out.push_str(&format!(
-            "{:<16} {:>5}  {:>12}  {:>10}  {:>12}  {:>8}\n",
-            "plain CLIK",
-            "-",
-            num(clik.heldout_j),
-            "-",
-            num(clik.train_j),
-            "-"
-        ));
-        let mut rows: Vec<_> = board
-            .rows
-            .iter()
-            .filter(|r| r.scenario == clik.scenario && r.task == clik.task)
-            .collect();
-        rows.sort_by(|a, b| {
-            let key = |r: &leaderboard::Row| r.heldout_j.map_or(f64::INFINITY, |s| s.median);
-            key(a).total_cmp(&key(b))
-        });
-        for r in rows {
-            let (med, iqr) = r
-                .heldout_j
-                .map_or(("-".into(), "-".into()), |s| (num(s.median), num(s.iqr())));
-            out.push_str(&format!(
-                "{:<16} {:>5}  {:>12}  {:>10}  {:>12}  {:>8}\n",
-                r.id,
-                format!("{}/{}", r.runs, r.runs + r.missing_seeds.len()),
-                med,
-                iqr,
-                r.train_j.map_or("-".into(), |s| num(s.median)),
-                r.rank_sum
-                    .as_ref()
-                    .map_or("-".into(), |t| format!("{:.3}", t.p_value)),
-            ));
-        }
-    }
-    out
 }
 
 /// Runs the command and returns what goes to stdout.
@@ -160,7 +108,7 @@ pub fn run(args: &BenchArgs) -> Result<String> {
     }
     let board = leaderboard::build(&study, &file, &evaluator, git_provenance(&study))?;
     board_report::write(&study, &board)?;
-    let mut text = board_text(&board);
+    let mut text = board_report::board_text(&board);
     text.push_str(&format!(
         "\n{ran} run(s) done now; records, leaderboard.json, LEADERBOARD.md and the figures in `{}`\n",
         study.out.display()

@@ -41,10 +41,12 @@ fn main() {
             "--tasks" => {
                 tasks = val()
                     .split(',')
-                    .map(|t| t.parse().unwrap_or_else(|e| {
-                        eprintln!("{e}");
-                        usage()
-                    }))
+                    .map(|t| {
+                        t.parse().unwrap_or_else(|e| {
+                            eprintln!("{e}");
+                            usage()
+                        })
+                    })
                     .collect()
             }
             "--out" => out = Some(val()),
@@ -56,7 +58,10 @@ fn main() {
     for i in 0..random {
         let x: Vec<f64> = (0..GENOME_LEN).map(|_| rng.gen_range(-1.0..=1.0)).collect();
         let raw = decode_normalized(&x).expect("a normalized vector decodes");
-        genomes.push((format!("random:{i}"), Genome::from_raw(&raw).expect("valid")));
+        genomes.push((
+            format!("random:{i}"),
+            Genome::from_raw(&raw).expect("valid"),
+        ));
     }
     for a in 1..=5 {
         for b in 1..=5 {
@@ -64,7 +69,10 @@ fn main() {
             for (k, g) in raw.iter_mut().enumerate().skip(12) {
                 *g = if k < 37 { a as f64 } else { b as f64 };
             }
-            genomes.push((format!("constant:{a}{b}"), Genome::from_raw(&raw).expect("valid")));
+            genomes.push((
+                format!("constant:{a}{b}"),
+                Genome::from_raw(&raw).expect("valid"),
+            ));
         }
     }
     for file in &runs {
@@ -89,8 +97,15 @@ fn main() {
     let only: Vec<Genome> = genomes.iter().map(|(_, g)| g.clone()).collect();
     let cfg = Config::default();
     let mut results = Vec::new();
-    println!("{} genomes ({random} random, 25 constant-gain, {} solutions)", only.len(), only.len() - random - 25);
-    println!("{:<16} {:>9} {:>9} {:>10} {:>8}", "task", "train N", "held N", "spearman", "time s");
+    println!(
+        "{} genomes ({random} random, 25 constant-gain, {} solutions)",
+        only.len(),
+        only.len() - random - 25
+    );
+    println!(
+        "{:<16} {:>9} {:>9} {:>10} {:>8}",
+        "task", "train N", "held N", "spearman", "time s"
+    );
     for task in tasks {
         let t0 = Instant::now();
         let train = TaskSet::build(&cfg, task, Split::Train).expect("training set");

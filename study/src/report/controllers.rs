@@ -5,7 +5,6 @@
 //! (`leaderboard/controllers/<entry>.png`).
 
 use super::plot::{self, ControllerPlotInput, OperatingPoints, PlotFormat};
-use gfsclik_env::task::TaskName;
 use crate::error::{Result, ResultExt};
 use crate::record::{RecordFile, RunRecord, Solution};
 use crate::spec::Study;
@@ -14,6 +13,7 @@ use gfsclik_env::control::FuzzyScheduler;
 use gfsclik_env::episode::{self, PreparedScenario};
 use gfsclik_env::genome::Genome;
 use gfsclik_env::scenario::ScenarioId;
+use gfsclik_env::task::TaskName;
 use std::path::PathBuf;
 
 /// The directory of the controller sheets inside a study's output directory.

@@ -89,6 +89,58 @@ pub fn figure_stem(board: &Leaderboard, row_scenario: &str, task: TaskName) -> S
     }
 }
 
+/// The short text board `gfsclik bench` and `python -m gfsclik.bench` print: per run target,
+/// ranked by held-out J as the board.
+pub fn board_text(board: &Leaderboard) -> String {
+    let mut out = String::new();
+    for clik in &board.plain_clik {
+        out.push_str(&format!(
+            "{:<16} {:>5}  {:>12}  {:>10}  {:>12}  {:>8}\n",
+            format!("on {}", clik.scenario),
+            "runs",
+            "held-out J",
+            "IQR",
+            "train J",
+            "p vs ref"
+        ));
+        out.push_str(&format!(
+            "{:<16} {:>5}  {:>12}  {:>10}  {:>12}  {:>8}\n",
+            "plain CLIK",
+            "-",
+            num(clik.heldout_j),
+            "-",
+            num(clik.train_j),
+            "-"
+        ));
+        let mut rows: Vec<_> = board
+            .rows
+            .iter()
+            .filter(|r| r.scenario == clik.scenario && r.task == clik.task)
+            .collect();
+        rows.sort_by(|a, b| {
+            let key = |r: &Row| r.heldout_j.map_or(f64::INFINITY, |s| s.median);
+            key(a).total_cmp(&key(b))
+        });
+        for r in rows {
+            let (med, iqr) = r
+                .heldout_j
+                .map_or(("-".into(), "-".into()), |s| (num(s.median), num(s.iqr())));
+            out.push_str(&format!(
+                "{:<16} {:>5}  {:>12}  {:>10}  {:>12}  {:>8}\n",
+                r.id,
+                format!("{}/{}", r.runs, r.runs + r.missing_seeds.len()),
+                med,
+                iqr,
+                r.train_j.map_or("-".into(), |s| num(s.median)),
+                r.rank_sum
+                    .as_ref()
+                    .map_or("-".into(), |t| format!("{:.3}", t.p_value)),
+            ));
+        }
+    }
+    out
+}
+
 /// `LEADERBOARD.md`.
 pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
     let mut md = String::new();

@@ -146,26 +146,8 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _board_text(board: dict) -> str:  # type: ignore[type-arg]
-    """The short board `gfsclik bench` prints (src/commands/bench.rs), numbers by the same Rust
-    formatter (`_core.format_number`)."""
-    num = _core.format_number
-    lines = []
-    for scenario, clik in board["plain_clik"]["train"]:
-        lines.append(f"{'on ' + scenario:<16} {'runs':>5}  {'train J':>12}  {'IQR':>10}  "
-                     f"{'test J':>11}  {'p vs ref':>8}")
-        lines.append(f"{'plain CLIK':<16} {'-':>5}  {num(clik['fitness']):>12}  {'-':>10}  "
-                     f"{num(board['plain_clik']['test']['fitness']):>11}  {'-':>8}")
-        for r in board["rows"]:
-            if r["scenario"] != scenario:
-                continue
-            t = r["train_j"]
-            med = num(t["median"]) if t else "-"
-            iqr = num(t["q3"] - t["q1"]) if t else "-"
-            test = num(r["test_j"]["median"]) if r["test_j"] else "-"
-            p = f"{r['rank_sum']['p_value']:.3f}" if r["rank_sum"] else "-"
-            runs = f"{r['runs']}/{r['runs'] + len(r['missing_seeds'])}"
-            lines.append(f"{r['id']:<16} {runs:>5}  {med:>12}  {iqr:>10}  {test:>11}  {p:>8}")
-    return "\n".join(lines) + "\n"
+    """The short board `gfsclik bench` prints, rendered by the same Rust code."""
+    return _core.board_text(json.dumps(board))
 
 
 def main(argv: Optional[List[str]] = None) -> int:
