@@ -271,7 +271,7 @@ fn figures(
         ("training episode", training, ScenarioId::Train),
         ("testing episode", testing, ScenarioId::Test),
     ] {
-        let scenario = id.build(&cfg)?;
+        let scenario = id.build(cfg)?;
         let prepared = PreparedScenario::new(cfg, &scenario)?;
         let rows = c.gfs.trace.as_deref().unwrap_or_default();
         visits.push((label, prepared.fis_inputs_of_trace(rows)));

@@ -263,6 +263,8 @@ mod tests {
             kind: "plugin".into(),
             entry: Value::Null,
             optimizer_config: Value::Null,
+            task: TaskName::Paper,
+            task_hash: String::new(),
             scenario: "train".into(),
             seed,
             budget: 10,
@@ -274,9 +276,11 @@ mod tests {
             curve: vec![(10, train_j)],
             solution,
             evaluation: Evaluation {
-                train: m,
+                train: Some(m),
                 test: m,
                 monte_carlo: None,
+                train_set: set(train_j),
+                heldout: set(train_j),
             },
             extra: Value::Null,
             timing: Timing {
@@ -285,6 +289,23 @@ mod tests {
                 threads: 1,
                 setup_s: None,
             },
+        }
+    }
+
+    fn set(j: f64) -> crate::task::SetEvaluation {
+        crate::task::SetEvaluation {
+            task: TaskName::Paper,
+            split: gfsclik_env::task::Split::Train,
+            count: 1,
+            mean_fitness: j,
+            clik_mean_fitness: j,
+            median_effort_ratio: 1.0,
+            median_rmse_ratio: 1.0,
+            effort_lower: 0,
+            rmse_better: 0,
+            fitness_better: 0,
+            violations: 0,
+            clik_violations: 0,
         }
     }
 
