@@ -201,7 +201,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             from gfsclik._core import StudyCore
 
             out = StudyCore(args.config).out
-        sys.stdout.write(f"\nleaderboard.json, LEADERBOARD.md and convergence.svg in {out}\n")
+        sys.stdout.write(f"\nleaderboard.json, LEADERBOARD.md and the figures in {out}\n")
         if args.compare:
             sys.stdout.write(compare_studies(args.config, out, args.compare))
         return 0
