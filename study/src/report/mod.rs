@@ -258,7 +258,7 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
         md.push('\n');
         let stem = figure_stem(board, scenario, clik.task);
         md.push_str(&format!(
-            "![Median best training J against episodes on `{scenario}`](convergence-{stem}.svg)\n\n"
+            "![Held-out effort and RMSE ratios to plain CLIK, one point per run](pareto-{stem}.svg) ![Median best training J against episodes on `{scenario}`](convergence-{stem}.svg)\n\n"
         ));
     }
     md.push_str("Columns: *held-out J* is the mean J of each run's solution over the held-out set (for an RL agent on the per-step env, its final deterministic policy; for everything else the best genome found): the rank. *train J* is its mean J over the training set (J on the training scenario for `paper`). *effort ratio* and *RMSE ratio* are the medians over the held-out instances of the solution's effort and RMSE divided by plain CLIK's on the same instance (below 1 is better). *effort lower*, *RMSE better* and *violations* count the held-out instances on which the solution's effort (RMSE) is lower than plain CLIK's, or on which it incurred a penalty, as median [min–max] over seeds. *test J* is J on the paper's testing path (in every held-out set). *wall* is the optimization's wall time on the machine that made the board (not comparable across machines). `leaderboard.json` has every number, the quartiles, the anytime curves, each seed's results and, for `paper`, the Monte Carlo wins; `runs.jsonl` has every run's record with its solution.\n\n");
@@ -329,6 +329,48 @@ pub fn convergence_figure(
     .map(Some)
 }
 
+/// The Pareto figure of one run target in `format`: per run the median held-out effort and
+/// RMSE ratios to plain CLIK, one colour per entry (None without runs).
+pub fn pareto_figure(
+    board: &Leaderboard,
+    clik: &Baseline,
+    format: PlotFormat,
+) -> Result<Option<Vec<u8>>> {
+    let rows: Vec<&Row> = board
+        .rows
+        .iter()
+        .filter(|r| r.scenario == clik.scenario && r.task == clik.task && !r.seeds.is_empty())
+        .collect();
+    if rows.is_empty() {
+        return Ok(None);
+    }
+    let points: Vec<Vec<(f64, f64)>> = rows
+        .iter()
+        .map(|r| {
+            r.seeds
+                .iter()
+                .map(|s| (s.heldout_effort_ratio, s.heldout_rmse_ratio))
+                .collect()
+        })
+        .collect();
+    let series: Vec<plot::ParetoSeries<'_>> = rows
+        .iter()
+        .zip(&points)
+        .map(|(r, p)| plot::ParetoSeries {
+            label: &r.id,
+            points: p,
+        })
+        .collect();
+    plot::render_pareto(
+        format,
+        &plot::ParetoPlotInput {
+            target: &clik.scenario,
+            series: &series,
+        },
+    )
+    .map(Some)
+}
+
 /// Writes the board's files into the study's output directory, atomically together:
 /// `leaderboard.json`, `LEADERBOARD.md`, each run target's convergence figure and the
 /// controller sheets (`controllers/<entry>.png`, see [`controllers::board_sheets`]).
@@ -353,6 +395,9 @@ pub fn write(study: &Study, board: &Leaderboard) -> Result<()> {
         for (format, ext) in [(PlotFormat::Svg, "svg"), (PlotFormat::Png, "png")] {
             if let Some(bytes) = convergence_figure(board, clik, format)? {
                 files_out.push((study.out.join(format!("convergence-{stem}.{ext}")), bytes));
+            }
+            if let Some(bytes) = pareto_figure(board, clik, format)? {
+                files_out.push((study.out.join(format!("pareto-{stem}.{ext}")), bytes));
             }
         }
     }

@@ -31,7 +31,7 @@ pub use controller::{
 };
 pub use convergence::{render_convergence, ConvergencePlotInput};
 pub use monte_carlo::{render_monte_carlo, MonteCarloPlotInput};
-pub use task::{render_task, TaskPlotInput};
+pub use task::{render_pareto, render_task, ParetoPlotInput, ParetoSeries, TaskPlotInput};
 
 /// DejaVu Sans (see study/assets/fonts/DejaVu-LICENSE.txt), embedded so the figure needs no system font.
 static FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");

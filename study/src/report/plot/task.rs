@@ -243,6 +243,154 @@ where
     Ok(())
 }
 
+/// One entry's runs on the Pareto figure of a task: per run (seed) the median held-out effort
+/// and RMSE ratios to plain CLIK.
+#[derive(Debug)]
+pub struct ParetoSeries<'a> {
+    /// The entry's id.
+    pub label: &'a str,
+    /// (median effort ratio, median RMSE ratio) of each run.
+    pub points: &'a [(f64, f64)],
+}
+
+/// What the Pareto figure of a task shows (`leaderboard/pareto-<task>.svg`).
+#[derive(Debug)]
+pub struct ParetoPlotInput<'a> {
+    /// The run target (`paths/train`, `train`, …).
+    pub target: &'a str,
+    /// Every entry with runs.
+    pub series: &'a [ParetoSeries<'a>],
+}
+
+const PARETO_COLOURS: [RGBColor; 8] = [
+    C_BLUE,
+    C_ORANGE,
+    C_BOTH,
+    C_PURPLE,
+    C_NEITHER,
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+];
+
+/// Renders the Pareto figure: one point per run, one colour per entry, plain CLIK at (1, 1).
+/// Fails, naming the entry, on no points or a non-finite or negative ratio.
+pub fn render_pareto(format: PlotFormat, input: &ParetoPlotInput<'_>) -> Result<Vec<u8>> {
+    if input.series.iter().all(|s| s.points.is_empty()) {
+        bail!(
+            "cannot plot the Pareto figure of {}: no run has a point",
+            input.target
+        );
+    }
+    for s in input.series {
+        for &(e, r) in s.points {
+            if !(e.is_finite() && r.is_finite() && e >= 0.0 && r >= 0.0) {
+                bail!(
+                    "cannot plot the Pareto figure of {}: entry `{}` has the point ({e}, {r}); \
+                     ratios must be finite and >= 0",
+                    input.target,
+                    s.label
+                );
+            }
+        }
+    }
+    render_figure(format, SIZE, &ParetoFigure(input))
+}
+
+struct ParetoFigure<'a, 'b>(&'a ParetoPlotInput<'b>);
+
+impl Figure for ParetoFigure<'_, '_> {
+    fn draw<DB>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB: DrawingBackend,
+        DB::ErrorType: 'static,
+    {
+        draw_pareto(root, self.0)
+    }
+}
+
+fn draw_pareto<DB>(root: &DrawingArea<DB, Shift>, input: &ParetoPlotInput<'_>) -> Result<()>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let title = format!(
+        "{} · held-out set · one point per run (median over the instances)",
+        input.target
+    );
+    let body = root
+        .margin(14, 0, 0, 0)
+        .titled(&title, (FAMILY, 28).into_font().color(&BLACK))?;
+    let all = || input.series.iter().flat_map(|s| s.points.iter());
+    let xs: Vec<f64> = all().map(|p| p.0).chain([1.0]).collect();
+    let ys: Vec<f64> = all().map(|p| p.1).chain([1.0]).collect();
+    let xa = Axis::auto(&xs, 2.0, 0.08);
+    let ya = Axis::auto(&ys, 2.0, 0.08);
+    let frac = |a: &Axis, v: f64| f64::from(a.map(&a.clamp(v), (0, 1000))) / 1000.0;
+    let corner = quiet_corner(
+        all().map(|&(e, r)| (frac(&xa, e), frac(&ya, r))),
+        &(0.0..1.0),
+        &(0.0..1.0),
+        (0.4, 0.3),
+    );
+    let mut chart = ChartBuilder::on(&body)
+        .caption(
+            "below 1 on an axis: better than plain CLIK (hand-tuned gains) on the same instances",
+            (FAMILY, 22),
+        )
+        .margin(16)
+        .margin_right(36)
+        .x_label_area_size(64)
+        .y_label_area_size(100)
+        .build_cartesian_2d(xa.clone(), ya.clone())?;
+    chart
+        .configure_mesh()
+        .x_desc("median held-out effort ÷ plain CLIK's")
+        .y_desc("median held-out RMSE ÷ plain CLIK's")
+        .label_style((FAMILY, 18))
+        .axis_desc_style((FAMILY, 21))
+        .bold_line_style(C_GRID_BOLD)
+        .light_line_style(C_GRID)
+        .x_labels(8)
+        .y_labels(8)
+        .x_label_formatter(&|v| sci(*v))
+        .y_label_formatter(&|v| sci(*v))
+        .draw()?;
+    for (a, b) in [
+        ((1.0, ya.lo()), (1.0, ya.hi())),
+        ((xa.lo(), 1.0), (xa.hi(), 1.0)),
+    ] {
+        chart.draw_series(DashedLineSeries::new([a, b], 10, 6, C_GREY.stroke_width(2)))?;
+    }
+    for (i, s) in input.series.iter().enumerate() {
+        if s.points.is_empty() {
+            continue;
+        }
+        let colour = PARETO_COLOURS[i % PARETO_COLOURS.len()];
+        chart
+            .draw_series(s.points.iter().map(|&(e, r)| {
+                Circle::new((xa.clamp(e), ya.clamp(r)), 8, colour.mix(0.75).filled())
+            }))?
+            .label(format!("{} ({} runs)", s.label, s.points.len()))
+            .legend(move |(x, y)| Circle::new((x + 10, y), 7, colour.filled()));
+    }
+    chart
+        .draw_series(std::iter::once(
+            EmptyElement::at((1.0, 1.0)) + Rectangle::new([(-9, -9), (9, 9)], BLACK.filled()),
+        ))?
+        .label("plain CLIK (1, 1)")
+        .legend(|(x, y)| Rectangle::new([(x + 4, y - 6), (x + 16, y + 6)], BLACK.filled()));
+    chart
+        .configure_series_labels()
+        .position(corner)
+        .background_style(WHITE.mix(0.88))
+        .border_style(C_GRID_BOLD)
+        .label_font((FAMILY, 19))
+        .draw()?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -322,5 +470,73 @@ mod tests {
         i.median_rmse_ratio = f64::INFINITY;
         let msg = format!("{:#}", render_task(PlotFormat::Svg, &i).unwrap_err());
         assert!(msg.contains("median_rmse_ratio"), "{msg}");
+    }
+
+    #[test]
+    fn pareto_renders_one_point_per_run_and_refuses_bad_points() {
+        let a = [(0.99, 1.4), (0.98, 1.6)];
+        let b = [(1.0, 1.0)];
+        let series = [
+            ParetoSeries {
+                label: "ga",
+                points: &a,
+            },
+            ParetoSeries {
+                label: "cmaes",
+                points: &b,
+            },
+            ParetoSeries {
+                label: "empty",
+                points: &[],
+            },
+        ];
+        let input = ParetoPlotInput {
+            target: "paths/train",
+            series: &series,
+        };
+        let png = render_pareto(PlotFormat::Png, &input).unwrap();
+        assert!(png.starts_with(b"\x89PNG"));
+        let svg = render_pareto(PlotFormat::Svg, &input).unwrap();
+        assert!(String::from_utf8(svg).unwrap().contains("ga (2 runs)"));
+        // Every point at (1, 1): a degenerate range still renders.
+        let one = [ParetoSeries {
+            label: "x",
+            points: &b,
+        }];
+        render_pareto(
+            PlotFormat::Png,
+            &ParetoPlotInput {
+                target: "t",
+                series: &one,
+            },
+        )
+        .unwrap();
+        let bad = [(f64::NAN, 1.0)];
+        let err = render_pareto(
+            PlotFormat::Png,
+            &ParetoPlotInput {
+                target: "t",
+                series: &[ParetoSeries {
+                    label: "nan",
+                    points: &bad,
+                }],
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("`nan`") && err.contains("NaN"), "{err}");
+        let err = render_pareto(
+            PlotFormat::Png,
+            &ParetoPlotInput {
+                target: "t",
+                series: &[ParetoSeries {
+                    label: "e",
+                    points: &[],
+                }],
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("no run"), "{err}");
     }
 }
