@@ -145,33 +145,15 @@ where
         &(0.0..1.0),
         (0.45, 0.32),
     );
-    let mut chart = ChartBuilder::on(&body)
-        .caption(caption, (FAMILY, 22))
-        .margin(16)
-        .margin_right(36)
-        .x_label_area_size(64)
-        .y_label_area_size(100)
-        .build_cartesian_2d(xa.clone(), ya.clone())?;
-    chart
-        .configure_mesh()
-        .x_desc("control effort ÷ plain CLIK's on the same instance")
-        .y_desc("RMSE ÷ plain CLIK's on the same instance")
-        .label_style((FAMILY, 18))
-        .axis_desc_style((FAMILY, 21))
-        .bold_line_style(C_GRID_BOLD)
-        .light_line_style(C_GRID)
-        .x_labels(8)
-        .y_labels(8)
-        .x_label_formatter(&|v| sci(*v))
-        .y_label_formatter(&|v| sci(*v))
-        .draw()?;
-    // The lines ratio = 1: plain CLIK's effort and RMSE.
-    for (a, b) in [
-        ((1.0, ya.lo()), (1.0, ya.hi())),
-        ((xa.lo(), 1.0), (xa.hi(), 1.0)),
-    ] {
-        chart.draw_series(DashedLineSeries::new([a, b], 10, 6, C_GREY.stroke_width(2)))?;
-    }
+    let mut chart = ratio_chart(
+        &body,
+        &caption,
+        (&xa, &ya),
+        (
+            "control effort ÷ plain CLIK's on the same instance",
+            "RMSE ÷ plain CLIK's on the same instance",
+        ),
+    )?;
     let groups = [
         ((true, true), C_BOTH, "lower effort, lower RMSE"),
         ((true, false), C_BLUE, "lower effort only"),
@@ -241,6 +223,47 @@ where
         .label_font((FAMILY, 19))
         .draw()?;
     Ok(())
+}
+
+/// The chart both ratio figures draw on: effort ratio against RMSE ratio to plain CLIK, the
+/// mesh, and the dashed lines ratio = 1 (plain CLIK's effort and RMSE).
+fn ratio_chart<'a, DB>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    (xa, ya): (&Axis, &Axis),
+    (x_desc, y_desc): (&str, &str),
+) -> Result<ChartContext<'a, DB, Cartesian2d<Axis, Axis>>>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, (FAMILY, 22))
+        .margin(16)
+        .margin_right(36)
+        .x_label_area_size(64)
+        .y_label_area_size(100)
+        .build_cartesian_2d(xa.clone(), ya.clone())?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .label_style((FAMILY, 18))
+        .axis_desc_style((FAMILY, 21))
+        .bold_line_style(C_GRID_BOLD)
+        .light_line_style(C_GRID)
+        .x_labels(8)
+        .y_labels(8)
+        .x_label_formatter(&|v| sci(*v))
+        .y_label_formatter(&|v| sci(*v))
+        .draw()?;
+    for (a, b) in [
+        ((1.0, ya.lo()), (1.0, ya.hi())),
+        ((xa.lo(), 1.0), (xa.hi(), 1.0)),
+    ] {
+        chart.draw_series(DashedLineSeries::new([a, b], 10, 6, C_GREY.stroke_width(2)))?;
+    }
+    Ok(chart)
 }
 
 /// One entry's runs on the Pareto figure of a task: per run (seed) the median held-out effort
@@ -334,35 +357,15 @@ where
         &(0.0..1.0),
         (0.4, 0.3),
     );
-    let mut chart = ChartBuilder::on(&body)
-        .caption(
-            "below 1 on an axis: better than plain CLIK (hand-tuned gains) on the same instances",
-            (FAMILY, 22),
-        )
-        .margin(16)
-        .margin_right(36)
-        .x_label_area_size(64)
-        .y_label_area_size(100)
-        .build_cartesian_2d(xa.clone(), ya.clone())?;
-    chart
-        .configure_mesh()
-        .x_desc("median held-out effort ÷ plain CLIK's")
-        .y_desc("median held-out RMSE ÷ plain CLIK's")
-        .label_style((FAMILY, 18))
-        .axis_desc_style((FAMILY, 21))
-        .bold_line_style(C_GRID_BOLD)
-        .light_line_style(C_GRID)
-        .x_labels(8)
-        .y_labels(8)
-        .x_label_formatter(&|v| sci(*v))
-        .y_label_formatter(&|v| sci(*v))
-        .draw()?;
-    for (a, b) in [
-        ((1.0, ya.lo()), (1.0, ya.hi())),
-        ((xa.lo(), 1.0), (xa.hi(), 1.0)),
-    ] {
-        chart.draw_series(DashedLineSeries::new([a, b], 10, 6, C_GREY.stroke_width(2)))?;
-    }
+    let mut chart = ratio_chart(
+        &body,
+        "below 1 on an axis: better than plain CLIK (hand-tuned gains) on the same instances",
+        (&xa, &ya),
+        (
+            "median held-out effort ÷ plain CLIK's",
+            "median held-out RMSE ÷ plain CLIK's",
+        ),
+    )?;
     for (i, s) in input.series.iter().enumerate() {
         if s.points.is_empty() {
             continue;
