@@ -156,14 +156,15 @@ class LocalCluster:
             text=True,
         )
 
-    def task_processes(self, node: str, name: str) -> List[int]:
-        """Worker processes of ``node`` running a study run whose task name contains ``name``
-        (the Ray backend names its tasks ``gfsclik-run <entry> seed <seed>``)."""
+    def task_processes(self, node: Optional[str], name: str) -> List[int]:
+        """Worker processes of ``node`` (any node when None) running a study run whose task
+        name contains ``name`` (the Ray backend names its tasks
+        ``gfsclik-run <entry> seed <seed>``)."""
         pids = []
         for pid in _cluster_pids(self.marker, self.temp_dir):
             cmd = _cmdline(pid)
             if cmd.startswith("ray::gfsclik-run") and name in cmd and (
-                _environ(pid).get(NODE) == node
+                node is None or _environ(pid).get(NODE) == node
             ):
                 pids.append(pid)
         return pids

@@ -128,17 +128,18 @@ def test_a_worker_killed_mid_run_is_retried_and_every_run_recorded_once(
     proc = cluster.bench("--config", str(serial["study"]), "--out", str(out))
     killed = None
     deadline = time.monotonic() + 600
-    # The per-step PPO runs last seconds: kill the second node's worker while it trains one.
+    # The per-step PPO runs last seconds: kill the worker that trains one, on whichever node
+    # Ray placed it (the scheduler may put both seeds' runs on the same node).
     while killed is None and proc.poll() is None and time.monotonic() < deadline:
-        pids = cluster.task_processes("2", "ppo-schedule")
+        pids = cluster.task_processes(None, "ppo-schedule")
         if pids:
             time.sleep(0.5)  # well inside the run
-            if cluster.task_processes("2", "ppo-schedule") == pids:
+            if cluster.task_processes(None, "ppo-schedule") == pids:
                 os.kill(pids[0], signal.SIGKILL)
                 killed = pids[0]
         time.sleep(0.1)
     rc, stdout, stderr = _wait(proc)
-    assert killed is not None, "no ppo-schedule run on the second node was seen to kill"
+    assert killed is not None, "no ppo-schedule run was seen to kill"
     assert rc == 0, stderr[-3000:]
     keys = _keys(out)
     plan = StudyCore(str(serial["study"]), str(out)).plan()
