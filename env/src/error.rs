@@ -99,7 +99,7 @@ pub fn fmt_num(v: f64) -> String {
 pub type Result<T, E = EnvError> = std::result::Result<T, E>;
 
 /// Checks that `value` is finite and within `[lo, hi]`, naming the parameter on failure.
-pub(crate) fn check_range(name: &str, value: f64, lo: f64, hi: f64) -> Result<f64> {
+pub fn check_range(name: &str, value: f64, lo: f64, hi: f64) -> Result<f64> {
     if value.is_finite() && value >= lo && value <= hi {
         Ok(value)
     } else {
@@ -112,7 +112,7 @@ pub(crate) fn check_range(name: &str, value: f64, lo: f64, hi: f64) -> Result<f6
 }
 
 /// Checks that `value` is finite and strictly positive, naming the parameter on failure.
-pub(crate) fn check_positive(name: &str, value: f64) -> Result<f64> {
+pub fn check_positive(name: &str, value: f64) -> Result<f64> {
     if value.is_finite() && value > 0.0 {
         Ok(value)
     } else {

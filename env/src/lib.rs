@@ -32,6 +32,7 @@ pub mod fll;
 pub mod fuzzy;
 pub mod genome;
 pub mod gym;
+pub mod limits;
 pub mod plant;
 pub mod scenario;
 pub mod trajectory;

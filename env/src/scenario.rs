@@ -2,7 +2,7 @@
 //! testing scenarios, and a seeded Monte Carlo generator of reachable pick-and-place motions.
 
 use crate::arm::ArmParams;
-use crate::error::{check_range, EnvError, Result};
+use crate::error::{check_range, fmt_num, EnvError, Result};
 use crate::trajectory::Trajectory;
 use nalgebra::{Vector2, Vector3};
 use rand::{Rng, SeedableRng};
@@ -19,6 +19,7 @@ pub struct PlantMismatch {
     /// Payload at the end effector that the controller does not know about (kg).
     pub payload_kg: f64,
     /// Factor on each true link mass relative to the model (1 = exact).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     pub mass_scale: [f64; 3],
 }
 
@@ -201,18 +202,23 @@ pub struct MonteCarloConfig {
     /// Seed of the generator.
     pub seed: u64,
     /// Pick and place points are drawn at a distance from the base in this range (m).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     pub radius_m: [f64; 2],
     /// Pick and place points are drawn at a polar angle in this range (rad; 0 = +x axis).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     pub angle_rad: [f64; 2],
     /// Every point of the path must stay within this distance range from the base (m).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     pub path_radius_m: [f64; 2],
     /// Minimum pick-to-place distance (m).
     pub min_chord_m: f64,
     /// The two inner waypoints deviate sideways by up to this fraction of the chord.
     pub curvature: f64,
     /// Distance between the start pose's end effector and the pick point, range (m).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     pub start_offset_m: [f64; 2],
     /// Duration range (s).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     pub duration_s: [f64; 2],
     /// The start pose keeps at least this margin from every joint limit (rad).
     pub joint_margin_rad: f64,
@@ -241,7 +247,7 @@ fn check_interval(name: &str, v: [f64; 2], lo: f64, hi: f64) -> Result<()> {
     } else {
         Err(EnvError::InvalidParameter {
             name: name.into(),
-            value: format!("{v:?}"),
+            value: format!("[{}, {}]", fmt_num(v[0]), fmt_num(v[1])),
             expected: format!("[min, max] with {lo} ≤ min ≤ max ≤ {hi}"),
         })
     }
@@ -250,13 +256,12 @@ fn check_interval(name: &str, v: [f64; 2], lo: f64, hi: f64) -> Result<()> {
 impl MonteCarloConfig {
     /// Checks every field; the error names the offending one.
     pub fn validate(&self) -> Result<()> {
-        if self.count == 0 || self.count > 1_000_000 {
-            return Err(EnvError::InvalidParameter {
-                name: "monte_carlo.count".into(),
-                value: self.count.to_string(),
-                expected: "1 to 1000000".into(),
-            });
-        }
+        crate::limits::check_count(
+            "monte_carlo.count",
+            self.count,
+            1,
+            crate::limits::MAX_MONTE_CARLO,
+        )?;
         check_interval("monte_carlo.radius_m", self.radius_m, 0.0, 10.0)?;
         check_interval("monte_carlo.angle_rad", self.angle_rad, -PI, PI)?;
         check_interval("monte_carlo.path_radius_m", self.path_radius_m, 0.0, 10.0)?;

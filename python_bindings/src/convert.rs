@@ -12,11 +12,16 @@ use pyo3::prelude::*;
 pub fn config(json: Option<&str>) -> Result<Config> {
     let cfg: Config = match json {
         None => Config::default(),
-        Some(text) => serde_json::from_str(text).map_err(|e| {
-            Error::Py(crate::errors::ConfigError::new_err(format!(
-                "malformed config: {e}"
-            )))
-        })?,
+        Some(text) => {
+            gfsclik_study::files::parse_document(text, gfsclik_study::files::Format::Json).map_err(
+                |e| {
+                    Error::Py(crate::errors::ConfigError::new_err(format!(
+                        "malformed config: {}",
+                        e.short()
+                    )))
+                },
+            )?
+        }
     };
     cfg.validate()?;
     Ok(cfg)

@@ -13,8 +13,11 @@ pub fn run(args: &GenomeArgs) -> Result<String> {
         let x: Vec<f64> = (0..GENOME_LEN).map(|_| rng.gen_range(-1.0..=1.0)).collect();
         Genome::from_normalized(&x)?
     } else if let Some(path) = &args.normalized {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read normalized genome `{}`", path.display()))?;
+        let text = gfsclik_study::files::read_capped(
+            path,
+            "normalized genome",
+            gfsclik_study::files::MAX_DOCUMENT_BYTES,
+        )?;
         let values: Vec<f64> = match serde_json::from_str(&text) {
             Ok(v) => v,
             Err(e) => bail!(

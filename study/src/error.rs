@@ -57,8 +57,8 @@ pub enum StudyError {
         /// The file.
         path: PathBuf,
     },
-    /// A configuration file larger than the reader's cap.
-    #[error("{what} `{}` is too large: expected at most {limit} bytes (the cap on configuration files)", path.display())]
+    /// A file larger than the reader's cap (`files::MAX_DOCUMENT_BYTES`, `files::MAX_RECORDS_BYTES`).
+    #[error("{what} `{}` is too large: expected at most {limit} bytes (the cap on this kind of file, docs/LIMITS.md)", path.display())]
     TooLarge {
         /// What the file should hold (`config file`, `optimizer config`).
         what: String,

@@ -16,10 +16,167 @@ pub fn extension(path: &Path) -> Option<String> {
         .map(str::to_ascii_lowercase)
 }
 
-/// The most bytes [`read_document`] reads from one file (4 MiB). Configuration files are a few
+/// The most bytes [`read_document`] (and every reader of a hand-written input: genome, study
+/// and optimizer-config files) reads from one file (4 MiB). Configuration files are a few
 /// hundred bytes; the cap keeps a wrong path (a log, a device such as `/dev/zero`) from being
 /// read whole into memory.
 pub const MAX_DOCUMENT_BYTES: u64 = 4 << 20;
+
+/// The most bytes read from a file the project writes itself and reads back (a study's
+/// `runs.jsonl`, `leaderboard.json`): 256 MiB, about 100 000 run records of ~2.5 KB, 40× a
+/// 2 500-run study; a larger file is refused with the cap in the message rather than read.
+pub const MAX_RECORDS_BYTES: u64 = 256 << 20;
+
+/// A document format, chosen by a file's extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    /// `.toml`.
+    Toml,
+    /// `.json` (also the format of a Python dict handed over as JSON text).
+    Json,
+}
+
+impl Format {
+    /// The format of `path` by its extension, if it is `.toml` or `.json`.
+    pub fn of(path: &Path) -> Option<Self> {
+        match extension(path).as_deref() {
+            Some("toml") => Some(Self::Toml),
+            Some("json") => Some(Self::Json),
+            _ => None,
+        }
+    }
+}
+
+/// Why a document did not parse into its type: the same fields, and the same message, for TOML
+/// and JSON text (and so for a Python dict, which arrives as JSON).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ParseFailure {
+    /// The dotted key of the offending value (`arm.masses_kg`, `optimizers[0].id`), when the
+    /// failure is inside the document's structure rather than in its syntax.
+    pub key: Option<String>,
+    /// What is wrong, e.g. `invalid length 4, expected an array of length 3`.
+    pub message: String,
+    /// Line and column (1-based) of the failure, when the parser knows them.
+    pub position: Option<(usize, usize)>,
+    /// The offending line with a caret under the column.
+    pub excerpt: Option<String>,
+}
+
+impl ParseFailure {
+    /// The key and message alone, without the position (for text the user did not write as
+    /// such, like a Python dict).
+    pub fn short(&self) -> String {
+        match &self.key {
+            Some(key) => format!("`{key}`: {}", self.message),
+            None => self.message.clone(),
+        }
+    }
+}
+
+impl std::fmt::Display for ParseFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.short())?;
+        if let Some((line, column)) = self.position {
+            write!(f, " at line {line}, column {column}")?;
+        }
+        if let Some(excerpt) = &self.excerpt {
+            write!(f, "\n{excerpt}")?;
+        }
+        Ok(())
+    }
+}
+
+/// Parses `text` in `format` into `T`: the one parser of every document the project reads
+/// (configs, optimizer configs, study files), so that a TOML file, a JSON file and a Python dict
+/// fail with the same message naming the same key ([`ParseFailure`]).
+pub fn parse_document<T: DeserializeOwned>(
+    text: &str,
+    format: Format,
+) -> std::result::Result<T, ParseFailure> {
+    match format {
+        Format::Toml => {
+            serde_path_to_error::deserialize(toml::Deserializer::new(text)).map_err(|e| {
+                let key = key_of(e.path());
+                let inner = e.into_inner();
+                let position = inner.span().map(|span| line_column(text, span.start));
+                failure(text, key, inner.message().to_string(), position)
+            })
+        }
+        Format::Json => {
+            let json_failure = |key: Option<String>, inner: serde_json::Error| {
+                let position = (inner.line() > 0).then(|| (inner.line(), inner.column()));
+                let full = inner.to_string();
+                let suffix = format!(" at line {} column {}", inner.line(), inner.column());
+                let message = full.strip_suffix(&suffix).unwrap_or(&full).to_string();
+                failure(text, key, message, position)
+            };
+            let mut de = serde_json::Deserializer::from_str(text);
+            let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+                let key = key_of(e.path());
+                json_failure(key, e.into_inner())
+            })?;
+            de.end().map_err(|e| json_failure(None, e))?;
+            Ok(value)
+        }
+    }
+}
+
+/// [`parse_document`] for an already parsed JSON value (a study handed over by Python).
+pub fn parse_value<T: DeserializeOwned>(
+    value: serde_json::Value,
+) -> std::result::Result<T, ParseFailure> {
+    serde_path_to_error::deserialize(value).map_err(|e| ParseFailure {
+        key: key_of(e.path()),
+        message: e.into_inner().to_string(),
+        position: None,
+        excerpt: None,
+    })
+}
+
+fn key_of(path: &serde_path_to_error::Path) -> Option<String> {
+    let key = path.to_string();
+    (key != "." && !key.is_empty()).then_some(key)
+}
+
+fn failure(
+    text: &str,
+    key: Option<String>,
+    message: String,
+    position: Option<(usize, usize)>,
+) -> ParseFailure {
+    ParseFailure {
+        key,
+        message,
+        position,
+        excerpt: position.and_then(|(line, column)| excerpt(text, line, column)),
+    }
+}
+
+/// Line and column (1-based, in characters) of byte `offset` in `text`.
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let mut end = offset.min(text.len());
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    let before = &text[..end];
+    let line = before.matches('\n').count() + 1;
+    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, column)
+}
+
+/// The line `line` of `text` (at most 80 characters around `column`) with a caret under it.
+fn excerpt(text: &str, line: usize, column: usize) -> Option<String> {
+    let content = text.lines().nth(line.checked_sub(1)?)?;
+    let chars: Vec<char> = content.chars().collect();
+    let col = column.saturating_sub(1).min(chars.len());
+    let start = col.saturating_sub(60);
+    let end = (start + 80).min(chars.len());
+    let shown: String = chars[start..end].iter().collect();
+    Some(format!(
+        "    |\n{line:>3} | {shown}\n    | {}^",
+        " ".repeat(col - start)
+    ))
+}
 
 /// Reads the `.toml` or `.json` document at `path` (the format follows the extension) into `T`:
 /// the one reader of configuration files, for the CLI and the Python package alike.
@@ -28,52 +185,49 @@ pub const MAX_DOCUMENT_BYTES: u64 = 4 << 20;
 /// extension other than `.toml`/`.json` ([`StudyError::UnsupportedExtension`]), a file that
 /// cannot be read or is not UTF-8 ([`StudyError::Io`]), one larger than
 /// [`MAX_DOCUMENT_BYTES`] ([`StudyError::TooLarge`], found before more than the cap is read),
-/// and one that does not parse into `T` ([`StudyError::Parse`], with the parser's position and,
-/// for JSON as for TOML, the offending line).
+/// and one that does not parse into `T` ([`StudyError::Parse`]: [`ParseFailure`]'s key, message,
+/// position and offending line, alike for both formats).
 ///
 /// Generic rather than always a JSON value because deserializing the text straight into a
 /// typed `T` keeps the position of an unknown key or a wrong type in the message.
 pub fn read_document<T: DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
-    let parse: fn(&str) -> std::result::Result<T, String> = match extension(path).as_deref() {
-        Some("toml") => |s| toml::from_str(s).map_err(|e| e.to_string()),
-        Some("json") => |s| serde_json::from_str(s).map_err(|e| json_error(s, &e)),
-        _ => {
-            return Err(StudyError::UnsupportedExtension {
-                what: what.into(),
-                path: path.to_path_buf(),
-            })
-        }
+    let Some(format) = Format::of(path) else {
+        return Err(StudyError::UnsupportedExtension {
+            what: what.into(),
+            path: path.to_path_buf(),
+        });
     };
-    let text = read_capped(path, what)?;
-    parse(&text).map_err(|msg| StudyError::Parse {
+    let text = read_capped(path, what, MAX_DOCUMENT_BYTES)?;
+    parse_document(&text, format).map_err(|failure| StudyError::Parse {
         what: what.into(),
         path: path.to_path_buf(),
-        message: msg.trim_end().replace('\n', "\n  "),
+        message: failure.to_string().trim_end().replace('\n', "\n  "),
     })
 }
 
-/// The text of `path`, refused when longer than [`MAX_DOCUMENT_BYTES`]: a regular file by its
-/// size, without reading it; anything else (a pipe, a device) after reading one byte past the
-/// cap.
-fn read_capped(path: &Path, what: &str) -> Result<String> {
+/// The text of `path`, refused when longer than `limit` bytes: a regular file by its size,
+/// without reading it; anything else (a pipe, a device such as `/dev/zero`, also through a
+/// symlink) after reading one byte past the cap. The one way the project reads a file:
+/// `what` names it in the errors ([`StudyError::TooLarge`] carries the limit).
+pub fn read_capped(path: &Path, what: &str, limit: u64) -> Result<String> {
     let io_error = |e| StudyError::io(format!("read {what}"), path, e);
     let too_large = || StudyError::TooLarge {
         what: what.into(),
         path: path.to_path_buf(),
-        limit: MAX_DOCUMENT_BYTES,
+        limit,
     };
     let file = fs::File::open(path).map_err(io_error)?;
     if file
         .metadata()
-        .is_ok_and(|m| m.is_file() && m.len() > MAX_DOCUMENT_BYTES)
+        .is_ok_and(|m| m.is_file() && m.len() > limit)
     {
         return Err(too_large());
     }
     let mut bytes = Vec::new();
-    file.take(MAX_DOCUMENT_BYTES + 1)
+    file.take(limit + 1)
         .read_to_end(&mut bytes)
         .map_err(io_error)?;
-    if bytes.len() as u64 > MAX_DOCUMENT_BYTES {
+    if bytes.len() as u64 > limit {
         return Err(too_large());
     }
     // The same error, with the same text, as `fs::read_to_string` gives.
@@ -100,31 +254,10 @@ pub fn load_config(path: Option<&Path>) -> Result<Config> {
     Ok(cfg)
 }
 
-/// serde_json's message, followed (like toml's) by the offending line with a caret under the
-/// position, so that the key is visible even for type errors.
-fn json_error(text: &str, e: &serde_json::Error) -> String {
-    let msg = e.to_string();
-    let Some(line) = e.line().checked_sub(1).and_then(|i| text.lines().nth(i)) else {
-        return msg;
-    };
-    let chars: Vec<char> = line.chars().collect();
-    let col = e.column().saturating_sub(1).min(chars.len());
-    // At most 80 characters of the line, around the position.
-    let start = col.saturating_sub(60);
-    let end = (start + 80).min(chars.len());
-    let shown: String = chars[start..end].iter().collect();
-    let caret = col.saturating_sub(1).max(start) - start;
-    format!(
-        "{msg}\n    |\n{:>3} | {shown}\n    | {}^",
-        e.line(),
-        " ".repeat(caret)
-    )
-}
-
-/// Loads a genome JSON file.
+/// Loads a genome JSON file (at most [`MAX_DOCUMENT_BYTES`]).
 pub fn load_genome(path: &Path) -> Result<Genome> {
     let shown = path.display();
-    let text = fs::read_to_string(path).map_err(|e| StudyError::io("read genome file", path, e))?;
+    let text = read_capped(path, "genome file", MAX_DOCUMENT_BYTES)?;
     Genome::from_json(&text).with_context(|| format!("invalid genome file `{shown}`"))
 }
 

@@ -332,7 +332,7 @@ pub fn regenerate_command(study: &Study) -> String {
 /// Reads the board in `dir`.
 pub fn read(dir: &Path) -> Result<Leaderboard> {
     let path = dir.join(JSON_NAME);
-    let text = std::fs::read_to_string(&path).map_err(|e| StudyError::io("read", &path, e))?;
+    let text = crate::files::read_capped(&path, "leaderboard", crate::files::MAX_RECORDS_BYTES)?;
     let board: Leaderboard = serde_json::from_str(&text).map_err(|e| {
         StudyError::from(e).context(format!("`{}` is not a leaderboard", path.display()))
     })?;

@@ -288,10 +288,12 @@ impl RecordFile {
     /// record is an error naming the line: the file is then left alone, never rewritten.
     pub fn open(dir: &Path) -> Result<Self> {
         let path = dir.join(Self::NAME);
-        let records = match std::fs::read_to_string(&path) {
-            Ok(text) => parse_lines(&text, &path)?,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Vec::new(),
-            Err(e) => return Err(StudyError::io("read", &path, e)),
+        let records = if path.exists() {
+            let text =
+                crate::files::read_capped(&path, "run records", crate::files::MAX_RECORDS_BYTES)?;
+            parse_lines(&text, &path)?
+        } else {
+            Vec::new()
         };
         Ok(Self { path, records })
     }

@@ -361,18 +361,18 @@ impl Study {
     /// Reads and checks the study file at `path` (TOML). Plugin entries are resolved (bundled,
     /// search path, or a path relative to the study file) to fill their effective configuration.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| StudyError::io("read study file", path, e))?;
+        let text = crate::files::read_capped(path, "study file", crate::files::MAX_DOCUMENT_BYTES)?;
         Self::from_toml(path, &text)
     }
 
     /// Checks the text of a study file (`path` names it and anchors relative paths).
     pub fn from_toml(path: &Path, text: &str) -> Result<Self> {
-        let file: StudyFile = toml::from_str(text).map_err(|e| StudyError::Parse {
-            what: "study file".into(),
-            path: path.to_path_buf(),
-            message: serde_text(&e),
-        })?;
+        let file: StudyFile = crate::files::parse_document(text, crate::files::Format::Toml)
+            .map_err(|e| StudyError::Parse {
+                what: "study file".into(),
+                path: path.to_path_buf(),
+                message: serde_text(&e),
+            })?;
         Self::from_file(path, file)
             .with_context(|| format!("invalid study file `{}`", path.display()))
     }
@@ -382,7 +382,7 @@ impl Study {
         if !value.is_object() {
             bail!("expected a table at the top level");
         }
-        let file: StudyFile = serde_json::from_value(value.clone())
+        let file: StudyFile = crate::files::parse_value(value.clone())
             .map_err(|e| StudyError::invalid(serde_text(&e)))?;
         Self::from_file(path, file)
     }
@@ -465,7 +465,12 @@ impl Study {
         };
         let monte_carlo = match top.monte_carlo {
             None => config.monte_carlo.count,
-            Some(v) => uint(v, "monte_carlo", 0, 1_000_000)? as usize,
+            Some(v) => uint(
+                v,
+                "monte_carlo",
+                0,
+                gfsclik_env::limits::MAX_MONTE_CARLO as u64,
+            )? as usize,
         };
         if monte_carlo > 0 {
             config.monte_carlo.count = monte_carlo;

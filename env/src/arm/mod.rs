@@ -17,7 +17,8 @@ pub use dynamics::{
 };
 pub use kinematics::{Kinematics, Pose};
 
-use crate::error::{check_positive, check_range, EnvError, Result};
+use crate::error::{check_range, fmt_num, EnvError, Result};
+use crate::limits;
 use serde::{Deserialize, Serialize};
 
 /// Physical parameters of the arm. Defaults are the paper's (§4).
@@ -25,13 +26,16 @@ use serde::{Deserialize, Serialize};
 #[serde(deny_unknown_fields, default)]
 pub struct ArmParams {
     /// Link lengths l1, l2, l3 in m (paper: 0.3 each).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     pub link_lengths_m: [f64; 3],
     /// Point masses at the far end of each link in kg (paper: 0.25 each). The third sits at the
     /// end effector; a payload adds to it.
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     pub masses_kg: [f64; 3],
     /// Gravitational acceleration in m/s², acting along −y (9.81).
     pub gravity_mps2: f64,
     /// Joint limits `[min, max]` in rad (paper: [0, π], [−π, π], [−π, π]).
+    #[serde(deserialize_with = "crate::limits::strict_matrix")]
     pub joint_limits_rad: [[f64; 2]; 3],
 }
 
@@ -51,17 +55,32 @@ impl ArmParams {
     /// Checks every parameter; the error names the offending one.
     pub fn validate(&self, prefix: &str) -> Result<()> {
         for i in 0..3 {
-            check_positive(
+            let (lo_l, hi_l) = limits::LINK_LENGTH_M;
+            check_range(
                 &format!("{prefix}.link_lengths_m[{i}]"),
                 self.link_lengths_m[i],
+                lo_l,
+                hi_l,
             )?;
-            check_positive(&format!("{prefix}.masses_kg[{i}]"), self.masses_kg[i])?;
+            let (lo_m, hi_m) = limits::MASS_KG;
+            check_range(
+                &format!("{prefix}.masses_kg[{i}]"),
+                self.masses_kg[i],
+                lo_m,
+                hi_m,
+            )?;
             let [lo, hi] = self.joint_limits_rad[i];
-            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+            let (min, max) = limits::JOINT_LIMIT_RAD;
+            let width = limits::MIN_JOINT_RANGE_RAD;
+            if !(lo.is_finite() && hi.is_finite() && min <= lo && hi <= max && hi - lo >= width) {
                 return Err(EnvError::InvalidParameter {
                     name: format!("{prefix}.joint_limits_rad[{i}]"),
-                    value: format!("[{lo}, {hi}]"),
-                    expected: "finite [min, max] with min < max".into(),
+                    value: format!("[{}, {}]", fmt_num(lo), fmt_num(hi)),
+                    expected: format!(
+                        "[min, max] with {} ≤ min, max ≤ {} and max − min ≥ {width}",
+                        fmt_num(min),
+                        fmt_num(max)
+                    ),
                 });
             }
         }

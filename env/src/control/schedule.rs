@@ -5,7 +5,7 @@
 //!   error and its rate; K_p = 2·u₁·K_p⁰, K_d = 2·u₂·K_d⁰.
 //! - [`ExternalScheduler`]: multipliers supplied by the caller before each step (the RL path).
 
-use crate::error::{check_positive, check_range, EnvError, Result};
+use crate::error::{check_range, EnvError, Result};
 use crate::genome::Genome;
 use serde::{Deserialize, Serialize};
 
@@ -64,8 +64,9 @@ impl Default for SchedulerConfig {
 impl SchedulerConfig {
     /// Checks every field; the error names the offending one.
     pub fn validate(&self) -> Result<()> {
-        check_positive("scheduler.e_norm_m", self.e_norm_m)?;
-        check_positive("scheduler.edot_norm_mps", self.edot_norm_mps)?;
+        let (lo, hi) = crate::limits::NORM_RANGE;
+        check_range("scheduler.e_norm_m", self.e_norm_m, lo, hi)?;
+        check_range("scheduler.edot_norm_mps", self.edot_norm_mps, lo, hi)?;
         check_range("scheduler.gain_scale", self.gain_scale, 0.0, 100.0)?;
         Ok(())
     }
