@@ -25,6 +25,18 @@ pub trait AskTell {
     /// # Errors
     /// Whatever the optimizer reports.
     fn ask(&mut self) -> Result<Vec<Vec<f64>>, OptimizerError>;
+    /// The next batch when only its first `limit` candidates will be evaluated (the remaining
+    /// budget), and the size of the whole batch. An optimizer that lends its candidates (a
+    /// plugin) copies only those; the default asks for the whole batch.
+    ///
+    /// # Errors
+    /// Whatever the optimizer reports.
+    fn ask_at_most(&mut self, limit: usize) -> Result<(Vec<Vec<f64>>, usize), OptimizerError> {
+        let _ = limit;
+        let batch = self.ask()?;
+        let size = batch.len();
+        Ok((batch, size))
+    }
     /// The fitness of every candidate of the last batch, in order.
     ///
     /// # Errors
@@ -43,6 +55,11 @@ pub trait AskTell {
 impl AskTell for crate::host::Instance {
     fn ask(&mut self) -> Result<Vec<Vec<f64>>, OptimizerError> {
         crate::host::Instance::ask(self)
+    }
+    fn ask_at_most(&mut self, limit: usize) -> Result<(Vec<Vec<f64>>, usize), OptimizerError> {
+        let batch = crate::host::Instance::ask_at_most(self, limit)?;
+        let size = self.pending().unwrap_or(batch.len());
+        Ok((batch, size))
     }
     fn tell(&mut self, fitness: &[f64]) -> Result<(), OptimizerError> {
         crate::host::Instance::tell(self, fitness)
@@ -222,14 +239,22 @@ where
         if evaluations >= budget {
             break StopReason::BudgetExhausted;
         }
-        let Some(mut batch) = unless_interrupted(optimizer.ask())? else {
+        let remaining = usize::try_from(budget - evaluations).unwrap_or(usize::MAX);
+        let Some((mut batch, size)) = unless_interrupted(optimizer.ask_at_most(remaining))? else {
             break StopReason::Interrupted;
         };
         if batch.is_empty() {
             break StopReason::OptimizerFinished;
         }
-        let remaining = usize::try_from(budget - evaluations).unwrap_or(usize::MAX);
-        let truncated = batch.len() > remaining;
+        if size > crate::limits::MAX_BATCH {
+            return Err(OptimizerError::InvalidCandidate(format!(
+                "the optimizer returned a batch of {size} candidates: more than the maximum \
+                 batch of {} (docs/LIMITS.md)",
+                crate::limits::MAX_BATCH
+            ))
+            .into());
+        }
+        let truncated = size > batch.len() || batch.len() > remaining;
         if truncated {
             batch.truncate(remaining);
         }

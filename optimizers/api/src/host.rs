@@ -10,6 +10,7 @@
 
 #![allow(unsafe_code)]
 
+use crate::limits::MAX_BATCH;
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::path::{Path, PathBuf};
 use std::ptr::NonNull;
@@ -394,6 +395,12 @@ impl std::fmt::Debug for Instance {
 }
 
 impl Instance {
+    /// The size of the last batch asked for and not yet told (the count the plugin reported,
+    /// even when [`Instance::ask_at_most`] copied fewer).
+    pub fn pending(&self) -> Option<usize> {
+        self.pending
+    }
+
     /// The optimizer's name.
     pub fn name(&self) -> &str {
         &self.name
@@ -432,8 +439,21 @@ impl Instance {
     /// # Errors
     /// [`OptimizerError::Protocol`] if the previous batch has not been told;
     /// [`OptimizerError::InvalidCandidate`] naming the candidate and coordinate if one is not in
-    /// the space; [`OptimizerError::Failed`] if the plugin fails or the instance is unusable.
+    /// the space, or when the plugin reports more than [`MAX_BATCH`] candidates (refused before
+    /// anything is read); [`OptimizerError::Failed`] if the plugin fails or the instance is
+    /// unusable.
     pub fn ask(&mut self) -> Result<Vec<Vec<f64>>, OptimizerError> {
+        self.ask_at_most(MAX_BATCH)
+    }
+
+    /// [`Instance::ask`], copying at most the first `limit` candidates of the batch (the
+    /// driver passes the remaining budget): the host never reads more of the plugin's buffer
+    /// than it will use. The count the plugin reported is still checked against
+    /// [`MAX_BATCH`], and `tell` still expects that full count.
+    ///
+    /// # Errors
+    /// Those of [`Instance::ask`].
+    pub fn ask_at_most(&mut self, limit: usize) -> Result<Vec<Vec<f64>>, OptimizerError> {
         self.check_usable()?;
         if let Some(count) = self.pending {
             return Err(OptimizerError::Protocol(format!(
@@ -458,25 +478,29 @@ impl Instance {
             return Ok(Vec::new());
         }
         let n = self.space.len();
-        let total = match count.checked_mul(n) {
-            Some(total) if total <= isize::MAX as usize / std::mem::size_of::<f64>() => total,
-            _ => {
-                let error = OptimizerError::InvalidCandidate(format!(
-                    "optimizer `{}` returned {count} candidates of {n} values: more than fits in \
-                     memory",
-                    self.name
-                ));
-                return Err(self.poison(error));
-            }
-        };
+        // The ABI cannot show how large the plugin's buffer is: a count is trusted only up to
+        // MAX_BATCH (a negative count cast to size_t is huge, and refused here too), and only
+        // the rows the caller will use are read.
+        if count > MAX_BATCH {
+            let error = OptimizerError::InvalidCandidate(format!(
+                "optimizer `{}` returned {count} candidates of {n} values: more than the \
+                 maximum batch of {MAX_BATCH} candidates (docs/LIMITS.md); nothing was read",
+                self.name
+            ));
+            return Err(self.poison(error));
+        }
+        let rows = count.min(limit.max(1));
+        // At most MAX_BATCH × MAX_DIMENSION = 2³² values: no overflow.
+        let total = rows * n;
         if values.is_null() || !values.is_aligned() {
             let error = self.failed(format!(
                 "ask returned {count} candidates but a null or misaligned buffer"
             ));
             return Err(self.poison(error));
         }
-        // SAFETY: the plugin lends `count × n` f64s at `values` (non-null, aligned, size checked)
-        // until the next call on the handle; they are copied before any such call.
+        // SAFETY: the plugin lends `count × n` f64s at `values` (non-null, aligned, count at most
+        // MAX_BATCH) until the next call on the handle; the first `rows ≤ count` are copied
+        // before any such call.
         let flat = unsafe { std::slice::from_raw_parts(values, total) };
         let batch: Vec<Vec<f64>> = flat.chunks_exact(n).map(<[f64]>::to_vec).collect();
         for (i, candidate) in batch.iter().enumerate() {

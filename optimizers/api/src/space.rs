@@ -89,12 +89,20 @@ impl SearchSpace {
     ///
     /// # Errors
     /// [`OptimizerError::InvalidSpace`] if it is empty, a real bound is not finite, a lower bound
-    /// is not below its upper bound (integers: not at most), or an integer bound exceeds 2⁵³.
+    /// is not below its upper bound (integers: not at most), an integer bound exceeds 2⁵³, or it
+    /// has more than [`crate::limits::MAX_DIMENSION`] variables.
     pub fn new(variables: Vec<Variable>) -> Result<Self, OptimizerError> {
         if variables.is_empty() {
             return Err(OptimizerError::InvalidSpace(
                 "the search space has no variables; expected at least one".into(),
             ));
+        }
+        if variables.len() > crate::limits::MAX_DIMENSION {
+            return Err(OptimizerError::InvalidSpace(format!(
+                "the search space has {} variables; expected at most {} (docs/LIMITS.md)",
+                variables.len(),
+                crate::limits::MAX_DIMENSION
+            )));
         }
         for (i, v) in variables.iter().enumerate() {
             match *v {

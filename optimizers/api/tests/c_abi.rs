@@ -192,7 +192,7 @@ fn c_plugin_that_lies_is_refused() {
     let mut i = plugin.create(&space, 0, "huge_count").unwrap();
     let e = i.ask().unwrap_err();
     assert!(matches!(e, OptimizerError::InvalidCandidate(_)), "{e}");
-    assert!(e.to_string().contains("more than fits in memory"), "{e}");
+    assert!(e.to_string().contains("maximum batch of 65536"), "{e}");
 
     let mut i = plugin.create(&space, 0, "fail").unwrap();
     let e = i.ask().unwrap_err();
@@ -206,4 +206,76 @@ fn c_plugin_that_lies_is_refused() {
     let mut i = plugin.create(&space, 0, "").unwrap();
     assert_eq!(i.ask().unwrap().len(), 1);
     i.tell(&[0.0]).unwrap();
+}
+
+/// Class "plugin counts": a plugin's `ask` count is trusted only up to the maximum batch and
+/// only the rows the driver will evaluate are read. `count_liar` lends exactly 4 rows that end
+/// at an inaccessible page, so reading one value more would crash this test with SIGSEGV (it
+/// does, with a budget of 5 below).
+#[test]
+fn plugin_counts_that_lie_are_refused_without_reading_past_the_buffer() {
+    use gfsclik_optimizer::driver;
+    use std::sync::atomic::AtomicBool;
+    if !common::cc_available("plugin_counts_that_lie_are_refused_without_reading_past_the_buffer") {
+        return;
+    }
+    let plugin = Plugin::load(&c_plugin("count_liar")).unwrap();
+    let space = SearchSpace::uniform_real(3, 0.0, 1.0).unwrap();
+    for mode in ["huge", "over_max", "negative"] {
+        let mut i = plugin.create(&space, 0, mode).unwrap();
+        let e = i.ask().unwrap_err();
+        assert!(
+            matches!(e, OptimizerError::InvalidCandidate(_)),
+            "{mode}: {e}"
+        );
+        let text = e.to_string();
+        assert!(
+            text.contains("maximum batch of 65536") && text.contains("nothing was read"),
+            "{mode}: {text}"
+        );
+        assert!(
+            i.ask().unwrap_err().to_string().contains("unusable"),
+            "{mode}"
+        );
+        // Through the driver, with any budget, the same refusal.
+        let mut i = plugin.create(&space, 0, mode).unwrap();
+        let stop = AtomicBool::new(false);
+        let e = driver::run(
+            &mut i,
+            1_000,
+            |b| Ok::<_, String>(vec![0.0; b.len()]),
+            |_| {},
+            &stop,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("maximum batch"), "{mode}: {e}");
+    }
+    // A count above the 4 lent rows but within the maximum batch cannot be seen through the
+    // ABI; with a budget of 4 the driver copies only the 4 rows it evaluates.
+    let mut i = plugin.create(&space, 0, "beyond:1000").unwrap();
+    let stop = AtomicBool::new(false);
+    let outcome = driver::run(
+        &mut i,
+        4,
+        |b| Ok::<_, String>(b.iter().map(|x| x[0]).collect()),
+        |_| {},
+        &stop,
+    )
+    .unwrap();
+    assert_eq!(outcome.evaluations, 4);
+    assert_eq!(
+        outcome.stop_reason,
+        gfsclik_optimizer::StopReason::BudgetExhausted
+    );
+    // The honest mode runs batch after batch.
+    let mut i = plugin.create(&space, 0, "").unwrap();
+    let outcome = driver::run(
+        &mut i,
+        12,
+        |b| Ok::<_, String>(vec![1.0; b.len()]),
+        |_| {},
+        &stop,
+    )
+    .unwrap();
+    assert_eq!((outcome.evaluations, outcome.generations), (12, 3));
 }

@@ -7,7 +7,7 @@ use gfsclik_optimizer::{CreateError, SearchSpace};
 use serde::{Deserialize, Serialize};
 
 /// Largest population size a configuration may ask for, and the cap of the IPOP growth.
-pub const MAX_POPULATION_SIZE: usize = 1 << 20;
+pub const MAX_POPULATION_SIZE: usize = gfsclik_optimizer::MAX_BATCH;
 
 /// Where each restart after the first places its initial mean.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -31,7 +31,7 @@ pub struct CmaesConfig {
     /// Default `0.3`; range `(0, 1]`.
     pub sigma0: f64,
     /// Population size λ of the first run. Default `null`: Hansen's `4 + ⌊3 ln n⌋` (10 for
-    /// n = 10, 16 for the 62-gene genome). Range `2..=1048576`.
+    /// n = 10, 16 for the 62-gene genome). Range `2..=65536` (`gfsclik_optimizer::MAX_BATCH`).
     pub population_size: Option<usize>,
     /// Initial mean m₀ in the host's (original) coordinates, one value per variable, each within
     /// its bounds (integer variables may take fractional values: the distribution is
@@ -41,7 +41,7 @@ pub struct CmaesConfig {
     /// the optimizer finishes (empty `ask`) when the first run terminates. Any `u32`.
     pub restarts: u32,
     /// Factor by which each restart multiplies λ (λ_r = round(λ₀ · factor^r), capped at
-    /// 1048576). Default `2` (IPOP); `1` restarts with the same λ. Range `[1, 10]`.
+    /// 65536). Default `2` (IPOP); `1` restarts with the same λ. Range `[1, 10]`.
     pub ipop_factor: f64,
     /// Initial mean of restarts 1, 2, …: `"random"` (default, uniform in the box) or `"initial"`.
     pub restart_mean: RestartMean,
@@ -118,7 +118,7 @@ impl CmaesConfig {
                 return Err(bad(
                     "population_size",
                     lambda,
-                    "an integer in 2..=1048576, or null for 4 + floor(3 ln n)",
+                    "an integer in 2..=65536, or null for 4 + floor(3 ln n)",
                 ));
             }
         }

@@ -1,7 +1,12 @@
 //! [`GaConfig`]: the GA's hyperparameters (defaults = the paper's Table 2), their validation and
 //! the population bookkeeping derived from them (elite, crossover and mutation counts).
 
+use gfsclik_optimizer::limits::{check_count, MAX_BATCH};
 use gfsclik_optimizer::CreateError;
+
+/// Most generations a configuration may ask for (10⁸, the most episodes a study or `train` may
+/// budget): a larger number could never run to its end.
+pub const MAX_GENERATIONS: usize = 100_000_000;
 use serde::{Deserialize, Serialize};
 
 /// How a mutation child's selected genes are changed. Integer genes are always redrawn uniformly
@@ -28,11 +33,11 @@ pub enum MutationOperator {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct GaConfig {
-    /// Individuals per generation. Default 20 (Table 2). Valid: at least 2.
+    /// Individuals per generation. Default 20 (Table 2). Valid: 2..=[`MAX_BATCH`] (65 536).
     pub population_size: usize,
     /// Number of generations, **counting the random initial population as generation 1**; the
     /// run finishes after generation `generations` has been told. Default 100 (Table 2).
-    /// Valid: at least 1. (MATLAB counts the initial population as generation 0; its
+    /// Valid: 1..=[`MAX_GENERATIONS`]. (MATLAB counts the initial population as generation 0; its
     /// `MaxGenerations = 100` corresponds to `generations = 101` here.)
     pub generations: usize,
     /// Contestants per tournament, drawn uniformly with replacement; the fittest wins, ties go to
@@ -93,18 +98,8 @@ impl GaConfig {
     /// # Errors
     /// A message naming the field, its value and the valid range.
     pub fn validate(&self) -> Result<(), String> {
-        if self.population_size < 2 {
-            return Err(format!(
-                "population_size = {} is invalid: expected an integer >= 2",
-                self.population_size
-            ));
-        }
-        if self.generations < 1 {
-            return Err(format!(
-                "generations = {} is invalid: expected an integer >= 1",
-                self.generations
-            ));
-        }
+        check_count("population_size", self.population_size, 2, MAX_BATCH)?;
+        check_count("generations", self.generations, 1, MAX_GENERATIONS)?;
         if !(1..=self.population_size).contains(&self.tournament_size) {
             return Err(format!(
                 "tournament_size = {} is invalid: expected an integer in 1..={} (population_size)",
@@ -226,8 +221,12 @@ mod tests {
     #[test]
     fn rejects_out_of_range_fields_naming_them() {
         for (json, field, range) in [
-            (r#"{"population_size": 1}"#, "population_size = 1", ">= 2"),
-            (r#"{"generations": 0}"#, "generations = 0", ">= 1"),
+            (
+                r#"{"population_size": 1}"#,
+                "population_size = 1",
+                "2..=65536",
+            ),
+            (r#"{"generations": 0}"#, "generations = 0", "1..=100000000"),
             (r#"{"tournament_size": 0}"#, "tournament_size = 0", "1..=20"),
             (
                 r#"{"tournament_size": 21}"#,

@@ -41,7 +41,7 @@ use serde::{Deserialize, Serialize};
 #[serde(default, deny_unknown_fields)]
 pub struct RandomConfig {
     /// Candidates per `ask`. Default 20 (the GA's population size, so the two log comparable
-    /// batches). Valid: at least 1.
+    /// batches). Valid: 1..=[`gfsclik_optimizer::MAX_BATCH`] (65 536).
     pub batch_size: usize,
 }
 
@@ -73,12 +73,12 @@ impl RandomConfig {
     /// # Errors
     /// A message naming the field, its value and the valid range.
     pub fn validate(&self) -> Result<(), String> {
-        if self.batch_size < 1 {
-            return Err(format!(
-                "batch_size = {} is invalid: expected an integer >= 1",
-                self.batch_size
-            ));
-        }
+        gfsclik_optimizer::limits::check_count(
+            "batch_size",
+            self.batch_size,
+            1,
+            gfsclik_optimizer::MAX_BATCH,
+        )?;
         Ok(())
     }
 }
@@ -324,7 +324,10 @@ mod tests {
             other => panic!("expected a config error for {json}, got {other:?}"),
         };
         let m = error(r#"{"batch_size": 0}"#);
-        assert!(m.contains("batch_size = 0") && m.contains(">= 1"), "{m}");
+        assert!(
+            m.contains("batch_size = 0") && m.contains("1..=65536"),
+            "{m}"
+        );
         assert!(error(r#"{"batch_size": -3}"#).contains("batch_size"));
         assert!(error(r#"{"batch_size": "x"}"#).contains("batch_size"));
         assert!(error(r#"{"batchsize": 3}"#).contains("batchsize"));
