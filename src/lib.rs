@@ -76,11 +76,25 @@ impl std::error::Error for Interrupted {}
 
 /// Sizes rayon's global pool when `--threads` is given (otherwise rayon reads
 /// RAYON_NUM_THREADS, else uses one thread per core).
+///
+/// Both are checked against 1..=`gfsclik_study::limits::MAX_THREADS` before any thread starts.
 pub fn set_threads(threads: Option<usize>) -> anyhow::Result<()> {
+    use gfsclik_study::limits::check_threads;
+    if threads == Some(0) {
+        anyhow::bail!("--threads 0: expected at least 1");
+    }
+    let threads = match threads {
+        Some(n) => Some(check_threads("--threads", n as i128)?),
+        None => match std::env::var("RAYON_NUM_THREADS") {
+            // rayon itself treats 0 and unparsable values as "one per core".
+            Ok(v) => match v.trim().parse::<i128>() {
+                Ok(n) if n > 0 => Some(check_threads("RAYON_NUM_THREADS", n)?),
+                _ => None,
+            },
+            Err(_) => None,
+        },
+    };
     if let Some(n) = threads {
-        if n == 0 {
-            anyhow::bail!("--threads 0: expected at least 1");
-        }
         rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build_global()

@@ -7,6 +7,7 @@
 use crate::convert::json_to_py;
 use crate::errors::{study_error, ConfigError, StudyError};
 use gfsclik_env::scenario::ScenarioId;
+use gfsclik_study::lock::StudyLock;
 use gfsclik_study::progress::{DecileLines, Progress, Silent};
 use gfsclik_study::report::{self as board_report, git_provenance};
 use gfsclik_study::{
@@ -37,12 +38,36 @@ fn create_out(study: &Study) -> Result<(), gfsclik_study::StudyError> {
 }
 
 /// A parsed, checked study file and its output directory.
+///
+/// Every call that writes to the output directory (`run_plugin`, `finish_run`, `report`) holds
+/// its single-writer lock (`<out>/.lock`) for the call, or for as long as `acquire_lock` ...
+/// `release_lock` holds it (what `python -m gfsclik.bench` does for a whole study): a second
+/// writer, in this process or another, is refused with `StudyError`.
 #[pyclass(module = "gfsclik._core", name = "StudyCore", frozen)]
 pub struct StudyCore {
     study: Study,
+    lock: std::sync::Mutex<Option<StudyLock>>,
 }
 
 impl StudyCore {
+    /// Runs `f` holding the output directory's lock: the one this core holds, or one taken
+    /// for the call.
+    fn writing<T>(
+        &self,
+        f: impl FnOnce() -> Result<T, gfsclik_study::StudyError>,
+    ) -> Result<T, gfsclik_study::StudyError> {
+        create_out(&self.study)?;
+        let held = self
+            .lock
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let _temporary = match *held {
+            Some(_) => None,
+            None => Some(StudyLock::acquire(&self.study.out)?),
+        };
+        f()
+    }
+
     fn planned(&self, run_key: &str) -> PyResult<(PlannedRun, &study::Entry, ScenarioId)> {
         let run = self
             .study
@@ -74,7 +99,10 @@ impl StudyCore {
         if let Some(out) = out {
             study.out = out;
         }
-        Ok(Self { study })
+        Ok(Self {
+            study,
+            lock: std::sync::Mutex::new(None),
+        })
     }
 
     /// The study's name.
@@ -184,17 +212,18 @@ impl StudyCore {
         }
         let study = &self.study;
         py.detach(|| {
-            create_out(study)?;
-            let mut file = RecordFile::open(&study.out)?;
-            let evaluator = Evaluator::new(study);
-            let stop = AtomicBool::new(false);
-            let sink = progress_sink(progress);
-            let record = study
-                .run_plugin(&evaluator, entry, &scenario, run.seed, sink.as_ref(), &stop)?
-                .ok_or(gfsclik_study::StudyError::Interrupted)?;
-            let text = serde_json::to_string(&record)?;
-            file.append(record)?;
-            Ok(text)
+            self.writing(|| {
+                let mut file = RecordFile::open(&study.out)?;
+                let evaluator = Evaluator::new(study);
+                let stop = AtomicBool::new(false);
+                let sink = progress_sink(progress);
+                let record = study
+                    .run_plugin(&evaluator, entry, &scenario, run.seed, sink.as_ref(), &stop)?
+                    .ok_or(gfsclik_study::StudyError::Interrupted)?;
+                let text = serde_json::to_string(&record)?;
+                file.append(record)?;
+                Ok(text)
+            })
         })
         .map_err(err)
     }
@@ -215,21 +244,22 @@ impl StudyCore {
         })?;
         let study = &self.study;
         py.detach(|| {
-            create_out(study)?;
-            let mut file = RecordFile::open(&study.out)?;
-            let evaluator = Evaluator::new(study);
-            let sink = progress_sink(progress);
-            let record = study.finish_run(
-                &evaluator,
-                entry,
-                &scenario,
-                run.seed,
-                output,
-                sink.as_ref(),
-            )?;
-            let text = serde_json::to_string(&record)?;
-            file.append(record)?;
-            Ok(text)
+            self.writing(|| {
+                let mut file = RecordFile::open(&study.out)?;
+                let evaluator = Evaluator::new(study);
+                let sink = progress_sink(progress);
+                let record = study.finish_run(
+                    &evaluator,
+                    entry,
+                    &scenario,
+                    run.seed,
+                    output,
+                    sink.as_ref(),
+                )?;
+                let text = serde_json::to_string(&record)?;
+                file.append(record)?;
+                Ok(text)
+            })
         })
         .map_err(err)
     }
@@ -239,14 +269,42 @@ impl StudyCore {
     fn report(&self, py: Python<'_>) -> PyResult<String> {
         let study = &self.study;
         py.detach(|| {
-            create_out(study)?;
-            let file = RecordFile::open(&study.out)?;
-            let evaluator = Evaluator::new(study);
-            let board = leaderboard::build(study, &file, &evaluator, git_provenance(study))?;
-            board_report::write(study, &board)?;
-            Ok(serde_json::to_string(&board)?)
+            self.writing(|| {
+                let file = RecordFile::open(&study.out)?;
+                let evaluator = Evaluator::new(study);
+                let board = leaderboard::build(study, &file, &evaluator, git_provenance(study))?;
+                board_report::write(study, &board)?;
+                Ok(serde_json::to_string(&board)?)
+            })
         })
         .map_err(err)
+    }
+
+    /// Takes the output directory's single-writer lock (creating the directory) and keeps it
+    /// until `release_lock` or until this object is freed; a no-op when it is already held.
+    /// Raises StudyError when another writer holds it.
+    fn acquire_lock(&self, py: Python<'_>) -> PyResult<()> {
+        py.detach(|| {
+            create_out(&self.study)?;
+            let mut held = self
+                .lock
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            if held.is_none() {
+                *held = Some(StudyLock::acquire(&self.study.out)?);
+            }
+            Ok(())
+        })
+        .map_err(err)
+    }
+
+    /// Releases the lock taken by `acquire_lock` (a no-op when it is not held).
+    fn release_lock(&self) {
+        let mut held = self
+            .lock
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        *held = None;
     }
 
     /// Fails (StudyError) unless the board in the output directory is current.

@@ -88,6 +88,8 @@ pub fn run(args: &BenchArgs) -> Result<String> {
     crate::set_threads(args.threads)?;
     std::fs::create_dir_all(&study.out)
         .with_context(|| format!("cannot create output directory `{}`", study.out.display()))?;
+    // One writer per output directory, until this function returns.
+    let _lock = gfsclik_study::lock::StudyLock::acquire(&study.out)?;
     let mut file = RecordFile::open(&study.out)?;
     let foreign = study::foreign_records(&study, &file);
     if foreign > 0 {
@@ -119,7 +121,11 @@ pub fn run(args: &BenchArgs) -> Result<String> {
         if done > 0 {
             eprintln!("resuming: {done} of {} runs already recorded", plan.len());
         }
-        install_ctrlc(&STOP);
+        install_ctrlc(
+            &STOP,
+            "interrupted: the current run stops and is not recorded (finished runs are); the \
+             board is written, and the same command resumes (Ctrl-C again to abort)",
+        );
         for (i, p) in plugin_runs.iter().enumerate() {
             let entry = study
                 .entry(&p.optimizer)

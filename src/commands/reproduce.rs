@@ -59,7 +59,7 @@ pub fn run(args: &ReproduceArgs) -> Result<String> {
         // generation), not the budget.
         budget: budget + 1,
     };
-    train::install_ctrlc(&STOP);
+    train::install_ctrlc(&STOP, train::TRAIN_INTERRUPT);
     let run = train::execute(&spec, !args.no_progress, &STOP, |_| Ok(()))?;
     train::write_outputs(&train_dir, &spec, &run)?;
     let interrupted = run.outcome.stop_reason == StopReason::Interrupted;

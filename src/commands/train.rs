@@ -144,15 +144,53 @@ pub fn prepare_out_dir(dir: &Path) -> Result<()> {
         .with_context(|| format!("cannot create output directory `{}`", dir.display()))
 }
 
-/// Installs the Ctrl-C handler: the first Ctrl-C raises `stop` (the run ends after the current
-/// generation with a valid partial result), a second one exits at once.
-pub fn install_ctrlc(stop: &'static AtomicBool) {
+/// What train says on the first Ctrl-C.
+pub const TRAIN_INTERRUPT: &str =
+    "interrupted: finishing the current generation and writing a partial result (Ctrl-C again to abort)";
+
+/// A file being written that must not outlive the command: removed when dropped (an error or
+/// a panic) and by the Ctrl-C handler before a second Ctrl-C exits.
+static IN_PROGRESS: std::sync::Mutex<Option<PathBuf>> = std::sync::Mutex::new(None);
+
+/// Removes the file registered in [`IN_PROGRESS`] when dropped.
+struct InProgress;
+
+impl InProgress {
+    fn register(path: &std::path::Path) -> Self {
+        *IN_PROGRESS
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner) = Some(path.to_path_buf());
+        Self
+    }
+}
+
+fn remove_in_progress() {
+    let taken = IN_PROGRESS
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .take();
+    if let Some(path) = taken {
+        let _ = std::fs::remove_file(path);
+    }
+}
+
+impl Drop for InProgress {
+    fn drop(&mut self) {
+        remove_in_progress();
+    }
+}
+
+/// Installs the Ctrl-C handler: the first Ctrl-C raises `stop` and prints `message` (what the
+/// command will still do, e.g. [`TRAIN_INTERRUPT`]), a second one removes any file in progress
+/// and exits at once.
+pub fn install_ctrlc(stop: &'static AtomicBool, message: &'static str) {
     let result = ctrlc::set_handler(move || {
         if stop.swap(true, std::sync::atomic::Ordering::SeqCst) {
+            remove_in_progress();
             eprintln!("\ninterrupted again: exiting without writing results");
             std::process::exit(130);
         }
-        eprintln!("\ninterrupted: finishing the current generation and writing a partial result (Ctrl-C again to abort)");
+        eprintln!("\n{message}");
     });
     if let Err(e) = result {
         eprintln!("warning: cannot install the Ctrl-C handler: {e}");
@@ -167,6 +205,7 @@ pub fn run(args: &TrainArgs) -> Result<String> {
     if args.budget == 0 {
         bail!("--budget 0: expected at least 1 evaluation");
     }
+    gfsclik_study::limits::check_budget("--budget", i128::from(args.budget))?;
     let cfg = files::load_config(args.config.as_deref())?;
     let mut registry = optimizers::registry(&args.plugin)?;
     let given = args
@@ -190,22 +229,18 @@ pub fn run(args: &TrainArgs) -> Result<String> {
     let partial_path: PathBuf = args.out.join("log.jsonl.partial");
     let mut partial = std::fs::File::create(&partial_path)
         .with_context(|| format!("cannot create `{}`", partial_path.display()))?;
-    install_ctrlc(&STOP);
+    // Removed on every way out of this function, a failure included.
+    let _in_progress = InProgress::register(&partial_path);
+    install_ctrlc(&STOP, TRAIN_INTERRUPT);
     let run = execute(&spec, !args.no_progress, &STOP, |line| {
         writeln!(partial, "{line}")
             .and_then(|()| partial.flush())
             .map_err(|e| StudyError::io("write", &partial_path, e))
     });
     drop(partial);
-    let run = match run {
-        Ok(run) => run,
-        Err(e) => {
-            let _ = std::fs::remove_file(&partial_path);
-            return Err(e);
-        }
-    };
+    let run = run?;
     write_outputs(&args.out, &spec, &run)?;
-    let _ = std::fs::remove_file(&partial_path);
+    remove_in_progress();
     let text = if args.json {
         let mut s = serde_json::to_string_pretty(&result_json(&spec, &run))?;
         s.push('\n');

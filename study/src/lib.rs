@@ -19,6 +19,8 @@ pub mod error;
 pub mod execute;
 pub mod files;
 pub mod leaderboard;
+pub mod limits;
+pub mod lock;
 pub mod objective;
 pub mod optimizers;
 pub mod paper;
@@ -60,6 +62,17 @@ fn comparable_records(study: &Study, file: &RecordFile) -> Vec<RunRecord> {
 /// Fails unless the study's records and board equal those in `other` (wall times and commit
 /// aside), naming the first run or field that differs: the determinism check.
 pub fn compare_outputs(study: &Study, other: &Path) -> Result<String> {
+    // An absent directory or record file is not "0 records": say what is missing.
+    for dir in [study.out.as_path(), other] {
+        if !dir.join(RecordFile::NAME).is_file() {
+            return Err(StudyError::invalid(format!(
+                "cannot compare with `{}`: it has no `{}` (expected the output directory of a \
+                 run of this study)",
+                dir.display(),
+                RecordFile::NAME
+            )));
+        }
+    }
     let mine = RecordFile::open(&study.out)?;
     let theirs = RecordFile::open(other)?;
     let (a, b) = (

@@ -35,9 +35,7 @@ use std::path::{Path, PathBuf};
 /// of every run key and of the config hash.
 pub const STUDY_VERSION: &str = "1";
 
-/// The most seeds or episodes a study may ask for (a typo guard, not a resource limit).
-const MAX_SEEDS: u64 = 10_000;
-const MAX_BUDGET: u64 = 100_000_000;
+use crate::limits::MAX_SEEDS;
 
 /// How an optimizer entry is run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -431,7 +429,7 @@ impl Study {
         };
         let budget = match top.budget {
             None => bail!("missing key `budget`: expected the closed-loop episodes per run"),
-            Some(v) => uint(v, "budget", 1, MAX_BUDGET)?,
+            Some(v) => crate::limits::check_budget("budget", i128::from(v))?,
         };
         let scenario = |s: &str, key: &str| -> Result<ScenarioId> {
             s.parse().map_err(|e: gfsclik_env::EnvError| {
@@ -440,10 +438,22 @@ impl Study {
         };
         let scenarios = match top.scenarios {
             None => vec![ScenarioId::Train],
-            Some(list) if !list.is_empty() => list
-                .iter()
-                .map(|s| scenario(s, "scenarios[…]"))
-                .collect::<Result<Vec<_>>>()?,
+            Some(list) if !list.is_empty() => {
+                let ids = list
+                    .iter()
+                    .map(|s| scenario(s, "scenarios[…]"))
+                    .collect::<Result<Vec<_>>>()?;
+                if let Some(twice) = ids
+                    .iter()
+                    .enumerate()
+                    .find_map(|(i, id)| ids[..i].contains(id).then_some(id))
+                {
+                    bail!(
+                        "`scenarios` lists scenario `{twice}` twice: each training scenario once"
+                    );
+                }
+                ids
+            }
             Some(_) => {
                 return Err(StudyError::value(
                     "scenarios",

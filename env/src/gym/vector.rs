@@ -30,9 +30,14 @@ use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-/// Most sub-envs one vector env may own (2²⁰): far more than a machine steps usefully, few
-/// enough that a mistyped count (`1e9`) is refused before it allocates gigabytes.
-pub const MAX_ENVS: usize = 1 << 20;
+/// Most sub-envs one vector env may own (4096): with [`SUB_ENV_BYTES`] each, about 1.2 GB, within
+/// a 24 GiB machine with room to spare, and 2000× its 2 cores. A larger count (`100000` killed
+/// the interpreter) is refused before anything is allocated, with the memory it would need.
+pub const MAX_ENVS: usize = 4096;
+
+/// About how much memory one sub-env takes under the default configuration (~290 KB: the
+/// prepared scenario's sampled reference and the env's state), for the refusal message.
+pub const SUB_ENV_BYTES: usize = 290_000;
 
 /// How long the pool's workers stay awake (spinning) after a step of cheap control steps, so
 /// the next step finds them running: on a virtual machine, waking a parked thread costs tens
@@ -45,13 +50,18 @@ pub fn check_num_envs<T>(requested: T) -> Result<usize>
 where
     T: TryInto<usize> + Display + Copy,
 {
-    requested
-        .try_into()
-        .ok()
-        .filter(|n| (1..=MAX_ENVS).contains(n))
+    let n: Option<usize> = requested.try_into().ok();
+    n.filter(|n| (1..=MAX_ENVS).contains(n))
         .ok_or_else(|| EnvError::InvalidParameter {
             name: "num_envs".into(),
-            value: requested.to_string(),
+            value: match n {
+                Some(n) if n > MAX_ENVS => format!(
+                    "{requested} (about {:.1} GiB at ~{} KB per sub-env)",
+                    n as f64 * SUB_ENV_BYTES as f64 / f64::from(1u32 << 30),
+                    SUB_ENV_BYTES / 1000
+                ),
+                _ => requested.to_string(),
+            },
             expected: format!("an integer in 1..={MAX_ENVS}"),
         })
 }

@@ -153,6 +153,23 @@ def run_study(
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise StudyError(f"jobs = {jobs!r}: expected an integer >= 1")
     core = StudyCore(os.fspath(config), None if out is None else os.fspath(out))
+    # One writer per output directory (`<out>/.lock`): a second bench on it is refused.
+    core.acquire_lock()
+    try:
+        return _run_locked(core, only, report_only, progress, save_policies, jobs)
+    finally:
+        core.release_lock()
+
+
+def _run_locked(
+    core: StudyCore,
+    only: Sequence[str],
+    report_only: bool,
+    progress: bool,
+    save_policies: bool,
+    jobs: int,
+) -> Dict[str, Any]:
+    """The body of :func:`run_study`, holding the output directory's lock."""
     entries = {e["id"]: e for e in core.entries()}
     for o in only:
         if o not in entries:
