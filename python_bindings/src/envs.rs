@@ -229,28 +229,32 @@ impl PyGenomeEnvCore {
     /// random scenarios; `scenario` overrides the scenario for this episode only.
     #[pyo3(signature = (seed=None, scenario=None))]
     fn reset<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         seed: Option<u64>,
         scenario: Option<&str>,
     ) -> Result<Bound<'py, PyArray1<f32>>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
         let source = scenario.map(scenario_source).transpose()?;
-        let obs = py.detach(|| self.env.reset_from(seed, source))?;
-        self.last = None;
+        let obs = py.detach(|| this.env.reset_from(seed, source))?;
+        this.last = None;
         Ok(observation::<GENOME_OBS_DIM>(py, &obs))
     }
 
     /// Runs the episode: returns (obs, reward, terminated=True, truncated=False, info).
     fn step<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         action: &Bound<'py, PyAny>,
     ) -> Result<Bound<'py, PyTuple>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
         const EXPECTED: &str = "a float32/float64 array of shape (62,) in [-1, 1]";
         let action = convert::float_vector(action, GenomeEnv::ACTION_DIM, "action", EXPECTED)?;
-        let out = py.detach(|| self.env.step(&action)).map_err(|e| match e {
+        let out = py.detach(|| this.env.step(&action)).map_err(|e| match e {
             EnvError::InvalidGene { sigma, .. } => {
-                action_error(format!("action[{}] (gene {e})", sigma - 1), EXPECTED)
+                action_error(format!("action[{}]: {e}", sigma - 1), EXPECTED)
             }
             EnvError::GenomeLength { got, .. } => {
                 action_error(format!("action has {got} values"), EXPECTED)
@@ -261,7 +265,7 @@ impl PyGenomeEnvCore {
         if let Some(trace) = result.trace.take() {
             let path = trace.iter().map(|row| row.x).collect();
             let (q, t) = trace.last().map_or(([0.0; 3], 0.0), |row| (row.q, row.t));
-            self.last = Some((path, q, t));
+            this.last = Some((path, q, t));
         }
         let info = convert::episode_info(py, &result)?;
         Ok((
@@ -278,11 +282,16 @@ impl PyGenomeEnvCore {
     /// (m, 2), current target (2,), reach, time, duration) in m and s. Before the step the arm is at the
     /// start pose and the path empty; after it, the whole path and the last pose. None before
     /// the first reset.
-    fn render_data<'py>(&self, py: Python<'py>) -> Result<Option<RenderData<'py>>> {
-        let Some(prepared) = self.env.prepared() else {
+    fn render_data<'py>(
+        slf: &Bound<'py, Self>,
+        py: Python<'py>,
+    ) -> Result<Option<RenderData<'py>>> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        let Some(prepared) = this.env.prepared() else {
             return Ok(None);
         };
-        let (path, q, t): (&[[f64; 2]], [f64; 3], f64) = match &self.last {
+        let (path, q, t): (&[[f64; 2]], [f64; 3], f64) = match &this.last {
             Some((path, q, t)) => (path, *q, *t),
             None => (&[], prepared.scenario().q0_rad, 0.0),
         };
@@ -482,33 +491,37 @@ impl PyScheduleEnvCore {
     /// random scenarios; `scenario` overrides the scenario for this episode only.
     #[pyo3(signature = (seed=None, scenario=None))]
     fn reset<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         seed: Option<u64>,
         scenario: Option<&str>,
     ) -> Result<Bound<'py, PyArray1<f32>>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
         let source = scenario.map(scenario_source).transpose()?;
-        let obs = self.env.reset_from(seed, source)?;
+        let obs = this.env.reset_from(seed, source)?;
         Ok(observation::<SCHEDULE_OBS_DIM>(py, &obs))
     }
 
     /// Applies [kp, kd] multipliers for one decision interval: returns (obs, reward,
     /// terminated, truncated=False, info).
     fn step<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         action: &Bound<'py, PyAny>,
     ) -> Result<Bound<'py, PyTuple>> {
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
         let action = Self::action(action)?;
-        let out = if self.env.options().decision_interval_steps > 64 {
-            let (env, obs) = (&mut self.env, &mut self.obs);
+        let out = if this.env.options().decision_interval_steps > 64 {
+            let (env, obs) = (&mut this.env, &mut this.obs);
             py.detach(|| env.step_into(&action, obs))?
         } else {
-            self.env.step_into(&action, &mut self.obs)?
+            this.env.step_into(&action, &mut this.obs)?
         };
         let info = Self::info(py, &out)?;
         Ok((
-            observation::<SCHEDULE_OBS_DIM>(py, &self.obs),
+            observation::<SCHEDULE_OBS_DIM>(py, &this.obs),
             out.reward,
             out.terminated,
             false,
@@ -519,15 +532,20 @@ impl PyScheduleEnvCore {
 
     /// What the renderer draws: (arm joints (4, 2), end-effector path so far (n, 2), reference
     /// path (m, 2), current target (2,), reach, time, duration) in m and s; None before the first reset.
-    fn render_data<'py>(&self, py: Python<'py>) -> Result<Option<RenderData<'py>>> {
-        let Some(episode) = self.env.episode() else {
+    fn render_data<'py>(
+        slf: &Bound<'py, Self>,
+        py: Python<'py>,
+    ) -> Result<Option<RenderData<'py>>> {
+        let guard = crate::errors::shared(slf)?;
+        let this = &*guard;
+        let Some(episode) = this.env.episode() else {
             return Ok(None);
         };
         render_data(
             py,
             episode.prepared(),
             episode.state().q.into(),
-            self.env.path(),
+            this.env.path(),
             episode.time_s(),
         )
         .map(Some)

@@ -352,22 +352,26 @@ impl PyGenomeVectorCore {
     /// `i` (`None` continues its stream). Returns the observations of all sub-envs.
     #[pyo3(signature = (seeds = None, mask = None))]
     fn reset<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         seeds: Option<&Bound<'py, PyAny>>,
         mask: Option<&Bound<'py, PyAny>>,
     ) -> Result<Bound<'py, PyArray2<f32>>> {
-        reset(py, &mut self.env, seeds, mask)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        reset(py, &mut this.env, seeds, mask)
     }
 
     /// Steps every sub-env: `(obs, rewards, terminated, truncated, info, finished)`.
     fn step<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         actions: &Bound<'py, PyAny>,
     ) -> Result<Bound<'py, PyTuple>> {
-        let outcomes = step(py, &mut self.env, actions)?;
-        let (obs, rew, term, trunc, finished) = assemble(py, &self.env, &outcomes)?;
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        let outcomes = step(py, &mut this.env, actions)?;
+        let (obs, rew, term, trunc, finished) = assemble(py, &this.env, &outcomes)?;
         let info = PyDict::new(py);
         Ok(PyTuple::new(
             py,
@@ -476,23 +480,27 @@ impl PyScheduleVectorCore {
     /// `i` (`None` continues its stream). Returns the observations of all sub-envs.
     #[pyo3(signature = (seeds = None, mask = None))]
     fn reset<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         seeds: Option<&Bound<'py, PyAny>>,
         mask: Option<&Bound<'py, PyAny>>,
     ) -> Result<Bound<'py, PyArray2<f32>>> {
-        reset(py, &mut self.env, seeds, mask)
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        reset(py, &mut this.env, seeds, mask)
     }
 
     /// Steps every sub-env: `(obs, rewards, terminated, truncated, info, finished)`; `info` has
     /// the per-step `effort`, `penalty`, `time_s`, `kp`, `kd` of the sub-envs that stepped.
     fn step<'py>(
-        &mut self,
+        slf: &Bound<'py, Self>,
         py: Python<'py>,
         actions: &Bound<'py, PyAny>,
     ) -> Result<Bound<'py, PyTuple>> {
-        let outcomes = step(py, &mut self.env, actions)?;
-        let (obs, rew, term, trunc, finished) = assemble(py, &self.env, &outcomes)?;
+        let mut guard = crate::errors::exclusive(slf)?;
+        let this = &mut *guard;
+        let outcomes = step(py, &mut this.env, actions)?;
+        let (obs, rew, term, trunc, finished) = assemble(py, &this.env, &outcomes)?;
         let info = PyDict::new(py);
         if outcomes.iter().any(|o| o.info.is_some()) {
             let n = outcomes.len();

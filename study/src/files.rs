@@ -51,6 +51,8 @@ impl Format {
 /// and JSON text (and so for a Python dict, which arrives as JSON).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ParseFailure {
+    /// The format of the text (`TOML`, `JSON`), for the message.
+    pub format: &'static str,
     /// The dotted key of the offending value (`arm.masses_kg`, `optimizers[0].id`), when the
     /// failure is inside the document's structure rather than in its syntax.
     pub key: Option<String>,
@@ -75,10 +77,11 @@ impl ParseFailure {
 
 impl std::fmt::Display for ParseFailure {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.short())?;
+        write!(f, "{} parse error", self.format)?;
         if let Some((line, column)) = self.position {
             write!(f, " at line {line}, column {column}")?;
         }
+        write!(f, ": {}", self.short())?;
         if let Some(excerpt) = &self.excerpt {
             write!(f, "\n{excerpt}")?;
         }
@@ -99,7 +102,7 @@ pub fn parse_document<T: DeserializeOwned>(
                 let key = key_of(e.path());
                 let inner = e.into_inner();
                 let position = inner.span().map(|span| line_column(text, span.start));
-                failure(text, key, inner.message().to_string(), position)
+                failure("TOML", text, key, inner.message().to_string(), position)
             })
         }
         Format::Json => {
@@ -108,7 +111,7 @@ pub fn parse_document<T: DeserializeOwned>(
                 let full = inner.to_string();
                 let suffix = format!(" at line {} column {}", inner.line(), inner.column());
                 let message = full.strip_suffix(&suffix).unwrap_or(&full).to_string();
-                failure(text, key, message, position)
+                failure("JSON", text, key, message, position)
             };
             let mut de = serde_json::Deserializer::from_str(text);
             let value: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
@@ -126,6 +129,7 @@ pub fn parse_value<T: DeserializeOwned>(
     value: serde_json::Value,
 ) -> std::result::Result<T, ParseFailure> {
     serde_path_to_error::deserialize(value).map_err(|e| ParseFailure {
+        format: "JSON",
         key: key_of(e.path()),
         message: e.into_inner().to_string(),
         position: None,
@@ -139,12 +143,14 @@ fn key_of(path: &serde_path_to_error::Path) -> Option<String> {
 }
 
 fn failure(
+    format: &'static str,
     text: &str,
     key: Option<String>,
     message: String,
     position: Option<(usize, usize)>,
 ) -> ParseFailure {
     ParseFailure {
+        format,
         key,
         message,
         position,

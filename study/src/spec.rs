@@ -381,7 +381,7 @@ impl Study {
             bail!("expected a table at the top level");
         }
         let file: StudyFile = crate::files::parse_value(value.clone())
-            .map_err(|e| StudyError::invalid(serde_text(&e)))?;
+            .map_err(|e| StudyError::invalid(serde_text(&e.short())))?;
         Self::from_file(path, file)
     }
 

@@ -26,7 +26,7 @@ violation, no divergence, ...) are left out, their mask False.
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 from gymnasium import spaces
@@ -140,6 +140,11 @@ class _NativeVectorEnv(VectorEnv):
             super().reset(seed=None if seed is None else int(seed))
         seeds = native_sub_env_seeds(seed, self.num_envs)
         mask = None
+        if options is not None and not isinstance(options, Mapping):
+            raise ConfigError(
+                f"invalid parameter `options` = {options!r} (a {type(options).__name__}): "
+                "expected None or a dict such as {'reset_mask': mask}"
+            )
         if options:
             options = dict(options)
             if "reset_mask" in options:

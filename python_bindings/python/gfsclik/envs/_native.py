@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Dict, Optional, Tuple
+from typing import Any, Dict, Mapping, Optional, Tuple
 
 import gymnasium as gym
 import numpy as np
@@ -27,6 +27,13 @@ def _own_spec(env_id: str, kwargs: Dict[str, Any]) -> Optional[EnvSpec]:
 
 def _reset_scenario(options: Optional[Dict[str, Any]]) -> Optional[str]:
     """The per-episode scenario override of ``reset(options=...)`` (None = the env's own)."""
+    if options is None:
+        return None
+    if not isinstance(options, Mapping):
+        raise ConfigError(
+            f"invalid reset options {options!r} (a {type(options).__name__}): expected None or "
+            "a dict such as {'scenario': 'test'}"
+        )
     if not options:
         return None
     unknown = sorted(set(options) - {"scenario"})
