@@ -50,7 +50,7 @@ fn any_number() -> impl Strategy<Value = f64> {
 
 /// One mutation of a JSON document: a value replaced, a key removed, an element added.
 #[derive(Debug, Clone)]
-pub enum Mutation {
+enum Mutation {
     Number(usize, f64),
     Text(usize, String),
     Remove(usize),
@@ -119,7 +119,7 @@ fn apply(v: &mut Value, target: &mut usize, m: &Mutation) -> bool {
 }
 
 /// Applies `m` to `doc` and returns the text (a truncation cuts the text itself).
-pub fn mutate(doc: &Value, m: &Mutation) -> String {
+fn mutate(doc: &Value, m: &Mutation) -> String {
     let mut v = doc.clone();
     let i = match m {
         Mutation::Truncate(i) => {
