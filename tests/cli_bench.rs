@@ -414,3 +414,48 @@ fn the_help_example_config_is_accepted_by_the_ga() {
     );
     assert!(out.contains("1 run(s) done now"), "{config}: {out}");
 }
+
+/// Class "single writer" (issue 12): while another writer holds a study directory's lock, a
+/// second `gfsclik bench` on it is refused and writes nothing; once the holder is gone (even
+/// killed: the kernel drops the lock) the next one runs.
+#[test]
+fn single_writer_per_study_directory() {
+    let dir = study_dir(
+        "name = \"lock\"\nout = \"results\"\nseeds = 1\nbudget = 8\nmonte_carlo = 1\n\
+         [[optimizers]]\nid = \"random\"\nconfig = { batch_size = 4 }\n",
+    );
+    let out = dir.path().join("results");
+    fs::create_dir_all(&out).unwrap();
+    let held = gfsclik_study::lock::StudyLock::acquire(&out).unwrap();
+    let err = fails(
+        &["bench", "--config", "study.toml", "--no-progress"],
+        dir.path(),
+    );
+    assert!(
+        err.contains("another writer") && err.contains("results"),
+        "{err}"
+    );
+    assert!(!out.join("runs.jsonl").exists());
+    drop(held);
+    ok(
+        &["bench", "--config", "study.toml", "--no-progress"],
+        dir.path(),
+    );
+    assert_eq!(records(&out).len(), 1);
+    // `--compare` with a directory that holds no records says so, not "0 records".
+    let err = fails(
+        &[
+            "bench",
+            "--config",
+            "study.toml",
+            "--no-progress",
+            "--compare",
+            "/nonexistent",
+        ],
+        dir.path(),
+    );
+    assert!(
+        err.contains("/nonexistent") && err.contains("no `runs.jsonl`"),
+        "{err}"
+    );
+}

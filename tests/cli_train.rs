@@ -556,3 +556,89 @@ fn bad_arguments_of_the_new_commands_are_clear_errors() {
         assert!(!tmp.path().join(f).exists(), "{f} was written");
     }
 }
+
+/// Class "unbounded sizes" (issue 12): sizes that aborted, hung or panicked are refused up
+/// front, naming the value and the range, and `train` leaves no `log.jsonl.partial` behind.
+#[test]
+fn unbounded_sizes_are_refused_and_nothing_is_left_behind() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path();
+    fs::write(p.join("big.json"), r#"{"population_size": 1000000000}"#).unwrap();
+    fs::write(
+        p.join("max.json"),
+        r#"{"population_size": 9223372036854775807}"#,
+    )
+    .unwrap();
+    fs::write(p.join("batch.json"), r#"{"batch_size": 100000000}"#).unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["--optimizer", "ga", "--optimizer-config", "big.json"],
+            "population_size = 1000000000",
+        ),
+        (
+            &["--optimizer", "ga", "--optimizer-config", "max.json"],
+            "population_size",
+        ),
+        (
+            &["--optimizer", "random", "--optimizer-config", "batch.json"],
+            "batch_size = 100000000",
+        ),
+        (&["--optimizer", "random", "--threads", "100000"], "1..=256"),
+        (
+            &["--optimizer", "random", "--budget", "1000000000"],
+            "1..=100000000",
+        ),
+    ];
+    for (extra, needle) in cases {
+        let out_dir = p.join("run");
+        let mut args = vec![
+            "train",
+            "--scenario",
+            "train",
+            "--seed",
+            "1",
+            "--no-progress",
+        ];
+        if !extra.contains(&"--budget") {
+            args.extend(["--budget", "40"]);
+        }
+        args.extend(["--out", out_dir.to_str().unwrap()]);
+        args.extend_from_slice(extra);
+        let start = std::time::Instant::now();
+        let out = gfsclik(&args, p);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains(needle) && !err.contains("panicked"),
+            "{args:?}: {err}"
+        );
+        assert!(
+            start.elapsed().as_secs() < 30,
+            "{args:?} took {:?}",
+            start.elapsed()
+        );
+        assert!(
+            !out_dir.join("log.jsonl.partial").exists(),
+            "{args:?} left a partial log"
+        );
+    }
+    let env_threads = gfsclik_env(
+        &[
+            "train",
+            "--optimizer",
+            "random",
+            "--budget",
+            "4",
+            "--out",
+            "r2",
+            "--no-progress",
+        ],
+        p,
+        &[("RAYON_NUM_THREADS", "100000")],
+    );
+    assert!(
+        text(&env_threads.stderr).contains("RAYON_NUM_THREADS"),
+        "{}",
+        text(&env_threads.stderr)
+    );
+}
