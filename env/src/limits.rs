@@ -117,6 +117,8 @@ where
 #[cfg(test)]
 mod tests {
     #![allow(clippy::unwrap_used)]
+    // Exact values are the point: the parser must not change them.
+    #![allow(clippy::float_cmp)]
     use super::*;
 
     #[derive(Debug, serde::Deserialize)]
