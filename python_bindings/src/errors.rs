@@ -183,6 +183,15 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     Ok(())
 }
 
+/// The error of a borrow that failed because another thread holds the object.
+fn in_use<T: pyo3::PyClass>() -> PyErr {
+    GfsClikError::new_err(format!(
+        "this {} is in use by another thread (or by a call that has not returned): an \
+         environment is not shared between threads; give each thread its own",
+        T::NAME
+    ))
+}
+
 /// The exclusive borrow of a native env (or other stateful object) for one call, or a clear
 /// `GfsClikError` when another thread (or a call still running) is using it, instead of pyo3's
 /// bare `RuntimeError: Already borrowed`.
@@ -190,13 +199,7 @@ pub fn exclusive<'py, T>(slf: &Bound<'py, T>) -> PyResult<PyRefMut<'py, T>>
 where
     T: pyo3::PyClass<Frozen = pyo3::pyclass::boolean_struct::False>,
 {
-    slf.try_borrow_mut().map_err(|_| {
-        GfsClikError::new_err(format!(
-            "this {} is in use by another thread (or by a call that has not returned): an \
-             environment is not shared between threads; give each thread its own",
-            T::NAME
-        ))
-    })
+    slf.try_borrow_mut().map_err(|_| in_use::<T>())
 }
 
 /// The shared borrow of `slf` for a read-only call, with [`exclusive`]'s message when another
@@ -205,11 +208,5 @@ pub fn shared<'py, T>(slf: &Bound<'py, T>) -> PyResult<PyRef<'py, T>>
 where
     T: pyo3::PyClass<Frozen = pyo3::pyclass::boolean_struct::False>,
 {
-    slf.try_borrow().map_err(|_| {
-        GfsClikError::new_err(format!(
-            "this {} is in use by another thread (or by a call that has not returned): an \
-             environment is not shared between threads; give each thread its own",
-            T::NAME
-        ))
-    })
+    slf.try_borrow().map_err(|_| in_use::<T>())
 }

@@ -345,14 +345,8 @@ fn non_empty(value: Option<String>, key: &str, what: &str) -> Result<Option<Stri
 }
 
 fn uint(value: i64, key: &str, lo: u64, hi: u64) -> Result<u64> {
-    match u64::try_from(value) {
-        Ok(n) if (lo..=hi).contains(&n) => Ok(n),
-        _ => Err(StudyError::value(
-            key,
-            value,
-            format!("an integer in {lo}..={hi}"),
-        )),
-    }
+    crate::limits::check_integer(key, i128::from(value), u128::from(lo), u128::from(hi))
+        .map(|n| n as u64)
 }
 
 impl Study {
