@@ -229,3 +229,27 @@ def test_messages_env_used_from_several_threads(env_id: str) -> None:
         assert "Already borrowed" not in str(e)
     env.reset(seed=0)
     env.step(action)
+
+
+def test_single_writer_python_bench(tmp_path: Any) -> None:
+    """Class "single writer": `python -m gfsclik.bench` (run_study) takes the output
+    directory's lock; a second writer is refused, and the lock is released on return."""
+    from gfsclik._core import StudyCore, StudyError
+    from gfsclik.bench import run_study
+
+    study = tmp_path / "s.toml"
+    study.write_text(
+        'name = "lock"\nout = "out"\nseeds = 1\nbudget = 4\nmonte_carlo = 1\n'
+        '[[optimizers]]\nid = "random"\nconfig = { batch_size = 4 }\n'
+    )
+    holder = StudyCore(str(study))
+    holder.acquire_lock()
+    with pytest.raises(StudyError, match="another writer"):
+        run_study(str(study), progress=False)
+    with pytest.raises(StudyError, match="another writer"):
+        StudyCore(str(study)).report()
+    holder.release_lock()
+    board = run_study(str(study), progress=False)
+    assert board["rows"], board
+    # Released on return: another writer may go on.
+    StudyCore(str(study)).acquire_lock()
