@@ -27,6 +27,7 @@ use crate::control::{ConstantScheduler, FuzzyScheduler};
 use crate::episode::{self, EpisodeResult, EpisodeSummary, PreparedScenario};
 use crate::error::{check_range, fmt_num, EnvError, Result};
 use crate::genome::Genome;
+use crate::limits::check_count;
 use crate::scenario::{self, PlantMismatch, Scenario, ScenarioId};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -196,13 +197,7 @@ impl SetSizes {
             ("train_count", self.train_count),
             ("heldout_count", self.heldout_count),
         ] {
-            if n == 0 || n > MAX_SET_INSTANCES {
-                return Err(EnvError::InvalidParameter {
-                    name: format!("tasks.{prefix}.{key}"),
-                    value: n.to_string(),
-                    expected: format!("1 to {MAX_SET_INSTANCES} instances"),
-                });
-            }
+            check_count(&format!("tasks.{prefix}.{key}"), n, 1, MAX_SET_INSTANCES)?;
         }
         Ok(())
     }
@@ -247,6 +242,7 @@ pub struct PayloadTask {
     pub sizes: SetSizes,
     /// Range of the unknown end-effector payload, drawn uniformly per instance (kg; default
     /// [0, 0.5]).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     pub payload_kg: [f64; 2],
     /// Each true link mass is the model's × a factor drawn uniformly in [1 − e, 1 + e]
     /// (default e = 0.1: ±10 %).
@@ -302,13 +298,7 @@ impl TasksConfig {
                 expected: format!("an integer in 0..={}", i64::MAX),
             });
         }
-        if self.max_attempts == 0 || self.max_attempts > MAX_ATTEMPTS {
-            return Err(EnvError::InvalidParameter {
-                name: "tasks.max_attempts".into(),
-                value: self.max_attempts.to_string(),
-                expected: format!("1 to {MAX_ATTEMPTS}"),
-            });
-        }
+        check_count("tasks.max_attempts", self.max_attempts, 1, MAX_ATTEMPTS)?;
         self.paths.sizes.validate("paths")?;
         self.paths_accurate.sizes.validate("paths-accurate")?;
         let r = self.paths_accurate.rmse_ratio;
@@ -871,5 +861,22 @@ mod tests {
             let err = cfg.validate().unwrap_err().to_string();
             assert!(err.contains(name) && err.contains(value), "{err}");
         }
+    }
+
+    #[test]
+    fn the_payload_range_takes_exactly_two_values() {
+        for bad in ["[0.1]", "[0.0, 0.1, 0.2]"] {
+            let text = format!(r#"{{"payload": {{"payload_kg": {bad}}}}}"#);
+            let err = serde_json::from_str::<TasksConfig>(&text)
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.contains("invalid length") && err.contains("expected an array of length 2"),
+                "{bad}: {err}"
+            );
+        }
+        let ok: TasksConfig =
+            serde_json::from_str(r#"{"payload": {"payload_kg": [0.1, 0.2]}}"#).unwrap();
+        assert_eq!(ok.payload.payload_kg, [0.1, 0.2]);
     }
 }

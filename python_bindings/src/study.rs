@@ -6,6 +6,7 @@
 
 use crate::convert::json_to_py;
 use crate::errors::{study_error, ConfigError, StudyError};
+use gfsclik_study::lock::StudyLock;
 use gfsclik_study::progress::{DecileLines, Progress, Silent};
 use gfsclik_study::report::{self as board_report, git_provenance};
 use gfsclik_study::{
@@ -36,12 +37,36 @@ fn create_out(study: &Study) -> Result<(), gfsclik_study::StudyError> {
 }
 
 /// A parsed, checked study file and its output directory.
+///
+/// Every call that writes to the output directory (`run_plugin`, `finish_run`, `report`) holds
+/// its single-writer lock (`<out>/.lock`) for the call, or for as long as `acquire_lock` ...
+/// `release_lock` holds it (what `python -m gfsclik.bench` does for a whole study): a second
+/// writer, in this process or another, is refused with `StudyError`.
 #[pyclass(module = "gfsclik._core", name = "StudyCore", frozen)]
 pub struct StudyCore {
     study: Study,
+    lock: std::sync::Mutex<Option<StudyLock>>,
 }
 
 impl StudyCore {
+    /// Runs `f` holding the output directory's lock: the one this core holds, or one taken
+    /// for the call.
+    fn writing<T>(
+        &self,
+        f: impl FnOnce() -> Result<T, gfsclik_study::StudyError>,
+    ) -> Result<T, gfsclik_study::StudyError> {
+        create_out(&self.study)?;
+        let held = self
+            .lock
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        let _temporary = match *held {
+            Some(_) => None,
+            None => Some(StudyLock::acquire(&self.study.out)?),
+        };
+        f()
+    }
+
     fn planned(&self, run_key: &str) -> PyResult<(PlannedRun, &study::Entry)> {
         let run = self
             .study
@@ -59,8 +84,8 @@ impl StudyCore {
         Ok((run, entry))
     }
 
-    /// Trains and evaluates plugin run `run_key` (the interpreter released); records nothing.
-    fn plugin_record(&self, py: Python<'_>, run_key: &str, progress: bool) -> PyResult<RunRecord> {
+    /// The planned run `run_key`, which must be of a plugin entry.
+    fn plugin_run(&self, run_key: &str) -> PyResult<(PlannedRun, &study::Entry)> {
         let (run, entry) = self.planned(run_key)?;
         if run.kind != EntryKind::Plugin {
             return Err(StudyError::new_err(format!(
@@ -68,65 +93,67 @@ impl StudyCore {
                 run.kind.name()
             )));
         }
-        let study = &self.study;
-        py.detach(|| {
-            let evaluator = Evaluator::new(study);
-            let stop = AtomicBool::new(false);
-            let sink = progress_sink(progress);
-            study
-                .run_plugin(
-                    &evaluator,
-                    entry,
-                    &run.target,
-                    run.seed,
-                    sink.as_ref(),
-                    &stop,
-                )?
-                .ok_or(gfsclik_study::StudyError::Interrupted)
-        })
-        .map_err(err)
+        Ok((run, entry))
     }
 
-    /// Evaluates a runner's output for run `run_key` into its record; records nothing.
-    fn evaluated(
+    /// Trains and evaluates plugin run `run` (call it with the interpreter released); records
+    /// nothing.
+    fn plugin_record(
         &self,
-        py: Python<'_>,
-        run_key: &str,
-        output_json: &str,
+        run: &PlannedRun,
+        entry: &study::Entry,
         progress: bool,
-    ) -> PyResult<RunRecord> {
-        let (run, entry) = self.planned(run_key)?;
-        let output: study::RunOutput = serde_json::from_str(output_json).map_err(|e| {
-            StudyError::new_err(format!("the output of run {run_key} is invalid: {e}"))
-        })?;
-        let study = &self.study;
-        py.detach(|| {
-            let evaluator = Evaluator::new(study);
-            let sink = progress_sink(progress);
-            study.finish_run(
+    ) -> Result<RunRecord, gfsclik_study::StudyError> {
+        let evaluator = Evaluator::new(&self.study);
+        let stop = AtomicBool::new(false);
+        let sink = progress_sink(progress);
+        self.study
+            .run_plugin(
                 &evaluator,
                 entry,
                 &run.target,
                 run.seed,
-                output,
                 sink.as_ref(),
-            )
-        })
-        .map_err(err)
+                &stop,
+            )?
+            .ok_or(gfsclik_study::StudyError::Interrupted)
+    }
+
+    /// Evaluates a runner's output for run `run` into its record (call it with the interpreter
+    /// released); records nothing.
+    fn evaluated(
+        &self,
+        run: &PlannedRun,
+        entry: &study::Entry,
+        output: study::RunOutput,
+        progress: bool,
+    ) -> Result<RunRecord, gfsclik_study::StudyError> {
+        let evaluator = Evaluator::new(&self.study);
+        let sink = progress_sink(progress);
+        self.study.finish_run(
+            &evaluator,
+            entry,
+            &run.target,
+            run.seed,
+            output,
+            sink.as_ref(),
+        )
     }
 
     /// Appends `record` to the output directory's `runs.jsonl` (atomically); returns it as JSON.
-    fn append(&self, py: Python<'_>, record: RunRecord) -> PyResult<String> {
-        let study = &self.study;
-        py.detach(|| {
-            create_out(study)?;
-            let mut file = RecordFile::open(&study.out)?;
-            let text = serde_json::to_string(&record)?;
-            file.append(record)?;
-            Ok(text)
-        })
-        .map_err(err)
+    /// Call it inside [`Self::writing`].
+    fn append(&self, record: RunRecord) -> Result<String, gfsclik_study::StudyError> {
+        let mut file = RecordFile::open(&self.study.out)?;
+        let text = serde_json::to_string(&record)?;
+        file.append(record)?;
+        Ok(text)
     }
+}
+
+/// A Python runner's output (JSON of `RunOutput`) for run `run_key`.
+fn parse_output(run_key: &str, output_json: &str) -> PyResult<study::RunOutput> {
+    serde_json::from_str(output_json)
+        .map_err(|e| StudyError::new_err(format!("the output of run {run_key} is invalid: {e}")))
 }
 
 #[pymethods]
@@ -139,7 +166,10 @@ impl StudyCore {
         if let Some(out) = out {
             study.out = out;
         }
-        Ok(Self { study })
+        Ok(Self {
+            study,
+            lock: std::sync::Mutex::new(None),
+        })
     }
 
     /// The study whose file text is `text` (TOML), as if read from `path` (which anchors its
@@ -152,7 +182,10 @@ impl StudyCore {
         if let Some(out) = out {
             study.out = out;
         }
-        Ok(Self { study })
+        Ok(Self {
+            study,
+            lock: std::sync::Mutex::new(None),
+        })
     }
 
     /// The study's name.
@@ -267,8 +300,14 @@ impl StudyCore {
     /// record as JSON text.
     #[pyo3(signature = (run_key, progress=false))]
     fn run_plugin(&self, py: Python<'_>, run_key: &str, progress: bool) -> PyResult<String> {
-        let record = self.plugin_record(py, run_key, progress)?;
-        self.append(py, record)
+        let (run, entry) = self.plugin_run(run_key)?;
+        py.detach(|| {
+            self.writing(|| {
+                let record = self.plugin_record(&run, entry, progress)?;
+                self.append(record)
+            })
+        })
+        .map_err(err)
     }
 
     /// Runs plugin run `run_key` and evaluates it like [`Self::run_plugin`], but records
@@ -276,8 +315,13 @@ impl StudyCore {
     /// ([`Self::record_run`]; a cluster worker runs this).
     #[pyo3(signature = (run_key, progress=false))]
     fn plugin_run_record(&self, py: Python<'_>, run_key: &str, progress: bool) -> PyResult<String> {
-        let record = self.plugin_record(py, run_key, progress)?;
-        serde_json::to_string(&record).map_err(|e| err(e.into()))
+        let (run, entry) = self.plugin_run(run_key)?;
+        py.detach(|| {
+            Ok(serde_json::to_string(
+                &self.plugin_record(&run, entry, progress)?,
+            )?)
+        })
+        .map_err(err)
     }
 
     /// Evaluates a Python runner's output (JSON of `RunOutput`, see docs/STUDIES.md) for run
@@ -290,8 +334,15 @@ impl StudyCore {
         output_json: &str,
         progress: bool,
     ) -> PyResult<String> {
-        let record = self.evaluated(py, run_key, output_json, progress)?;
-        self.append(py, record)
+        let (run, entry) = self.planned(run_key)?;
+        let output = parse_output(run_key, output_json)?;
+        py.detach(|| {
+            self.writing(|| {
+                let record = self.evaluated(&run, entry, output, progress)?;
+                self.append(record)
+            })
+        })
+        .map_err(err)
     }
 
     /// Evaluates a Python runner's output like [`Self::finish_run`], but records nothing:
@@ -304,8 +355,14 @@ impl StudyCore {
         output_json: &str,
         progress: bool,
     ) -> PyResult<String> {
-        let record = self.evaluated(py, run_key, output_json, progress)?;
-        serde_json::to_string(&record).map_err(|e| err(e.into()))
+        let (run, entry) = self.planned(run_key)?;
+        let output = parse_output(run_key, output_json)?;
+        py.detach(|| {
+            Ok(serde_json::to_string(
+                &self.evaluated(&run, entry, output, progress)?,
+            )?)
+        })
+        .map_err(err)
     }
 
     /// Appends a record made elsewhere (by [`Self::plugin_run_record`] or
@@ -356,7 +413,8 @@ impl StudyCore {
             )));
         }
         record.check().map_err(err)?;
-        self.append(py, record)
+        py.detach(|| self.writing(|| self.append(record)))
+            .map_err(err)
     }
 
     /// Builds the leaderboard from the records, writes `leaderboard.json`, `LEADERBOARD.md` and
@@ -364,14 +422,42 @@ impl StudyCore {
     fn report(&self, py: Python<'_>) -> PyResult<String> {
         let study = &self.study;
         py.detach(|| {
-            create_out(study)?;
-            let file = RecordFile::open(&study.out)?;
-            let evaluator = Evaluator::new(study);
-            let board = leaderboard::build(study, &file, &evaluator, git_provenance(study))?;
-            board_report::write(study, &board)?;
-            Ok(serde_json::to_string(&board)?)
+            self.writing(|| {
+                let file = RecordFile::open(&study.out)?;
+                let evaluator = Evaluator::new(study);
+                let board = leaderboard::build(study, &file, &evaluator, git_provenance(study))?;
+                board_report::write(study, &board)?;
+                Ok(serde_json::to_string(&board)?)
+            })
         })
         .map_err(err)
+    }
+
+    /// Takes the output directory's single-writer lock (creating the directory) and keeps it
+    /// until `release_lock` or until this object is freed; a no-op when it is already held.
+    /// Raises StudyError when another writer holds it.
+    fn acquire_lock(&self, py: Python<'_>) -> PyResult<()> {
+        py.detach(|| {
+            create_out(&self.study)?;
+            let mut held = self
+                .lock
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
+            if held.is_none() {
+                *held = Some(StudyLock::acquire(&self.study.out)?);
+            }
+            Ok(())
+        })
+        .map_err(err)
+    }
+
+    /// Releases the lock taken by `acquire_lock` (a no-op when it is not held).
+    fn release_lock(&self) {
+        let mut held = self
+            .lock
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner);
+        *held = None;
     }
 
     /// Fails (StudyError) unless the board in the output directory is current.

@@ -60,7 +60,7 @@ pub fn run(args: &ReproduceArgs) -> Result<String> {
         // driver reports the budget as spent, as `gfsclik train --budget 1802` does).
         budget,
     };
-    train::install_ctrlc(&STOP);
+    train::install_ctrlc(&STOP, train::TRAIN_INTERRUPT);
     let run = train::execute(&spec, !args.no_progress, &STOP, |_| Ok(()))?;
     train::write_outputs(&train_dir, &spec, &run)?;
     let interrupted = run.outcome.stop_reason == StopReason::Interrupted;

@@ -37,9 +37,8 @@ use std::path::{Path, PathBuf};
 /// of every run key and of the config hash.
 pub const STUDY_VERSION: &str = "2";
 
-/// The most seeds or episodes a study may ask for (a typo guard, not a resource limit).
-const MAX_SEEDS: u64 = 10_000;
-const MAX_BUDGET: u64 = 100_000_000;
+use crate::limits::MAX_SEEDS;
+
 /// The most CPUs one run may ask a cluster for (`num_cpus`; a typo guard).
 pub const MAX_NUM_CPUS: u64 = 1024;
 /// The most sub-envs an SB3 entry may train on (`n_envs`; a typo guard, far below the core's
@@ -398,32 +397,26 @@ fn non_empty(value: Option<String>, key: &str, what: &str) -> Result<Option<Stri
 }
 
 fn uint(value: i64, key: &str, lo: u64, hi: u64) -> Result<u64> {
-    match u64::try_from(value) {
-        Ok(n) if (lo..=hi).contains(&n) => Ok(n),
-        _ => Err(StudyError::value(
-            key,
-            value,
-            format!("an integer in {lo}..={hi}"),
-        )),
-    }
+    crate::limits::check_integer(key, i128::from(value), u128::from(lo), u128::from(hi))
+        .map(|n| n as u64)
 }
 
 impl Study {
     /// Reads and checks the study file at `path` (TOML). Plugin entries are resolved (bundled,
     /// search path, or a path relative to the study file) to fill their effective configuration.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| StudyError::io("read study file", path, e))?;
+        let text = crate::files::read_capped(path, "study file", crate::files::MAX_DOCUMENT_BYTES)?;
         Self::from_toml(path, &text)
     }
 
     /// Checks the text of a study file (`path` names it and anchors relative paths).
     pub fn from_toml(path: &Path, text: &str) -> Result<Self> {
-        let file: StudyFile = toml::from_str(text).map_err(|e| StudyError::Parse {
-            what: "study file".into(),
-            path: path.to_path_buf(),
-            message: serde_text(&e),
-        })?;
+        let file: StudyFile = crate::files::parse_document(text, crate::files::Format::Toml)
+            .map_err(|e| StudyError::Parse {
+                what: "study file".into(),
+                path: path.to_path_buf(),
+                message: serde_text(&e),
+            })?;
         Self::from_file(path, file)
             .with_context(|| format!("invalid study file `{}`", path.display()))
     }
@@ -433,8 +426,8 @@ impl Study {
         if !value.is_object() {
             bail!("expected a table at the top level");
         }
-        let file: StudyFile = serde_json::from_value(value.clone())
-            .map_err(|e| StudyError::invalid(serde_text(&e)))?;
+        let file: StudyFile = crate::files::parse_value(value.clone())
+            .map_err(|e| StudyError::invalid(serde_text(&e.short())))?;
         Self::from_file(path, file)
     }
 
@@ -482,7 +475,7 @@ impl Study {
         };
         let budget = match top.budget {
             None => bail!("missing key `budget`: expected the closed-loop episodes per run"),
-            Some(v) => uint(v, "budget", 1, MAX_BUDGET)?,
+            Some(v) => crate::limits::check_budget("budget", i128::from(v))?,
         };
         let scenario = |s: &str, key: &str| -> Result<ScenarioId> {
             s.parse().map_err(|e: gfsclik_env::EnvError| {
@@ -491,10 +484,22 @@ impl Study {
         };
         let scenarios = match top.scenarios {
             None => vec![ScenarioId::Train],
-            Some(list) if !list.is_empty() => list
-                .iter()
-                .map(|s| scenario(s, "scenarios[…]"))
-                .collect::<Result<Vec<_>>>()?,
+            Some(list) if !list.is_empty() => {
+                let ids = list
+                    .iter()
+                    .map(|s| scenario(s, "scenarios[…]"))
+                    .collect::<Result<Vec<_>>>()?;
+                if let Some(twice) = ids
+                    .iter()
+                    .enumerate()
+                    .find_map(|(i, id)| ids[..i].contains(id).then_some(id))
+                {
+                    bail!(
+                        "`scenarios` lists scenario `{twice}` twice: each training scenario once"
+                    );
+                }
+                ids
+            }
             Some(_) => {
                 return Err(StudyError::value(
                     "scenarios",
@@ -544,7 +549,12 @@ impl Study {
         };
         let monte_carlo = match top.monte_carlo {
             None => config.monte_carlo.count,
-            Some(v) => uint(v, "monte_carlo", 0, 1_000_000)? as usize,
+            Some(v) => uint(
+                v,
+                "monte_carlo",
+                0,
+                gfsclik_env::limits::MAX_MONTE_CARLO as u64,
+            )? as usize,
         };
         if monte_carlo > 0 {
             config.monte_carlo.count = monte_carlo;
