@@ -184,7 +184,7 @@ def run_study(
     # One writer per output directory (`<out>/.lock`): a second bench on it is refused.
     core.acquire_lock()
     try:
-        return _run_locked(core, only, report_only, progress, save_policies, jobs)
+        return _run_locked(core, only, report_only, progress, save_policies, jobs, backend, ray)
     finally:
         core.release_lock()
 
@@ -196,6 +196,8 @@ def _run_locked(
     progress: bool,
     save_policies: bool,
     jobs: int,
+    backend: str,
+    ray: "Optional[RayOptions]",
 ) -> Dict[str, Any]:
     """The body of :func:`run_study`, holding the output directory's lock."""
     entries = {e["id"]: e for e in core.entries()}
