@@ -82,12 +82,21 @@ fn run_task(args: &EvaluateArgs, task: TaskName) -> Result<String> {
     crate::set_threads(args.threads)?;
     let hash = definition_hash(&cfg, task)?;
     let mut sets = Vec::new();
-    for split in [Split::Train, Split::Heldout] {
+    // Four steps: build each set (one plain-CLIK episode per candidate), then run the genome
+    // on each of its instances.
+    let mut bar = crate::progress::Progress::new(&format!("evaluate {task}"), 4, !args.no_progress);
+    for (i, split) in [Split::Train, Split::Heldout].into_iter().enumerate() {
+        bar.update(2 * i as u64, &format!("building the {split} set"));
         let set = TaskSet::build(&cfg, task, split)
             .with_context(|| format!("cannot build the {split} set of task `{task}`"))?;
+        bar.update(
+            2 * i as u64 + 1,
+            &format!("the genome on {} {split} instances", set.instances.len()),
+        );
         let (runs, eval) = task::evaluate_genome(&set, &genome)?;
         sets.push((set, runs, eval));
     }
+    bar.finish("done");
     let (held, held_runs, held_eval) = &sets[1];
     if let (Some(path), Some(format)) = (&args.plot, plot_format) {
         let clik: Vec<EpisodeMetrics> = held.instances.iter().map(|i| i.clik.into()).collect();
