@@ -58,6 +58,7 @@ impl Config {
         self.monte_carlo.validate_for(&self.arm)?;
         self.plant.validate("plant")?;
         self.tasks.validate()?;
+        self.tasks.validate_for(&self.arm)?;
         Ok(())
     }
 }

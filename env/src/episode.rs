@@ -36,6 +36,16 @@ struct Prepared {
     dt_s: f64,
     /// Whether the plant's parameters equal the controller's model (no mismatch).
     plant_is_model: bool,
+    /// A conveyor object changing hands: the plant from a control step on.
+    handover: Option<Handover>,
+}
+
+/// The plant from control step `step` on (a conveyor object picked up or put down).
+#[derive(Debug)]
+struct Handover {
+    step: usize,
+    plant: ArmParams,
+    plant_is_model: bool,
 }
 
 impl PreparedScenario {
@@ -43,6 +53,7 @@ impl PreparedScenario {
     pub fn new(cfg: &Config, scenario: &Scenario) -> Result<Self> {
         cfg.validate()?;
         scenario.validate()?;
+        scenario.validate_for(&cfg.arm)?;
         let dt_s = cfg.simulation.dt_s;
         // Enough steps to reach the end of the trajectory (the reference holds the place point
         // after it); the tolerance keeps T/dt = 6000.000000001 at 6000 steps.
@@ -61,12 +72,31 @@ impl PreparedScenario {
         }
         let steps = steps_f as usize;
         let reference = scenario.trajectory.sample_steps(dt_s, steps);
-        let plant = scenario.plant.then(&cfg.plant).apply(&cfg.arm);
+        let mut plant = scenario.plant.then(&cfg.plant).apply(&cfg.arm);
+        // A conveyor object (mass > 0) changes the plant at the control step nearest the
+        // hand-over; the controller's model never carries it.
+        let mut handover = None;
+        if let Some(belt) = scenario
+            .trajectory
+            .belt
+            .as_ref()
+            .filter(|b| b.object_kg > 0.0)
+        {
+            let [before, after] = belt.payload_kg();
+            let after = plant.with_payload(after);
+            plant = plant.with_payload(before);
+            handover = Some(Handover {
+                step: (belt.handover_s() / dt_s).round() as usize,
+                plant_is_model: after == cfg.arm,
+                plant: after,
+            });
+        }
         Ok(Self(Arc::new(Prepared {
             scenario: scenario.clone(),
             reference,
             plant_is_model: plant == cfg.arm,
             plant,
+            handover,
             clik: Clik::new(cfg.arm.clone(), cfg.controller.clone()),
             scheduler_cfg: cfg.scheduler.clone(),
             fitness_cfg: cfg.fitness.clone(),
@@ -130,9 +160,30 @@ impl PreparedScenario {
         &self.0.fitness_cfg
     }
 
-    /// The plant's true parameters.
+    /// The plant's true parameters (at the start: a conveyor object changes them at
+    /// [`handover_step`](Self::handover_step)).
     pub fn plant(&self) -> &ArmParams {
         &self.0.plant
+    }
+
+    /// The plant that integrates control step `k` (the start's until a conveyor object changes
+    /// hands, the one carrying the new payload from then on).
+    pub fn plant_at(&self, k: usize) -> &ArmParams {
+        self.plant_phase(k).0
+    }
+
+    /// The control step from which the plant carries (`pick`) or no longer carries (`place`)
+    /// a conveyor object, when the scenario has one with a mass.
+    pub fn handover_step(&self) -> Option<usize> {
+        self.0.handover.as_ref().map(|h| h.step)
+    }
+
+    fn plant_phase(&self, k: usize) -> (&ArmParams, bool) {
+        let p = &*self.0;
+        match &p.handover {
+            Some(h) if k >= h.step => (&h.plant, h.plant_is_model),
+            _ => (&p.plant, p.plant_is_model),
+        }
     }
 }
 
@@ -519,8 +570,9 @@ impl Episode {
         }
         // Without model mismatch the controller's dynamics at this state are the plant's, and
         // give RK4's first stage for free.
-        let k1 = p.plant_is_model.then(|| obs.dynamics.forward(&tau));
-        self.state = rk4_step_from(&p.plant, &self.state, &tau, dt, k1);
+        let (plant, plant_is_model) = self.prepared.plant_phase(self.k);
+        let k1 = plant_is_model.then(|| obs.dynamics.forward(&tau));
+        self.state = rk4_step_from(plant, &self.state, &tau, dt, k1);
         self.k += 1;
         let t_next = self.k as f64 * dt;
         tally.check_state(p, &self.state, t_next);

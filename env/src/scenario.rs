@@ -5,7 +5,7 @@ use crate::arm::ArmParams;
 use crate::config::Config;
 use crate::error::{check_range, fmt_num, EnvError, Result};
 use crate::task::{Split, TaskName};
-use crate::trajectory::Trajectory;
+use crate::trajectory::{Belt, BeltEnd, Trajectory};
 use nalgebra::{Vector2, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -97,6 +97,15 @@ impl Scenario {
         self.plant.validate("scenario.plant")?;
         if let Some(limit) = self.rmse_limit_m {
             check_range("scenario.rmse_limit_m", limit, 0.0, 1e3)?;
+        }
+        Ok(())
+    }
+
+    /// Checks what depends on the arm: a belt's ridden part lies within 95 % of the arm's reach
+    /// (a stretched arm is singular). Scenarios without a belt are not checked here.
+    pub fn validate_for(&self, arm: &ArmParams) -> Result<()> {
+        if let Some(belt) = &self.trajectory.belt {
+            belt.validate_reach("scenario.trajectory.belt", 0.95 * arm.reach_m())?;
         }
         Ok(())
     }
@@ -208,6 +217,7 @@ pub fn training() -> Scenario {
         trajectory: Trajectory {
             waypoints_m: vec![[0.665, 0.242], [0.461, 0.333], [0.27, 0.45]],
             duration_s: 6.0,
+            belt: None,
         },
         plant: PlantMismatch::default(),
         rmse_limit_m: None,
@@ -231,6 +241,7 @@ pub fn testing() -> Scenario {
                 [-0.78, 0.31],
             ],
             duration_s: 6.5,
+            belt: None,
         },
         plant: PlantMismatch::default(),
         rmse_limit_m: None,
@@ -286,7 +297,8 @@ impl Default for MonteCarloConfig {
     }
 }
 
-fn check_interval(name: &str, v: [f64; 2], lo: f64, hi: f64) -> Result<()> {
+/// Checks a `[min, max]` range: finite, ordered, within `[lo, hi]`; the error names it.
+pub(crate) fn check_interval(name: &str, v: [f64; 2], lo: f64, hi: f64) -> Result<()> {
     if v[0].is_finite() && v[1].is_finite() && lo <= v[0] && v[0] <= v[1] && v[1] <= hi {
         Ok(())
     } else {
@@ -419,11 +431,7 @@ pub(crate) fn draw(
     rng: &mut ChaCha8Rng,
     name: String,
 ) -> Result<Scenario> {
-    let point = |rng: &mut ChaCha8Rng| {
-        let r = rng.gen_range(cfg.radius_m[0]..=cfg.radius_m[1]);
-        let a = rng.gen_range(cfg.angle_rad[0]..=cfg.angle_rad[1]);
-        Vector2::new(r * f64::cos(a), r * f64::sin(a))
-    };
+    let point = |rng: &mut ChaCha8Rng| polar_point(rng, cfg.radius_m, cfg.angle_rad);
     for _attempt in 0..10_000 {
         let pick = point(rng);
         let place = point(rng);
@@ -443,6 +451,7 @@ pub(crate) fn draw(
                 [place.x, place.y],
             ],
             duration_s: rng.gen_range(cfg.duration_s[0]..=cfg.duration_s[1]),
+            belt: None,
         };
         let reachable = (0..=64).all(|k| {
             let r = trajectory.path(k as f64 / 64.0)[0].norm();
@@ -451,32 +460,7 @@ pub(crate) fn draw(
         if !reachable {
             continue;
         }
-        let offset_len = rng.gen_range(cfg.start_offset_m[0]..=cfg.start_offset_m[1]);
-        let offset_dir = rng.gen_range(-PI..PI);
-        let start = pick + Vector2::new(offset_dir.cos(), offset_dir.sin()) * offset_len;
-        // Among 64 random end-link angles and elbow sides, the start pose closest to the
-        // centres of the joint ranges (the secondary task's measure, eq. 14), as an operator
-        // would start the arm: far from its limits.
-        let centres = arm.joint_centres();
-        let ranges = arm.joint_ranges();
-        let cost = |q: &[f64; 3]| -> f64 {
-            (0..3)
-                .map(|i| ((q[i] - centres[i]) / ranges[i]).powi(2))
-                .sum()
-        };
-        let mut best: Option<[f64; 3]> = None;
-        for _ in 0..64 {
-            let phi = rng.gen_range(-PI..PI);
-            let elbow = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
-            if let Some(q0) = inverse_kinematics(arm, start, phi, elbow) {
-                if within_margin(arm, &q0, cfg.joint_margin_rad)
-                    && best.is_none_or(|b| cost(&q0) < cost(&b))
-                {
-                    best = Some(q0);
-                }
-            }
-        }
-        if let Some(q0) = best {
+        if let Some(q0) = start_pose(arm, cfg, rng, pick) {
             return Ok(Scenario {
                 name,
                 q0_rad: q0,
@@ -491,6 +475,130 @@ pub(crate) fn draw(
         value: format!("{cfg:?}"),
         expected: "settings under which reachable trajectories exist (none found in 10000 draws)"
             .into(),
+    })
+}
+
+/// A start pose at rest near `point` (the Monte Carlo family's): its end effector at a distance
+/// drawn in `start_offset_m` from `point` in a random direction and, among 64 random end-link
+/// angles and elbow sides, the pose closest to the centres of the joint ranges (the secondary
+/// task's measure, eq. 14), as an operator would start the arm: far from its limits. `None`
+/// when no draw keeps `joint_margin_rad` from every limit.
+fn start_pose(
+    arm: &ArmParams,
+    cfg: &MonteCarloConfig,
+    rng: &mut ChaCha8Rng,
+    point: Vector2<f64>,
+) -> Option<[f64; 3]> {
+    let offset_len = rng.gen_range(cfg.start_offset_m[0]..=cfg.start_offset_m[1]);
+    let offset_dir = rng.gen_range(-PI..PI);
+    let start = point + Vector2::new(offset_dir.cos(), offset_dir.sin()) * offset_len;
+    let centres = arm.joint_centres();
+    let ranges = arm.joint_ranges();
+    let cost = |q: &[f64; 3]| -> f64 {
+        (0..3)
+            .map(|i| ((q[i] - centres[i]) / ranges[i]).powi(2))
+            .sum()
+    };
+    let mut best: Option<[f64; 3]> = None;
+    for _ in 0..64 {
+        let phi = rng.gen_range(-PI..PI);
+        let elbow = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+        if let Some(q0) = inverse_kinematics(arm, start, phi, elbow) {
+            if within_margin(arm, &q0, cfg.joint_margin_rad)
+                && best.is_none_or(|b| cost(&q0) < cost(&b))
+            {
+                best = Some(q0);
+            }
+        }
+    }
+    best
+}
+
+/// A point at a distance drawn in `radius_m` from the base and a polar angle drawn in
+/// `angle_rad` (the Monte Carlo family's pick and place points).
+fn polar_point(rng: &mut ChaCha8Rng, radius_m: [f64; 2], angle_rad: [f64; 2]) -> Vector2<f64> {
+    let r = rng.gen_range(radius_m[0]..=radius_m[1]);
+    let a = rng.gen_range(angle_rad[0]..=angle_rad[1]);
+    Vector2::new(r * f64::cos(a), r * f64::sin(a))
+}
+
+/// Draws one conveyor scenario from `rng` (the `conveyor` task's family; `cfg` and `belt` must
+/// be valid for `arm`). The end that moves is `place` with probability `belt.place_fraction`;
+/// the meeting point is drawn in `belt.meet_radius_m` × `belt.meet_angle_rad`, the belt's
+/// direction uniformly, its speed, the meeting time, the dwell, the duration and the object's
+/// mass uniformly in their ranges, and the belt's position at t = 0 follows,
+/// b₀ = b(t_m) − v·d·t_m. The two fixed points (where the arm waits and where it places, or
+/// where it picks and where it comes to rest) are Monte Carlo pick and place points at least
+/// `min_chord_m` from the belt points they join; the whole reference must stay within
+/// `path_radius_m` of the base, and the start pose is the Monte Carlo one, near the first
+/// point.
+pub(crate) fn draw_conveyor(
+    arm: &ArmParams,
+    cfg: &MonteCarloConfig,
+    belt: &crate::task::ConveyorTask,
+    rng: &mut ChaCha8Rng,
+    name: String,
+) -> Result<Scenario> {
+    let range = |rng: &mut ChaCha8Rng, r: [f64; 2]| rng.gen_range(r[0]..=r[1]);
+    for _attempt in 0..10_000 {
+        let moving = if rng.gen_bool(belt.place_fraction) {
+            BeltEnd::Place
+        } else {
+            BeltEnd::Pick
+        };
+        let meet = polar_point(rng, belt.meet_radius_m, belt.meet_angle_rad);
+        let direction_rad = rng.gen_range(-PI..PI);
+        let speed_mps = range(rng, belt.speed_mps);
+        let meet_s = range(rng, belt.meet_s);
+        let dwell_s = range(rng, belt.dwell_s);
+        let duration_s = range(rng, belt.duration_s);
+        let object_kg = range(rng, belt.object_kg);
+        let first = polar_point(rng, cfg.radius_m, cfg.angle_rad);
+        let last = polar_point(rng, cfg.radius_m, cfg.angle_rad);
+        let velocity = Vector2::new(direction_rad.cos(), direction_rad.sin()) * speed_mps;
+        let leave = meet + velocity * dwell_s;
+        if (first - meet).norm() < cfg.min_chord_m || (last - leave).norm() < cfg.min_chord_m {
+            continue;
+        }
+        let b0 = meet - velocity * meet_s;
+        let trajectory = Trajectory {
+            waypoints_m: vec![[first.x, first.y], [last.x, last.y]],
+            duration_s,
+            belt: Some(Belt {
+                moving,
+                start_m: [b0.x, b0.y],
+                direction_rad,
+                speed_mps,
+                meet_s,
+                dwell_s,
+                object_kg,
+            }),
+        };
+        let reachable = (0..=128).all(|k| {
+            let r = trajectory.sample(duration_s * k as f64 / 128.0).x.norm();
+            r >= cfg.path_radius_m[0] && r <= cfg.path_radius_m[1]
+        });
+        if !reachable {
+            continue;
+        }
+        if let Some(q0) = start_pose(arm, cfg, rng, first) {
+            let scenario = Scenario {
+                name,
+                q0_rad: q0,
+                trajectory,
+                plant: PlantMismatch::default(),
+                rmse_limit_m: None,
+            };
+            scenario.validate()?;
+            return Ok(scenario);
+        }
+    }
+    Err(EnvError::InvalidParameter {
+        name: "tasks.conveyor".into(),
+        value: format!("{belt:?}"),
+        expected:
+            "settings under which reachable conveyor motions exist (none found in 10000 draws)"
+                .into(),
     })
 }
 

@@ -8,6 +8,13 @@
 //! | `paths`          | N trajectories (default 16)        | 200 other trajectories + `test`   |
 //! | `paths-accurate` | as `paths`, Δ_P also when RMSE > rmse_ratio × plain CLIK's RMSE    ||
 //! | `payload`        | as `paths`, each with an unknown payload and link-mass errors      ||
+//! | `conveyor`       | N conveyor motions (default 16)    | 200 others (no `test`: it is static) |
+//!
+//! A `conveyor` instance meets a point moving on a straight belt with matched position and
+//! velocity ([`crate::trajectory::Belt`]): the object is picked from the belt and placed at a
+//! fixed point, or (the mirror case) picked at a fixed point and put on the belt; the plant
+//! carries the object's mass between pick and place, the controller's model never does
+//! ([`ConveyorTask`], [`crate::scenario`]'s conveyor generator).
 //!
 //! The generated sets (every task but `paper`) draw their trajectories from the Monte Carlo
 //! family ([`crate::scenario::MonteCarloConfig`]) with their own ChaCha8 streams: instance i of
@@ -53,15 +60,18 @@ pub enum TaskName {
     PathsAccurate,
     /// As [`TaskName::Paths`], with a payload and link-mass errors the controller does not know.
     Payload,
+    /// Conveyor pick-and-place: the pick (or the place) point rides a belt.
+    Conveyor,
 }
 
 impl TaskName {
     /// Every task, in the order they are listed.
-    pub const ALL: [TaskName; 4] = [
+    pub const ALL: [TaskName; 5] = [
         TaskName::Paper,
         TaskName::Paths,
         TaskName::PathsAccurate,
         TaskName::Payload,
+        TaskName::Conveyor,
     ];
 
     /// The task's name as written in configs and on the command line.
@@ -71,6 +81,7 @@ impl TaskName {
             Self::Paths => "paths",
             Self::PathsAccurate => "paths-accurate",
             Self::Payload => "payload",
+            Self::Conveyor => "conveyor",
         }
     }
 
@@ -81,6 +92,7 @@ impl TaskName {
             Self::Paths => "generated trajectories: train on N of them, held out: 200 others and `test`",
             Self::PathsAccurate => "as `paths`, but Δ_P also applies when an episode's RMSE exceeds rmse_ratio × plain CLIK's on the same instance",
             Self::Payload => "as `paths`, each instance with an unknown payload and link-mass errors in the plant (the controller keeps the nominal model)",
+            Self::Conveyor => "conveyor pick-and-place: the reference meets a point moving on a belt with matched velocity (picked from the belt, or the mirror case, placed on it); the plant carries the object between pick and place, the model does not",
         }
     }
 
@@ -91,12 +103,13 @@ impl TaskName {
             Self::Paths => 1,
             Self::PathsAccurate => 2,
             Self::Payload => 3,
+            Self::Conveyor => 4,
         };
         2 * base + u64::from(split == Split::Heldout) - 1
     }
 }
 
-const TASK_FORMS: &str = "`paper`, `paths`, `paths-accurate` or `payload`";
+const TASK_FORMS: &str = "`paper`, `paths`, `paths-accurate`, `payload` or `conveyor`";
 
 impl FromStr for TaskName {
     type Err = EnvError;
@@ -259,6 +272,146 @@ impl Default for PayloadTask {
     }
 }
 
+/// Shortest approach before the meeting and shortest departure after the dwell that the
+/// `conveyor` task's ranges must allow (s).
+pub const MIN_CONVEYOR_SEGMENT_S: f64 = 0.5;
+
+/// The `conveyor` task: every instance meets a point moving on a straight belt (see
+/// [`crate::trajectory::Belt`]). Every range is drawn uniformly per instance.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ConveyorTask {
+    /// Set sizes (the held-out set has no `test`: it is a static path).
+    #[serde(flatten)]
+    pub sizes: SetSizes,
+    /// Belt speed v (m/s; default [0.05, 0.25]).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub speed_mps: [f64; 2],
+    /// Distance of the meeting point from the base (m; default [0.35, 0.75]); the outer radius
+    /// must stay within 95 % of the arm's reach.
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub meet_radius_m: [f64; 2],
+    /// Polar angle of the meeting point (rad; default [0.3, π − 0.3]).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub meet_angle_rad: [f64; 2],
+    /// Meeting time t_m (s; default [1.5, 2.5]).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub meet_s: [f64; 2],
+    /// Time riding with the belt after the meeting (s; default [0.2, 0.5]).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub dwell_s: [f64; 2],
+    /// Duration T of the motion (s; default [4.5, 6]).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub duration_s: [f64; 2],
+    /// Probability that an instance is the mirror case, a moving place point (default 0.5).
+    pub place_fraction: f64,
+    /// Mass of the object the plant carries between pick and place (kg; default [0, 0.3]).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub object_kg: [f64; 2],
+}
+
+impl Default for ConveyorTask {
+    fn default() -> Self {
+        Self {
+            sizes: SetSizes::default(),
+            speed_mps: [0.05, 0.25],
+            meet_radius_m: [0.35, 0.75],
+            meet_angle_rad: [0.3, std::f64::consts::PI - 0.3],
+            meet_s: [1.5, 2.5],
+            dwell_s: [0.2, 0.5],
+            duration_s: [4.5, 6.0],
+            place_fraction: 0.5,
+            object_kg: [0.0, 0.3],
+        }
+    }
+}
+
+impl ConveyorTask {
+    /// Whether every field has its default (then the config serializes without the section,
+    /// so the configs, run keys and task hashes of the other tasks are those of before the
+    /// task existed).
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Checks every field; the error names the offending one.
+    pub fn validate(&self) -> Result<()> {
+        use crate::scenario::check_interval;
+        use crate::trajectory::MAX_BELT_SPEED_MPS;
+        self.sizes.validate("conveyor")?;
+        let pi = std::f64::consts::PI;
+        check_interval(
+            "tasks.conveyor.speed_mps",
+            self.speed_mps,
+            0.0,
+            MAX_BELT_SPEED_MPS,
+        )?;
+        check_interval(
+            "tasks.conveyor.meet_radius_m",
+            self.meet_radius_m,
+            0.0,
+            10.0,
+        )?;
+        check_interval(
+            "tasks.conveyor.meet_angle_rad",
+            self.meet_angle_rad,
+            -pi,
+            pi,
+        )?;
+        check_interval(
+            "tasks.conveyor.meet_s",
+            self.meet_s,
+            MIN_CONVEYOR_SEGMENT_S,
+            100.0,
+        )?;
+        check_interval("tasks.conveyor.dwell_s", self.dwell_s, 0.0, 100.0)?;
+        check_interval("tasks.conveyor.duration_s", self.duration_s, 0.1, 1000.0)?;
+        let latest = self.duration_s[0] - self.dwell_s[1] - MIN_CONVEYOR_SEGMENT_S;
+        if self.meet_s[1] > latest {
+            return Err(EnvError::InvalidParameter {
+                name: "tasks.conveyor.meet_s".into(),
+                value: format!("[{}, {}]", fmt_num(self.meet_s[0]), fmt_num(self.meet_s[1])),
+                expected: format!(
+                    "meeting times that end by {} s: the shortest duration ({} s) less the \
+                     longest dwell ({} s) and a {MIN_CONVEYOR_SEGMENT_S} s departure",
+                    fmt_num(latest),
+                    fmt_num(self.duration_s[0]),
+                    fmt_num(self.dwell_s[1])
+                ),
+            });
+        }
+        check_range(
+            "tasks.conveyor.place_fraction",
+            self.place_fraction,
+            0.0,
+            1.0,
+        )?;
+        check_interval("tasks.conveyor.object_kg", self.object_kg, 0.0, 100.0)?;
+        Ok(())
+    }
+
+    /// Checks that the meeting points can be reached by `arm`: the outer radius must stay
+    /// below 95 % of its reach (a stretched arm is singular).
+    pub fn validate_for(&self, arm: &crate::arm::ArmParams) -> Result<()> {
+        let limit = 0.95 * arm.reach_m();
+        if self.meet_radius_m[1] > limit {
+            return Err(EnvError::InvalidParameter {
+                name: "tasks.conveyor.meet_radius_m".into(),
+                value: format!(
+                    "[{}, {}]",
+                    fmt_num(self.meet_radius_m[0]),
+                    fmt_num(self.meet_radius_m[1])
+                ),
+                expected: format!(
+                    "an outer radius ≤ {limit:.4} m, 95 % of the arm's reach {:.4} m",
+                    arm.reach_m()
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
 /// Every task's parameters (the `[tasks]` section of a config).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -274,6 +427,9 @@ pub struct TasksConfig {
     pub paths_accurate: AccurateTask,
     /// The `payload` task.
     pub payload: PayloadTask,
+    /// The `conveyor` task (left out of the serialized config while it has its defaults).
+    #[serde(skip_serializing_if = "ConveyorTask::is_default")]
+    pub conveyor: ConveyorTask,
 }
 
 impl Default for TasksConfig {
@@ -284,6 +440,7 @@ impl Default for TasksConfig {
             paths: PathsTask::default(),
             paths_accurate: AccurateTask::default(),
             payload: PayloadTask::default(),
+            conveyor: ConveyorTask::default(),
         }
     }
 }
@@ -324,7 +481,13 @@ impl TasksConfig {
             0.0,
             0.9,
         )?;
+        self.conveyor.validate()?;
         Ok(())
+    }
+
+    /// Checks what depends on the arm (the conveyor's meeting points within its reach).
+    pub fn validate_for(&self, arm: &crate::arm::ArmParams) -> Result<()> {
+        self.conveyor.validate_for(arm)
     }
 
     /// The set sizes of a generated task (`None` for `paper`, whose sets are fixed).
@@ -334,6 +497,7 @@ impl TasksConfig {
             TaskName::Paths => Some(self.paths.sizes),
             TaskName::PathsAccurate => Some(self.paths_accurate.sizes),
             TaskName::Payload => Some(self.payload.sizes),
+            TaskName::Conveyor => Some(self.conveyor.sizes),
         }
     }
 }
@@ -348,6 +512,10 @@ pub struct TaskDefinition {
     pub counts: [usize; 2],
     /// The config sections the instances and their fitness depend on.
     pub config: Config,
+    /// The `conveyor` task's settings, written out even when they are the defaults (which the
+    /// config leaves out), so that its hash changes with them. `None` for the other tasks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub conveyor: Option<ConveyorTask>,
 }
 
 /// The number of instances of a task's split under `cfg`.
@@ -355,6 +523,7 @@ pub fn instance_count(cfg: &Config, task: TaskName, split: Split) -> usize {
     match (task, cfg.tasks.sizes(task), split) {
         (TaskName::Paper, _, Split::Train) => 1,
         (TaskName::Paper, _, Split::Heldout) => 1 + cfg.monte_carlo.count,
+        (TaskName::Conveyor, Some(s), Split::Heldout) => s.heldout_count,
         (_, Some(s), Split::Train) => s.train_count,
         (_, Some(s), Split::Heldout) => s.heldout_count + 1,
         (_, None, _) => unreachable!("every generated task has set sizes"),
@@ -384,6 +553,7 @@ pub fn definition(cfg: &Config, task: TaskName) -> TaskDefinition {
             instance_count(cfg, task, Split::Heldout),
         ],
         config: cfg.clone(),
+        conveyor: (task == TaskName::Conveyor).then(|| cfg.tasks.conveyor.clone()),
     }
 }
 
@@ -529,7 +699,8 @@ fn baseline(cfg: &Config, scenario: &Scenario) -> Result<Instance> {
 
 /// The scenario of instance `index` of split `split` of a generated task (named
 /// `<task>/<split>:<index>`); the last instance of a held-out set (index = `heldout_count`) is
-/// the paper's testing scenario, under the task's rules.
+/// the paper's testing scenario, under the task's rules (except for `conveyor`, whose held-out
+/// set has `heldout_count` conveyor motions only).
 pub fn instance(cfg: &Config, task: TaskName, split: Split, index: usize) -> Result<Scenario> {
     Ok(generate(cfg, task, split, index)?
         .0
@@ -561,7 +732,7 @@ fn generate(cfg: &Config, task: TaskName, split: Split, index: usize) -> Result<
         }
         baseline(cfg, &scenario)
     };
-    if split == Split::Heldout && index == count - 1 {
+    if split == Split::Heldout && index == count - 1 && task != TaskName::Conveyor {
         let mut test = scenario::testing();
         test.name = name;
         return Ok((rules(test)?, 1));
@@ -569,7 +740,12 @@ fn generate(cfg: &Config, task: TaskName, split: Split, index: usize) -> Result<
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.tasks.seed);
     rng.set_stream((task.stream_code(split) << 32) | index as u64);
     for attempt in 1..=cfg.tasks.max_attempts {
-        let mut scenario = scenario::draw(&cfg.arm, &cfg.monte_carlo, &mut rng, name.clone())?;
+        let mut scenario = if task == TaskName::Conveyor {
+            let belt = &cfg.tasks.conveyor;
+            scenario::draw_conveyor(&cfg.arm, &cfg.monte_carlo, belt, &mut rng, name.clone())?
+        } else {
+            scenario::draw(&cfg.arm, &cfg.monte_carlo, &mut rng, name.clone())?
+        };
         if task == TaskName::Payload {
             let p = &cfg.tasks.payload;
             let e = p.mass_error;
@@ -878,5 +1054,236 @@ mod tests {
         let ok: TasksConfig =
             serde_json::from_str(r#"{"payload": {"payload_kg": [0.1, 0.2]}}"#).unwrap();
         assert_eq!(ok.payload.payload_kg, [0.1, 0.2]);
+    }
+
+    fn conveyor_cfg() -> Config {
+        let mut cfg = small();
+        cfg.tasks.conveyor.sizes = SetSizes {
+            train_count: 4,
+            heldout_count: 5,
+        };
+        cfg
+    }
+
+    fn belt_of(inst: &Instance) -> crate::trajectory::Belt {
+        inst.prepared.scenario().trajectory.belt.clone().unwrap()
+    }
+
+    #[test]
+    fn conveyor_sets_are_seeded_disjoint_and_baseline_clean() {
+        use crate::trajectory::BeltEnd;
+        let cfg = conveyor_cfg();
+        let mut seen: Vec<Vec<[f64; 2]>> = Vec::new();
+        let mut moving = Vec::new();
+        for split in [Split::Train, Split::Heldout] {
+            let a = TaskSet::build(&cfg, TaskName::Conveyor, split).unwrap();
+            let b = TaskSet::build(&cfg, TaskName::Conveyor, split).unwrap();
+            assert_eq!(a.len(), [4, 5][usize::from(split == Split::Heldout)]);
+            assert_eq!(a.len(), instance_count(&cfg, TaskName::Conveyor, split));
+            for (x, y) in a.instances.iter().zip(&b.instances) {
+                assert_eq!(x.prepared.scenario(), y.prepared.scenario(), "not seeded");
+                assert_eq!(x.clik, y.clik);
+                let c = x.clik;
+                assert!(!c.joint_limit_violated && !c.tracking_limit_exceeded);
+                let belt = belt_of(x);
+                let t = &cfg.tasks.conveyor;
+                assert!((t.speed_mps[0]..=t.speed_mps[1]).contains(&belt.speed_mps));
+                assert!((t.meet_s[0]..=t.meet_s[1]).contains(&belt.meet_s));
+                assert!((t.object_kg[0]..=t.object_kg[1]).contains(&belt.object_kg));
+                let r = belt.point_at(belt.meet_s).norm();
+                assert!((t.meet_radius_m[0] - 1e-12..=t.meet_radius_m[1] + 1e-12).contains(&r));
+                moving.push(belt.moving);
+                seen.push(x.prepared.scenario().trajectory.waypoints_m.clone());
+            }
+        }
+        // Both ends of the conveyor occur (place_fraction 0.5 over 9 draws).
+        assert!(moving.contains(&BeltEnd::Pick) && moving.contains(&BeltEnd::Place));
+        for task in [TaskName::Paths, TaskName::Payload] {
+            for split in [Split::Train, Split::Heldout] {
+                let set = TaskSet::build(&cfg, task, split).unwrap();
+                // (Every held-out set but the conveyor's ends with the paper's `test`.)
+                let n = set.len() - usize::from(split == Split::Heldout);
+                for inst in &set.instances[..n] {
+                    let w = &inst.prepared.scenario().trajectory.waypoints_m;
+                    seen.push(vec![w[0], w[w.len() - 1]]);
+                }
+            }
+        }
+        let n = seen.len();
+        seen.sort_by(|x, y| x.partial_cmp(y).unwrap());
+        seen.dedup();
+        assert_eq!(seen.len(), n, "two sets share an instance");
+        let other = Config {
+            tasks: TasksConfig {
+                seed: 7,
+                ..cfg.tasks.clone()
+            },
+            ..cfg.clone()
+        };
+        let first = |c: &Config| instance(c, TaskName::Conveyor, Split::Train, 0).unwrap();
+        assert_ne!(first(&cfg), first(&other));
+        // An instance does not depend on the set's size.
+        let mut bigger = cfg.clone();
+        bigger.tasks.conveyor.sizes.train_count = 9;
+        assert_eq!(first(&cfg), first(&bigger));
+    }
+
+    #[test]
+    fn conveyor_instance_names_build_the_instances_again() {
+        let cfg = conveyor_cfg();
+        let set = TaskSet::build(&cfg, TaskName::Conveyor, Split::Heldout).unwrap();
+        for (i, inst) in set.instances.iter().enumerate() {
+            let s = inst.prepared.scenario();
+            assert_eq!(s.name, format!("conveyor/heldout:{i}"));
+            let id: ScenarioId = s.name.parse().unwrap();
+            assert_eq!(&id.build(&cfg).unwrap(), s);
+        }
+        // No `test` at the end of the held-out set: index heldout_count is out of range.
+        let err = "conveyor/heldout:5"
+            .parse::<ScenarioId>()
+            .unwrap()
+            .build(&cfg);
+        assert!(err.unwrap_err().to_string().contains("0..5"));
+    }
+
+    #[test]
+    fn the_conveyor_object_is_in_the_plant_only_from_the_hand_over() {
+        use crate::trajectory::BeltEnd;
+        let cfg = conveyor_cfg();
+        let set = TaskSet::build(&cfg, TaskName::Conveyor, Split::Train).unwrap();
+        let mut checked = [false; 2];
+        for inst in &set.instances {
+            let belt = belt_of(inst);
+            if belt.object_kg == 0.0 {
+                continue;
+            }
+            let p = &inst.prepared;
+            let k = p.handover_step().unwrap();
+            assert_eq!(
+                k,
+                (belt.handover_s() / cfg.simulation.dt_s).round() as usize
+            );
+            let carried = cfg.arm.with_payload(belt.object_kg);
+            let (before, after) = match belt.moving {
+                BeltEnd::Pick => (&cfg.arm, &carried),
+                BeltEnd::Place => (&carried, &cfg.arm),
+            };
+            assert_eq!(p.plant_at(0), before);
+            assert_eq!(p.plant_at(k - 1), before);
+            assert_eq!(p.plant_at(k), after);
+            assert_eq!(p.plant_at(p.steps()), after);
+            // The controller keeps the nominal model: against the same scenario without the
+            // object, the torques are identical until the plant changes, then the motions part.
+            let mut light = p.scenario().clone();
+            light.trajectory.belt.as_mut().unwrap().object_kg = 0.0;
+            let light = PreparedScenario::new(&cfg, &light).unwrap();
+            assert_eq!(light.handover_step(), None);
+            let a = episode::run(p, &mut ConstantScheduler, true).trace.unwrap();
+            let b = episode::run(&light, &mut ConstantScheduler, true)
+                .trace
+                .unwrap();
+            match belt.moving {
+                BeltEnd::Pick => {
+                    // Same plant until the pick: bit-identical states and torques.
+                    assert_eq!(a[..=k], b[..=k]);
+                    assert_ne!(a[k + 1].q, b[k + 1].q);
+                }
+                BeltEnd::Place => {
+                    // The same controller on a heavier plant: the first torque is the same.
+                    assert_eq!(a[0].tau, b[0].tau);
+                    assert_ne!(a[1].q, b[1].q);
+                }
+            }
+            checked[usize::from(belt.moving == BeltEnd::Place)] = true;
+        }
+        assert!(checked[0] || checked[1], "no instance carries an object");
+    }
+
+    #[test]
+    fn bad_conveyor_settings_are_refused_with_the_value() {
+        let cases: Vec<(Box<dyn Fn(&mut Config)>, &str, &str)> = vec![
+            (
+                Box::new(|c| c.tasks.conveyor.speed_mps = [-0.1, 0.2]),
+                "tasks.conveyor.speed_mps",
+                "[-0.1, 0.2]",
+            ),
+            (
+                Box::new(|c| c.tasks.conveyor.speed_mps = [0.1, 5.0]),
+                "tasks.conveyor.speed_mps",
+                "5",
+            ),
+            (
+                // Beyond the arm's reach (0.95 × 0.9 m).
+                Box::new(|c| c.tasks.conveyor.meet_radius_m = [0.3, 0.9]),
+                "tasks.conveyor.meet_radius_m",
+                "[0.3, 0.9]",
+            ),
+            (
+                // Meetings after the end of the motion.
+                Box::new(|c| c.tasks.conveyor.meet_s = [2.0, 5.0]),
+                "tasks.conveyor.meet_s",
+                "[2, 5]",
+            ),
+            (
+                Box::new(|c| c.tasks.conveyor.dwell_s = [0.2, 3.0]),
+                "tasks.conveyor.meet_s",
+                "3",
+            ),
+            (
+                Box::new(|c| c.tasks.conveyor.place_fraction = 1.5),
+                "tasks.conveyor.place_fraction",
+                "1.5",
+            ),
+            (
+                Box::new(|c| c.tasks.conveyor.object_kg = [0.3, 0.1]),
+                "tasks.conveyor.object_kg",
+                "[0.3, 0.1]",
+            ),
+            (
+                Box::new(|c| c.tasks.conveyor.sizes.train_count = 0),
+                "tasks.conveyor.train_count",
+                "0",
+            ),
+        ];
+        for (edit, name, value) in cases {
+            let mut cfg = Config::default();
+            edit(&mut cfg);
+            let err = cfg.validate().unwrap_err().to_string();
+            assert!(err.contains(name) && err.contains(value), "{err}");
+        }
+        for bad in ["[0.1]", "[0.1, 0.2, 0.3]"] {
+            let text = format!(r#"{{"conveyor": {{"speed_mps": {bad}}}}}"#);
+            let err = serde_json::from_str::<TasksConfig>(&text).unwrap_err();
+            assert!(err.to_string().contains("expected an array of length 2"));
+        }
+        // A scenario whose belt is out of the arm's reach is refused when prepared.
+        let cfg = conveyor_cfg();
+        let mut s = instance(&cfg, TaskName::Conveyor, Split::Train, 0).unwrap();
+        s.trajectory.belt.as_mut().unwrap().start_m = [5.0, 5.0];
+        let err = PreparedScenario::new(&cfg, &s).unwrap_err().to_string();
+        assert!(
+            err.contains("scenario.trajectory.belt") && err.contains("from the base"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn the_default_conveyor_section_leaves_the_config_as_it_was() {
+        // The configs (and so the run keys and task hashes) of the other tasks do not change
+        // with the conveyor task: its section is written only when it is not the default.
+        let cfg = Config::default();
+        let json = serde_json::to_string(&cfg).unwrap();
+        assert!(!json.contains("conveyor"), "{json}");
+        let back: Config = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, cfg);
+        let d = serde_json::to_string(&definition(&cfg, TaskName::Paths)).unwrap();
+        assert!(!d.contains("conveyor"));
+        let d = serde_json::to_string(&definition(&cfg, TaskName::Conveyor)).unwrap();
+        assert!(d.contains("speed_mps"), "{d}");
+        let mut changed = cfg.clone();
+        changed.tasks.conveyor.speed_mps = [0.1, 0.2];
+        let json = serde_json::to_string(&changed).unwrap();
+        assert!(json.contains("speed_mps"));
+        assert_eq!(serde_json::from_str::<Config>(&json).unwrap(), changed);
     }
 }

@@ -6,6 +6,14 @@
 //! law starts and ends with zero velocity and acceleration, so position, velocity and
 //! acceleration are continuous, at rest at both ends, and known in closed form:
 //! ẋ = p′(s)ṡ, ẍ = p″(s)ṡ² + p′(s)s̈.
+//!
+//! A trajectory with a [`Belt`] (the conveyor family) is instead made of three segments in
+//! time, each exact in closed form: a quintic Hermite segment from the first waypoint at rest to
+//! the belt's moving point b(t) = b₀ + v·d·t, met at t_m with matched position, velocity
+//! (v·d) and acceleration (0); a ride with the belt, x = b(t), for the dwell t_w; and a second
+//! quintic Hermite segment from b(t_m + t_w) at the belt's velocity to the last waypoint at rest
+//! at T. Position and velocity match at both joins by construction and the acceleration is 0
+//! on both sides, so the reference is C², like the spline one.
 
 use crate::error::{EnvError, Result};
 use nalgebra::Vector2;
@@ -31,6 +39,158 @@ pub struct Trajectory {
     pub waypoints_m: Vec<[f64; 2]>,
     /// Duration T of the motion in s.
     pub duration_s: f64,
+    /// A conveyor belt the motion meets (then exactly two waypoints: where the motion starts
+    /// and where it ends at rest). `None`: the spline through the waypoints.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub belt: Option<Belt>,
+}
+
+/// Which end of a pick-and-place motion rides the conveyor.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BeltEnd {
+    /// The object arrives on the belt and is picked where the arm meets it; the first waypoint
+    /// is where the arm waits, the last the fixed place point.
+    Pick,
+    /// The object is picked at the first waypoint (fixed) and put on the belt where the arm
+    /// meets it; the last waypoint is where the arm comes to rest after the release.
+    Place,
+}
+
+impl BeltEnd {
+    /// `pick` or `place`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Self::Pick => "pick",
+            Self::Place => "place",
+        }
+    }
+}
+
+/// Shortest segment of a conveyor trajectory (s): the approach before the meeting and the
+/// departure after the dwell each last at least this.
+pub const MIN_BELT_SEGMENT_S: f64 = 1e-3;
+/// Fastest belt (m/s).
+pub const MAX_BELT_SPEED_MPS: f64 = 2.0;
+
+/// A straight conveyor belt: the moving point b(t) = b₀ + v·(cos ψ, sin ψ)·t.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Belt {
+    /// Which end of the motion is on the belt.
+    pub moving: BeltEnd,
+    /// b₀, where the moving point is at t = 0 (m).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub start_m: [f64; 2],
+    /// ψ, the direction the belt moves in (rad; 0 = +x).
+    pub direction_rad: f64,
+    /// v, the belt speed (m/s, in [0, 2]).
+    pub speed_mps: f64,
+    /// t_m, when the reference meets the moving point (s).
+    pub meet_s: f64,
+    /// t_w, how long the reference rides with the belt after meeting it (s, ≥ 0).
+    pub dwell_s: f64,
+    /// Mass of the object (kg): the plant carries it from the meeting on (`pick`) or until
+    /// the end of the dwell (`place`); the controller's model never does. 0 by default.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub object_kg: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+impl Belt {
+    /// The belt velocity v·d (m/s).
+    pub fn velocity(&self) -> Vector2<f64> {
+        Vector2::new(self.direction_rad.cos(), self.direction_rad.sin()) * self.speed_mps
+    }
+
+    /// The moving point b(t) (m).
+    pub fn point_at(&self, t_s: f64) -> Vector2<f64> {
+        Vector2::from(self.start_m) + self.velocity() * t_s
+    }
+
+    /// When the object changes hands (s): the meeting for `pick`, the end of the dwell for
+    /// `place`.
+    pub fn handover_s(&self) -> f64 {
+        match self.moving {
+            BeltEnd::Pick => self.meet_s,
+            BeltEnd::Place => self.meet_s + self.dwell_s,
+        }
+    }
+
+    /// The payload the plant carries before and after [`handover_s`](Self::handover_s) (kg).
+    pub fn payload_kg(&self) -> [f64; 2] {
+        match self.moving {
+            BeltEnd::Pick => [0.0, self.object_kg],
+            BeltEnd::Place => [self.object_kg, 0.0],
+        }
+    }
+
+    /// Checks the belt of a trajectory of duration `duration_s`; errors name the field under
+    /// `prefix`.
+    pub fn validate(&self, prefix: &str, duration_s: f64) -> Result<()> {
+        for (i, c) in self.start_m.iter().enumerate() {
+            crate::error::check_range(&format!("{prefix}.start_m[{i}]"), *c, -1e3, 1e3)?;
+        }
+        let tau = 2.0 * std::f64::consts::PI;
+        crate::error::check_range(
+            &format!("{prefix}.direction_rad"),
+            self.direction_rad,
+            -tau,
+            tau,
+        )?;
+        crate::error::check_range(
+            &format!("{prefix}.speed_mps"),
+            self.speed_mps,
+            0.0,
+            MAX_BELT_SPEED_MPS,
+        )?;
+        crate::error::check_range(&format!("{prefix}.dwell_s"), self.dwell_s, 0.0, 1e4)?;
+        let latest = duration_s - self.dwell_s - MIN_BELT_SEGMENT_S;
+        if !(self.meet_s.is_finite() && self.meet_s >= MIN_BELT_SEGMENT_S && self.meet_s <= latest)
+        {
+            return Err(EnvError::InvalidParameter {
+                name: format!("{prefix}.meet_s"),
+                value: crate::error::fmt_num(self.meet_s),
+                expected: format!(
+                    "a meeting time in [{MIN_BELT_SEGMENT_S}, {}] s: after the start and, with \
+                     the {} s dwell, before the end of the {} s motion",
+                    crate::error::fmt_num(latest),
+                    crate::error::fmt_num(self.dwell_s),
+                    crate::error::fmt_num(duration_s)
+                ),
+            });
+        }
+        crate::error::check_range(&format!("{prefix}.object_kg"), self.object_kg, 0.0, 100.0)?;
+        Ok(())
+    }
+
+    /// Checks that the ridden part of the belt, b(t) for t in [t_m, t_m + t_w], lies within
+    /// `max_radius_m` of the base (a segment is farthest from the base at an end).
+    pub fn validate_reach(&self, prefix: &str, max_radius_m: f64) -> Result<()> {
+        for (what, t) in [
+            ("meeting", self.meet_s),
+            ("end of the dwell", self.meet_s + self.dwell_s),
+        ] {
+            let p = self.point_at(t);
+            if !(p.norm() <= max_radius_m) {
+                return Err(EnvError::InvalidParameter {
+                    name: prefix.to_string(),
+                    value: format!(
+                        "a belt at [{:.4}, {:.4}] m at the {what} (t = {} s), {:.4} m from the base",
+                        p.x,
+                        p.y,
+                        crate::error::fmt_num(t),
+                        p.norm()
+                    ),
+                    expected: format!("a ridden belt within {max_radius_m:.4} m of the base"),
+                });
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Trajectory {
@@ -66,6 +226,17 @@ impl Trajectory {
             });
         }
         crate::error::check_range(&format!("{prefix}.duration_s"), self.duration_s, 1e-3, 1e4)?;
+        if let Some(belt) = &self.belt {
+            if self.waypoints_m.len() != 2 {
+                return Err(EnvError::InvalidParameter {
+                    name: format!("{prefix}.waypoints_m"),
+                    value: format!("{} points", self.waypoints_m.len()),
+                    expected: "exactly 2 waypoints with a belt (the start and the end at rest)"
+                        .into(),
+                });
+            }
+            belt.validate(&format!("{prefix}.belt"), self.duration_s)?;
+        }
         Ok(())
     }
 
@@ -79,13 +250,25 @@ impl Trajectory {
         Vector2::from(self.waypoints_m[self.waypoints_m.len() - 1])
     }
 
-    /// The path p(s) and its first two derivatives with respect to s ∈ [0, 1].
+    /// The path p(s) and its first two derivatives with respect to s ∈ [0, 1]. With a belt the
+    /// path is parametrised by time, s = t/T.
     pub fn path(&self, s: f64) -> [Vector2<f64>; 3] {
-        Spline::new(&self.waypoints_m).eval(s)
+        match &self.belt {
+            None => Spline::new(&self.waypoints_m).eval(s),
+            Some(belt) => {
+                let big_t = self.duration_s;
+                let r = BeltPlan::new(self, belt).sample(s.clamp(0.0, 1.0) * big_t);
+                [r.x, r.v * big_t, r.a * (big_t * big_t)]
+            }
+        }
     }
 
     /// The reference at every control step t_k = k·dt, k = 0…steps (the spline is built once).
     pub fn sample_steps(&self, dt_s: f64, steps: usize) -> Vec<RefPoint> {
+        if let Some(belt) = &self.belt {
+            let plan = BeltPlan::new(self, belt);
+            return (0..=steps).map(|k| plan.sample(k as f64 * dt_s)).collect();
+        }
         let spline = Spline::new(&self.waypoints_m);
         (0..=steps)
             .map(|k| self.sample_with(&spline, k as f64 * dt_s))
@@ -94,6 +277,9 @@ impl Trajectory {
 
     /// Desired position, velocity and acceleration at time `t_s` (held at the place point after T).
     pub fn sample(&self, t_s: f64) -> RefPoint {
+        if let Some(belt) = &self.belt {
+            return BeltPlan::new(self, belt).sample(t_s);
+        }
         self.sample_with(&Spline::new(&self.waypoints_m), t_s)
     }
 
@@ -120,11 +306,135 @@ impl Trajectory {
 
     /// Arc length of the path (m), by 512-point polyline.
     pub fn length_m(&self) -> f64 {
-        let spline = Spline::new(&self.waypoints_m);
-        let pts: Vec<Vector2<f64>> = (0..=512)
-            .map(|i| spline.eval(i as f64 / 512.0)[0])
-            .collect();
+        let pts: Vec<Vector2<f64>> = match &self.belt {
+            None => {
+                let spline = Spline::new(&self.waypoints_m);
+                (0..=512)
+                    .map(|i| spline.eval(i as f64 / 512.0)[0])
+                    .collect()
+            }
+            Some(belt) => {
+                let plan = BeltPlan::new(self, belt);
+                (0..=512)
+                    .map(|i| plan.sample(i as f64 / 512.0 * self.duration_s).x)
+                    .collect()
+            }
+        };
         pts.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
+    }
+}
+
+/// A quintic Hermite segment on [t₀, t₀ + D]: the unique quintic x(t) with the given position,
+/// velocity and acceleration at both ends. With τ = (t − t₀)/D and Δ = x₁ − x₀,
+/// x = Σ cᵢ τⁱ where c₀ = x₀, c₁ = D v₀, c₂ = D² a₀/2,
+/// c₃ = 10Δ − D(6v₀ + 4v₁) − D²(3a₀ − a₁)/2, c₄ = −15Δ + D(8v₀ + 7v₁) + D²(3a₀ − 2a₁)/2,
+/// c₅ = 6Δ − 3D(v₀ + v₁) − D²(a₀ − a₁)/2; ẋ = (Σ i cᵢ τⁱ⁻¹)/D, ẍ = (Σ i(i−1) cᵢ τⁱ⁻²)/D².
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct QuinticSegment {
+    t0: f64,
+    duration: f64,
+    c: [Vector2<f64>; 6],
+}
+
+impl QuinticSegment {
+    /// The segment from `from` at `t0_s` to `to` at `t0_s + duration_s` (`duration_s` > 0).
+    pub fn new(t0_s: f64, duration_s: f64, from: RefPoint, to: RefPoint) -> Self {
+        let d = duration_s;
+        let d2 = d * d;
+        let delta = to.x - from.x;
+        let (v0, v1, a0, a1) = (from.v, to.v, from.a, to.a);
+        Self {
+            t0: t0_s,
+            duration: d,
+            c: [
+                from.x,
+                v0 * d,
+                a0 * (d2 / 2.0),
+                delta * 10.0 - (v0 * 6.0 + v1 * 4.0) * d - (a0 * 3.0 - a1) * (d2 / 2.0),
+                delta * -15.0 + (v0 * 8.0 + v1 * 7.0) * d + (a0 * 3.0 - a1 * 2.0) * (d2 / 2.0),
+                delta * 6.0 - (v0 + v1) * (3.0 * d) - (a0 - a1) * (d2 / 2.0),
+            ],
+        }
+    }
+
+    /// Position, velocity and acceleration at `t_s` (within the segment).
+    pub fn sample(&self, t_s: f64) -> RefPoint {
+        let d = self.duration;
+        let tau = (t_s - self.t0) / d;
+        let c = &self.c;
+        let x = c[0] + (c[1] + (c[2] + (c[3] + (c[4] + c[5] * tau) * tau) * tau) * tau) * tau;
+        let v = c[1]
+            + (c[2] * 2.0 + (c[3] * 3.0 + (c[4] * 4.0 + c[5] * (5.0 * tau)) * tau) * tau) * tau;
+        let a = c[2] * 2.0 + (c[3] * 6.0 + (c[4] * 12.0 + c[5] * (20.0 * tau)) * tau) * tau;
+        RefPoint {
+            x,
+            v: v / d,
+            a: a / (d * d),
+        }
+    }
+}
+
+/// The three segments of a conveyor trajectory (see the module docs).
+#[derive(Debug, Clone)]
+struct BeltPlan {
+    meet_s: f64,
+    leave_s: f64,
+    end_s: f64,
+    approach: QuinticSegment,
+    departure: QuinticSegment,
+    belt: Belt,
+    start: Vector2<f64>,
+    end: Vector2<f64>,
+}
+
+impl BeltPlan {
+    /// The plan of a validated trajectory with a belt.
+    fn new(t: &Trajectory, belt: &Belt) -> Self {
+        let rest = |x: Vector2<f64>| RefPoint {
+            x,
+            v: Vector2::zeros(),
+            a: Vector2::zeros(),
+        };
+        let on_belt = |s: f64| RefPoint {
+            x: belt.point_at(s),
+            v: belt.velocity(),
+            a: Vector2::zeros(),
+        };
+        let (meet_s, leave_s, end_s) = (belt.meet_s, belt.meet_s + belt.dwell_s, t.duration_s);
+        let (start, end) = (t.start(), t.end());
+        Self {
+            meet_s,
+            leave_s,
+            end_s,
+            approach: QuinticSegment::new(0.0, meet_s, rest(start), on_belt(meet_s)),
+            departure: QuinticSegment::new(leave_s, end_s - leave_s, on_belt(leave_s), rest(end)),
+            belt: belt.clone(),
+            start,
+            end,
+        }
+    }
+
+    fn sample(&self, t_s: f64) -> RefPoint {
+        let rest = |x: Vector2<f64>| RefPoint {
+            x,
+            v: Vector2::zeros(),
+            a: Vector2::zeros(),
+        };
+        if t_s <= 0.0 {
+            rest(self.start)
+        } else if t_s < self.meet_s {
+            self.approach.sample(t_s)
+        } else if t_s <= self.leave_s {
+            RefPoint {
+                x: self.belt.point_at(t_s),
+                v: self.belt.velocity(),
+                a: Vector2::zeros(),
+            }
+        } else if t_s < self.end_s {
+            self.departure.sample(t_s)
+        } else {
+            rest(self.end)
+        }
     }
 }
 
@@ -208,6 +518,7 @@ mod tests {
         Trajectory {
             waypoints_m: vec![[0.7, 0.2], [0.6, 0.5], [0.3, 0.4], [0.1, 0.6]],
             duration_s: 4.0,
+            belt: None,
         }
     }
 
@@ -260,6 +571,7 @@ mod tests {
         let t = Trajectory {
             waypoints_m: vec![[0.0, 0.5], [0.4, 0.1]],
             duration_s: 2.0,
+            belt: None,
         };
         let [p, _, a] = t.path(0.25);
         assert!((p - Vector2::new(0.1, 0.4)).norm() < 1e-15 && a.norm() < 1e-15);
@@ -281,5 +593,163 @@ mod tests {
         t.waypoints_m[2] = t.waypoints_m[1];
         let err = t.validate("s").unwrap_err().to_string();
         assert!(err.contains("s.waypoints_m[2]"), "{err}");
+    }
+
+    fn conveyor(moving: BeltEnd) -> Trajectory {
+        Trajectory {
+            waypoints_m: vec![[0.45, 0.35], [-0.3, 0.5]],
+            duration_s: 5.0,
+            belt: Some(Belt {
+                moving,
+                start_m: [0.7, 0.1],
+                direction_rad: 2.3,
+                speed_mps: 0.2,
+                meet_s: 2.1,
+                dwell_s: 0.4,
+                object_kg: 0.0,
+            }),
+        }
+    }
+
+    #[test]
+    fn the_conveyor_reference_meets_the_belt_with_matched_position_and_velocity() {
+        for moving in [BeltEnd::Pick, BeltEnd::Place] {
+            let t = conveyor(moving);
+            t.validate("s").unwrap();
+            let belt = t.belt.clone().unwrap();
+            let plan = BeltPlan::new(&t, &belt);
+            for ts in [belt.meet_s, belt.meet_s + belt.dwell_s] {
+                // The Hermite segments' own end values (τ = 1), and the sampled reference.
+                let seg = if ts == belt.meet_s {
+                    plan.approach.sample(ts)
+                } else {
+                    plan.departure.sample(ts)
+                };
+                for r in [seg, t.sample(ts)] {
+                    assert!((r.x - belt.point_at(ts)).norm() < 1e-9, "position at {ts}");
+                    assert!((r.v - belt.velocity()).norm() < 1e-9, "velocity at {ts}");
+                    assert!(r.a.norm() < 1e-9, "acceleration at {ts}");
+                }
+            }
+            // Riding with the belt between the meeting and the end of the dwell.
+            let mid = t.sample(belt.meet_s + 0.5 * belt.dwell_s);
+            assert!((mid.x - belt.point_at(belt.meet_s + 0.5 * belt.dwell_s)).norm() < 1e-15);
+            // At rest on the end points.
+            for (ts, p) in [(0.0, t.start()), (5.0, t.end()), (7.0, t.end())] {
+                let r = t.sample(ts);
+                assert!((r.x - p).norm() < 1e-15 && r.v.norm() < 1e-15 && r.a.norm() < 1e-15);
+            }
+            let first = plan.approach.sample(0.0);
+            assert!((first.x - t.start()).norm() < 1e-15 && first.v.norm() < 1e-15);
+            let last = plan.departure.sample(5.0);
+            assert!((last.x - t.end()).norm() < 1e-9 && last.v.norm() < 1e-9);
+            assert!(last.a.norm() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn the_conveyor_reference_matches_finite_differences_and_is_c2() {
+        let t = conveyor(BeltEnd::Pick);
+        let h = 1e-5;
+        for i in 1..250 {
+            let ts = i as f64 * 0.02 + 0.003;
+            let (a, b, c) = (t.sample(ts - h), t.sample(ts), t.sample(ts + h));
+            let v_fd = (c.x - a.x) / (2.0 * h);
+            let a_fd = (c.x - 2.0 * b.x + a.x) / (h * h);
+            assert!((v_fd - b.v).norm() < 1e-8, "velocity at {ts}");
+            assert!((a_fd - b.a).norm() < 1e-4, "acceleration at {ts}");
+            let (va, vc) = (t.sample(ts - h).v, t.sample(ts + h).v);
+            assert!(
+                ((vc - va) / (2.0 * h) - b.a).norm() < 1e-5,
+                "acceleration at {ts}"
+            );
+        }
+        // Position, velocity and acceleration are continuous across both joins.
+        let belt = t.belt.clone().unwrap();
+        for join in [0.0, belt.meet_s, belt.meet_s + belt.dwell_s, t.duration_s] {
+            let (l, r) = (t.sample(join - 1e-9), t.sample(join + 1e-9));
+            assert!((l.x - r.x).norm() < 1e-8 && (l.v - r.v).norm() < 1e-7);
+            assert!((l.a - r.a).norm() < 1e-6, "acceleration jumps at {join}");
+        }
+        // `path` is the same curve in s = t/T.
+        let [p, dp, ddp] = t.path(0.3);
+        let r = t.sample(1.5);
+        assert!((p - r.x).norm() < 1e-15);
+        assert!((dp - r.v * 5.0).norm() < 1e-12 && (ddp - r.a * 25.0).norm() < 1e-12);
+        assert!(t.length_m() > (t.end() - t.start()).norm());
+    }
+
+    #[test]
+    fn a_still_belt_and_no_dwell_are_allowed() {
+        let mut t = conveyor(BeltEnd::Place);
+        let belt = t.belt.as_mut().unwrap();
+        belt.speed_mps = 0.0;
+        belt.dwell_s = 0.0;
+        t.validate("s").unwrap();
+        let r = t.sample(2.1);
+        assert!((r.x - Vector2::new(0.7, 0.1)).norm() < 1e-15 && r.v.norm() == 0.0);
+    }
+
+    #[test]
+    fn bad_belts_are_refused_with_the_value() {
+        let cases: Vec<(fn(&mut Trajectory), &str, &str)> = vec![
+            (
+                |t| t.belt.as_mut().unwrap().speed_mps = -0.1,
+                "s.belt.speed_mps",
+                "-0.1",
+            ),
+            (
+                |t| t.belt.as_mut().unwrap().meet_s = 6.0,
+                "s.belt.meet_s",
+                "= 6:",
+            ),
+            (
+                // Meeting in time, but the dwell would run past the end.
+                |t| t.belt.as_mut().unwrap().dwell_s = 3.0,
+                "s.belt.meet_s",
+                "2.1",
+            ),
+            (
+                |t| t.belt.as_mut().unwrap().meet_s = 0.0,
+                "s.belt.meet_s",
+                "0",
+            ),
+            (
+                |t| t.belt.as_mut().unwrap().direction_rad = f64::NAN,
+                "s.belt.direction_rad",
+                "NaN",
+            ),
+            (
+                |t| t.belt.as_mut().unwrap().object_kg = -1.0,
+                "s.belt.object_kg",
+                "-1",
+            ),
+            (
+                |t| t.waypoints_m.push([0.1, 0.1]),
+                "s.waypoints_m",
+                "3 points",
+            ),
+        ];
+        for (edit, name, value) in cases {
+            let mut t = conveyor(BeltEnd::Pick);
+            edit(&mut t);
+            let err = t.validate("s").unwrap_err().to_string();
+            assert!(err.contains(name) && err.contains(value), "{err}");
+        }
+        let t = conveyor(BeltEnd::Pick);
+        let belt = t.belt.unwrap();
+        let err = belt.validate_reach("s.belt", 0.3).unwrap_err().to_string();
+        assert!(err.contains("s.belt") && err.contains("meeting"), "{err}");
+        belt.validate_reach("s.belt", 1.0).unwrap();
+    }
+
+    #[test]
+    fn a_belt_round_trips_and_plain_trajectories_serialize_as_before() {
+        let t = conveyor(BeltEnd::Place);
+        let json = serde_json::to_string(&t).unwrap();
+        assert!(json.contains(r#""moving":"place""#), "{json}");
+        assert_eq!(serde_json::from_str::<Trajectory>(&json).unwrap(), t);
+        let plain = serde_json::to_string(&traj()).unwrap();
+        assert!(!plain.contains("belt"), "{plain}");
     }
 }
