@@ -45,7 +45,8 @@ pub enum Command {
     /// List the training, testing and Monte Carlo scenarios.
     #[command(long_about = SCENARIOS_LONG_ABOUT)]
     Scenarios(ScenariosArgs),
-    /// List the benchmark tasks (paper, paths, paths-accurate, payload): parameters, instance
+    /// List the benchmark tasks (paper, paths, paths-accurate, payload, conveyor): parameters,
+    /// instance
     /// counts of the training and held-out sets, rejection rates, plain CLIK's set fitness.
     #[command(long_about = TASKS_LONG_ABOUT)]
     Tasks(TasksArgs),
@@ -176,9 +177,10 @@ pose q0, the end-effector position it puts the arm at, pick and place points, pa
 duration.
 
 Every instance of a benchmark task is a scenario too, named `<task>/<split>:<index>` with task \
-`paths`, `paths-accurate` or `payload`, split `train` (index 0..train_count, default 16) or \
-`heldout` (index 0..=heldout_count, default 200; the last one is the paper's `test` path under \
-the task's rules), e.g. `paths/heldout:3`. `gfsclik tasks` lists the sets; `--task` lists a \
+`paths`, `paths-accurate`, `payload` or `conveyor`, split `train` (index 0..train_count, default \
+16) or `heldout` (index 0..=heldout_count, default 200; the last one is the paper's `test` path \
+under the task's rules; `conveyor` has no `test`: index 0..heldout_count), e.g. \
+`paths/heldout:3`. `gfsclik tasks` lists the sets; `--task` lists a \
 task's instances here (building them costs one plain-CLIK episode per candidate).
 
 Examples:
@@ -198,6 +200,10 @@ evaluation of a genome on an N-instance set costs N closed-loop episodes.
 exceeds rmse_ratio (default 1) × plain CLIK's RMSE on the same instance
   payload         as paths, each instance with an unknown payload (default 0-0.5 kg) and \
 link-mass errors (default ±10 %) in the plant; the controller keeps the nominal model
+  conveyor        conveyor pick-and-place: the reference meets a point moving on a belt \
+(default 0.05-0.25 m/s) with matched position and velocity, rides with it, and goes on to rest; \
+the object is picked from the belt or (the mirror case) placed on it, and its mass (default \
+0-0.3 kg) is in the plant only; held out: 200 other motions (no `test`)
 
 Generated instances (every task but paper) are drawn from the Monte Carlo path family \
 (`monte_carlo` in the config) with their own seeded streams (`tasks.seed`), disjoint from every \
@@ -302,7 +308,8 @@ pub struct ScenariosArgs {
     pub limit: usize,
 
     /// List the instances of this task's training and held-out sets instead (`paths`,
-    /// `paths-accurate` or `payload`; the `paper` task's are the scenarios listed without it).
+    /// `paths-accurate`, `payload` or `conveyor`; the `paper` task's are the scenarios listed
+    /// without it).
     #[arg(long, value_name = "NAME", value_parser = parse_task)]
     pub task: Option<TaskName>,
 
@@ -318,7 +325,8 @@ pub struct TasksArgs {
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
 
-    /// List only this task (repeatable): `paper`, `paths`, `paths-accurate` or `payload`.
+    /// List only this task (repeatable): `paper`, `paths`, `paths-accurate`, `payload` or
+    /// `conveyor`.
     #[arg(long, value_name = "NAME", value_parser = parse_task)]
     pub task: Vec<TaskName>,
 
@@ -568,7 +576,8 @@ pub struct TrainArgs {
     pub scenario: ScenarioId,
 
     /// Minimise the set fitness of this task's training set instead of one scenario: `paper`,
-    /// `paths`, `paths-accurate` or `payload` (see `gfsclik tasks`). Not with --scenario.
+    /// `paths`, `paths-accurate`, `payload` or `conveyor` (see `gfsclik tasks`). Not with
+    /// --scenario.
     #[arg(long, value_name = "NAME", value_parser = parse_task, conflicts_with = "scenario")]
     pub task: Option<TaskName>,
 
@@ -644,7 +653,7 @@ pub struct EvaluateArgs {
     pub scenario: Vec<EvalTarget>,
 
     /// Evaluate on this task's training and held-out sets instead (`paper`, `paths`,
-    /// `paths-accurate` or `payload`; see `gfsclik tasks`). Not with --scenario.
+    /// `paths-accurate`, `payload` or `conveyor`; see `gfsclik tasks`). Not with --scenario.
     #[arg(long, value_name = "NAME", value_parser = parse_task, conflicts_with = "scenario")]
     pub task: Option<TaskName>,
 

@@ -28,6 +28,10 @@ heldout_count = 2
 [tasks.payload]
 train_count = 2
 heldout_count = 3
+
+[tasks.conveyor]
+train_count = 2
+heldout_count = 3
 ";
 
 fn gfsclik(args: &[&str], cwd: &Path) -> Output {
@@ -89,9 +93,13 @@ fn tasks_lists_every_task_with_its_sets() {
     assert_eq!(v["path_generator"]["count"], 3);
     let tasks = v["tasks"].as_array().unwrap();
     let names: Vec<&str> = tasks.iter().map(|t| t["name"].as_str().unwrap()).collect();
-    assert_eq!(names, ["paper", "paths", "paths-accurate", "payload"]);
+    assert_eq!(
+        names,
+        ["paper", "paths", "paths-accurate", "payload", "conveyor"]
+    );
     let cfg = small_config();
-    let counts = [(1, 4), (3, 5), (2, 3), (2, 4)];
+    // (The conveyor's held-out set has no paper `test` at its end.)
+    let counts = [(1, 4), (3, 5), (2, 3), (2, 4), (2, 3)];
     for (t, (train, heldout)) in tasks.iter().zip(counts) {
         let task: TaskName = t["name"].as_str().unwrap().parse().unwrap();
         assert!(!t["description"].as_str().unwrap().is_empty());
@@ -207,6 +215,139 @@ fn bad_task_settings_and_names_are_refused_with_the_value() {
             err.contains("`path`") && err.contains("paths-accurate"),
             "{args:?}: {err}"
         );
+    }
+}
+
+#[test]
+fn the_conveyor_task_is_listed_simulated_and_evaluated_zero_shot() {
+    let dir = workdir();
+    let p = dir.path();
+    let v = json(
+        &[
+            "tasks",
+            "--json",
+            "--config",
+            "small.toml",
+            "--task",
+            "conveyor",
+        ],
+        p,
+    );
+    let t = &v["tasks"][0];
+    assert_eq!(t["name"], "conveyor");
+    assert_eq!(t["parameters"]["tasks.conveyor.speed_mps"][1], 0.25);
+    assert_eq!(t["heldout"]["last"], "conveyor/heldout:2");
+    // Any genome (here a random one, trained on nothing) is evaluated on the held-out
+    // conveyor set; its per-instance numbers are those of `simulate` on the instance's id.
+    let base = [
+        "evaluate",
+        "--task",
+        "conveyor",
+        "--config",
+        "small.toml",
+        "--genome",
+    ];
+    let mut args = base.to_vec();
+    args.extend(["random.json", "--json"]);
+    let r = json(&args, p);
+    assert_eq!(r["task"], "conveyor");
+    assert_eq!(
+        r["task_hash"],
+        gfsclik_study::task::definition_hash(&small_config(), TaskName::Conveyor).unwrap()
+    );
+    assert_eq!(r["heldout"]["count"], 3);
+    let inst = &r["heldout"]["instances"][2];
+    assert_eq!(inst["name"], "conveyor/heldout:2");
+    let sim = json(
+        &[
+            "simulate",
+            "--scenario",
+            "conveyor/heldout:2",
+            "--controller",
+            "gfs",
+            "--genome",
+            "random.json",
+            "--config",
+            "small.toml",
+            "--json",
+        ],
+        p,
+    );
+    assert_eq!(sim["effort"], inst["gfs"]["effort"]);
+    assert_eq!(sim["fitness"], inst["gfs"]["fitness"]);
+    // The neutral genome is plain CLIK there too.
+    let mut args = base.to_vec();
+    args.extend(["neutral.json", "--json"]);
+    let n = json(&args, p);
+    let ratio = n["heldout"]["median_effort_ratio"].as_f64().unwrap();
+    assert!((ratio - 1.0).abs() < 1e-9, "{ratio}");
+    // The figure of the held-out set draws.
+    let mut args = base.to_vec();
+    args.extend(["random.json", "--plot", "conveyor.png"]);
+    assert!(ok(&args, p).contains("plot: conveyor.png"));
+    // No `test` instance at the end, and bad belt settings are refused with the value.
+    let err = fails(
+        &[
+            "simulate",
+            "--scenario",
+            "conveyor/heldout:3",
+            "--controller",
+            "clik",
+            "--config",
+            "small.toml",
+        ],
+        p,
+    );
+    assert!(
+        err.contains("conveyor/heldout:3") && err.contains("0..3"),
+        "{err}"
+    );
+    for (toml, name, value) in [
+        (
+            "[tasks.conveyor]
+speed_mps = [-0.1, 0.2]
+",
+            "tasks.conveyor.speed_mps",
+            "[-0.1, 0.2]",
+        ),
+        (
+            "[tasks.conveyor]
+meet_radius_m = [0.4, 1.5]
+",
+            "tasks.conveyor.meet_radius_m",
+            "[0.4, 1.5]",
+        ),
+        (
+            "[tasks.conveyor]
+meet_s = [1.0, 9.0]
+",
+            "tasks.conveyor.meet_s",
+            "[1, 9]",
+        ),
+        (
+            "[tasks.conveyor]
+object_kg = [0.1, 0.2, 0.3]
+",
+            "object_kg",
+            "invalid length 3",
+        ),
+    ] {
+        fs::write(p.join("bad.toml"), toml).unwrap();
+        for args in [
+            vec!["tasks", "--config", "bad.toml", "--task", "conveyor"],
+            vec![
+                "evaluate",
+                "--task",
+                "conveyor",
+                "--genome",
+                "neutral.json",
+                "--config",
+                "bad.toml",
+            ],
+        ] {
+            let err = fails(&args, p);
+            assert!(err.contains(name) && err.contains(value), "{args:?}: {err}");
+        }
     }
 }
 

@@ -250,6 +250,24 @@ impl Trajectory {
         Vector2::from(self.waypoints_m[self.waypoints_m.len() - 1])
     }
 
+    /// Where the object is picked (m): [`start`](Self::start), or on a belt whose pick moves,
+    /// the belt point at the meeting.
+    pub fn pick_point(&self) -> Vector2<f64> {
+        match &self.belt {
+            Some(b) if b.moving == BeltEnd::Pick => b.point_at(b.handover_s()),
+            _ => self.start(),
+        }
+    }
+
+    /// Where the object is placed (m): [`end`](Self::end), or on a belt whose place moves, the
+    /// belt point at the end of the dwell (the release).
+    pub fn place_point(&self) -> Vector2<f64> {
+        match &self.belt {
+            Some(b) if b.moving == BeltEnd::Place => b.point_at(b.handover_s()),
+            _ => self.end(),
+        }
+    }
+
     /// The path p(s) and its first two derivatives with respect to s ∈ [0, 1]. With a belt the
     /// path is parametrised by time, s = t/T.
     pub fn path(&self, s: f64) -> [Vector2<f64>; 3] {
@@ -638,6 +656,13 @@ mod tests {
             for (ts, p) in [(0.0, t.start()), (5.0, t.end()), (7.0, t.end())] {
                 let r = t.sample(ts);
                 assert!((r.x - p).norm() < 1e-15 && r.v.norm() < 1e-15 && r.a.norm() < 1e-15);
+            }
+            // The object changes hands on the belt.
+            let on_belt = belt.point_at(belt.handover_s());
+            let (pick, place) = (t.pick_point(), t.place_point());
+            match moving {
+                BeltEnd::Pick => assert!(pick == on_belt && place == t.end()),
+                BeltEnd::Place => assert!(pick == t.start() && place == on_belt),
             }
             let first = plan.approach.sample(0.0);
             assert!((first.x - t.start()).norm() < 1e-15 && first.v.norm() < 1e-15);

@@ -64,7 +64,7 @@ pub(crate) fn task_set(
 
 /// Parses the `task` and `split` arguments (errors name the value and the accepted forms).
 pub(crate) fn task_and_split(task: &NameArg, split: &NameArg) -> Result<(TaskName, Split)> {
-    let forms = "`paper`, `paths`, `paths-accurate` or `payload`";
+    let forms = "`paper`, `paths`, `paths-accurate`, `payload` or `conveyor`";
     let task: TaskName = task.get("task", forms)?.parse()?;
     let split: Split = split.get("split", "`train` or `heldout`")?.parse()?;
     Ok((task, split))
@@ -149,7 +149,8 @@ fn tasks<'py>(py: Python<'py>, config: Option<&Bound<'py, PyAny>>) -> Result<Bou
 /// Args:
 ///     genomes: an ``(n, 62)`` real array or a sequence of :class:`Genome` objects (or of
 ///         62-value vectors), as :func:`evaluate_batch`.
-///     task: ``"paper"``, ``"paths"``, ``"paths-accurate"`` or ``"payload"``.
+///     task: ``"paper"``, ``"paths"``, ``"paths-accurate"``, ``"payload"`` or
+///         ``"conveyor"``.
 ///     split: ``"train"`` (what an optimizer trains on) or ``"heldout"`` (what its solution is
 ///         scored on).
 ///     config: ``None``, a dict of config sections, or a ``.toml``/``.json`` path.

@@ -28,6 +28,7 @@ SMALL = {
         "paths": {"train_count": 3, "heldout_count": 4},
         "paths-accurate": {"train_count": 2, "heldout_count": 2},
         "payload": {"train_count": 3, "heldout_count": 2},
+        "conveyor": {"train_count": 2, "heldout_count": 2},
     },
     "monte_carlo": {"count": 3},
 }
@@ -47,7 +48,9 @@ def _listed(task):
 
 def test_tasks_list_every_task_with_its_instance_names_and_counts():
     listed = gfsclik.tasks(SMALL)
-    assert [t["task"] for t in listed] == ["paper", "paths", "paths-accurate", "payload"]
+    assert [t["task"] for t in listed] == [
+        "paper", "paths", "paths-accurate", "payload", "conveyor"
+    ]
     paper, paths = listed[0], listed[1]
     assert paper["train"] == ["train"] and paper["heldout"] == ["test", "mc:0", "mc:1", "mc:2"]
     assert paths["train"] == [f"paths/train:{i}" for i in range(3)]
@@ -152,6 +155,7 @@ def _no_warnings(check, env):
     [
         lambda: GfsClikEnv(task="paths", config=SMALL),
         lambda: GfsClikEnv(task="payload", split="heldout", config=SMALL),
+        lambda: GfsClikEnv(task="conveyor", split="heldout", config=SMALL),
         lambda: gymnasium.make("GfsClik-v0", task="paths", config=SMALL).unwrapped,
         lambda: GfsClikScheduleEnv(task="paths", decision_interval=50, config=SMALL),
         lambda: gymnasium.make(
@@ -202,6 +206,38 @@ def test_each_reset_draws_a_seeded_instance_of_the_training_set():
     assert info["episode_result"]["scenario"] == sched.unwrapped.scenario_name
     assert info["episode_result"]["scenario"] in _listed("payload")["train"]
     assert sched.unwrapped.max_episode_decisions >= sched.unwrapped._core.episode_decisions
+
+
+def test_conveyor_envs_reset_and_step_on_the_conveyor_sets():
+    conveyor = _listed("conveyor")
+    assert conveyor["train"] == ["conveyor/train:0", "conveyor/train:1"]
+    # No paper `test` at the end of the conveyor's held-out set.
+    assert conveyor["heldout"] == ["conveyor/heldout:0", "conveyor/heldout:1"]
+    env = gymnasium.make("GfsClik-v0", task="conveyor", config=SMALL)
+    obs, info = env.reset(seed=3)
+    assert obs.shape == env.observation_space.shape and info["scenario"] in conveyor["train"]
+    _, reward, terminated, _, info = env.step(np.zeros(62, np.float32))
+    assert terminated and np.isfinite(reward) and info["scenario"] in conveyor["train"]
+    fixed = GfsClikEnv(scenario=info["scenario"], config=SMALL)
+    fixed.reset(seed=0)
+    assert info["fitness"] == fixed.step(np.zeros(62, np.float32))[4]["fitness"] == -reward
+    sched = gymnasium.make("GfsClikSchedule-v0", task="conveyor", split="heldout",
+                           decision_interval=500, config=SMALL)
+    sched.reset(seed=1)
+    while True:
+        _, reward, terminated, _, info = sched.step(np.zeros(2, np.float32))
+        assert np.isfinite(reward)
+        if terminated:
+            break
+    assert info["episode_result"]["scenario"] in conveyor["heldout"]
+    # The set fitness of a genome on the held-out conveyor set: the zero-shot protocol.
+    X = _genomes(2)
+    j = gfsclik.evaluate_task(X, "conveyor", "heldout", config=SMALL, normalized=True)
+    for x, value in zip(X, j):
+        g = gfsclik.Genome.from_normalized(x)
+        single = [gfsclik.simulate(n, "gfs", g, config=SMALL, trace=False).fitness
+                  for n in conveyor["heldout"]]
+        assert value == pytest.approx(np.mean(single), rel=1e-12)
 
 
 def test_task_and_scenario_are_exclusive_and_split_needs_a_task():

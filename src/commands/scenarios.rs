@@ -100,10 +100,14 @@ fn task_instances(args: &ScenariosArgs, cfg: &Config, task: TaskName) -> Result<
     let _ = writeln!(
         out,
         "Instances of task `{task}` for `gfsclik simulate --scenario ID`: {task}/train:0 … \
-         {task}/train:{} and {task}/heldout:0 … {task}/heldout:{} (the last is the paper's \
-         `test` path under the task's rules).",
+         {task}/train:{} and {task}/heldout:0 … {task}/heldout:{}{}.",
         counts[0] - 1,
         counts[1] - 1,
+        if task == TaskName::Conveyor {
+            " (conveyor motions only: pick and place are where the object changes hands)"
+        } else {
+            " (the last is the paper's `test` path under the task's rules)"
+        },
     );
     out.push_str(&table(&scenarios, cfg));
     if shown[0] < counts[0] || shown[1] < counts[1] {
@@ -147,7 +151,7 @@ fn table(scenarios: &[Scenario], cfg: &Config) -> String {
         .iter()
         .map(|s| {
             let x0 = s.start_end_effector(&cfg.arm);
-            let (pick, place) = (s.trajectory.start(), s.trajectory.end());
+            let (pick, place) = (s.trajectory.pick_point(), s.trajectory.place_point());
             [
                 s.name.clone(),
                 format!("{:.3} s", s.trajectory.duration_s),
@@ -192,7 +196,7 @@ fn table(scenarios: &[Scenario], cfg: &Config) -> String {
 /// One scenario as JSON: the scenario itself plus derived points.
 fn describe(s: &Scenario, arm: &ArmParams) -> Value {
     let x0 = s.start_end_effector(arm);
-    let (pick, place) = (s.trajectory.start(), s.trajectory.end());
+    let (pick, place) = (s.trajectory.pick_point(), s.trajectory.place_point());
     let mut v = json!({
         "name": s.name,
         "q0_rad": s.q0_rad,
@@ -206,6 +210,9 @@ fn describe(s: &Scenario, arm: &ArmParams) -> Value {
     });
     if let (Some(limit), Some(obj)) = (s.rmse_limit_m, v.as_object_mut()) {
         obj.insert("rmse_limit_m".into(), json!(limit));
+    }
+    if let (Some(belt), Some(obj)) = (&s.trajectory.belt, v.as_object_mut()) {
+        obj.insert("belt".into(), json!(belt));
     }
     v
 }

@@ -56,6 +56,24 @@ pub fn parameters(cfg: &Config, task: TaskName) -> Vec<(&'static str, Value)> {
             v.push(("tasks.payload.mass_error", json!(t.payload.mass_error)));
             v
         }
+        TaskName::Conveyor => {
+            let c = &t.conveyor;
+            let mut v = generated(
+                ["tasks.conveyor.train_count", "tasks.conveyor.heldout_count"],
+                c.sizes,
+            );
+            v.extend([
+                ("tasks.conveyor.speed_mps", json!(c.speed_mps)),
+                ("tasks.conveyor.meet_radius_m", json!(c.meet_radius_m)),
+                ("tasks.conveyor.meet_angle_rad", json!(c.meet_angle_rad)),
+                ("tasks.conveyor.meet_s", json!(c.meet_s)),
+                ("tasks.conveyor.dwell_s", json!(c.dwell_s)),
+                ("tasks.conveyor.duration_s", json!(c.duration_s)),
+                ("tasks.conveyor.place_fraction", json!(c.place_fraction)),
+                ("tasks.conveyor.object_kg", json!(c.object_kg)),
+            ]);
+            v
+        }
     }
 }
 

@@ -526,7 +526,7 @@ impl Study {
             Some(_) => return Err(StudyError::value(
                 "tasks",
                 "[]",
-                "a non-empty list of task names (`paper`, `paths`, `paths-accurate`, `payload`)",
+                "a non-empty list of task names (`paper`, `paths`, `paths-accurate`, `payload`, `conveyor`)",
             )),
         };
         if let Some(w) = scenarios

@@ -12,7 +12,8 @@ task's training set and held-out set.
 
 ``task`` (default ``"paper"``): the benchmark task of the run. On ``paper`` the runners train
 on the run's ``scenario`` and a policy is evaluated on ``[scenario]`` and ``[test_scenario,
-mc:0, …]``, as the paper does; on another task (``paths``, ``paths-accurate``, ``payload``)
+mc:0, …]``, as the paper does; on another task (``paths``, ``paths-accurate``, ``payload``,
+``conveyor``)
 they train on the task's training set (:func:`gfsclik.tasks`) and a policy is evaluated on its
 training and held-out sets. A Python optimizer's evaluation of a genome on an N-instance set
 costs N episodes (:func:`gfsclik.evaluate_task`), so its budget buys ``budget // N``

@@ -96,14 +96,17 @@ class GfsClikEnv(NativeEnv):
     of a benchmark task's set, :func:`gfsclik.tasks` lists them), or ``"random"``: a fresh Monte
     Carlo scenario per reset, generated with a seed drawn from the environment's seeded stream.
 
-    Or ``task`` (``"paper"``, ``"paths"``, ``"paths-accurate"``, ``"payload"``) with ``split``
+    Or ``task`` (``"paper"``, ``"paths"``, ``"paths-accurate"``, ``"payload"``,
+    ``"conveyor"``) with ``split``
     (``"train"``, default, or ``"heldout"`` for evaluation): the set is built once, when the
     env is, and each reset draws an instance of it uniformly from the environment's seeded
     stream (``info["scenario"]`` and :attr:`scenario_name` name it, e.g. ``paths/train:3``;
     :attr:`instances` lists the set). The observation describes the instance drawn, as
     above, so a policy can adapt to it. The instance's rules are the task's: in
     ``paths-accurate`` the position penalty also applies above the instance's RMSE limit, in
-    ``payload`` the plant carries an unknown payload and mass errors.
+    ``payload`` the plant carries an unknown payload and mass errors, in ``conveyor`` the
+    reference meets a point moving on a belt and the plant carries the object between pick and
+    place (the belt's state is not in the observation: the reference samples are).
 
     ## Episode End
 

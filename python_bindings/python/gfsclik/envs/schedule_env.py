@@ -150,7 +150,7 @@ class GfsClikScheduleEnv(NativeEnv):
       ``"random"``; ``reset(options={"scenario": ...})`` overrides it for one episode (an
       instance of the env's own set is taken from the set, not generated again).
     * ``task``: a benchmark task (``"paper"``, ``"paths"``, ``"paths-accurate"``,
-      ``"payload"``) instead of ``scenario`` (both: :class:`gfsclik.ConfigError`); ``split``:
+      ``"payload"``, ``"conveyor"``) instead of ``scenario`` (both: :class:`gfsclik.ConfigError`); ``split``:
       its ``"train"`` (default) or ``"heldout"`` set.
     * ``config``: None, a dict of config sections, or a ``.toml`` / ``.json`` path.
     * ``render_mode``: None, ``"rgb_array"`` or ``"human"`` (pygame). Rendering records the
