@@ -995,6 +995,35 @@ mod tests {
     }
 
     #[test]
+    fn a_conveyor_study_plans_its_sets_and_leaves_the_other_tasks_keys_alone() {
+        let s = study(
+            "tasks = [\"conveyor\"]\n[config.tasks.conveyor]\ntrain_count = 2\nheldout_count = 2",
+        );
+        let plan = s.plan().unwrap();
+        assert_eq!(plan[0].scenario, "conveyor/train");
+        assert_eq!(
+            plan[0].train_instances,
+            ["conveyor/train:0", "conveyor/train:1"]
+        );
+        // No paper `test` at the end of the conveyor's held-out set.
+        assert_eq!(
+            plan[0].heldout_instances,
+            ["conveyor/heldout:0", "conveyor/heldout:1"]
+        );
+        // With its defaults the conveyor section is not in the config, so the other tasks'
+        // run keys and hashes are those of a study written before the task existed.
+        let before = study("tasks = [\"paths\"]");
+        let explicit = study("tasks = [\"paths\"]\n[config.tasks.conveyor]\nplace_fraction = 0.5");
+        assert_eq!(before.config_hash(), explicit.config_hash());
+        assert_eq!(
+            before.plan().unwrap()[0].run_key,
+            explicit.plan().unwrap()[0].run_key
+        );
+        let changed = study("tasks = [\"paths\"]\n[config.tasks.conveyor]\nplace_fraction = 0.2");
+        assert_ne!(before.config_hash(), changed.config_hash());
+    }
+
+    #[test]
     fn tasks_expand_to_targets_with_their_instances() {
         let s = study("tasks = [\"paths\", \"paper\"]\n[config.tasks.paths]\ntrain_count = 2\nheldout_count = 3");
         let plan = s.plan().unwrap();
