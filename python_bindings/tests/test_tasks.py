@@ -214,8 +214,9 @@ def test_conveyor_envs_reset_and_step_on_the_conveyor_sets():
     # No paper `test` at the end of the conveyor's held-out set.
     assert conveyor["heldout"] == ["conveyor/heldout:0", "conveyor/heldout:1"]
     env = gymnasium.make("GfsClik-v0", task="conveyor", config=SMALL)
-    obs, info = env.reset(seed=3)
-    assert obs.shape == env.observation_space.shape and info["scenario"] in conveyor["train"]
+    obs, _ = env.reset(seed=3)
+    assert obs.shape == env.observation_space.shape
+    assert env.unwrapped.scenario_name in conveyor["train"]
     _, reward, terminated, _, info = env.step(np.zeros(62, np.float32))
     assert terminated and np.isfinite(reward) and info["scenario"] in conveyor["train"]
     fixed = GfsClikEnv(scenario=info["scenario"], config=SMALL)
