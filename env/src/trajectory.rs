@@ -175,7 +175,7 @@ impl Belt {
             ("end of the dwell", self.meet_s + self.dwell_s),
         ] {
             let p = self.point_at(t);
-            if !(p.norm() <= max_radius_m) {
+            if p.norm().is_nan() || p.norm() > max_radius_m {
                 return Err(EnvError::InvalidParameter {
                     name: prefix.to_string(),
                     value: format!(
@@ -530,6 +530,8 @@ fn natural_spline_second_derivatives(u: &[f64], p: &[Vector2<f64>]) -> Vec<Vecto
 
 #[cfg(test)]
 mod tests {
+    // Exact comparisons are the point where they are made (ends, joins, the belt's points).
+    #![allow(clippy::float_cmp, clippy::type_complexity)]
     use super::*;
 
     fn traj() -> Trajectory {
