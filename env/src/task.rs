@@ -1196,7 +1196,10 @@ mod tests {
             }
             checked[usize::from(belt.moving == BeltEnd::Place)] = true;
         }
-        assert!(checked[0] || checked[1], "no instance carries an object");
+        assert!(
+            checked[0] && checked[1],
+            "both cases carry an object in this set"
+        );
     }
 
     #[test]
