@@ -3,10 +3,10 @@
 //! position errors and the GFS gain multipliers over time.
 
 use super::{
-    bounds, check_finite, check_finite_scalar, decimate, draw_legend, equal_aspect, padded,
-    quiet_corner, render_figure, time_panel_with, tint, workspace_chart, Figure, HLine,
-    LegendEntry, Panel, PlotFormat, Series, Swatch, C_BLUE, C_GREEN, C_GREY, C_GRID_BOLD, C_PURPLE,
-    C_RED, FAMILY, JOINT_COLOURS,
+    belt_line, bounds, check_finite, check_finite_scalar, decimate, draw_belt, draw_legend,
+    equal_aspect, padded, quiet_corner, render_figure, time_panel_with, tint, workspace_chart,
+    Figure, HLine, LegendEntry, Panel, PlotFormat, Series, Swatch, C_BELT, C_BLUE, C_GREEN, C_GREY,
+    C_GRID_BOLD, C_PURPLE, C_RED, FAMILY, JOINT_COLOURS,
 };
 use crate::error::{bail, Result};
 use crate::text::num;
@@ -513,7 +513,8 @@ where
         .map(|r| (r.t, pose(input.arm, r.q)))
         .collect();
     let start = input.scenario.start_end_effector(input.arm);
-    let (pick, place) = (traj.start(), traj.end());
+    let (pick, place) = (traj.pick_point(), traj.place_point());
+    let belt = belt_line(traj);
 
     let all = || {
         reference
@@ -523,6 +524,7 @@ where
             .chain(&start_pose)
             .chain(clik_poses.iter().flat_map(|p| p.1.iter()))
             .chain(gfs_poses.iter().flat_map(|p| p.1.iter()))
+            .chain(&belt)
             .copied()
     };
     let (x0, x1) = bounds(all().map(|p| p.0).chain([0.0])).unwrap_or((-1.0, 1.0));
@@ -554,6 +556,8 @@ where
     );
     let corner = quiet_corner(all(), &xr, &yr, (0.34, 0.34));
     let mut chart = workspace_chart(&chart_area, (margin, x_label, y_label), xr, yr)?;
+    let pose_times: Vec<f64> = gfs_poses.iter().map(|p| p.0).collect();
+    draw_belt(&mut chart, traj, &pose_times, false)?;
 
     // Poses of each controller, light; CLIK's wider so that both show where they coincide.
     // The time is written at CLIK's end effector (once per time).
@@ -624,7 +628,7 @@ where
         BLACK.stroke_width(3),
     )))?;
 
-    let entries = [
+    let mut entries = vec![
         LegendEntry::line("reference path x_d", C_REF, 1, false),
         LegendEntry::line("plain CLIK end-effector path", C_CLIK, 3, false),
         LegendEntry::line("GFS-CLIK end-effector path", C_GFS, 3, true),
@@ -636,6 +640,18 @@ where
         LegendEntry::marker("pick point", Swatch::Triangle(C_BLUE)),
         LegendEntry::marker("place point", Swatch::Cross(BLACK)),
     ];
+    if traj.belt.is_some() {
+        entries.push(LegendEntry::line(
+            "belt (its point over 0–T)",
+            C_BELT,
+            7,
+            false,
+        ));
+        entries.push(LegendEntry::marker(
+            "object on the belt; meeting point (circle)",
+            Swatch::Square(C_BELT),
+        ));
+    }
     match below {
         Some(below) => {
             let (bw, _) = below.dim_in_pixel();

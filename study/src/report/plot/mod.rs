@@ -6,6 +6,7 @@ use crate::error::{bail, Result, StudyError};
 use gfsclik_env::arm::ArmParams;
 use gfsclik_env::episode::{EpisodeResult, TraceRow};
 use gfsclik_env::scenario::Scenario;
+use gfsclik_env::trajectory::{BeltEnd, Trajectory};
 use nalgebra::Vector3;
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
@@ -600,18 +601,21 @@ where
         })
         .collect();
     let start = input.scenario.start_end_effector(input.arm);
-    let (pick, place) = (traj.start(), traj.end());
+    let (pick, place) = (traj.pick_point(), traj.place_point());
+    let belt = belt_line(traj);
 
     let xs = reference
         .iter()
         .chain(&actual)
         .chain(poses.iter().flat_map(|p| p.1.iter()))
+        .chain(&belt)
         .map(|p| p.0)
         .chain([0.0, start.x]);
     let ys = reference
         .iter()
         .chain(&actual)
         .chain(poses.iter().flat_map(|p| p.1.iter()))
+        .chain(&belt)
         .map(|p| p.1)
         .chain([0.0, start.y]);
     let (x0, x1) = bounds(xs).unwrap_or((-1.0, 1.0));
@@ -640,6 +644,8 @@ where
         (0.3, 0.25),
     );
     let mut chart = workspace_chart(&area, (margin, x_label, y_label), xr, yr)?;
+    let pose_times: Vec<f64> = poses.iter().map(|p| p.0).collect();
+    draw_belt(&mut chart, traj, &pose_times, true)?;
 
     // Arm poses, lighter for earlier times.
     let count = poses.len();
@@ -735,6 +741,102 @@ where
         .border_style(C_GRID_BOLD)
         .label_font((FAMILY, 15))
         .draw()?;
+    Ok(())
+}
+
+/// The belt's colour in the workspace figures.
+const C_BELT: RGBColor = RGBColor(166, 118, 64);
+
+/// A conveyor trajectory's belt as drawn: the segment its moving point covers over the episode
+/// [0, T] (m); empty without a belt.
+fn belt_line(traj: &Trajectory) -> Vec<(f64, f64)> {
+    traj.belt.as_ref().map_or_else(Vec::new, |b| {
+        [0.0, traj.duration_s]
+            .iter()
+            .map(|&t| {
+                let p = b.point_at(t);
+                (p.x, p.y)
+            })
+            .collect()
+    })
+}
+
+/// Draws a conveyor trajectory's belt: the segment the moving point covers over the episode (an
+/// arrowhead at its end shows the direction), the object on the belt at each of `times` while
+/// the belt carries it (before the pick, or after the release), and the meeting point.
+/// `legend`: label the three for the chart's series legend. Nothing without a belt.
+fn draw_belt<DB>(
+    chart: &mut ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    traj: &Trajectory,
+    times: &[f64],
+    legend: bool,
+) -> Result<()>
+where
+    DB: DrawingBackend,
+    DB::ErrorType: 'static,
+{
+    let Some(belt) = &traj.belt else {
+        return Ok(());
+    };
+    let line = belt_line(traj);
+    let anno = chart.draw_series(std::iter::once(PathElement::new(
+        line.clone(),
+        C_BELT.mix(0.55).stroke_width(9),
+    )))?;
+    if legend {
+        anno.label(format!(
+            "belt, {} m/s (its point over 0–T)",
+            num(belt.speed_mps)
+        ))
+        .legend(|(x, y)| {
+            PathElement::new(vec![(x, y), (x + 20, y)], C_BELT.mix(0.55).stroke_width(7))
+        });
+    }
+    if let Some(&end) = line.last() {
+        chart.draw_series(std::iter::once(TriangleMarker::new(
+            end,
+            8,
+            C_BELT.filled(),
+        )))?;
+    }
+    let on_belt = |t: f64| match belt.moving {
+        BeltEnd::Pick => t < belt.meet_s,
+        BeltEnd::Place => t > belt.meet_s + belt.dwell_s,
+    };
+    let objects: Vec<(f64, f64)> = times
+        .iter()
+        .filter(|&&t| on_belt(t))
+        .map(|&t| {
+            let p = belt.point_at(t);
+            (p.x, p.y)
+        })
+        .collect();
+    if !objects.is_empty() {
+        let anno =
+            chart.draw_series(objects.iter().map(|&p| {
+                EmptyElement::at(p) + Rectangle::new([(-6, -6), (6, 6)], C_BELT.filled())
+            }))?;
+        if legend {
+            anno.label("object on the belt (at the pose times)")
+                .legend(|(x, y)| {
+                    Rectangle::new([(x + 4, y - 6), (x + 16, y + 6)], C_BELT.filled())
+                });
+        }
+    }
+    let meet = belt.point_at(belt.meet_s);
+    let anno = chart.draw_series(std::iter::once(Circle::new(
+        (meet.x, meet.y),
+        11,
+        C_BELT.stroke_width(3),
+    )))?;
+    if legend {
+        anno.label(format!("meeting point (t = {} s)", num(belt.meet_s)))
+            .legend(|(x, y)| Circle::new((x + 10, y), 7, C_BELT.stroke_width(3)));
+    }
     Ok(())
 }
 

@@ -538,3 +538,69 @@ fn controller_bad_input_is_refused() {
     let msg = error_of(render_rules_surfaces(PlotFormat::Svg, &input));
     assert!(msg.contains("gain scale"), "{msg}");
 }
+
+/// The SVG of the one-episode figure of `e`'s GFS run.
+fn episode_svg(e: &Episodes) -> String {
+    let rows = e.gfs.trace.clone().unwrap_or_default();
+    let input = PlotInput {
+        scenario: &e.scenario,
+        arm: &e.cfg.arm,
+        rows: &rows,
+        result: &e.gfs,
+        genome: Some("some"),
+        position_error_limit_m: e.cfg.fitness.position_error_limit_m,
+    };
+    both(
+        &format!("episode_{}", e.scenario.name.replace(['/', ':'], "_")),
+        |f| render(f, &input),
+    );
+    String::from_utf8(render(PlotFormat::Svg, &input).expect("svg")).expect("utf-8")
+}
+
+#[test]
+fn conveyor_figures_draw_the_belt_for_both_cases() {
+    use gfsclik_env::task::{Split, TaskName};
+    use gfsclik_env::trajectory::BeltEnd;
+    let mut seen = (false, false);
+    for index in 0..12 {
+        let e = episodes(ScenarioId::Instance {
+            task: TaskName::Conveyor,
+            split: Split::Heldout,
+            index,
+        });
+        let belt = e
+            .scenario
+            .trajectory
+            .belt
+            .as_ref()
+            .expect("a conveyor instance has a belt");
+        let case = match belt.moving {
+            BeltEnd::Pick => &mut seen.0,
+            BeltEnd::Place => &mut seen.1,
+        };
+        if *case {
+            continue;
+        }
+        *case = true;
+        let svg = episode_svg(&e);
+        for label in ["belt, ", "object on the belt", "meeting point (t = "] {
+            assert!(
+                svg.contains(label),
+                "{}: no {label:?} in the figure",
+                e.scenario.name
+            );
+        }
+        let rows_c = e.clik.trace.clone().unwrap_or_default();
+        let rows_g = e.gfs.trace.clone().unwrap_or_default();
+        let input = comparison_input(&e, &rows_c, &rows_g);
+        let name = format!("comparison_{}", e.scenario.name.replace(['/', ':'], "_"));
+        both(&name, |f| render_comparison(f, &input));
+        let svg = String::from_utf8(render_comparison(PlotFormat::Svg, &input).expect("svg"))
+            .expect("utf-8");
+        assert!(svg.contains("belt (its point over 0–T)"), "{name}");
+    }
+    assert_eq!(seen, (true, true), "12 held-out instances hold both cases");
+    // A static scenario's figures have no belt.
+    let e = episodes(ScenarioId::Test);
+    assert!(!episode_svg(&e).contains("belt"));
+}
