@@ -120,6 +120,15 @@ impl Belt {
         }
     }
 
+    /// Whether the belt carries the object at time `t_s` (s): before the hand-over for `pick`
+    /// (the object arrives on the belt), after it for `place` (the object leaves on it).
+    pub fn carries_object_at(&self, t_s: f64) -> bool {
+        match self.moving {
+            BeltEnd::Pick => t_s < self.handover_s(),
+            BeltEnd::Place => t_s > self.handover_s(),
+        }
+    }
+
     /// The payload the plant carries before and after [`handover_s`](Self::handover_s) (kg).
     pub fn payload_kg(&self) -> [f64; 2] {
         match self.moving {

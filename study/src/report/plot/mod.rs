@@ -6,7 +6,7 @@ use crate::error::{bail, Result, StudyError};
 use gfsclik_env::arm::ArmParams;
 use gfsclik_env::episode::{EpisodeResult, TraceRow};
 use gfsclik_env::scenario::Scenario;
-use gfsclik_env::trajectory::{BeltEnd, Trajectory};
+use gfsclik_env::trajectory::Trajectory;
 use nalgebra::Vector3;
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
@@ -803,13 +803,9 @@ where
             C_BELT.filled(),
         )))?;
     }
-    let on_belt = |t: f64| match belt.moving {
-        BeltEnd::Pick => t < belt.meet_s,
-        BeltEnd::Place => t > belt.meet_s + belt.dwell_s,
-    };
     let objects: Vec<(f64, f64)> = times
         .iter()
-        .filter(|&&t| on_belt(t))
+        .filter(|&&t| belt.carries_object_at(t))
         .map(|&t| {
             let p = belt.point_at(t);
             (p.x, p.y)
