@@ -140,7 +140,9 @@ fn reference_points(prepared: &PreparedScenario) -> Vec<[f64; 2]> {
     pts
 }
 
-/// The render data tuple `(arm (4, 2), path (n, 2), reference (m, 2), target (2,), reach, t, T)`.
+/// The render data tuple `(arm (4, 2), path (n, 2), reference (m, 2), target (2,), reach, t, T,
+/// belt (2, 2), object (1, 2))`: `belt` is the segment a conveyor's moving point covers over
+/// [0, T] and `object` the object while the belt carries it at t; both have 0 rows otherwise.
 type RenderData<'py> = (
     Bound<'py, PyArray2<f64>>,
     Bound<'py, PyArray2<f64>>,
@@ -149,6 +151,8 @@ type RenderData<'py> = (
     f64,
     f64,
     f64,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray2<f64>>,
 );
 
 fn render_data<'py>(
@@ -160,6 +164,23 @@ fn render_data<'py>(
 ) -> Result<RenderData<'py>> {
     let k = ((time_s / prepared.dt_s()).round() as usize).min(prepared.steps());
     let target = prepared.reference(k).x;
+    let trajectory = &prepared.scenario().trajectory;
+    let at = |t: f64, b: &gfsclik_env::trajectory::Belt| {
+        let p = b.point_at(t);
+        [p.x, p.y]
+    };
+    let (belt, object) = trajectory.belt.as_ref().map_or_else(
+        || (Vec::new(), Vec::new()),
+        |b| {
+            let line = vec![at(0.0, b), at(trajectory.duration_s, b)];
+            let object = if b.carries_object_at(time_s) {
+                vec![at(time_s, b)]
+            } else {
+                Vec::new()
+            };
+            (line, object)
+        },
+    );
     Ok((
         points(py, &arm_points(prepared, q))?,
         points(py, path)?,
@@ -167,7 +188,9 @@ fn render_data<'py>(
         PyArray1::from_slice(py, &[target.x, target.y]),
         prepared.plant().reach_m(),
         time_s,
-        prepared.scenario().trajectory.duration_s,
+        trajectory.duration_s,
+        points(py, &belt)?,
+        points(py, &object)?,
     ))
 }
 
@@ -337,7 +360,8 @@ impl PyGenomeEnvCore {
     }
 
     /// What the renderer draws: (arm joints (4, 2), end-effector path (n, 2), reference path
-    /// (m, 2), current target (2,), reach, time, duration) in m and s. Before the step the arm is at the
+    /// (m, 2), current target (2,), reach, time, duration, belt (2, 2) or (0, 2), object on the
+    /// belt (1, 2) or (0, 2)) in m and s. Before the step the arm is at the
     /// start pose and the path empty; after it, the whole path and the last pose. None before
     /// the first reset.
     fn render_data<'py>(
@@ -629,7 +653,8 @@ impl PyScheduleEnvCore {
     }
 
     /// What the renderer draws: (arm joints (4, 2), end-effector path so far (n, 2), reference
-    /// path (m, 2), current target (2,), reach, time, duration) in m and s; None before the first reset.
+    /// path (m, 2), current target (2,), reach, time, duration, belt (2, 2) or (0, 2), object
+    /// on the belt (1, 2) or (0, 2)) in m and s; None before the first reset.
     fn render_data<'py>(
         slf: &Bound<'py, Self>,
         py: Python<'py>,

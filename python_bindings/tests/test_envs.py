@@ -376,6 +376,31 @@ def test_rgb_array_frames_show_the_arm_and_change_as_it_moves():
     assert before.shape == (500, 500, 3) and not np.array_equal(before, after)
 
 
+def _has(frame: np.ndarray, colour: "tuple[int, int, int]") -> bool:
+    return bool(np.all(frame == np.array(colour, dtype=np.uint8), axis=-1).any())
+
+
+def test_rgb_array_frames_of_a_conveyor_show_the_belt_and_the_object_while_it_rides():
+    from gfsclik.envs.rendering import BELT, OBJECT
+
+    # heldout:1 is a `pick` instance (the object arrives on the belt), heldout:0 a `place` one
+    # (it leaves on the belt): the object is on the belt at t = 0 only for `pick`, at T only
+    # for `place`.
+    for sid, at_start, at_end in (("conveyor/heldout:1", True, False), ("conveyor/heldout:0", False, True)):
+        g = GfsClikEnv(scenario=sid, render_mode="rgb_array")
+        g.reset(seed=0)
+        before = g.render()
+        g.step(NEUTRAL)
+        after = g.render()
+        assert _has(before, BELT) and _has(after, BELT), sid
+        assert _has(before, OBJECT) == at_start and _has(after, OBJECT) == at_end, sid
+    static = GfsClikEnv(render_mode="rgb_array")
+    static.reset(seed=0)
+    static.step(NEUTRAL)
+    frame = static.render()
+    assert not _has(frame, BELT) and not _has(frame, OBJECT)
+
+
 def test_render_without_a_mode_warns_and_returns_none():
     env = GfsClikEnv()
     env.reset(seed=0)

@@ -184,6 +184,8 @@ _RenderData = tuple[
     float,
     float,
     float,
+    npt.NDArray[np.float64],
+    npt.NDArray[np.float64],
 ]
 
 @_envs_final

@@ -1,8 +1,10 @@
 """Rendering of the planar arm for both environments.
 
 ``rgb_array`` frames are drawn with numpy alone (no extra dependency): the workspace disk, the
-reference path (blue), the end-effector path so far (orange), the current target (red), the
-three links (dark grey) with their joints, and a time bar. ``human`` mode shows the same frame
+reference path (blue), on a conveyor task the belt (brown: the segment its moving point covers
+over the episode) and the object while the belt carries it (a brown square), the end-effector
+path so far (orange), the current target (red), the three links (dark grey) with their joints,
+and a time bar. ``human`` mode shows the same frame
 in a pygame window, like gymnasium's classic-control environments; pygame is imported only
 then (``pip install "gfsclik[render]"``).
 """
@@ -25,10 +27,15 @@ TARGET = (210, 40, 40)
 LINK = (60, 60, 70)
 JOINT = (20, 20, 25)
 BAR = (120, 170, 120)
+BELT = (196, 160, 120)
+OBJECT = (150, 100, 50)
 
 #: The render data of a core: arm joints (4, 2), end-effector path (n, 2), reference path
-#: (m, 2), current target (2,) in m; reach (m), time t and duration T (s).
-RenderData = Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float, float]
+#: (m, 2), current target (2,) in m; reach (m), time t and duration T (s); the belt (2, 2) and
+#: the object on it at t (1, 2) in m, each with 0 rows when there is none.
+RenderData = Tuple[
+    np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, float, float, np.ndarray, np.ndarray
+]
 
 
 def check_render_mode(render_mode: Optional[str], modes: "list[str]") -> None:
@@ -58,7 +65,7 @@ class ArmRenderer:
         img[:] = BACKGROUND
         if data is None:
             return img
-        arm, path, reference, target, reach, time_s, duration_s = data
+        arm, path, reference, target, reach, time_s, duration_s, belt, objects = data
         extent = 1.08 * float(reach)
         scale = 0.5 * min(self.width, self.height) / extent
         centre = np.array([0.5 * self.width, 0.5 * self.height])
@@ -70,7 +77,12 @@ class ArmRenderer:
         _disk(img, centre, scale * float(reach), WORKSPACE)
         _polyline(img, np.array([[0.0, centre[1]], [self.width - 1.0, centre[1]]]), 1, AXES)
         _polyline(img, np.array([[centre[0], 0.0], [centre[0], self.height - 1.0]]), 1, AXES)
+        if len(belt) > 1:
+            _polyline(img, px(belt), 8, BELT)
         _polyline(img, px(reference), 2, REFERENCE)
+        for obj in px(objects):
+            x, y = int(round(obj[0])), int(round(obj[1]))
+            img[max(0, y - 6) : max(0, y + 7), max(0, x - 6) : max(0, x + 7)] = OBJECT
         if len(path) > 0:
             _polyline(img, px(path), 2, PATH)
         _disk(img, px(target)[0], 5.0, TARGET)
