@@ -151,7 +151,8 @@ class GfsClikEnv(NativeEnv):
     * ``config``: None (the paper's settings), a dict of config sections, or a path to a
       ``.toml`` / ``.json`` config file (as the CLI's ``--config``).
     * ``render_mode``: None, ``"rgb_array"`` (an H×W×3 uint8 frame of the arm, the path it
-      followed and the reference) or ``"human"`` (a pygame window). Rendering records the
+      followed and the reference; on the conveyor task also the belt and the object while the
+      belt carries it) or ``"human"`` (a pygame window). Rendering records the
       episode's trace, which costs a little time per step.
 
     Invalid actions (wrong shape, integer/boolean dtype, NaN, outside [-1, 1]) raise

@@ -153,8 +153,9 @@ class GfsClikScheduleEnv(NativeEnv):
       ``"payload"``, ``"conveyor"``) instead of ``scenario`` (both: :class:`gfsclik.ConfigError`); ``split``:
       its ``"train"`` (default) or ``"heldout"`` set.
     * ``config``: None, a dict of config sections, or a ``.toml`` / ``.json`` path.
-    * ``render_mode``: None, ``"rgb_array"`` or ``"human"`` (pygame). Rendering records the
-      end-effector path at every control step.
+    * ``render_mode``: None, ``"rgb_array"`` or ``"human"`` (pygame), drawn as ``GfsClik-v0``'s
+      (the belt and its object on the conveyor task). Rendering records the end-effector path
+      at every control step.
     * ``normalize_actions``: actions in [-1, 1] (default True) or raw multipliers in
       [0, gain_scale] (False).
     * ``reward``: ``"neg_j"`` (default) or ``"signed_log"`` (see Rewards).
