@@ -436,9 +436,13 @@ out = "results"
 seeds = 1
 budget = 21
 monte_carlo = 2
-tasks = ["paper", "payload"]
+tasks = ["paper", "payload", "conveyor"]
 
 [config.tasks.payload]
+train_count = 2
+heldout_count = 3
+
+[config.tasks.conveyor]
 train_count = 2
 heldout_count = 3
 
@@ -454,8 +458,14 @@ config = { batch_size = 4 }
     );
     let res = dir.path().join("results");
     let recs = records(&res);
-    assert_eq!(recs.len(), 2);
-    let (paper, payload) = (&recs[0], &recs[1]);
+    assert_eq!(recs.len(), 3);
+    let (paper, payload, conveyor) = (&recs[0], &recs[1], &recs[2]);
+    // The testing path is the first held-out instance of `paper`, the last of `payload`, and
+    // not in the conveyor's held-out set: no `test` there, and "–" on its board.
+    assert!(paper["evaluation"]["test"]["fitness"].is_number());
+    assert!(payload["evaluation"]["test"]["fitness"].is_number());
+    assert!(conveyor["evaluation"].get("test").is_none(), "{conveyor}");
+    assert_eq!(conveyor["evaluation"]["heldout"]["count"], 3);
     assert_eq!(paper["task"], "paper");
     assert_eq!(paper["scenario"], "train");
     assert_eq!(payload["task"], "payload");
@@ -481,9 +491,18 @@ config = { batch_size = 4 }
         .iter()
         .map(|r| r["task"].as_str().unwrap().to_string())
         .collect();
-    assert_eq!(tasks, ["paper", "payload"]);
+    assert_eq!(tasks, ["paper", "payload", "conveyor"]);
     assert_eq!(board["plain_clik"][1]["heldout_count"], 4);
+    assert!(board["plain_clik"][1]["test"].is_object());
+    assert!(board["plain_clik"][2].get("test").is_none());
+    assert!(board["rows"][2]["test_j"].is_null());
     let md = fs::read_to_string(res.join("LEADERBOARD.md")).unwrap();
+    let conveyor_md = &md[md.find("## Task `conveyor`").unwrap()..];
+    let clik_row = conveyor_md
+        .lines()
+        .find(|l| l.starts_with("| – | plain CLIK"))
+        .unwrap();
+    assert!(clik_row.contains("| 0/3 | – | – | – |"), "{clik_row}");
     assert!(
         md.contains("## Task `payload`: trained on `payload/train`"),
         "{md}"

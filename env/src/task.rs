@@ -530,6 +530,17 @@ pub fn instance_count(cfg: &Config, task: TaskName, split: Split) -> usize {
     }
 }
 
+/// Where the paper's testing path is in `task`'s held-out set: first for `paper`, last for the
+/// generated static tasks (appended under the task's rules), nowhere for `conveyor` (its
+/// instances all move; the paper's path is static).
+pub fn test_index(cfg: &Config, task: TaskName) -> Option<usize> {
+    match task {
+        TaskName::Paper => Some(0),
+        TaskName::Conveyor => None,
+        _ => instance_count(cfg, task, Split::Heldout).checked_sub(1),
+    }
+}
+
 /// The scenario ids of split `split` of `task` under `cfg`, in set order (what
 /// [`TaskSet::build`] builds; their names are the instances' names, without building them).
 pub fn ids(cfg: &Config, task: TaskName, split: Split) -> Vec<ScenarioId> {

@@ -113,13 +113,15 @@ impl<'a> Evaluator<'a> {
         let train_eval = evaluate_set(&train_set, &train).context("on the training set")?;
         let heldout_eval = evaluate_set(&heldout_set, &heldout).context("on the held-out set")?;
         let paper = target.scenario.is_some();
-        let test = if paper {
-            heldout.first()
-        } else {
-            heldout.last()
-        };
-        let Some(&test) = test else {
+        if heldout.is_empty() {
             bail!("the held-out set of {target} is empty");
+        }
+        let test = match gfsclik_env::task::test_index(&self.study.config, target.task) {
+            Some(i) => match heldout.get(i) {
+                Some(&m) => Some(m),
+                None => bail!("the held-out set of {target} has no testing path at index {i}"),
+            },
+            None => None,
         };
         let monte_carlo = if paper && self.study.monte_carlo > 0 {
             let clik: Vec<EpisodeMetrics> = heldout_set.instances[1..]

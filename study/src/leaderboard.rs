@@ -50,8 +50,9 @@ pub struct SeedResult {
     pub heldout_rmse_ratio: f64,
     /// Held-out instances on which it incurred a penalty.
     pub heldout_violations: usize,
-    /// Its testing J.
-    pub test_j: f64,
+    /// Its testing J (None on a task without the testing path).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub test_j: Option<f64>,
     /// Monte Carlo trajectories with lower effort than plain CLIK.
     pub mc_effort_lower: Option<usize>,
     /// … with lower RMSE.
@@ -137,8 +138,9 @@ pub struct Baseline {
     pub heldout_j: f64,
     /// Held-out instances on which plain CLIK incurs a penalty (0 on generated sets).
     pub heldout_violations: usize,
-    /// On the testing path.
-    pub test: EpisodeMetrics,
+    /// On the testing path (None on a task without it: `conveyor`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub test: Option<EpisodeMetrics>,
 }
 
 /// The whole board.
@@ -276,9 +278,9 @@ fn row(study: &Study, entry: &Entry, target: &RunTarget, file: &RecordFile) -> R
         heldout_count: heldout_ids.len(),
         train_j: summary(&records, |r| Some(r.evaluation.train_set.mean_fitness)),
         best_seen_j: summary(&records, |r| Some(r.best_seen())),
-        test_j: summary(&records, |r| Some(r.evaluation.test.fitness)),
-        test_effort: summary(&records, |r| Some(r.evaluation.test.effort)),
-        test_rmse: summary(&records, |r| Some(r.evaluation.test.rmse)),
+        test_j: summary(&records, |r| r.evaluation.test.map(|t| t.fitness)),
+        test_effort: summary(&records, |r| r.evaluation.test.map(|t| t.effort)),
+        test_rmse: summary(&records, |r| r.evaluation.test.map(|t| t.rmse)),
         mc_effort_lower: summary(&records, mc(|m| m.effort_lower)),
         mc_rmse_better: summary(&records, mc(|m| m.rmse_better)),
         episodes: summary(&records, |r| Some(r.episodes as f64)),
@@ -296,7 +298,7 @@ fn row(study: &Study, entry: &Entry, target: &RunTarget, file: &RecordFile) -> R
                     heldout_effort_ratio: h.median_effort_ratio,
                     heldout_rmse_ratio: h.median_rmse_ratio,
                     heldout_violations: h.violations,
-                    test_j: r.evaluation.test.fitness,
+                    test_j: r.evaluation.test.map(|t| t.fitness),
                     mc_effort_lower: r.evaluation.monte_carlo.map(|m| m.effort_lower),
                     mc_rmse_better: r.evaluation.monte_carlo.map(|m| m.rmse_better),
                 }
@@ -350,16 +352,13 @@ pub fn build(
     let mut plain_clik = Vec::new();
     for target in &targets {
         let [train, heldout] = evaluator.sets(target)?;
-        let test = if target.scenario.is_some() {
-            heldout.instances.first()
-        } else {
-            heldout.instances.last()
-        };
-        let Some(test) = test else {
+        if heldout.instances.is_empty() {
             return Err(StudyError::invalid(format!(
                 "the held-out set of {target} is empty"
             )));
-        };
+        }
+        let test = gfsclik_env::task::test_index(&study.config, target.task)
+            .and_then(|i| heldout.instances.get(i));
         plain_clik.push(Baseline {
             task: target.task,
             scenario: target.to_string(),
@@ -373,7 +372,7 @@ pub fn build(
                 .iter()
                 .filter(|i| i.clik.joint_limit_violated || i.clik.tracking_limit_exceeded)
                 .count(),
-            test: test.clik.into(),
+            test: test.map(|t| t.clik.into()),
         });
     }
     let Provenance { commit, dirty } = provenance;

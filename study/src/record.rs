@@ -133,8 +133,9 @@ pub struct Evaluation {
     /// The `paper` task's training scenario (None for the other tasks).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub train: Option<EpisodeMetrics>,
-    /// The testing path.
-    pub test: EpisodeMetrics,
+    /// The paper's testing path (None on a task whose held-out set lacks it: `conveyor`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub test: Option<EpisodeMetrics>,
     /// The `paper` task's Monte Carlo comparison against plain CLIK.
     pub monte_carlo: Option<MonteCarloWins>,
     /// The training set against plain CLIK.
@@ -266,7 +267,9 @@ impl RunRecord {
         if let Some(train) = &self.evaluation.train {
             train.check("`evaluation.train`")?;
         }
-        self.evaluation.test.check("`evaluation.test`")?;
+        if let Some(test) = &self.evaluation.test {
+            test.check("`evaluation.test`")?;
+        }
         for (name, e) in [
             ("train_set", &self.evaluation.train_set),
             ("heldout", &self.evaluation.heldout),

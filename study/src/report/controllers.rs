@@ -176,16 +176,12 @@ pub fn board_sheets(study: &Study, file: &RecordFile) -> Result<Vec<BoardSheet>>
     targets.dedup_by_key(|t| t.task);
     for target in &targets {
         let [train_ids, heldout_ids] = study.instance_ids(target);
-        let (Some(train_id), Some(test_id)) = (
-            train_ids.first(),
-            if target.scenario.is_some() {
-                heldout_ids.first()
-            } else {
-                heldout_ids.last()
-            },
-        ) else {
+        let Some(train_id) = train_ids.first() else {
             continue;
         };
+        // The paper's testing path where the held-out set has it (not on `conveyor`).
+        let test_id = gfsclik_env::task::test_index(&study.config, target.task)
+            .and_then(|i| heldout_ids.get(i));
         for entry in &study.entries {
             let mut records = Vec::new();
             for &seed in &study.seeds {
@@ -202,13 +198,13 @@ pub fn board_sheets(study: &Study, file: &RecordFile) -> Result<Vec<BoardSheet>>
                 format!("{}-{}", entry.id, target.task)
             };
             let train = format!("training episode ({train_id})");
-            let test = format!("testing episode ({test_id})");
-            let (path, png) = controller_sheet(
-                &name,
-                &genome,
-                &study.config,
-                &[(&train, train_id), (&test, test_id)],
-            )?;
+            let mut episodes = vec![(train, train_id)];
+            if let Some(test_id) = test_id {
+                episodes.push((format!("testing episode ({test_id})"), test_id));
+            }
+            let labelled: Vec<(&str, &ScenarioId)> =
+                episodes.iter().map(|(l, id)| (l.as_str(), *id)).collect();
+            let (path, png) = controller_sheet(&name, &genome, &study.config, &labelled)?;
             out.push(BoardSheet {
                 entry: name,
                 scenario: target.to_string(),

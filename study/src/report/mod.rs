@@ -199,7 +199,7 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
             num(clik.heldout_j),
             num(clik.train_j),
             clik.heldout_violations,
-            num(clik.test.fitness),
+            clik.test.map_or_else(|| "–".to_string(), |t| num(t.fitness)),
         ));
         if paper && scenario == "train" && board.test_scenario == "test" {
             md.push_str(&format!(
