@@ -273,7 +273,7 @@ mod tests {
             solution,
             evaluation: Evaluation {
                 train: Some(m),
-                test: m,
+                test: Some(m),
                 monte_carlo: None,
                 train_set: set(train_j),
                 heldout: set(train_j),
