@@ -259,6 +259,14 @@ impl Trajectory {
         Vector2::from(self.waypoints_m[self.waypoints_m.len() - 1])
     }
 
+    /// The segment a belt's moving point covers over the episode [0, T] (m), from its point at
+    /// 0 to its point at T; None without a belt.
+    pub fn belt_segment(&self) -> Option<[Vector2<f64>; 2]> {
+        self.belt
+            .as_ref()
+            .map(|b| [b.point_at(0.0), b.point_at(self.duration_s)])
+    }
+
     /// Where the object is picked (m): [`start`](Self::start), or on a belt whose pick moves,
     /// the belt point at the meeting.
     pub fn pick_point(&self) -> Vector2<f64> {

@@ -165,22 +165,17 @@ fn render_data<'py>(
     let k = ((time_s / prepared.dt_s()).round() as usize).min(prepared.steps());
     let target = prepared.reference(k).x;
     let trajectory = &prepared.scenario().trajectory;
-    let at = |t: f64, b: &gfsclik_env::trajectory::Belt| {
-        let p = b.point_at(t);
-        [p.x, p.y]
-    };
-    let (belt, object) = trajectory.belt.as_ref().map_or_else(
-        || (Vec::new(), Vec::new()),
-        |b| {
-            let line = vec![at(0.0, b), at(trajectory.duration_s, b)];
-            let object = if b.carries_object_at(time_s) {
-                vec![at(time_s, b)]
-            } else {
-                Vec::new()
-            };
-            (line, object)
-        },
-    );
+    let belt: Vec<[f64; 2]> = trajectory
+        .belt_segment()
+        .map_or_else(Vec::new, |s| s.iter().map(|p| [p.x, p.y]).collect());
+    let object: Vec<[f64; 2]> = trajectory
+        .belt
+        .as_ref()
+        .filter(|b| b.carries_object_at(time_s))
+        .map(|b| b.point_at(time_s))
+        .map(|p| [p.x, p.y])
+        .into_iter()
+        .collect();
     Ok((
         points(py, &arm_points(prepared, q))?,
         points(py, path)?,

@@ -750,15 +750,8 @@ const C_BELT: RGBColor = RGBColor(166, 118, 64);
 /// A conveyor trajectory's belt as drawn: the segment its moving point covers over the episode
 /// [0, T] (m); empty without a belt.
 fn belt_line(traj: &Trajectory) -> Vec<(f64, f64)> {
-    traj.belt.as_ref().map_or_else(Vec::new, |b| {
-        [0.0, traj.duration_s]
-            .iter()
-            .map(|&t| {
-                let p = b.point_at(t);
-                (p.x, p.y)
-            })
-            .collect()
-    })
+    traj.belt_segment()
+        .map_or_else(Vec::new, |s| s.iter().map(|p| (p.x, p.y)).collect())
 }
 
 /// Draws a conveyor trajectory's belt: the segment the moving point covers over the episode (an
