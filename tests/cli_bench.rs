@@ -512,6 +512,127 @@ config = { batch_size = 4 }
     }
 }
 
+/// The zero-shot evaluation (issue 14): with `zero_shot = "conveyor"` every genome of the
+/// other tasks is also scored, untrained, on the conveyor's held-out set; the run keys do not
+/// change, so a study that gains the key completes its records in place, to exactly what a
+/// fresh run records; the board gains the column and its section.
+#[test]
+fn zero_shot_scores_other_tasks_genomes_and_completes_older_records() {
+    const BASE: &str = r#"
+out = "results"
+seeds = 1
+budget = 12
+monte_carlo = 2
+tasks = ["paper", "payload", "conveyor"]
+
+[config.tasks.payload]
+train_count = 2
+heldout_count = 2
+
+[config.tasks.conveyor]
+train_count = 2
+heldout_count = 3
+
+[[optimizers]]
+id = "random"
+kind = "plugin"
+config = { batch_size = 4 }
+"#;
+    let with = BASE.replacen("tasks =", "zero_shot = \"conveyor\"\ntasks =", 1);
+    let fresh = study_dir(&with);
+    ok(
+        &["bench", "--config", "study.toml", "--no-progress"],
+        fresh.path(),
+    );
+    let fresh_recs = records(&fresh.path().join("results"));
+    assert_eq!(fresh_recs.len(), 3);
+    for r in &fresh_recs[..2] {
+        let z = &r["evaluation"]["zero_shot"];
+        assert_eq!(z["task"], "conveyor", "{r}");
+        assert_eq!(z["split"], "heldout");
+        assert_eq!(z["count"], 3);
+        assert!(z["mean_fitness"].is_number());
+    }
+    // Not on the zero-shot task itself.
+    assert!(fresh_recs[2]["evaluation"].get("zero_shot").is_none());
+
+    // The same study made without the key, then given it: records completed in place.
+    let old = study_dir(BASE);
+    ok(
+        &["bench", "--config", "study.toml", "--no-progress"],
+        old.path(),
+    );
+    let before = records(&old.path().join("results"));
+    assert!(before
+        .iter()
+        .all(|r| r["evaluation"].get("zero_shot").is_none()));
+    fs::write(old.path().join("study.toml"), &with).unwrap();
+    let out = gfsclik(
+        &["bench", "--config", "study.toml", "--no-progress"],
+        old.path(),
+    );
+    assert!(out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("completed 2 record(s) with their zero-shot evaluation on `conveyor`"),
+        "{err}"
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("0 run(s) done now"));
+    let after = records(&old.path().join("results"));
+    let strip = |mut r: Value| {
+        r.as_object_mut().unwrap().remove("timing");
+        r
+    };
+    for (a, f) in after.iter().zip(&fresh_recs) {
+        assert_eq!(a["run_key"], f["run_key"], "the run keys do not change");
+        assert_eq!(strip(a.clone()), strip(f.clone()));
+    }
+    // A second run finds nothing to complete.
+    let again = gfsclik(
+        &["bench", "--config", "study.toml", "--no-progress"],
+        old.path(),
+    );
+    assert!(!String::from_utf8_lossy(&again.stderr).contains("completed"));
+
+    let res = old.path().join("results");
+    let board: Value =
+        serde_json::from_str(&fs::read_to_string(res.join("leaderboard.json")).unwrap()).unwrap();
+    assert_eq!(board["zero_shot"]["task"], "conveyor");
+    assert_eq!(board["zero_shot"]["heldout_count"], 3);
+    assert_eq!(
+        board["rows"][1]["zero_shot_j"]["median"],
+        after[1]["evaluation"]["zero_shot"]["mean_fitness"]
+    );
+    assert!(board["rows"][2].get("zero_shot_j").is_none());
+    let md = fs::read_to_string(res.join("LEADERBOARD.md")).unwrap();
+    let payload_md =
+        &md[md.find("## Task `payload`").unwrap()..md.find("## Task `conveyor`").unwrap()];
+    assert!(
+        payload_md.contains("zero-shot J on `conveyor` |"),
+        "{payload_md}"
+    );
+    let conveyor_md = &md[md.find("## Task `conveyor`").unwrap()..md.find("## Zero-shot").unwrap()];
+    assert!(!conveyor_md.contains("zero-shot J"), "{conveyor_md}");
+    let section = &md[md.find("## Zero-shot to `conveyor`").unwrap()..];
+    assert!(
+        section.contains("| `payload/train` | **random** | 1 |"),
+        "{section}"
+    );
+    assert!(
+        section.contains("| `train` | **random** | 1 |"),
+        "{section}"
+    );
+    ok(&["bench", "--config", "study.toml", "--check"], old.path());
+
+    // A bad value is named.
+    let bad = study_dir(&BASE.replacen("tasks =", "zero_shot = \"paper\"\ntasks =", 1));
+    let err = fails(&["bench", "--config", "study.toml"], bad.path());
+    assert!(err.contains("zero_shot") && err.contains("paper"), "{err}");
+    let bad = study_dir(&BASE.replacen("tasks =", "zero_shot = \"belt\"\ntasks =", 1));
+    let err = fails(&["bench", "--config", "study.toml"], bad.path());
+    assert!(err.contains("zero_shot") && err.contains("belt"), "{err}");
+}
+
 /// Class "single writer" (issue 12): while another writer holds a study directory's lock, a
 /// second `gfsclik bench` on it is refused and writes nothing; once the holder is gone (even
 /// killed: the kernel drops the lock) the next one runs.

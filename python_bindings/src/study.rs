@@ -310,6 +310,30 @@ impl StudyCore {
         .map_err(err)
     }
 
+    /// Completes the records of the entries `only` (every entry when empty) with the
+    /// evaluation the study asks for and they lack (the `zero_shot` evaluation of a genome made
+    /// before the study had `zero_shot`; `Study::complete_records`), in place and atomically.
+    /// Returns how many records were completed.
+    #[pyo3(signature = (only=Vec::new(), progress=false))]
+    fn complete_records(
+        &self,
+        py: Python<'_>,
+        only: Vec<String>,
+        progress: bool,
+    ) -> PyResult<usize> {
+        py.detach(|| {
+            self.writing(|| {
+                let evaluator = Evaluator::new(&self.study);
+                let mut file = RecordFile::open(&self.study.out)?;
+                let selected = |id: &str| only.is_empty() || only.iter().any(|o| o == id);
+                let sink = progress_sink(progress);
+                self.study
+                    .complete_records(&evaluator, &mut file, &selected, sink.as_ref())
+            })
+        })
+        .map_err(err)
+    }
+
     /// Runs plugin run `run_key` and evaluates it like [`Self::run_plugin`], but records
     /// nothing: returns the record as JSON text, for the process that keeps the record file
     /// ([`Self::record_run`]; a cluster worker runs this).

@@ -67,6 +67,13 @@ pub fn run(args: &BenchArgs) -> Result<String> {
             .iter()
             .filter(|p| selected(&p.optimizer) && file.get(&p.run_key).is_none())
             .collect();
+        let completed = study.complete_records(&evaluator, &mut file, &selected, &bars)?;
+        if completed > 0 {
+            eprintln!(
+                "completed {completed} record(s) with their zero-shot evaluation on `{}`",
+                study.zero_shot.map_or_else(String::new, |t| t.to_string())
+            );
+        }
         let (plugin_runs, other): (Vec<_>, Vec<_>) =
             todo.into_iter().partition(|p| p.kind == EntryKind::Plugin);
         skipped_python = other.len();

@@ -8,9 +8,11 @@ use crate::error::{bail, Result, ResultExt};
 use crate::objective::Objective;
 use crate::optimizers;
 use crate::progress::Progress;
-use crate::record::{EpisodeMetrics, Evaluation, RunRecord, Solution, Timing, RECORD_SCHEMA};
+use crate::record::{
+    EpisodeMetrics, Evaluation, RecordFile, RunRecord, Solution, Timing, RECORD_SCHEMA,
+};
 use crate::spec::{plugin_reference, Entry, RunTarget, Study};
-use crate::task::evaluate_set;
+use crate::task::{evaluate_set, SetEvaluation};
 use crate::text::num;
 use crate::train::{execute, source_text, TrainSpec};
 use gfsclik_env::genome::Genome;
@@ -97,7 +99,41 @@ impl<'a> Evaluator<'a> {
         progress.begin("held-out set (solution)", heldout.len() as u64);
         let (train_runs, heldout_runs) = (run(&train), run(&heldout));
         progress.finish(&format!("{} instances", heldout.len()));
-        self.evaluation(target, train_runs, heldout_runs)
+        let mut evaluation = self.evaluation(target, train_runs, heldout_runs)?;
+        evaluation.zero_shot = self.zero_shot(target, genome, progress)?;
+        Ok(evaluation)
+    }
+
+    /// The study's `zero_shot` task's held-out set, when a solution trained on `target` is
+    /// scored on it (a study with `zero_shot`, a target of another task).
+    pub fn zero_shot_set(&self, target: &RunTarget) -> Result<Option<Arc<TaskSet>>> {
+        match self.study.zero_shot {
+            Some(task) if task != target.task => {
+                let [_, heldout] = self.sets(&RunTarget {
+                    task,
+                    scenario: None,
+                })?;
+                Ok(Some(heldout))
+            }
+            _ => Ok(None),
+        }
+    }
+
+    /// A genome trained on `target`, without retraining, on the held-out set of the study's
+    /// `zero_shot` task against plain CLIK (None when [`Self::zero_shot_set`] is).
+    pub fn zero_shot(
+        &self,
+        target: &RunTarget,
+        genome: &Genome,
+        progress: &dyn Progress,
+    ) -> Result<Option<SetEvaluation>> {
+        let Some(set) = self.zero_shot_set(target)? else {
+            return Ok(None);
+        };
+        progress.begin(&format!("zero-shot to {}", set.task), set.len() as u64);
+        let (_, evaluation) = crate::task::evaluate_genome(&set, genome)?;
+        progress.finish(&format!("{} instances", set.len()));
+        Ok(Some(evaluation))
     }
 
     /// The evaluation of a solution from its episodes on every instance of the target's
@@ -142,6 +178,7 @@ impl<'a> Evaluator<'a> {
             monte_carlo,
             train_set: train_eval,
             heldout: heldout_eval,
+            zero_shot: None,
         })
     }
 }
@@ -204,6 +241,49 @@ pub fn thin_curve(points: &[(u64, f64)]) -> Vec<(u64, f64)> {
 }
 
 impl Study {
+    /// Completes the records of the runs `selected` (by entry id) picks with the evaluation
+    /// the study asks for and they lack — the `zero_shot` evaluation of a genome solution, in
+    /// a record made before the study had `zero_shot` (or for another task): the stored genome
+    /// is scored, the record replaced in place (the file rewritten once, atomically). The result
+    /// equals what a fresh run records. Returns how many records were completed.
+    pub fn complete_records(
+        &self,
+        evaluator: &Evaluator<'_>,
+        file: &mut RecordFile,
+        selected: &dyn Fn(&str) -> bool,
+        progress: &dyn Progress,
+    ) -> Result<usize> {
+        let mut updated = Vec::new();
+        for p in self.plan()? {
+            if !selected(&p.optimizer) {
+                continue;
+            }
+            let Some(record) = file.get(&p.run_key) else {
+                continue;
+            };
+            let Solution::Genome { genome_raw } = &record.solution else {
+                continue;
+            };
+            let Some(set) = evaluator.zero_shot_set(&p.target)? else {
+                continue;
+            };
+            if record.evaluation.zero_shot.as_ref().map(|z| z.task) == Some(set.task) {
+                continue;
+            }
+            let genome = Genome::from_raw(genome_raw).with_context(|| {
+                format!("the record of run {} holds no valid genome", p.run_key)
+            })?;
+            let start = Instant::now();
+            let mut record = record.clone();
+            record.evaluation.zero_shot = evaluator.zero_shot(&p.target, &genome, progress)?;
+            record.timing.evaluation_s += start.elapsed().as_secs_f64();
+            updated.push(record);
+        }
+        let n = updated.len();
+        file.replace(updated)?;
+        Ok(n)
+    }
+
     /// Turns a runner's output for run (`entry`, `target`, `seed`) into its record: the
     /// solution is evaluated (a genome here; a policy from the episodes the runner ran).
     pub fn finish_run(

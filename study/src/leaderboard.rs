@@ -57,6 +57,13 @@ pub struct SeedResult {
     pub mc_effort_lower: Option<usize>,
     /// … with lower RMSE.
     pub mc_rmse_better: Option<usize>,
+    /// Zero-shot: its mean J on the study's `zero_shot` held-out set (None for a policy, on
+    /// that task itself, or in a study without `zero_shot`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zero_shot_j: Option<f64>,
+    /// … the instances on which it incurred a penalty there.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zero_shot_violations: Option<usize>,
 }
 
 /// One entry on one run target (a task; the `paper` task once per training scenario).
@@ -110,6 +117,19 @@ pub struct Row {
     pub episodes: Option<Summary>,
     /// Wall time of the optimization (s): not reproducible, excluded from comparisons.
     pub wall_s: Option<Summary>,
+    /// Zero-shot transfer ([`Leaderboard::zero_shot`]): each run's solution's mean J on the
+    /// `zero_shot` task's held-out set (None unless every run has one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zero_shot_j: Option<Summary>,
+    /// … its median effort ratio to plain CLIK there.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zero_shot_effort_ratio: Option<Summary>,
+    /// … its median RMSE ratio there.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zero_shot_rmse_ratio: Option<Summary>,
+    /// … the instances on which it incurred a penalty there.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zero_shot_violations: Option<Summary>,
     /// Rank-sum test of `heldout_j` against the reference entry's.
     pub rank_sum: Option<RankSum>,
     /// Median anytime curve.
@@ -180,6 +200,10 @@ pub struct Leaderboard {
     pub reference: Option<String>,
     /// Plain CLIK on every run target (measured), in study order.
     pub plain_clik: Vec<Baseline>,
+    /// The study's `zero_shot` task: plain CLIK on its held-out set, on which every genome of
+    /// the other tasks is also scored without retraining (None in a study without one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zero_shot: Option<Baseline>,
     /// The paper's figures (reported, not measured).
     pub reported: Value,
     /// One row per entry and run target, in study order.
@@ -260,6 +284,16 @@ fn row(study: &Study, entry: &Entry, target: &RunTarget, file: &RecordFile) -> R
         move |r: &RunRecord| r.evaluation.monte_carlo.as_ref().map(|m| f(m) as f64)
     };
     let held = |f: fn(&SetEvaluation) -> f64| move |r: &RunRecord| Some(f(&r.evaluation.heldout));
+    // Only the study's own `zero_shot` task counts (a record may hold another from before).
+    let zero = |f: fn(&SetEvaluation) -> f64| {
+        move |r: &RunRecord| {
+            r.evaluation
+                .zero_shot
+                .as_ref()
+                .filter(|z| Some(z.task) == study.zero_shot)
+                .map(f)
+        }
+    };
     let [_, heldout_ids] = study.instance_ids(target);
     Ok(Row {
         id: entry.id.clone(),
@@ -283,6 +317,10 @@ fn row(study: &Study, entry: &Entry, target: &RunTarget, file: &RecordFile) -> R
         test_rmse: summary(&records, |r| r.evaluation.test.map(|t| t.rmse)),
         mc_effort_lower: summary(&records, mc(|m| m.effort_lower)),
         mc_rmse_better: summary(&records, mc(|m| m.rmse_better)),
+        zero_shot_j: summary(&records, zero(|e| e.mean_fitness)),
+        zero_shot_effort_ratio: summary(&records, zero(|e| e.median_effort_ratio)),
+        zero_shot_rmse_ratio: summary(&records, zero(|e| e.median_rmse_ratio)),
+        zero_shot_violations: summary(&records, zero(|e| e.violations as f64)),
         episodes: summary(&records, |r| Some(r.episodes as f64)),
         wall_s: summary(&records, |r| Some(r.timing.wall_s)),
         rank_sum: None,
@@ -301,6 +339,8 @@ fn row(study: &Study, entry: &Entry, target: &RunTarget, file: &RecordFile) -> R
                     test_j: r.evaluation.test.map(|t| t.fitness),
                     mc_effort_lower: r.evaluation.monte_carlo.map(|m| m.effort_lower),
                     mc_rmse_better: r.evaluation.monte_carlo.map(|m| m.rmse_better),
+                    zero_shot_j: zero(|e| e.mean_fitness)(r),
+                    zero_shot_violations: zero(|e| e.violations as f64)(r).map(|v| v as usize),
                 }
             })
             .collect(),
@@ -316,6 +356,33 @@ pub struct Provenance {
     pub commit: Option<String>,
     /// Uncommitted changes outside the output directory.
     pub dirty: Option<bool>,
+}
+
+/// Plain CLIK on one run target's sets.
+fn baseline(study: &Study, evaluator: &Evaluator<'_>, target: &RunTarget) -> Result<Baseline> {
+    let [train, heldout] = evaluator.sets(target)?;
+    if heldout.instances.is_empty() {
+        return Err(StudyError::invalid(format!(
+            "the held-out set of {target} is empty"
+        )));
+    }
+    let test = gfsclik_env::task::test_index(&study.config, target.task)
+        .and_then(|i| heldout.instances.get(i));
+    Ok(Baseline {
+        task: target.task,
+        scenario: target.to_string(),
+        train_count: train.len(),
+        heldout_count: heldout.len(),
+        heldout_attempts: heldout.attempts,
+        train_j: train.clik_fitness(),
+        heldout_j: heldout.clik_fitness(),
+        heldout_violations: heldout
+            .instances
+            .iter()
+            .filter(|i| i.clik.joint_limit_violated || i.clik.tracking_limit_exceeded)
+            .count(),
+        test: test.map(|t| t.clik.into()),
+    })
 }
 
 /// Builds the board from the records in the study's output directory.
@@ -349,32 +416,23 @@ pub fn build(
             }
         }
     }
-    let mut plain_clik = Vec::new();
-    for target in &targets {
-        let [train, heldout] = evaluator.sets(target)?;
-        if heldout.instances.is_empty() {
-            return Err(StudyError::invalid(format!(
-                "the held-out set of {target} is empty"
-            )));
-        }
-        let test = gfsclik_env::task::test_index(&study.config, target.task)
-            .and_then(|i| heldout.instances.get(i));
-        plain_clik.push(Baseline {
-            task: target.task,
-            scenario: target.to_string(),
-            train_count: train.len(),
-            heldout_count: heldout.len(),
-            heldout_attempts: heldout.attempts,
-            train_j: train.clik_fitness(),
-            heldout_j: heldout.clik_fitness(),
-            heldout_violations: heldout
-                .instances
-                .iter()
-                .filter(|i| i.clik.joint_limit_violated || i.clik.tracking_limit_exceeded)
-                .count(),
-            test: test.map(|t| t.clik.into()),
-        });
-    }
+    let plain_clik = targets
+        .iter()
+        .map(|target| baseline(study, evaluator, target))
+        .collect::<Result<Vec<_>>>()?;
+    let zero_shot = study
+        .zero_shot
+        .map(|task| {
+            baseline(
+                study,
+                evaluator,
+                &RunTarget {
+                    task,
+                    scenario: None,
+                },
+            )
+        })
+        .transpose()?;
     let Provenance { commit, dirty } = provenance;
     Ok(Leaderboard {
         schema: LEADERBOARD_SCHEMA.to_string(),
@@ -394,6 +452,7 @@ pub fn build(
         monte_carlo: study.monte_carlo,
         reference: study.reference.clone(),
         plain_clik,
+        zero_shot,
         reported: crate::paper::leaderboard_json(),
         rows,
     })

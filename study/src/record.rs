@@ -6,7 +6,7 @@ use crate::error::{bail, Result, ResultExt, StudyError};
 use crate::files;
 use crate::task::SetEvaluation;
 use gfsclik_env::episode::{EpisodeResult, EpisodeSummary};
-use gfsclik_env::task::TaskName;
+use gfsclik_env::task::{Split, TaskName};
 use gfsclik_optimizer::StopReason;
 use serde::{Deserialize, Serialize, Serializer};
 use serde_json::Value;
@@ -142,6 +142,11 @@ pub struct Evaluation {
     pub train_set: SetEvaluation,
     /// The held-out set against plain CLIK: what the leaderboard ranks on.
     pub heldout: SetEvaluation,
+    /// Zero-shot transfer: the solution, not trained for it, on the held-out set of the
+    /// study's `zero_shot` task against plain CLIK (genome solutions of the other tasks; None
+    /// for a policy, on the `zero_shot` task itself and in a study without one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zero_shot: Option<SetEvaluation>,
 }
 
 /// Wall-clock figures: the only part of a record that differs between identical runs.
@@ -288,6 +293,22 @@ impl RunRecord {
                 );
             }
         }
+        if let Some(z) = &self.evaluation.zero_shot {
+            if z.task == self.task || z.split != Split::Heldout {
+                bail!(
+                    "`evaluation.zero_shot` is on `{}/{}`: expected the held-out set of a task other than the run's `{}`",
+                    z.task,
+                    z.split,
+                    self.task
+                );
+            }
+            if !(z.mean_fitness.is_finite() && z.mean_fitness >= 0.0) {
+                bail!(
+                    "`evaluation.zero_shot.mean_fitness` = {}: expected a finite number >= 0",
+                    z.mean_fitness
+                );
+            }
+        }
         Ok(())
     }
 
@@ -358,6 +379,34 @@ impl RecordFile {
         let mut records = self.records.clone();
         records.retain(|r| r.run_key != record.run_key);
         records.push(record);
+        self.write(records)
+    }
+
+    /// Replaces records in place (each the record of the same run key, which must be in the
+    /// file; the file's order is kept) and rewrites the file once, atomically: how records are
+    /// completed with an evaluation they lack ([`crate::Study::complete_records`]).
+    pub fn replace(&mut self, updated: Vec<RunRecord>) -> Result<()> {
+        if updated.is_empty() {
+            return Ok(());
+        }
+        let mut records = self.records.clone();
+        for record in updated {
+            record
+                .check()
+                .with_context(|| format!("invalid record of run {}", record.run_key))?;
+            let Some(slot) = records.iter_mut().find(|r| r.run_key == record.run_key) else {
+                bail!(
+                    "run {} has no record in `{}` to replace",
+                    record.run_key,
+                    self.path.display()
+                );
+            };
+            *slot = record;
+        }
+        self.write(records)
+    }
+
+    fn write(&mut self, records: Vec<RunRecord>) -> Result<()> {
         let mut text = String::new();
         for r in &records {
             text.push_str(&serde_json::to_string(r)?);

@@ -13,6 +13,8 @@
 //! test_scenario = "test"      # the `paper` task's testing scenario (default "test")
 //! monte_carlo = 200           # Monte Carlo trajectories in the `paper` task's held-out set
 //! reference = "ga"            # the row the rank-sum test compares against (default "ga")
+//! zero_shot = "conveyor"      # also score every genome of the other tasks, untrained, on this
+//!                             # task's held-out set (optional; not part of the run keys)
 //!
 //! [config]                    # optional environment settings over the defaults (`gfsclik config`)
 //!
@@ -210,6 +212,11 @@ pub struct Study {
     pub monte_carlo: usize,
     /// Id of the rank-sum reference row (None when the study has no such entry).
     pub reference: Option<String>,
+    /// The task on whose held-out set every genome solution of the other tasks is also scored
+    /// without retraining (`zero_shot = "conveyor"`; None: no zero-shot evaluation). An
+    /// evaluation of the solution only, so not part of the run keys: a record made without it
+    /// is completed in place ([`Study::complete_records`](crate::Study::complete_records)).
+    pub zero_shot: Option<TaskName>,
     /// The environment configuration (defaults with `[config]` laid over them).
     pub config: Config,
     /// The optimizer entries, in file order.
@@ -375,6 +382,7 @@ struct StudyFile {
     test_scenario: Option<String>,
     monte_carlo: Option<i64>,
     reference: Option<String>,
+    zero_shot: Option<String>,
     config: Option<Config>,
     optimizers: Option<Vec<Value>>,
 }
@@ -536,6 +544,22 @@ impl Study {
         {
             bail!("`scenarios` lists `{}` twice", w.1);
         }
+        let zero_shot = match non_empty(top.zero_shot, "zero_shot", what)? {
+            None => None,
+            Some(s) => {
+                let task: TaskName = s.parse().map_err(|e: gfsclik_env::EnvError| {
+                    StudyError::from(e).context(format!("`zero_shot` = {s:?}"))
+                })?;
+                if task == TaskName::Paper {
+                    return Err(StudyError::value(
+                        "zero_shot",
+                        "\"paper\"",
+                        "a generated task (`paths`, `paths-accurate`, `payload`, `conveyor`): the `paper` task's held-out set depends on the training scenario",
+                    ));
+                }
+                Some(task)
+            }
+        };
         let test_scenario = match non_empty(top.test_scenario, "test_scenario", what)? {
             None => ScenarioId::Test,
             Some(s) => scenario(&s, "test_scenario")?,
@@ -617,6 +641,7 @@ impl Study {
             test_scenario,
             monte_carlo,
             reference,
+            zero_shot,
             config,
             entries,
             warnings,
@@ -631,7 +656,7 @@ impl Study {
     /// Everything that determines the study's results, as canonical JSON (the config hash and
     /// every run key derive from it; the output directory and description do not count).
     pub fn identity(&self) -> Value {
-        json!({
+        let mut identity = json!({
             "study_version": STUDY_VERSION,
             "env_version": gfsclik_env::ENV_VERSION,
             "fitness_version": gfsclik_env::FITNESS_VERSION,
@@ -648,7 +673,12 @@ impl Study {
                 "table": e.table,
                 "effective_config": e.effective_config,
             })).collect::<Vec<_>>(),
-        })
+        });
+        // Present only when set, so the hash of a study without it is what it always was.
+        if let (Some(task), Some(map)) = (self.zero_shot, identity.as_object_mut()) {
+            map.insert("zero_shot".into(), json!(task));
+        }
+        identity
     }
 
     /// The config hash recorded in the leaderboard.

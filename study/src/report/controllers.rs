@@ -277,6 +277,7 @@ mod tests {
                 monte_carlo: None,
                 train_set: set(train_j),
                 heldout: set(train_j),
+                zero_shot: None,
             },
             extra: Value::Null,
             timing: Timing {

@@ -192,24 +192,32 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
                 )
             }
         ));
-        md.push_str("| rank | optimizer | runs | held-out J | train J | effort ratio | RMSE ratio | effort lower | RMSE better | violations | test J | wall (s) | p vs reference |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+        // The zero-shot column, on the sections of the tasks other than the `zero_shot` one.
+        let zero = board.zero_shot.as_ref().filter(|z| z.task != clik.task);
+        let (zero_head, zero_rule) = match zero {
+            Some(z) => (format!(" zero-shot J on `{}` |", z.task), "---|"),
+            None => (String::new(), ""),
+        };
+        md.push_str(&format!("| rank | optimizer | runs | held-out J | train J | effort ratio | RMSE ratio | effort lower | RMSE better | violations | test J |{zero_head} wall (s) | p vs reference |\n|---|---|---|---|---|---|---|---|---|---|---|{zero_rule}---|---|\n"));
         let n = clik.heldout_count;
         md.push_str(&format!(
-            "| – | plain CLIK (hand-tuned gains, measured) | – | {} | {} | 1 | 1 | – | – | {}/{n} | {} | – | – |\n",
+            "| – | plain CLIK (hand-tuned gains, measured) | – | {} | {} | 1 | 1 | – | – | {}/{n} | {} |{} – | – |\n",
             num(clik.heldout_j),
             num(clik.train_j),
             clik.heldout_violations,
             clik.test.map_or_else(|| "–".to_string(), |t| num(t.fitness)),
+            zero.map_or_else(String::new, |z| format!(" {} |", num(z.heldout_j))),
         ));
         if paper && scenario == "train" && board.test_scenario == "test" {
             md.push_str(&format!(
-                "| – | *paper's GFS (GA), reported, not measured* | 1 | – | *{}* | – | – | *{}/{} MC* | *{}/{} MC* | – | *{}* | – | – |\n",
+                "| – | *paper's GFS (GA), reported, not measured* | 1 | – | *{}* | – | – | *{}/{} MC* | *{}/{} MC* | – | *{}* |{} – | – |\n",
                 num(PAPER_TRAIN_GFS.effort),
                 PAPER_MC_EFFORT_LOWER,
                 PAPER_MC_COUNT,
                 PAPER_MC_RMSE_BETTER,
                 PAPER_MC_COUNT,
                 num(PAPER_TEST_GFS.effort),
+                if zero.is_some() { " – |" } else { "" },
             ));
         }
         let mut rows: Vec<&Row> = board
@@ -236,7 +244,7 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
                 (None, _) => "–".into(),
             };
             md.push_str(&format!(
-                "| {} | **{}**: {} | {runs} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {p} |\n",
+                "| {} | **{}**: {} | {runs} | {} | {} | {} | {} | {} | {} | {} | {} |{} {} | {p} |\n",
                 if r.runs > 0 {
                     (i + 1).to_string()
                 } else {
@@ -252,6 +260,7 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
                 wins(&r.heldout_rmse_better, n),
                 wins(&r.heldout_violations, n),
                 med(&r.test_j),
+                zero.map_or_else(String::new, |_| format!(" {} |", med(&r.zero_shot_j))),
                 med(&r.wall_s),
             ));
         }
@@ -260,6 +269,9 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
         md.push_str(&format!(
             "![Held-out effort and RMSE ratios to plain CLIK, one point per run](pareto-{stem}.svg) ![Median best training J against episodes on `{scenario}`](convergence-{stem}.svg)\n\n"
         ));
+    }
+    if let Some(z) = &board.zero_shot {
+        md.push_str(&zero_shot_section(board, z));
     }
     md.push_str("Columns: *held-out J* is the mean J of each run's solution over the held-out set (for an RL agent on the per-step env, its final deterministic policy; for everything else the best genome found): the rank. *train J* is its mean J over the training set (J on the training scenario for `paper`). *effort ratio* and *RMSE ratio* are the medians over the held-out instances of the solution's effort and RMSE divided by plain CLIK's on the same instance (below 1 is better). *effort lower*, *RMSE better* and *violations* count the held-out instances on which the solution's effort (RMSE) is lower than plain CLIK's, or on which it incurred a penalty, as median [min–max] over seeds. *test J* is J on the paper's testing path (in every held-out set). *wall* is the optimization's wall time on the machine that made the board (not comparable across machines). `leaderboard.json` has every number, the quartiles, the anytime curves, each seed's results and, for `paper`, the Monte Carlo wins; `runs.jsonl` has every run's record with its solution.\n\n");
     let missing: Vec<&Row> = board
@@ -284,6 +296,55 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
         md.push_str(&parts.join("; "));
         md.push_str(" (a `plugin` entry runs with `gfsclik bench`; `sb3` and `python` entries with `python -m gfsclik.bench`).\n");
     }
+    md
+}
+
+/// The board's zero-shot section: every row of another task whose runs have a zero-shot
+/// evaluation, on the `zero_shot` task's held-out set beside plain CLIK, task by task in study
+/// order and ranked by its median J there.
+fn zero_shot_section(board: &Leaderboard, z: &Baseline) -> String {
+    let n = z.heldout_count;
+    let mut md = format!(
+        "## Zero-shot to `{task}`\n\nEvery genome solution of the other tasks, **not trained for it**, scored on the held-out set of `{task}` ({n} instances) against plain CLIK: the paper's claim (§4) that a GFS adapts to a new operation \"without any additional training or manual tuning\", measured. Medians over seeds, IQR in brackets; *violations* as median [min–max] over seeds, and *runs violating* the runs that incur a penalty on at least one instance. A per-step policy is trained for its task's observations and gets no zero-shot score (–).\n\n| trained on | optimizer | runs | J on `{task}` | effort ratio | RMSE ratio | violations | runs violating |\n|---|---|---|---|---|---|---|---|\n| – | plain CLIK (hand-tuned gains, measured) | – | {} | 1 | 1 | {}/{n} | – |\n",
+        num(z.heldout_j),
+        z.heldout_violations,
+        task = z.task,
+    );
+    for clik in board.plain_clik.iter().filter(|c| c.task != z.task) {
+        let mut rows: Vec<&Row> = board
+            .rows
+            .iter()
+            .filter(|r| r.scenario == clik.scenario && r.task == clik.task && r.runs > 0)
+            .collect();
+        rows.sort_by(|a, b| {
+            let key = |r: &Row| r.zero_shot_j.map_or(f64::INFINITY, |s| s.median);
+            key(a).total_cmp(&key(b))
+        });
+        for r in rows {
+            let violating = r
+                .seeds
+                .iter()
+                .filter_map(|s| s.zero_shot_violations)
+                .filter(|&v| v > 0)
+                .count();
+            md.push_str(&format!(
+                "| `{}` | **{}** | {} | {} | {} | {} | {} | {} |\n",
+                r.scenario,
+                r.id,
+                r.runs,
+                med_iqr(&r.zero_shot_j),
+                ratio(&r.zero_shot_effort_ratio),
+                ratio(&r.zero_shot_rmse_ratio),
+                wins(&r.zero_shot_violations, n),
+                if r.zero_shot_j.is_some() {
+                    format!("{violating}/{}", r.runs)
+                } else {
+                    "–".into()
+                },
+            ));
+        }
+    }
+    md.push('\n');
     md
 }
 

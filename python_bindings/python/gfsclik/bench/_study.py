@@ -227,6 +227,9 @@ def _run_locked(
     interrupted = False
     failed: List[Any] = []
     if not report_only:
+        completed = core.complete_records(list(only), progress)
+        if completed:
+            _say(progress, f"completed {completed} record(s) with their zero-shot evaluation")
         try:
             if backend == "ray":
                 from ._executors import RayOptions, run_on_ray
