@@ -615,11 +615,11 @@ config = { batch_size = 4 }
     assert!(!conveyor_md.contains("zero-shot J"), "{conveyor_md}");
     let section = &md[md.find("## Zero-shot to `conveyor`").unwrap()..];
     assert!(
-        section.contains("| `payload/train` | **random** | 1 |"),
+        section.contains("| `payload` | **random** | 1 |"),
         "{section}"
     );
     assert!(
-        section.contains("| `train` | **random** | 1 |"),
+        section.contains("| `paper` (`train`) | **random** | 1 |"),
         "{section}"
     );
     ok(&["bench", "--config", "study.toml", "--check"], old.path());

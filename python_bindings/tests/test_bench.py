@@ -164,6 +164,36 @@ def test_python_runs_are_deterministic_and_equal_the_cli_on_plugins(
     assert "identical: 2 records" in compare_studies(path, tmp_path / "c", tmp_path / "d")
 
 
+def test_zero_shot_completes_the_records_of_every_genome_runner(tmp_path: pathlib.Path) -> None:
+    # A study made without `zero_shot`, then given it: the Python runner completes the records
+    # of every genome run (plugin, python and sb3 genome-env entries) in place and trains
+    # nothing; a policy gets no zero-shot score; the result equals a fresh run's.
+    tiny = "\n[config.tasks.conveyor]\ntrain_count = 2\nheldout_count = 2\n"
+    path = _study(tmp_path, extra=tiny)
+    only = ["ga", "local", "ppo-genome", "ppo-schedule"]
+    run_study(path, only=only, progress=False)
+    out = tmp_path / "results"
+    before = _records(out)
+    assert all("zero_shot" not in r["evaluation"] for r in before)
+    text = path.read_text().replace("monte_carlo = 3", 'monte_carlo = 3\nzero_shot = "conveyor"')
+    path.write_text(text)
+    run_study(path, only=only, progress=False)
+    after = _records(out)
+    assert [r["run_key"] for r in after] == [r["run_key"] for r in before]
+    for r in after:
+        z = r["evaluation"].get("zero_shot")
+        if r["solution"]["kind"] == "policy":
+            assert z is None
+        else:
+            assert z["task"] == "conveyor" and z["split"] == "heldout" and z["count"] == 2
+    fresh = tmp_path / "fresh"
+    run_study(path, out=fresh, only=["ga", "local"], progress=False)
+    strip = lambda r: {k: v for k, v in r.items() if k != "timing"}  # noqa: E731
+    by_key = {r["run_key"]: strip(r) for r in after}
+    for r in _records(fresh):
+        assert strip(r) == by_key[r["run_key"]]
+
+
 def test_ctrl_c_keeps_finished_runs_and_resumes(tmp_path: pathlib.Path) -> None:
     extra = '\n[[optimizers]]\nid = "flaky"\nkind = "python"\nfactory = "test_bench:Interrupting"\n'
     path = _study(tmp_path, extra=extra)

@@ -311,6 +311,11 @@ fn zero_shot_section(board: &Leaderboard, z: &Baseline) -> String {
         task = z.task,
     );
     for clik in board.plain_clik.iter().filter(|c| c.task != z.task) {
+        let trained_on = if clik.task == TaskName::Paper {
+            format!("`paper` (`{}`)", clik.scenario)
+        } else {
+            format!("`{}`", clik.task)
+        };
         let mut rows: Vec<&Row> = board
             .rows
             .iter()
@@ -328,8 +333,8 @@ fn zero_shot_section(board: &Leaderboard, z: &Baseline) -> String {
                 .filter(|&v| v > 0)
                 .count();
             md.push_str(&format!(
-                "| `{}` | **{}** | {} | {} | {} | {} | {} | {} |\n",
-                r.scenario,
+                "| {} | **{}** | {} | {} | {} | {} | {} | {} |\n",
+                trained_on,
                 r.id,
                 r.runs,
                 med_iqr(&r.zero_shot_j),
