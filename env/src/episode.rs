@@ -40,6 +40,12 @@ struct Prepared {
     handover: Option<Handover>,
 }
 
+/// The control step at which the conveyor object changes hands: the one nearest
+/// [`Belt::handover_s`](crate::trajectory::Belt::handover_s).
+fn handover_step(belt: &crate::trajectory::Belt, dt_s: f64) -> usize {
+    (belt.handover_s() / dt_s).round() as usize
+}
+
 /// The plant from control step `step` on (a conveyor object picked up or put down).
 #[derive(Debug)]
 struct Handover {
@@ -86,7 +92,7 @@ impl PreparedScenario {
             let after = plant.with_payload(after);
             plant = plant.with_payload(before);
             handover = Some(Handover {
-                step: (belt.handover_s() / dt_s).round() as usize,
+                step: handover_step(belt, dt_s),
                 plant_is_model: after == cfg.arm,
                 plant: after,
             });
@@ -176,6 +182,20 @@ impl PreparedScenario {
     /// a conveyor object, when the scenario has one with a mass.
     pub fn handover_step(&self) -> Option<usize> {
         self.0.handover.as_ref().map(|h| h.step)
+    }
+
+    /// Whether the plant holds the conveyor object during control step `k` (the scenario's
+    /// belt, with or without a mass: a massless object is held by the same rule); `None`
+    /// without a belt. The rule is the plant's own: the arm holds it from the hand-over step
+    /// on for `pick` and until it for `place`, the step at which a massive object changes
+    /// the plant ([`plant_at`](Self::plant_at)).
+    pub fn holds_object_at(&self, k: usize) -> Option<bool> {
+        let belt = self.0.scenario.trajectory.belt.as_ref()?;
+        let after = k >= handover_step(belt, self.0.dt_s);
+        Some(match belt.moving {
+            crate::trajectory::BeltEnd::Pick => after,
+            crate::trajectory::BeltEnd::Place => !after,
+        })
     }
 
     fn plant_phase(&self, k: usize) -> (&ArmParams, bool) {

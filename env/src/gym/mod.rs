@@ -310,8 +310,8 @@ pub fn scenario_observation(prepared: &PreparedScenario) -> Vec<f64> {
     obs
 }
 
-/// Bounds of every observation entry, (low, high).
-pub type Bounds<const N: usize> = ([f64; N], [f64; N]);
+/// Bounds of every observation entry, (low, high), as long as the observation.
+pub type Bounds = (Vec<f64>, Vec<f64>);
 
 /// Angles are reported within ±4π rad (a joint that far out has long left its limits).
 const ANGLE_BOUND_RAD: f64 = 4.0 * std::f64::consts::PI;
@@ -319,8 +319,8 @@ const ANGLE_BOUND_RAD: f64 = 4.0 * std::f64::consts::PI;
 /// Bounds of the [`GenomeEnv`] observation: start angles ±4π rad, reference positions within
 /// ±1.5 × the arm's reach (m), duration in [0, the longest episode] (s). They hold for every
 /// scenario the environments build.
-pub fn genome_observation_bounds(cfg: &Config) -> Bounds<GENOME_OBS_DIM> {
-    let (mut lo, mut hi) = ([0.0; GENOME_OBS_DIM], [0.0; GENOME_OBS_DIM]);
+pub fn genome_observation_bounds(cfg: &Config) -> Bounds {
+    let (mut lo, mut hi) = (vec![0.0; GENOME_OBS_DIM], vec![0.0; GENOME_OBS_DIM]);
     let pos = 1.5 * cfg.arm.reach_m();
     for i in 0..GENOME_OBS_DIM {
         let b = match i {
@@ -334,12 +334,16 @@ pub fn genome_observation_bounds(cfg: &Config) -> Bounds<GENOME_OBS_DIM> {
     (lo, hi)
 }
 
-/// Bounds of the [`ScheduleEnv`] observation, entry by entry: e/e_norm within ±2.5 L/e_norm
+/// Bounds of the first [`SCHEDULE_OBS_DIM`] entries of the [`ScheduleEnv`] observation (all
+/// of it but the belt's), entry by entry: e/e_norm within ±2.5 L/e_norm
 /// (|x_d| ≤ 1.5 L, |r₃| ≤ L, L the reach); ė/ė_norm within ±4 L·ω_div/ė_norm (ω_div the
 /// divergence joint speed); FIS inputs [0, 1] and [−1, 1]; angles ±4π rad; joint speeds
 /// ±ω_div rad/s; t/T in [0, 1]. Only a state that already failed (a joint beyond 4π, or
 /// faster than ω_div on the last step of a diverged episode) can exceed them, and is clipped.
-pub fn schedule_observation_bounds(cfg: &Config) -> Bounds<SCHEDULE_OBS_DIM> {
+/// [`ScheduleObservation::bounds`] adds the belt's.
+pub fn schedule_observation_bounds(
+    cfg: &Config,
+) -> ([f64; SCHEDULE_OBS_DIM], [f64; SCHEDULE_OBS_DIM]) {
     let reach = cfg.arm.reach_m();
     let speed = cfg.fitness.divergence_joint_speed_radps;
     let e = 2.5 * reach / cfg.scheduler.e_norm_m;
@@ -382,7 +386,7 @@ pub struct GenomeEnv {
     /// Whether the current episode still awaits its one step.
     open: bool,
     record_trace: bool,
-    bounds: Bounds<GENOME_OBS_DIM>,
+    bounds: Bounds,
 }
 
 impl GenomeEnv {
@@ -415,8 +419,8 @@ impl GenomeEnv {
 
     /// Bounds (low, high) of the observation entries ([`genome_observation_bounds`]);
     /// observations are clipped to them (they hold for every scenario the env builds).
-    pub fn observation_bounds(&self) -> Bounds<GENOME_OBS_DIM> {
-        self.bounds
+    pub fn observation_bounds(&self) -> &Bounds {
+        &self.bounds
     }
 
     /// Whether `step` records the per-step trace into its result (for rendering the path).
@@ -517,8 +521,167 @@ impl Default for ScheduleEnvConfig {
     }
 }
 
-/// Length of the [`ScheduleEnv`] observation.
+/// Length of the [`ScheduleEnv`] observation on a scenario without a belt (every task but
+/// `conveyor`): [`ScheduleObservation::Base`].
 pub const SCHEDULE_OBS_DIM: usize = 13;
+
+/// Length of the [`ScheduleEnv`] observation on the `conveyor` task:
+/// [`ScheduleObservation::Belt`], the [`SCHEDULE_OBS_DIM`] entries and 4 of the belt.
+pub const SCHEDULE_BELT_OBS_DIM: usize = SCHEDULE_OBS_DIM + 4;
+
+/// The bound on each belt velocity component (m/s): the fastest belt a scenario may have.
+pub const BELT_VELOCITY_BOUND_MPS: f64 = crate::trajectory::MAX_BELT_SPEED_MPS;
+
+/// The layout of a [`ScheduleEnv`] observation, fixed when the env is built from its
+/// [`ScenarioSource`] ([`for_source`](Self::for_source)); the one definition of its entries'
+/// names and bounds (the Python package reads them from here).
+///
+/// | Num | Entry                                              | Low          | High        |
+/// |-----|----------------------------------------------------|--------------|-------------|
+/// | 0–1 | e/e_norm, the controller's task-space error (x, y) | −2.5 L/e_norm| 2.5 L/e_norm|
+/// | 2–3 | ė/ė_norm, its rate (x, y)                          | −4 L ω_div/ė_norm | 4 L ω_div/ė_norm |
+/// | 4   | FIS input e (clamped)                              | 0            | 1           |
+/// | 5   | FIS input ė (clamped)                              | −1           | 1           |
+/// | 6–8 | q, joint angles (rad)                              | −4π          | 4π          |
+/// | 9–11| q̇, joint speeds (rad/s)                            | −ω_div       | ω_div       |
+/// | 12  | t/T, time fraction                                 | 0            | 1           |
+/// | 13–14 | belt velocity v·d (x, y; m/s), `Belt` only       | −2           | 2           |
+/// | 15  | (t − t_h)/T, signed time to the hand-over, `Belt` only | −1       | 1           |
+/// | 16  | 1 while the arm holds the object, else 0, `Belt` only | 0         | 1           |
+///
+/// t_h is [`Belt::handover_s`](crate::trajectory::Belt::handover_s), T the trajectory's
+/// duration; entry 16 follows the plant's own rule
+/// ([`PreparedScenario::holds_object_at`]), also for a massless object.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ScheduleObservation {
+    /// The [`SCHEDULE_OBS_DIM`] entries 0–12 (every source but the `conveyor` task's).
+    Base,
+    /// The [`SCHEDULE_BELT_OBS_DIM`] entries 0–16 (the `conveyor` task, its sets or one of
+    /// its instances).
+    Belt,
+}
+
+impl ScheduleObservation {
+    /// Every layout.
+    pub const ALL: [Self; 2] = [Self::Base, Self::Belt];
+
+    /// The entries' names, in order (the longest layout's; a layout has the first
+    /// [`dim`](Self::dim)).
+    const NAMES: [&'static str; SCHEDULE_BELT_OBS_DIM] = [
+        "e_x",
+        "e_y",
+        "edot_x",
+        "edot_y",
+        "fis_e",
+        "fis_edot",
+        "q1",
+        "q2",
+        "q3",
+        "dq1",
+        "dq2",
+        "dq3",
+        "t_frac",
+        "belt_vx",
+        "belt_vy",
+        "t_handover_frac",
+        "holds_object",
+    ];
+
+    /// The layout of a [`ScheduleEnv`] taking its scenarios from `source`: [`Self::Belt`]
+    /// when they have a belt (the `conveyor` task or one of its instances), else
+    /// [`Self::Base`].
+    pub fn for_source(source: ScenarioSource) -> Self {
+        match source {
+            ScenarioSource::Task(TaskName::Conveyor, _)
+            | ScenarioSource::Fixed(ScenarioId::Instance {
+                task: TaskName::Conveyor,
+                ..
+            }) => Self::Belt,
+            _ => Self::Base,
+        }
+    }
+
+    /// Number of entries.
+    pub fn dim(self) -> usize {
+        match self {
+            Self::Base => SCHEDULE_OBS_DIM,
+            Self::Belt => SCHEDULE_BELT_OBS_DIM,
+        }
+    }
+
+    /// A stable id of the layout (`schedule-13`, `schedule-belt-17`), for run keys.
+    pub fn id(self) -> &'static str {
+        match self {
+            Self::Base => "schedule-13",
+            Self::Belt => "schedule-belt-17",
+        }
+    }
+
+    /// The entries' names, in order.
+    pub fn names(self) -> &'static [&'static str] {
+        &Self::NAMES[..self.dim()]
+    }
+
+    /// Bounds (low, high) of every entry under `cfg` (see the table above and
+    /// [`schedule_observation_bounds`]).
+    pub fn bounds(self, cfg: &Config) -> Bounds {
+        let (lo, hi) = schedule_observation_bounds(cfg);
+        let (mut lo, mut hi) = (lo.to_vec(), hi.to_vec());
+        if self == Self::Belt {
+            let v = BELT_VELOCITY_BOUND_MPS;
+            lo.extend_from_slice(&[-v, -v, -1.0, 0.0]);
+            hi.extend_from_slice(&[v, v, 1.0, 1.0]);
+        }
+        (lo, hi)
+    }
+
+    /// Appends the observation of `episode` to `out`, unclipped (no allocation when `out` has
+    /// room): normalised error e/e_norm (2), its rate ė/ė_norm (2), the two FIS inputs (2),
+    /// q (3, rad), q̇ (3, rad/s), the time fraction t/T (1) and, in [`Self::Belt`], the belt
+    /// velocity (2, m/s), (t − t_h)/T (1) and whether the arm holds the object (1; all four 0
+    /// on a scenario without a belt, which [`ScheduleEnv`] never gives this layout).
+    pub fn write(self, episode: &Episode, out: &mut Vec<f64>) {
+        let prepared = episode.prepared();
+        let cfg = prepared.scheduler_config();
+        let (e, edot) = episode.tracking_error();
+        let (e_in, edot_in) = cfg.fis_inputs(&e, &edot);
+        let s = episode.state();
+        out.extend_from_slice(&[e.x / cfg.e_norm_m, e.y / cfg.e_norm_m]);
+        out.extend_from_slice(&[edot.x / cfg.edot_norm_mps, edot.y / cfg.edot_norm_mps]);
+        out.extend_from_slice(&[e_in, edot_in]);
+        out.extend(s.q.iter().chain(s.dq.iter()));
+        out.push(episode.step_index() as f64 / prepared.steps() as f64);
+        if self == Self::Belt {
+            let trajectory = &prepared.scenario().trajectory;
+            let held = prepared.holds_object_at(episode.step_index());
+            match (&trajectory.belt, held) {
+                (Some(belt), Some(held)) => {
+                    let v = belt.velocity();
+                    let to_handover =
+                        (episode.time_s() - belt.handover_s()) / trajectory.duration_s;
+                    out.extend_from_slice(&[v.x, v.y, to_handover, f64::from(u8::from(held))]);
+                }
+                _ => out.extend_from_slice(&[0.0; 4]),
+            }
+        }
+    }
+
+    /// The observation of `episode`, unclipped (see [`write`](Self::write)).
+    pub fn observe(self, episode: &Episode) -> Vec<f64> {
+        let mut obs = Vec::with_capacity(self.dim());
+        self.write(episode, &mut obs);
+        obs
+    }
+}
+
+/// How a source is written in errors: a scenario id, `random` or `task <task>/<split>`.
+fn describe_source(source: ScenarioSource) -> String {
+    match source {
+        ScenarioSource::Fixed(id) => format!("{:?}", id.to_string()),
+        ScenarioSource::RandomMonteCarlo => "\"random\"".into(),
+        ScenarioSource::Task(task, split) => format!("task {task}/{split}"),
+    }
+}
 
 /// Per-step information of [`ScheduleEnv`].
 #[derive(Debug, Clone, PartialEq)]
@@ -546,7 +709,9 @@ pub struct ScheduleEnv {
     scheduler: ExternalScheduler,
     /// The plant's end-effector positions at every control step so far, when recording.
     path: Option<Vec<[f64; 2]>>,
-    bounds: Bounds<SCHEDULE_OBS_DIM>,
+    /// The observation layout, fixed by the env's own source.
+    layout: ScheduleObservation,
+    bounds: Bounds,
 }
 
 impl ScheduleEnv {
@@ -583,8 +748,10 @@ impl ScheduleEnv {
             });
         }
         let max = cfg.scheduler.gain_scale;
-        let bounds = schedule_observation_bounds(&cfg);
+        let layout = ScheduleObservation::for_source(source);
+        let bounds = layout.bounds(&cfg);
         Ok(Self {
+            layout,
             bounds,
             picker: ScenarioPicker::new(cfg, source, shared)?,
             opts,
@@ -637,10 +804,21 @@ impl ScheduleEnv {
         Ok(m)
     }
 
-    /// Bounds (low, high) of the observation entries ([`schedule_observation_bounds`]);
+    /// Bounds (low, high) of the observation entries ([`ScheduleObservation::bounds`]);
     /// `reset` and `step` clip observations to them (they bind only in failed states).
-    pub fn observation_bounds(&self) -> Bounds<SCHEDULE_OBS_DIM> {
-        self.bounds
+    pub fn observation_bounds(&self) -> &Bounds {
+        &self.bounds
+    }
+
+    /// The observation layout, fixed by the env's source when it was built.
+    pub fn observation_layout(&self) -> ScheduleObservation {
+        self.layout
+    }
+
+    /// Observation length: [`SCHEDULE_BELT_OBS_DIM`] on the `conveyor` task, else
+    /// [`SCHEDULE_OBS_DIM`].
+    pub fn obs_dim(&self) -> usize {
+        self.layout.dim()
     }
 
     /// The options the environment was built with.
@@ -665,15 +843,43 @@ impl ScheduleEnv {
     }
 
     /// Starts an episode on a scenario from `source` (this episode only; `None` = the
-    /// environment's own source); returns the first observation.
+    /// environment's own source); returns the first observation. A `source` whose
+    /// observation layout is not the env's (a static scenario for a conveyor env, or the
+    /// other way round) is refused: the observation's length is fixed when the env is built.
     pub fn reset_from(
         &mut self,
         seed: Option<u64>,
         source: Option<ScenarioSource>,
     ) -> Result<Vec<f64>> {
+        if let Some(source) = source {
+            let layout = ScheduleObservation::for_source(source);
+            if layout != self.layout {
+                return Err(EnvError::InvalidParameter {
+                    name: "scenario".into(),
+                    value: format!(
+                        "{} (a {}-entry observation)",
+                        describe_source(source),
+                        layout.dim()
+                    ),
+                    expected: match self.layout {
+                        ScheduleObservation::Belt => format!(
+                            "a conveyor scenario (`conveyor/<split>:<index>`), as this env's \
+                             conveyor task: its observation has {} entries, with the belt's",
+                            self.layout.dim()
+                        ),
+                        ScheduleObservation::Base => format!(
+                            "a scenario without a belt, as this env's own: its observation \
+                             has {} entries (build a conveyor env, task `conveyor`, for the \
+                             belt's)",
+                            self.layout.dim()
+                        ),
+                    },
+                });
+            }
+        }
         let prepared = self.picker.next(seed, source)?;
         let episode = Episode::new(&prepared, false);
-        let mut obs = Self::observation(&episode);
+        let mut obs = self.layout.observe(&episode);
         clip_observation(&mut obs, &self.bounds);
         if let Some(path) = self.path.as_mut() {
             path.clear();
@@ -708,31 +914,20 @@ impl ScheduleEnv {
         [r[2].x, r[2].y]
     }
 
-    /// The observation: normalised error e/e_norm (2), its rate ė/ė_norm (2), the two FIS inputs
-    /// (2), q (3, rad), q̇ (3, rad/s) and the time fraction t/T (1), unclipped (`reset` and
-    /// `step` clip it to [`ScheduleEnv::observation_bounds`]).
-    pub fn observation(episode: &Episode) -> Vec<f64> {
-        let mut obs = Vec::with_capacity(SCHEDULE_OBS_DIM);
-        Self::write_observation(episode, &mut obs);
-        obs
+    /// The observation of `episode` in this env's layout, unclipped (`reset` and `step` clip
+    /// it to [`ScheduleEnv::observation_bounds`]); see [`ScheduleObservation::write`].
+    pub fn observation(&self, episode: &Episode) -> Vec<f64> {
+        self.layout.observe(episode)
     }
 
     /// Appends the [observation](Self::observation) to `out` (no allocation when it has room).
-    pub fn write_observation(episode: &Episode, out: &mut Vec<f64>) {
-        let cfg = episode.prepared().scheduler_config();
-        let (e, edot) = episode.tracking_error();
-        let (e_in, edot_in) = cfg.fis_inputs(&e, &edot);
-        let s = episode.state();
-        out.extend_from_slice(&[e.x / cfg.e_norm_m, e.y / cfg.e_norm_m]);
-        out.extend_from_slice(&[edot.x / cfg.edot_norm_mps, edot.y / cfg.edot_norm_mps]);
-        out.extend_from_slice(&[e_in, edot_in]);
-        out.extend(s.q.iter().chain(s.dq.iter()));
-        out.push(episode.step_index() as f64 / episode.prepared().steps() as f64);
+    pub fn write_observation(&self, episode: &Episode, out: &mut Vec<f64>) {
+        self.layout.write(episode, out);
     }
 
     /// Applies the multipliers for the next decision interval.
     pub fn step(&mut self, action: &[f64]) -> Result<StepResult<ScheduleInfo>> {
-        let mut observation = Vec::with_capacity(SCHEDULE_OBS_DIM);
+        let mut observation = Vec::with_capacity(self.obs_dim());
         let out = self.step_into(action, &mut observation)?;
         let StepCore {
             reward,
@@ -777,7 +972,7 @@ impl ScheduleEnv {
         }
         let terminated = episode.is_done() || (self.opts.end_on_violation && penalty > 0.0);
         observation.clear();
-        Self::write_observation(episode, observation);
+        self.layout.write(episode, observation);
         clip_observation(observation, &self.bounds);
         let time_s = episode.time_s();
         let result = terminated.then(|| episode.result());
@@ -902,7 +1097,7 @@ mod tests {
         let obs = env.reset(Some(3)).unwrap();
         let first: usize = a[0].rsplit(':').next().unwrap().parse().unwrap();
         let mut want = scenario_observation(&set.instances[first].prepared);
-        clip_observation(&mut want, &env.observation_bounds());
+        clip_observation(&mut want, env.observation_bounds());
         assert_eq!(obs, want);
         // A step runs the episode on that instance: J as the set's own episode.
         let out = env.step(&Genome::neutral().to_normalized()).unwrap();
@@ -1146,5 +1341,309 @@ mod tests {
         env.reset(None).unwrap();
         let out = env.step(&Genome::neutral().to_normalized()).unwrap();
         assert_eq!(out.reward.to_bits(), (-out.info.fitness.ln_1p()).to_bits());
+    }
+
+    /// The 13 entries exactly as the schedule env wrote them before the belt's were added.
+    fn pre_belt_observation(episode: &Episode) -> Vec<f64> {
+        let cfg = episode.prepared().scheduler_config();
+        let (e, edot) = episode.tracking_error();
+        let (e_in, edot_in) = cfg.fis_inputs(&e, &edot);
+        let s = episode.state();
+        let mut out = vec![e.x / cfg.e_norm_m, e.y / cfg.e_norm_m];
+        out.extend_from_slice(&[edot.x / cfg.edot_norm_mps, edot.y / cfg.edot_norm_mps]);
+        out.extend_from_slice(&[e_in, edot_in]);
+        out.extend(s.q.iter().chain(s.dq.iter()));
+        out.push(episode.step_index() as f64 / episode.prepared().steps() as f64);
+        out
+    }
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    /// A config with small task sets (conveyor: 6 training instances, 2 held out).
+    fn small_conveyor() -> Config {
+        let mut cfg = small_tasks();
+        cfg.tasks.conveyor.sizes = crate::task::SetSizes {
+            train_count: 6,
+            heldout_count: 2,
+        };
+        cfg
+    }
+
+    fn interval(decision_interval_steps: usize) -> ScheduleEnvConfig {
+        ScheduleEnvConfig {
+            decision_interval_steps,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn static_sources_keep_the_13_entry_observation_bit_for_bit() {
+        let cfg = small_tasks();
+        let old_bounds = schedule_observation_bounds(&cfg);
+        for source in [
+            ScenarioSource::Fixed(ScenarioId::Train),
+            ScenarioSource::RandomMonteCarlo,
+            ScenarioSource::Task(TaskName::Paths, Split::Train),
+            ScenarioSource::Task(TaskName::Payload, Split::Heldout),
+            ScenarioSource::Task(TaskName::Paper, Split::Heldout),
+        ] {
+            let mut env = ScheduleEnv::new(cfg.clone(), source, interval(250)).unwrap();
+            assert_eq!(env.observation_layout(), ScheduleObservation::Base);
+            assert_eq!(env.obs_dim(), SCHEDULE_OBS_DIM);
+            assert_eq!(env.observation_bounds().0, old_bounds.0.to_vec());
+            assert_eq!(env.observation_bounds().1, old_bounds.1.to_vec());
+            let mut obs = env.reset(Some(2)).unwrap();
+            let mut buf = Vec::new();
+            for k in 0..8 {
+                let mut want = pre_belt_observation(env.episode().unwrap());
+                clip_observation(&mut want, &old_bounds);
+                assert_eq!(bits(&obs), bits(&want), "{source:?}, step {k}");
+                let action = [0.5 + 0.2 * k as f64, 1.0];
+                if env.step_into(&action, &mut buf).unwrap().terminated {
+                    break;
+                }
+                obs.clone_from(&buf);
+            }
+        }
+        assert_eq!(ScheduleObservation::Base.names().len(), SCHEDULE_OBS_DIM);
+        assert_eq!(ScheduleObservation::Base.names()[12], "t_frac");
+    }
+
+    /// Checks the belt entries of `obs` (taken after `k` control steps of an episode on
+    /// `prepared`).
+    #[allow(clippy::float_cmp)] // the entries are computed by the same expressions
+    fn check_belt_entries(prepared: &PreparedScenario, k: usize, obs: &[f64]) {
+        let belt = prepared.scenario().trajectory.belt.as_ref().unwrap();
+        let v = belt.velocity();
+        assert_eq!(obs.len(), SCHEDULE_BELT_OBS_DIM);
+        assert_eq!([obs[13], obs[14]], [v.x, v.y]);
+        let t = k as f64 * prepared.dt_s();
+        let duration = prepared.scenario().trajectory.duration_s;
+        assert_eq!(obs[15], (t - belt.handover_s()) / duration, "step {k}");
+        let held = prepared.holds_object_at(k).unwrap();
+        assert_eq!(obs[16], if held { 1.0 } else { 0.0 }, "step {k}");
+    }
+
+    /// `scenario` with the belt's moving end `moving` and object mass `kg`, prepared.
+    fn variant(
+        cfg: &Config,
+        scenario: &Scenario,
+        moving: crate::trajectory::BeltEnd,
+        kg: f64,
+    ) -> PreparedScenario {
+        let mut s = scenario.clone();
+        let belt = s.trajectory.belt.as_mut().unwrap();
+        belt.moving = moving;
+        belt.object_kg = kg;
+        PreparedScenario::new(cfg, &s).unwrap()
+    }
+
+    #[test]
+    fn the_held_flag_toggles_where_the_plant_takes_or_drops_the_object() {
+        use crate::trajectory::BeltEnd;
+        let cfg = small_conveyor();
+        let set = TaskSet::build(&cfg, TaskName::Conveyor, Split::Train).unwrap();
+        let scenario = set.instances[0].prepared.scenario().clone();
+        for moving in [BeltEnd::Pick, BeltEnd::Place] {
+            for kg in [0.25, 0.0] {
+                let p = variant(&cfg, &scenario, moving, kg);
+                let belt = p.scenario().trajectory.belt.clone().unwrap();
+                let h = (belt.handover_s() / p.dt_s()).round() as usize;
+                // With a mass, the flag flips at the step the plant changes.
+                if kg > 0.0 {
+                    assert_eq!(p.handover_step(), Some(h));
+                    let loaded = cfg.arm.with_payload(kg);
+                    for k in [0, h - 1, h, h + 1, p.steps()] {
+                        assert_eq!(
+                            p.holds_object_at(k).unwrap(),
+                            *p.plant_at(k) == loaded,
+                            "{moving:?} step {k}"
+                        );
+                    }
+                } else {
+                    assert_eq!(p.handover_step(), None);
+                }
+                // Before the hand-over the arm holds it only when placing; after, only when
+                // it picked it.
+                let picks = moving == BeltEnd::Pick;
+                let mut episode = Episode::new(&p, false);
+                let mut scheduler = ExternalScheduler::new(cfg.scheduler.gain_scale);
+                let mut flips = Vec::new();
+                let mut last = None;
+                while !episode.is_done() {
+                    let k = episode.step_index();
+                    let obs = ScheduleObservation::Belt.observe(&episode);
+                    check_belt_entries(&p, k, &obs);
+                    let held = obs[16] == 1.0;
+                    assert_eq!(held, if k < h { !picks } else { picks }, "step {k}");
+                    if last.is_some_and(|l| l != held) {
+                        flips.push(k);
+                    }
+                    last = Some(held);
+                    episode.step(&mut scheduler);
+                }
+                assert_eq!(flips, [h], "{moving:?}, {kg} kg");
+            }
+        }
+    }
+
+    #[test]
+    fn conveyor_envs_observe_the_belt_within_their_bounds() {
+        let cfg = small_conveyor();
+        let mut env = ScheduleEnv::new(
+            cfg.clone(),
+            ScenarioSource::Task(TaskName::Conveyor, Split::Train),
+            interval(1),
+        )
+        .unwrap();
+        assert_eq!(env.observation_layout(), ScheduleObservation::Belt);
+        assert_eq!(env.obs_dim(), SCHEDULE_BELT_OBS_DIM);
+        let (lo, hi) = env.observation_bounds().clone();
+        let (base_lo, base_hi) = schedule_observation_bounds(&cfg);
+        assert_eq!(lo[..13], base_lo);
+        assert_eq!(hi[..13], base_hi);
+        assert_eq!(lo[13..], [-2.0, -2.0, -1.0, 0.0]);
+        assert_eq!(hi[13..], [2.0, 2.0, 1.0, 1.0]);
+        assert_eq!(
+            ScheduleObservation::Belt.names().len(),
+            SCHEDULE_BELT_OBS_DIM
+        );
+        // Two whole episodes at every control step: every entry of the unclipped observation
+        // within the bounds, the belt's as their definition.
+        let mut buf = Vec::with_capacity(SCHEDULE_BELT_OBS_DIM);
+        for seed in [0, 1] {
+            let obs = env.reset(Some(seed)).unwrap();
+            let prepared = env.episode().unwrap().prepared().clone();
+            check_belt_entries(&prepared, 0, &obs);
+            let mut steps = 0;
+            loop {
+                let out = env.step_into(&[1.0, 1.0], &mut buf).unwrap();
+                let episode = env.episode().unwrap();
+                let raw = env.observation(episode);
+                for (i, v) in raw.iter().enumerate() {
+                    assert!((lo[i]..=hi[i]).contains(v), "entry {i} = {v}");
+                }
+                assert_eq!(bits(&raw), bits(&buf));
+                check_belt_entries(&prepared, episode.step_index(), &buf);
+                steps += 1;
+                if out.terminated {
+                    break;
+                }
+            }
+            assert_eq!(steps, prepared.steps(), "a whole episode");
+        }
+        // One instance as the env's source: the same layout.
+        let one = ScenarioSource::Fixed("conveyor/heldout:1".parse().unwrap());
+        let single = ScheduleEnv::new(cfg, one, interval(10)).unwrap();
+        assert_eq!(single.obs_dim(), SCHEDULE_BELT_OBS_DIM);
+    }
+
+    #[test]
+    fn an_override_that_would_change_the_observation_length_is_refused() {
+        let cfg = small_conveyor();
+        let mut conveyor = ScheduleEnv::new(
+            cfg.clone(),
+            ScenarioSource::Task(TaskName::Conveyor, Split::Train),
+            interval(100),
+        )
+        .unwrap();
+        let instance = ScenarioSource::Fixed("conveyor/heldout:0".parse().unwrap());
+        assert_eq!(conveyor.reset_from(None, Some(instance)).unwrap().len(), 17);
+        assert_eq!(
+            conveyor.scenario().unwrap().name,
+            "conveyor/heldout:0".to_string()
+        );
+        for bad in [
+            ScenarioSource::Fixed(ScenarioId::Train),
+            ScenarioSource::RandomMonteCarlo,
+            ScenarioSource::Task(TaskName::Paths, Split::Train),
+        ] {
+            let err = conveyor
+                .reset_from(None, Some(bad))
+                .unwrap_err()
+                .to_string();
+            assert!(
+                err.contains("`scenario`")
+                    && err.contains("13-entry observation")
+                    && err.contains("17 entries"),
+                "{err}"
+            );
+        }
+        // The episode before the refusal is still there.
+        assert_eq!(
+            conveyor.scenario().unwrap().name,
+            "conveyor/heldout:0".to_string()
+        );
+        let mut paths =
+            ScheduleEnv::new(cfg, ScenarioSource::Fixed(ScenarioId::Train), interval(100)).unwrap();
+        let err = paths
+            .reset_from(None, Some(instance))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("\"conveyor/heldout:0\" (a 17-entry observation)")
+                && err.contains("13 entries"),
+            "{err}"
+        );
+        let err = paths
+            .reset_from(
+                None,
+                Some(ScenarioSource::Task(TaskName::Conveyor, Split::Heldout)),
+            )
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("task conveyor/heldout"), "{err}");
+    }
+
+    #[test]
+    fn conveyor_vector_envs_have_17_entries_and_do_not_depend_on_the_thread_count() {
+        use vector::{Autoreset, VectorEnv};
+        let cfg = small_conveyor();
+        let conveyor = ScenarioSource::Task(TaskName::Conveyor, Split::Train);
+        let run = |threads: usize| -> Vec<u64> {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut env =
+                    VectorEnv::schedule(&cfg, &[conveyor; 11], &interval(200), Autoreset::SameStep)
+                        .unwrap();
+                assert_eq!(env.obs_dim(), SCHEDULE_BELT_OBS_DIM);
+                let seeds: Vec<Option<u64>> = (0..11).map(Some).collect();
+                env.reset(&seeds, None).unwrap();
+                let mut digest = Vec::new();
+                for k in 0..60 {
+                    let actions: Vec<[f64; 2]> = (0..11)
+                        .map(|i| [0.5 + 0.1 * ((i + k) % 10) as f64, 1.0])
+                        .collect();
+                    for o in env.step(&actions).unwrap() {
+                        digest.push(o.reward.to_bits());
+                        if let Some(f) = &o.final_observation {
+                            assert_eq!(f.len(), SCHEDULE_BELT_OBS_DIM);
+                            digest.extend(bits(f));
+                        }
+                    }
+                    for obs in env.observations() {
+                        assert_eq!(obs.len(), SCHEDULE_BELT_OBS_DIM);
+                        digest.extend(bits(obs));
+                    }
+                }
+                digest
+            })
+        };
+        assert_eq!(run(1), run(2));
+        // Conveyor and static sub-envs together would observe different lengths: refused.
+        let mixed = [conveyor, ScenarioSource::Fixed(ScenarioId::Train)];
+        let err = VectorEnv::schedule(&cfg, &mixed, &interval(200), Autoreset::SameStep)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            err.contains("sub-env 1") && err.contains("\"train\" (a 13-entry observation)"),
+            "{err}"
+        );
     }
 }

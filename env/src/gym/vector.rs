@@ -18,10 +18,10 @@
 //! allocated); after a parallel step of cheap control steps the pool's workers spin for at most
 //! [`WARM_SPIN`] waiting for the next step.
 
+use super::GENOME_OBS_DIM;
 use super::{
     GenomeEnv, RewardTransform, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, SharedSets,
 };
-use super::{GENOME_OBS_DIM, SCHEDULE_OBS_DIM};
 use crate::config::Config;
 use crate::episode::EpisodeResult;
 use crate::error::{EnvError, Result};
@@ -135,8 +135,9 @@ impl SubEnvInfo for Box<EpisodeResult> {
 pub trait SubEnv: Send {
     /// Per-step information returned with each step.
     type Info: SubEnvInfo;
-    /// Observation length.
-    const OBS_DIM: usize;
+    /// Observation length (fixed when the env is built: a [`ScheduleEnv`]'s depends on its
+    /// source, see [`super::ScheduleObservation`]).
+    fn obs_dim(&self) -> usize;
     /// Action length.
     const ACTION_DIM: usize;
     /// Sub-envs per rayon task: a schedule step is ~0.5 µs, so many go to one task (cut into
@@ -161,9 +162,13 @@ pub trait SubEnv: Send {
 
 impl SubEnv for GenomeEnv {
     type Info = Box<EpisodeResult>;
-    const OBS_DIM: usize = GENOME_OBS_DIM;
     const ACTION_DIM: usize = GenomeEnv::ACTION_DIM;
     const MIN_TASK: usize = 1;
+
+    #[inline]
+    fn obs_dim(&self) -> usize {
+        GENOME_OBS_DIM
+    }
 
     #[inline]
     fn reset(&mut self, seed: Option<u64>) -> Result<Vec<f64>> {
@@ -225,9 +230,13 @@ impl SubEnvInfo for ScheduleStepInfo {
 
 impl SubEnv for ScheduleEnv {
     type Info = ScheduleStepInfo;
-    const OBS_DIM: usize = SCHEDULE_OBS_DIM;
     const ACTION_DIM: usize = ScheduleEnv::ACTION_DIM;
     const MIN_TASK: usize = 8;
+
+    #[inline]
+    fn obs_dim(&self) -> usize {
+        ScheduleEnv::obs_dim(self)
+    }
 
     #[inline]
     fn reset(&mut self, seed: Option<u64>) -> Result<Vec<f64>> {
@@ -381,6 +390,8 @@ pub struct VectorEnv<E: SubEnv> {
     mode: Autoreset,
     /// Bumped at every chunked step; releases the workers kept warm by [`stay_warm`].
     epoch: Arc<AtomicU64>,
+    /// Observation length, the same for every sub-env.
+    obs_dim: usize,
 }
 
 /// N [`GenomeEnv`]s (one step = one closed-loop episode per sub-env).
@@ -425,21 +436,44 @@ impl VectorEnv<ScheduleEnv> {
 impl<E: SubEnv> VectorEnv<E> {
     /// One sub-env per entry of `sources`, built by `make`; `make` also builds the spare
     /// env that checks actions (with [`ScenarioSource::RandomMonteCarlo`]). Fails when
-    /// `sources` has no entry or more than [`MAX_ENVS`], or when `make` fails.
+    /// `sources` has no entry or more than [`MAX_ENVS`], when `make` fails, or when the
+    /// sub-envs' observations differ in length (conveyor and other sources mixed in a
+    /// schedule vector env).
     pub fn new(
         sources: &[ScenarioSource],
         mode: Autoreset,
         mut make: impl FnMut(ScenarioSource) -> Result<E>,
     ) -> Result<Self> {
         let n = check_num_envs(sources.len())?;
-        let mut slots = Vec::with_capacity(n);
-        for &source in sources {
+        let mut slots: Vec<Slot<E>> = Vec::with_capacity(n);
+        let mut obs_dim = None;
+        for (i, &source) in sources.iter().enumerate() {
+            let env = make(source)?;
+            let dim = env.obs_dim();
+            match obs_dim {
+                None => obs_dim = Some(dim),
+                Some(first) if first != dim => {
+                    return Err(EnvError::InvalidParameter {
+                        name: format!("scenario of sub-env {i}"),
+                        value: format!(
+                            "{} (a {dim}-entry observation)",
+                            super::describe_source(source)
+                        ),
+                        expected: format!(
+                            "a source with the {first}-entry observation of sub-env 0: every \
+                             sub-env on the conveyor task, or none"
+                        ),
+                    });
+                }
+                Some(_) => {}
+            }
             slots.push(Slot {
-                env: make(source)?,
-                obs: vec![0.0; E::OBS_DIM],
+                env,
+                obs: vec![0.0; dim],
             });
         }
         Ok(Self {
+            obs_dim: obs_dim.unwrap_or(0),
             slots,
             states: vec![State::Fresh; n],
             checker: make(ScenarioSource::RandomMonteCarlo)?,
@@ -469,7 +503,13 @@ impl<E: SubEnv> VectorEnv<E> {
         self.slots.get(index).map(|s| s.obs.as_slice())
     }
 
-    /// The current observations of every sub-env, in order, each [`SubEnv::OBS_DIM`] long.
+    /// Observation length of every sub-env ([`SubEnv::obs_dim`]).
+    pub fn obs_dim(&self) -> usize {
+        self.obs_dim
+    }
+
+    /// The current observations of every sub-env, in order, each [`obs_dim`](Self::obs_dim)
+    /// long.
     pub fn observations(&self) -> impl ExactSizeIterator<Item = &[f64]> + '_ {
         self.slots.iter().map(|s| s.obs.as_slice())
     }
