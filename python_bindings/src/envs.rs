@@ -12,7 +12,7 @@ use crate::errors::{action_error, Error, Result};
 use gfsclik_env::episode::{EpisodeResult, PreparedScenario};
 use gfsclik_env::gym::{
     Bounds, GenomeEnv, RewardTransform, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, StepCore,
-    GENOME_OBS_DIM, SCHEDULE_OBS_DIM,
+    GENOME_OBS_DIM, SCHEDULE_BELT_OBS_DIM,
 };
 use gfsclik_env::plant::PlantState;
 use gfsclik_env::scenario::ScenarioId;
@@ -83,19 +83,31 @@ pub(crate) fn reward_transform(name: &str) -> Result<RewardTransform> {
     Ok(name.parse()?)
 }
 
-/// A fresh float32 observation array (the core has clipped it to its bounds).
-fn observation<'py, const N: usize>(py: Python<'py>, obs: &[f64]) -> Bound<'py, PyArray1<f32>> {
-    let mut out = [0.0f32; N];
+/// The longest observation of either env (a conveyor schedule env's), the size of the stack
+/// buffer [`observation`] converts through.
+const MAX_OBS_DIM: usize = if GENOME_OBS_DIM > SCHEDULE_BELT_OBS_DIM {
+    GENOME_OBS_DIM
+} else {
+    SCHEDULE_BELT_OBS_DIM
+};
+
+/// A fresh float32 observation array of `obs`'s length (the core has clipped it to its
+/// bounds); converted through a stack buffer, so no heap allocation besides the array's.
+fn observation<'py>(py: Python<'py>, obs: &[f64]) -> Bound<'py, PyArray1<f32>> {
+    let mut out = [0.0f32; MAX_OBS_DIM];
+    if obs.len() > MAX_OBS_DIM {
+        return PyArray1::from_iter(py, obs.iter().map(|&v| v as f32));
+    }
     for (o, &v) in out.iter_mut().zip(obs) {
         *o = v as f32;
     }
-    PyArray1::from_slice(py, &out)
+    PyArray1::from_slice(py, &out[..obs.len()])
 }
 
 /// The bounds as float32 arrays (low, high), for the gymnasium Box.
-fn bounds_arrays<'py, const N: usize>(
+fn bounds_arrays<'py>(
     py: Python<'py>,
-    bounds: &Bounds<N>,
+    bounds: &Bounds,
 ) -> (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
     (
         PyArray1::from_iter(py, bounds.0.iter().map(|&v| v as f32)),
@@ -198,7 +210,7 @@ pub struct PyGenomeEnvCore {
     task: Option<(String, String)>,
     reward: String,
     record_trace: bool,
-    bounds: Bounds<GENOME_OBS_DIM>,
+    bounds: Bounds,
     /// End-effector path and final pose of the last step (when recording).
     last: Option<(Vec<[f64; 2]>, [f64; 3], f64)>,
 }
@@ -223,7 +235,7 @@ impl PyGenomeEnvCore {
         let transform = reward_transform(reward)?;
         let mut env = py.detach(|| GenomeEnv::new(cfg, source, transform))?;
         env.set_record_trace(record_trace);
-        let bounds = env.observation_bounds();
+        let bounds = env.observation_bounds().clone();
         Ok(Self {
             env,
             scenario: task
@@ -315,7 +327,7 @@ impl PyGenomeEnvCore {
         let source = scenario.map(scenario_source).transpose()?;
         let obs = py.detach(|| this.env.reset_from(seed, source))?;
         this.last = None;
-        Ok(observation::<GENOME_OBS_DIM>(py, &obs))
+        Ok(observation(py, &obs))
     }
 
     /// Runs the episode: returns (obs, reward, terminated=True, truncated=False, info).
@@ -345,7 +357,7 @@ impl PyGenomeEnvCore {
         }
         let info = convert::episode_info(py, &result)?;
         Ok((
-            observation::<GENOME_OBS_DIM>(py, &out.observation),
+            observation(py, &out.observation),
             out.reward,
             out.terminated,
             out.truncated,
@@ -386,7 +398,7 @@ pub struct PyScheduleEnvCore {
     record_path: bool,
     /// Whether actions are normalized to [−1, 1] (m = (a + 1)·gain_scale/2) instead of raw
     /// multipliers in [0, gain_scale].
-    bounds: Bounds<SCHEDULE_OBS_DIM>,
+    bounds: Bounds,
     obs: Vec<f64>,
 }
 
@@ -474,7 +486,7 @@ impl PyScheduleEnvCore {
         };
         let mut env = py.detach(|| ScheduleEnv::new(cfg, source, opts))?;
         env.set_record_path(record_path);
-        let bounds = env.observation_bounds();
+        let bounds = env.observation_bounds().clone();
         Ok(Self {
             env,
             scenario: task
@@ -483,14 +495,22 @@ impl PyScheduleEnvCore {
             task: task.map(|t| (t.to_string(), split.to_string())),
             record_path,
             bounds,
-            obs: Vec::with_capacity(SCHEDULE_OBS_DIM),
+            obs: Vec::with_capacity(SCHEDULE_BELT_OBS_DIM),
         })
     }
 
-    /// Observation length (13).
-    #[classattr]
-    fn obs_dim() -> usize {
-        SCHEDULE_OBS_DIM
+    /// Observation length: 17 on the `conveyor` task (the belt's 4 entries after the 13),
+    /// else 13; fixed when the environment is built.
+    #[getter]
+    fn obs_dim(&self) -> usize {
+        self.env.obs_dim()
+    }
+
+    /// The observation entries' names, in order (the core's layout, see
+    /// `gfsclik_env::gym::ScheduleObservation`).
+    #[getter]
+    fn observation_names(&self) -> Vec<&'static str> {
+        self.env.observation_layout().names().to_vec()
     }
 
     /// Action length (2).
@@ -617,7 +637,7 @@ impl PyScheduleEnvCore {
         let this = &mut *guard;
         let source = scenario.map(scenario_source).transpose()?;
         let obs = this.env.reset_from(seed, source)?;
-        Ok(observation::<SCHEDULE_OBS_DIM>(py, &obs))
+        Ok(observation(py, &obs))
     }
 
     /// Applies [kp, kd] multipliers for one decision interval: returns (obs, reward,
@@ -638,7 +658,7 @@ impl PyScheduleEnvCore {
         };
         let info = Self::info(py, &out)?;
         Ok((
-            observation::<SCHEDULE_OBS_DIM>(py, &this.obs),
+            observation(py, &this.obs),
             out.reward,
             out.terminated,
             false,

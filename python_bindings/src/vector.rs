@@ -15,9 +15,7 @@ use crate::convert;
 use crate::errors::{config_error, Error, Result};
 use gfsclik_env::config::Config;
 use gfsclik_env::gym::vector::{check_num_envs, Autoreset, Outcome, SubEnv, VectorEnv};
-use gfsclik_env::gym::{
-    GenomeEnv, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, GENOME_OBS_DIM, SCHEDULE_OBS_DIM,
-};
+use gfsclik_env::gym::{GenomeEnv, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, GENOME_OBS_DIM};
 use gfsclik_env::EnvError;
 use numpy::{
     PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArray, PyUntypedArrayMethods,
@@ -30,13 +28,14 @@ fn obs_array<'py, E: SubEnv>(
     py: Python<'py>,
     env: &VectorEnv<E>,
 ) -> Result<Bound<'py, PyArray2<f32>>> {
-    let arr = PyArray2::<f32>::zeros(py, [env.num_envs(), E::OBS_DIM], false);
+    let dim = env.obs_dim();
+    let arr = PyArray2::<f32>::zeros(py, [env.num_envs(), dim], false);
     {
         let mut view = arr.readwrite();
         let out = view
             .as_slice_mut()
             .map_err(|e| Error::Py(crate::errors::GfsClikError::new_err(e.to_string())))?;
-        for (row, obs) in out.chunks_exact_mut(E::OBS_DIM).zip(env.observations()) {
+        for (row, obs) in out.chunks_exact_mut(dim.max(1)).zip(env.observations()) {
             for (o, &v) in row.iter_mut().zip(obs) {
                 *o = v as f32;
             }
@@ -479,10 +478,29 @@ impl PyScheduleVectorCore {
         self.env.num_envs()
     }
 
-    /// Observation length (13).
+    /// Observation length: 17 when the sub-envs are on the `conveyor` task, else 13.
     #[getter]
     fn observation_dim(&self) -> usize {
-        SCHEDULE_OBS_DIM
+        self.env.obs_dim()
+    }
+
+    /// Bounds (low, high) of one sub-env's observation entries, as float32 arrays (those of
+    /// `ScheduleEnvCore.observation_bounds`; every sub-env has the same).
+    #[getter]
+    fn observation_bounds<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>) {
+        let (low, high) = self
+            .env
+            .envs()
+            .next()
+            .map(|e| e.observation_bounds().clone())
+            .unwrap_or_default();
+        (
+            PyArray1::from_iter(py, low.iter().map(|&v| v as f32)),
+            PyArray1::from_iter(py, high.iter().map(|&v| v as f32)),
+        )
     }
 
     /// Action length (2: K_p and K_d multipliers).

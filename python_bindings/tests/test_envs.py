@@ -105,6 +105,72 @@ def test_spaces_match_the_documentation():
     assert scaled.action_space.high[0] == 3.0
 
 
+#: Small conveyor sets (2 training, 2 held-out instances), so a conveyor env builds at once.
+SMALL_CONVEYOR = {"tasks": {"conveyor": {"train_count": 2, "heldout_count": 2}}}
+
+#: The names of the conveyor task's 4 belt entries, after the 13 every task has.
+BELT_ENTRIES = ["belt_vx", "belt_vy", "t_handover_frac", "holds_object"]
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: GfsClikScheduleEnv(task="conveyor", decision_interval=50, config=SMALL_CONVEYOR),
+        lambda: gymnasium.make(
+            "GfsClikSchedule-v0", task="conveyor", split="heldout", decision_interval=100,
+            config=SMALL_CONVEYOR,
+        ).unwrapped,
+        lambda: GfsClikScheduleEnv(scenario="conveyor/heldout:1", decision_interval=100),
+    ],
+)
+def test_conveyor_schedule_envs_pass_both_checkers_without_warnings(make):
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = make()
+    assert env.observation_space.shape == (17,)
+    _no_warnings(check_env, env)
+    _no_warnings(sb3_check_env, make())
+
+
+def test_the_conveyor_task_adds_the_belt_entries_and_the_others_keep_13():
+    env = GfsClikScheduleEnv(task="conveyor", decision_interval=20, config=SMALL_CONVEYOR)
+    static = GfsClikScheduleEnv(config=SMALL_CONVEYOR)
+    space, base = env.observation_space, static.observation_space
+    assert space.shape == (17,) and space.dtype == np.float32 and base.shape == (13,)
+    for task in ("paths", "payload"):
+        sizes = {"tasks": {task: {"train_count": 2, "heldout_count": 2}}}
+        assert GfsClikScheduleEnv(task=task, config=sizes).observation_space == base
+    # The first 13 entries are the static layout's; the belt's bounds are the documented ones.
+    np.testing.assert_array_equal(space.low[:13], base.low)
+    np.testing.assert_array_equal(space.high[:13], base.high)
+    assert space.low[13:].tolist() == [-2.0, -2.0, -1.0, 0.0]
+    assert space.high[13:].tolist() == [2.0, 2.0, 1.0, 1.0]
+    assert env._core.obs_dim == 17 and static._core.obs_dim == 13
+    assert env._core.observation_names[13:] == BELT_ENTRIES
+    assert static._core.observation_names == env._core.observation_names[:13]
+    # A whole episode: the belt velocity is constant, the time to the hand-over grows by
+    # decision_interval·dt/T per step through 0, and the held flag flips once.
+    obs, _ = env.reset(seed=0)
+    rows = [obs]
+    terminated = False
+    while not terminated:
+        obs, _, terminated, _, _ = env.step(np.zeros(2, np.float32))
+        assert space.contains(obs)
+        rows.append(obs)
+    rows = np.array(rows)
+    assert np.all(rows[:, 13:15] == rows[0, 13:15]) and 0 < np.hypot(*rows[0, 13:15]) <= 2
+    assert np.all(np.diff(rows[:, 15]) > 0) and rows[0, 15] < 0 < rows[-1, 15]
+    held = rows[:, 16]
+    assert set(held.tolist()) == {0.0, 1.0} and np.count_nonzero(np.diff(held)) == 1
+    # The layout is the env's: an override that would change its length is refused.
+    with pytest.raises(ConfigError, match=r"`scenario` = \"train\" \(a 13-entry observation\)"):
+        env.reset(options={"scenario": "train"})
+    assert env.reset(options={"scenario": "conveyor/heldout:0"})[0].shape == (17,)
+    with pytest.raises(ConfigError, match=r"17-entry observation.*13 entries"):
+        static.reset(options={"scenario": "conveyor/heldout:0"})
+
+
 def test_observations_describe_the_scenario():
     env = GfsClikEnv()
     obs, info = env.reset(seed=0)

@@ -483,3 +483,41 @@ def test_sb3_ppo_learns_with_vec_check_nan_and_vec_monitor(env_id: str) -> None:
     model.learn(total_timesteps=128)
     assert model.num_timesteps >= 128
     assert len(model.ep_info_buffer) > 0
+
+
+def test_conveyor_vector_envs_and_the_sb3_adapter_observe_17_entries() -> None:
+    small = {"tasks": {"conveyor": {"train_count": 2, "heldout_count": 2}}}
+    single = gfsclik.GfsClikScheduleEnv(task="conveyor", decision_interval=500, config=small)
+    env = GfsClikScheduleVectorEnv(num_envs=3, task="conveyor", decision_interval=500,
+                                   config=small)
+    assert env.single_observation_space == single.observation_space
+    assert env.single_observation_space.shape == (17,)
+    obs, _ = env.reset(seed=1)
+    assert obs.shape == (3, 17) and obs.dtype == np.float32
+    for _ in range(15):
+        obs, *_ = env.step(np.zeros((3, 2), np.float32))
+        assert obs.shape == (3, 17)
+        assert all(env.single_observation_space.contains(o) for o in obs)
+    static = GfsClikScheduleVectorEnv(num_envs=2, decision_interval=500)
+    assert static.reset(seed=0)[0].shape == (2, 13)
+    # Conveyor and static sub-envs together would observe different lengths.
+    with pytest.raises(ConfigError, match=r"sub-env 1.*13-entry observation"):
+        ScheduleVectorCore(2, ["conveyor/heldout:0", "train"])
+    pytest.importorskip("stable_baselines3")
+    from gfsclik.sb3 import make_sb3_vec_env
+
+    sb3 = make_sb3_vec_env("GfsClikSchedule-v0", n_envs=2, seed=3, task="conveyor",
+                           decision_interval=500, config=small)
+    assert sb3.observation_space == single.observation_space
+    first = sb3.reset()
+    assert first.shape == (2, 17)
+    ended = 0
+    for _ in range(15):
+        sb3.step_async(np.zeros((2, 2), np.float32))
+        obs, _, dones, infos = sb3.step_wait()
+        assert obs.shape == (2, 17)
+        for done, info in zip(dones, infos):
+            if done:
+                ended += 1
+                assert info["terminal_observation"].shape == (17,)
+    assert ended >= 2

@@ -27,6 +27,7 @@ use crate::error::{bail, Result, ResultExt, StudyError};
 use crate::objective::genome_space;
 use crate::optimizers;
 use gfsclik_env::config::Config;
+use gfsclik_env::gym::{ScenarioSource, ScheduleObservation};
 use gfsclik_env::scenario::ScenarioId;
 use gfsclik_env::task::TaskName;
 use serde::{Deserialize, Deserializer, Serialize};
@@ -166,6 +167,21 @@ impl Entry {
     /// How it is run.
     pub fn kind(&self) -> EntryKind {
         self.spec.kind()
+    }
+
+    /// The observation layout this entry's agent sees on `target` when it is not the 13-entry
+    /// one every task had before the belt's entries (an SB3 entry on `GfsClikSchedule-v0` on
+    /// the `conveyor` task); `None` otherwise.
+    pub fn schedule_observation(&self, target: &RunTarget) -> Option<ScheduleObservation> {
+        let EntrySpec::Sb3 { env, .. } = &self.spec else {
+            return None;
+        };
+        let source = match target.scenario {
+            Some(id) => ScenarioSource::Fixed(id),
+            None => ScenarioSource::Task(target.task, gfsclik_env::task::Split::Train),
+        };
+        let layout = ScheduleObservation::for_source(source);
+        (env == "GfsClikSchedule-v0" && layout != ScheduleObservation::Base).then_some(layout)
     }
 
     /// A one-line description for reports.
@@ -656,9 +672,12 @@ impl Study {
         hash_json(&self.identity())
     }
 
-    /// The key of one run: entry, target, seed and every setting shared by all runs.
+    /// The key of one run: entry, target, seed and every setting shared by all runs; for an
+    /// entry on `GfsClikSchedule-v0` whose observation has more than the 13 entries (the
+    /// conveyor task's belt), also that layout's id (`"observation"`; absent otherwise, so
+    /// every other run keeps its key).
     pub fn run_key(&self, entry: &Entry, target: &RunTarget, seed: u64) -> Result<String> {
-        Ok(hash_json(&json!({
+        let mut key = json!({
             "study_version": STUDY_VERSION,
             "env_version": gfsclik_env::ENV_VERSION,
             "fitness_version": gfsclik_env::FITNESS_VERSION,
@@ -672,7 +691,11 @@ impl Study {
             "task_hash": self.task_hash(target.task)?,
             "scenario": target.to_string(),
             "seed": seed,
-        })))
+        });
+        if let Some(layout) = entry.schedule_observation(target) {
+            key["observation"] = json!(layout.id());
+        }
+        Ok(hash_json(&key))
     }
 
     /// The hash of a task's definition under the study's config.
@@ -992,6 +1015,64 @@ mod tests {
         // A task's settings change its runs' keys (through the task hash) and the hash.
         let sized = study("[config.tasks.paths]\ntrain_count = 3");
         assert_ne!(sized.plan().unwrap()[0].run_key, plan[0].run_key);
+    }
+
+    /// A study of a per-step SB3 entry, a per-episode one and the GA on `paths` and
+    /// `conveyor`: its (optimizer, task, key) triples for seed 1.
+    fn observation_keys() -> Vec<(String, TaskName, String)> {
+        let text = "seeds = [1]\nbudget = 10\nmonte_carlo = 0\ntasks = [\"paths\", \"conveyor\"]\n\
+            [[optimizers]]\nid = \"ga\"\n\n\
+            [[optimizers]]\nid = \"sched\"\nkind = \"sb3\"\nalgorithm = \"PPO\"\n\
+            env = \"GfsClikSchedule-v0\"\ndecision_interval_ms = 50\n\n\
+            [[optimizers]]\nid = \"genome\"\nkind = \"sb3\"\nalgorithm = \"PPO\"\n\
+            env = \"GfsClik-v0\"\n";
+        let s = Study::from_toml(Path::new("dir/s.toml"), text).unwrap();
+        s.plan()
+            .unwrap()
+            .into_iter()
+            .map(|p| (p.optimizer, p.task, p.run_key))
+            .collect()
+    }
+
+    #[test]
+    fn only_the_conveyor_schedule_runs_change_key_with_the_belt_observation() {
+        // The keys before the schedule env had the belt's entries (computed by the code of
+        // then): every run but the per-step one on the conveyor keeps its key.
+        let before = [
+            ("ga", "paths", "3b0258669b5c25e7"),
+            ("ga", "conveyor", "52bb3d51039c31af"),
+            ("sched", "paths", "41eabb8e3cb83267"),
+            ("sched", "conveyor", "b5f1574f8b156c2f"),
+            ("genome", "paths", "0b7002191e7f1167"),
+            ("genome", "conveyor", "68d67894e8382dfb"),
+        ];
+        let keys = observation_keys();
+        assert_eq!(keys.len(), before.len());
+        for ((optimizer, task, key), (o, t, old)) in keys.iter().zip(before) {
+            assert_eq!((optimizer.as_str(), task.to_string().as_str()), (o, t));
+            if (o, t) == ("sched", "conveyor") {
+                assert_ne!(key, old, "{o} on {t}");
+            } else {
+                assert_eq!(key, old, "{o} on {t}");
+            }
+        }
+        let s = study("");
+        let sched = Entry::parse(
+            &json!({"id": "s", "kind": "sb3", "algorithm": "PPO",
+                "env": "GfsClikSchedule-v0", "decision_interval_ms": 50}),
+            Path::new("."),
+        )
+        .unwrap()
+        .0;
+        let conveyor = RunTarget {
+            task: TaskName::Conveyor,
+            scenario: None,
+        };
+        assert_eq!(
+            sched.schedule_observation(&conveyor),
+            Some(ScheduleObservation::Belt)
+        );
+        assert_eq!(s.entries[0].schedule_observation(&conveyor), None);
     }
 
     #[test]

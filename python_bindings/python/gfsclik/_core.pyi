@@ -227,7 +227,6 @@ class GenomeEnvCore:
 
 @_envs_final
 class ScheduleEnvCore:
-    obs_dim: int
     action_dim: int
     def __new__(
         cls,
@@ -241,6 +240,10 @@ class ScheduleEnvCore:
         task: Optional[str] = None,
         split: str = "train",
     ) -> ScheduleEnvCore: ...
+    @property
+    def obs_dim(self) -> int: ...
+    @property
+    def observation_names(self) -> list[str]: ...
     @property
     def action_range(self) -> tuple[float, float]: ...
     @property
@@ -343,6 +346,8 @@ class ScheduleVectorCore:
     def num_envs(self) -> int: ...
     @property
     def observation_dim(self) -> int: ...
+    @property
+    def observation_bounds(self) -> tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]: ...
     @property
     def action_dim(self) -> int: ...
     @property

@@ -238,7 +238,8 @@ class GfsClikVectorEnv(_NativeVectorEnv):
         core = GenomeVectorCore(num_envs, scenario, reward, text, "next_step", task, split)
         single = None
         if scenario is None or isinstance(scenario, str):
-            # The spaces do not depend on the scenario: a task's set is not built again.
+            # The action space does not depend on the scenario (the observation's is taken
+            # from the core below): a task's set is not built again.
             single = _single_spaces(
                 "gfsclik.envs.genome_env",
                 "GfsClikEnv",
@@ -269,7 +270,9 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
 
     ## Observation Space
     ``(num_envs, 13)`` float32: normalized tracking error and its rate, the two FIS inputs, the
-    joint angles and speeds and the time fraction of each sub-env.
+    joint angles and speeds and the time fraction of each sub-env; ``(num_envs, 17)`` with
+    ``task="conveyor"``, the belt's velocity, the signed time to the hand-over and whether the
+    arm holds the object after them (the single env's table; bounds from the core).
 
     ## Rewards
     r = −τᵀτ·dt summed over the decision interval, minus the penalty of a limit first violated
@@ -318,7 +321,8 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
         )
         single = None
         if scenario is None or isinstance(scenario, str):
-            # The spaces do not depend on the scenario: a task's set is not built again.
+            # The action space does not depend on the scenario (the observation's is taken
+            # from the core below): a task's set is not built again.
             single = _single_spaces(
                 "gfsclik.envs.schedule_env",
                 "GfsClikScheduleEnv",
@@ -337,6 +341,10 @@ class GfsClikScheduleVectorEnv(_NativeVectorEnv):
                 spaces.Box(-np.inf, np.inf, (int(core.observation_dim),), np.float32),
                 spaces.Box(np.float32(low), np.float32(high), (2,), np.float32),
             )
+        # The observation's length and bounds are the core's: 17 entries on the conveyor task
+        # (the belt's), which the single env above, on the default scenario, does not have.
+        obs_low, obs_high = core.observation_bounds
+        single = (spaces.Box(obs_low, obs_high, dtype=np.float32), single[1])
         self._setup(core, *single)
 
     def _episode_info(self, episode: Dict[str, Any]) -> Dict[str, Any]:

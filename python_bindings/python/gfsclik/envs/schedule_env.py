@@ -56,7 +56,9 @@ class GfsClikScheduleEnv(NativeEnv):
 
     ## Observation Space
 
-    ``Box(low, high, (13,), float32)``. L is the arm's reach (0.9 m by default), e_norm =
+    ``Box(low, high, (13,), float32)``, and ``Box(low, high, (17,), float32)`` on the
+    ``conveyor`` task (``task="conveyor"`` or a ``"conveyor/<split>:<i>"`` scenario), whose
+    belt adds rows 13-16. L is the arm's reach (0.9 m by default), e_norm =
     ``scheduler.e_norm_m`` (0.2 m), ė_norm = ``scheduler.edot_norm_mps`` (1 m/s), ω_div =
     ``fitness.divergence_joint_speed_radps`` (100 rad/s, above which a run counts as diverged).
 
@@ -75,6 +77,19 @@ class GfsClikScheduleEnv(NativeEnv):
     | 10  | θ̇2                                                    | -ω_div       | ω_div       | rad/s |
     | 11  | θ̇3                                                    | -ω_div       | ω_div       | rad/s |
     | 12  | t / T, time fraction of the trajectory                | 0            | 1           | 1     |
+    | 13  | belt velocity v·d (x), ``conveyor`` task only         | -v_max       | v_max       | m/s   |
+    | 14  | belt velocity v·d (y), ``conveyor`` task only         | -v_max       | v_max       | m/s   |
+    | 15  | (t − t_h) / T, signed time to the hand-over, ``conveyor`` task only | -1 | 1     | 1     |
+    | 16  | 1 while the arm holds the object, else 0, ``conveyor`` task only | 0 | 1          | 1     |
+
+    v_max = 2 m/s is the fastest belt a scenario may have; t_h is when the object changes hands
+    (the meeting for a pick from the belt, the end of the ride for a place on it) and T the
+    trajectory's duration. Row 16 follows the plant's own rule (the arm holds the object from
+    the hand-over's control step on when it picks it, until then when it places it), also for
+    a massless object. The layout is fixed when the env is built: a
+    ``reset(options={"scenario": ...})`` that would change its length (a static scenario on a
+    conveyor env or the reverse) raises :class:`gfsclik.ConfigError`. ``obs_dim`` and
+    ``observation_names`` of the core (``self._core``) give the length and the entries' names.
 
     The errors are those the controller sees (its model's kinematics, which differ from the
     plant's under Monte Carlo mismatch). The bounds hold by construction except in states that
