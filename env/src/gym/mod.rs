@@ -1476,7 +1476,7 @@ mod tests {
                     let k = episode.step_index();
                     let obs = ScheduleObservation::Belt.observe(&episode);
                     check_belt_entries(&p, k, &obs);
-                    let held = obs[16] == 1.0;
+                    let held = obs[16] > 0.5;
                     assert_eq!(held, if k < h { !picks } else { picks }, "step {k}");
                     if last.is_some_and(|l| l != held) {
                         flips.push(k);
