@@ -83,7 +83,7 @@ class GfsClikEnv(NativeEnv):
     |------------------------|-------------------|------------------------------------------------|
     | ``"neg_j"`` (default)  | −J                |                                                |
     | ``"neg_log_j"``        | −ln(max(J, 1))    | compresses the 10¹⁰-10¹⁶ penalties to ~23-37   |
-    | ``"signed_log"``       | −ln(1 + J)        | sign(r)·ln(1 + \|r\|) of r = −J, as the per-step env's |
+    | ``"signed_log"``       | −ln(1 + J)        | sign(r)·ln(1 + \\|r\\|) of r = −J, as the per-step env's |
 
     The transform changes the reward only: J itself is always ``info["fitness"]``, and rankings
     should use it.

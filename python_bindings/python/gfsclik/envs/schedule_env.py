@@ -106,7 +106,7 @@ class GfsClikScheduleEnv(NativeEnv):
     | ``reward=``            | Reward                 | Return of a complete episode         |
     |------------------------|------------------------|--------------------------------------|
     | ``"neg_j"`` (default)  | r                      | −J                                   |
-    | ``"signed_log"``       | sign(r)·ln(1 + \|r\|)   | the sum of the steps' −ln(1 − r)     |
+    | ``"signed_log"``       | sign(r)·ln(1 + \\|r\\|)   | the sum of the steps' −ln(1 − r)     |
 
     ``"signed_log"`` keeps small rewards nearly as they are and turns the 10¹⁰-10¹⁵ penalties
     into ~23-35, so they do not wreck value learning (the stable-baselines3 studies train on
