@@ -267,7 +267,7 @@ impl Study {
             let Some(set) = evaluator.zero_shot_set(&p.target)? else {
                 continue;
             };
-            if record.evaluation.zero_shot.as_ref().map(|z| z.task) == Some(set.task) {
+            if record.zero_shot_on(Some(set.task)).is_some() {
                 continue;
             }
             let genome = Genome::from_raw(genome_raw).with_context(|| {

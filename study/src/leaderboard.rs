@@ -285,15 +285,8 @@ fn row(study: &Study, entry: &Entry, target: &RunTarget, file: &RecordFile) -> R
     };
     let held = |f: fn(&SetEvaluation) -> f64| move |r: &RunRecord| Some(f(&r.evaluation.heldout));
     // Only the study's own `zero_shot` task counts (a record may hold another from before).
-    let zero = |f: fn(&SetEvaluation) -> f64| {
-        move |r: &RunRecord| {
-            r.evaluation
-                .zero_shot
-                .as_ref()
-                .filter(|z| Some(z.task) == study.zero_shot)
-                .map(f)
-        }
-    };
+    let zero =
+        |f: fn(&SetEvaluation) -> f64| move |r: &RunRecord| r.zero_shot_on(study.zero_shot).map(f);
     let [_, heldout_ids] = study.instance_ids(target);
     Ok(Row {
         id: entry.id.clone(),
@@ -339,8 +332,8 @@ fn row(study: &Study, entry: &Entry, target: &RunTarget, file: &RecordFile) -> R
                     test_j: r.evaluation.test.map(|t| t.fitness),
                     mc_effort_lower: r.evaluation.monte_carlo.map(|m| m.effort_lower),
                     mc_rmse_better: r.evaluation.monte_carlo.map(|m| m.rmse_better),
-                    zero_shot_j: zero(|e| e.mean_fitness)(r),
-                    zero_shot_violations: zero(|e| e.violations as f64)(r).map(|v| v as usize),
+                    zero_shot_j: r.zero_shot_on(study.zero_shot).map(|z| z.mean_fitness),
+                    zero_shot_violations: r.zero_shot_on(study.zero_shot).map(|z| z.violations),
                 }
             })
             .collect(),

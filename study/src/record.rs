@@ -312,6 +312,15 @@ impl RunRecord {
         Ok(())
     }
 
+    /// The run's zero-shot evaluation on `task`'s held-out set, if it holds one for that task
+    /// (a record made under another `zero_shot` setting holds none, or another task's).
+    pub fn zero_shot_on(&self, task: Option<TaskName>) -> Option<&SetEvaluation> {
+        self.evaluation
+            .zero_shot
+            .as_ref()
+            .filter(|z| task == Some(z.task))
+    }
+
     /// Best training J of the run's anytime curve.
     pub fn best_seen(&self) -> f64 {
         self.curve.last().map_or(f64::NAN, |p| p.1)
