@@ -5,7 +5,8 @@ Used by ``test_docs.py`` (one pytest item per block) and runnable by hand::
     .venv/bin/python python_bindings/tests/docblocks.py               # every documented file
     .venv/bin/python python_bindings/tests/docblocks.py docs/EXPORT.md
 
-Every fenced ``sh``/``bash``/``python`` block of :data:`DOCUMENTS` runs, in order within its
+Every fenced ``sh``/``bash``/``python`` block of :data:`DOCUMENTS` (README.md,
+python_bindings/README.md, docs/*.md, CONTRIBUTING.md) runs, in order within its
 file, in a scratch copy of the working tree (one per file), the way a reader pastes them:
 
 - a shell block runs with ``bash -euo pipefail``; exported variables and the working directory
@@ -60,7 +61,9 @@ from typing import Dict, Iterator, List, Optional, Sequence, Tuple
 REPO = pathlib.Path(__file__).resolve().parents[2]
 
 #: The documents whose blocks run (relative to the repository root), in this order.
-DOCUMENTS: Tuple[str, ...] = ("README.md", "python_bindings/README.md", "docs/*.md")
+DOCUMENTS: Tuple[str, ...] = (
+    "README.md", "python_bindings/README.md", "docs/*.md", "CONTRIBUTING.md"
+)
 
 #: Languages whose blocks run.
 RUNNABLE = {"sh": "sh", "bash": "sh", "python": "python"}

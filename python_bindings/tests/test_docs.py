@@ -1,7 +1,7 @@
 """Documentation that runs: every ``sh``/``bash``/``python`` block of README.md,
-python_bindings/README.md and docs/*.md, one test per block, in order within each file, in a
-scratch copy of the working tree (``docblocks.py`` explains the annotations), and tests that the
-harness fails when a block breaks.
+python_bindings/README.md, docs/*.md and CONTRIBUTING.md, one test per block, in order within
+each file, in a scratch copy of the working tree (``docblocks.py`` explains the annotations), and
+tests that the harness fails when a block breaks.
 """
 
 from __future__ import annotations
@@ -56,7 +56,8 @@ def test_every_document_has_runnable_blocks() -> None:
     """The collection sees the documents (a glob or fence regression would silently test less)."""
     paths = {b.path for b in BLOCKS if b.kind in ("sh", "python")}
     for doc in ("README.md", "python_bindings/README.md", "docs/STUDIES.md", "docs/PLUGINS.md",
-                "docs/EXPORT.md", "docs/REPRODUCTION.md", "docs/PERFORMANCE.md"):
+                "docs/EXPORT.md", "docs/REPRODUCTION.md", "docs/PERFORMANCE.md",
+                "CONTRIBUTING.md"):
         assert doc in paths, doc
     assert all(b.skip.strip() for b in BLOCKS if b.skip is not None)
 
