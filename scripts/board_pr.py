@@ -91,8 +91,8 @@ def board_rows(markdown: str, ids: List[str]) -> str:
     lines = markdown.splitlines()
     for i, line in enumerate(lines):
         table = line.startswith("|")
-        if line.startswith("## "):
-            heading, emitted_heading = line, False
+        if line.startswith("## "):  # a board section: nested under this summary's headings
+            heading, emitted_heading = "#" + line, False
         elif table and not prev_table:
             header = [line, lines[i + 1]] if i + 1 < len(lines) else [line]
             emitted_header = False
@@ -190,7 +190,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                    str(scratch), "--no-progress", "--no-policies", "--jobs", str(args.jobs)]
             for i in ids:
                 cmd += ["--only", i]
-            print("running:", " ".join(cmd[1:]), flush=True)
+            print("running: python", " ".join(cmd[1:]), flush=True)
             run = subprocess.run(cmd, cwd=root, capture_output=True, text=True)
             sys.stderr.write(run.stderr)
             after = _records(scratch / "runs.jsonl")

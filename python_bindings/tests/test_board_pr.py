@@ -105,7 +105,7 @@ def test_a_new_entry_runs_alone_and_its_rows_are_printed(repo: pathlib.Path,
     assert "runs done now: random: 1\n" in out, out  # the GA's run is recorded: not run again
     assert "| `random` | new entry | 1 | 1 | 0 |" in out
     rows = out[out.index("### Their rows"):]
-    assert "## Task `paper`" in rows and "| **random**: plugin `random` | 1 |" in rows, rows
+    assert "### Task `paper`" in rows and "| **random**: plugin `random` | 1 |" in rows, rows
     assert "**ga**" not in rows, rows
     # the board committed on this branch lacks the new entry: the check fails, naming it stale
     assert proc.returncode == 1, out + proc.stderr
@@ -139,3 +139,60 @@ def test_a_changed_entry_counts_and_a_bad_base_is_refused(repo: pathlib.Path) ->
     _git(repo, "checkout", "-q", "--", "studies/tiny.toml")
     bad = _script(repo, "no-such-revision")
     assert bad.returncode == 2 and "is not a commit of this repository" in bad.stderr
+
+
+FACTORY = """\
+import numpy as np
+
+
+class Walk:
+    def __init__(self, lower, upper, integer, seed, config):
+        self.lower, self.upper, self.integer = lower, upper, integer
+        self.rng = np.random.default_rng(seed)
+
+    def ask(self):
+        x = self.lower + (self.upper - self.lower) * self.rng.random((4, self.lower.size)) * SCALE
+        x[:, self.integer] = np.round(x[:, self.integer])
+        return x
+
+    def tell(self, fitness):
+        pass
+
+
+SCALE = 1.0
+"""
+
+PYTHON_ENTRY = """
+[[optimizers]]
+id = "walk"
+kind = "python"
+factory = "my_walk:Walk"
+"""
+
+
+def test_an_entry_whose_code_changed_is_run_again_and_compared(
+    tmp_path: pathlib.Path,
+) -> None:
+    """Its run keys stay, so the script re-runs it in the scratch copy: a change that leaves the
+    results (a comment) passes; one that changes them fails, naming the entry."""
+    root = tmp_path / "repo"
+    (root / "studies").mkdir(parents=True)
+    (root / "studies" / "tiny.toml").write_text(STUDY + PYTHON_ENTRY, encoding="utf-8")
+    (root / "my_walk.py").write_text(FACTORY, encoding="utf-8")
+    (root / ".gitignore").write_text(".lock\npolicies/\n__pycache__/\n", encoding="utf-8")
+    _git(root, "init", "-q", "-b", "main")
+    _bench(root)
+    _git(root, "add", "-A")
+    _git(root, "commit", "-q", "-m", "a study with a Python entry")
+
+    (root / "my_walk.py").write_text("# a comment\n" + FACTORY, encoding="utf-8")
+    proc = _script(root, "main")
+    assert "against main: walk\n" in proc.stdout, proc.stdout + proc.stderr
+    assert "| `walk` | its optimizer's code changed (my_walk.py) | 1 | 1 | 0 |" in proc.stdout
+    assert proc.returncode == 0, proc.stdout + proc.stderr  # same results: the board stands
+
+    (root / "my_walk.py").write_text(FACTORY.replace("SCALE = 1.0", "SCALE = 0.5"))
+    proc = _script(root, "main")
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    assert ("walk: 1 committed record(s) differ from a fresh run of the changed code"
+            in proc.stderr), proc.stderr
