@@ -27,7 +27,11 @@ import sys
 import tempfile
 from typing import Dict, List, Optional, Set, Tuple
 
-from gfsclik._core import GfsClikError, StudyCore
+try:
+    from gfsclik._core import GfsClikError, StudyCore
+except ImportError as e:  # the script runs the study crate through the installed package
+    sys.exit(f"error: {sys.executable} cannot import gfsclik ({e}): run `bash scripts/python_env.sh` "
+             "or set PYTHON to an interpreter that has it")
 
 BUNDLED = {"ga": "optimizers/ga/", "cmaes": "optimizers/cmaes/", "random": "optimizers/random/"}
 

@@ -22,7 +22,7 @@ LICENSE_FILES = {
 def _declared(path: pathlib.Path, pattern: str) -> str:
     found = re.findall(pattern, path.read_text(encoding="utf-8"), flags=re.M)
     assert len(found) == 1, f"{path}: expected one license declaration, found {found}"
-    return found[0]
+    return str(found[0])
 
 
 def declared_expressions() -> Dict[str, str]:
