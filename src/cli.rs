@@ -82,6 +82,26 @@ pub enum Command {
     Bench(BenchArgs),
 }
 
+impl Command {
+    /// The command's `--threads`, if it has the flag and it was given (the thread rule of
+    /// `crate::set_threads` applies to every command, with or without it).
+    pub fn threads(&self) -> Option<usize> {
+        match self {
+            Self::Train(a) => a.threads,
+            Self::Evaluate(a) => a.threads,
+            Self::Reproduce(a) => a.threads,
+            Self::Bench(a) => a.threads,
+            Self::Simulate(_)
+            | Self::Scenarios(_)
+            | Self::Tasks(_)
+            | Self::Config(_)
+            | Self::Genome(_)
+            | Self::Export(_)
+            | Self::Optimizers(_) => None,
+        }
+    }
+}
+
 const BENCH_LONG_ABOUT: &str = "\
 Run a comparison study and write its leaderboard. A study is optimizers × seeds × training \
 scenarios at one budget counted in closed-loop episodes (one GA evaluation = one episode); each \

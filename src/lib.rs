@@ -18,6 +18,11 @@ use std::process::ExitCode;
 
 /// Runs the command line `cli` and returns the process exit code.
 pub fn run_cli(cli: &cli::Cli) -> ExitCode {
+    // The thread bound holds in every command, before any of them starts a thread.
+    if let Err(err) = set_threads(cli.command.threads()) {
+        eprintln!("error: {err:#}");
+        return ExitCode::FAILURE;
+    }
     let result = match &cli.command {
         cli::Command::Simulate(args) => commands::simulate::run(args),
         cli::Command::Scenarios(args) => commands::scenarios::run(args),
@@ -75,31 +80,13 @@ impl std::fmt::Display for Interrupted {
 
 impl std::error::Error for Interrupted {}
 
-/// Sizes rayon's global pool when `--threads` is given (otherwise rayon reads
-/// RAYON_NUM_THREADS, else uses one thread per core).
-///
-/// Both are checked against 1..=`gfsclik_study::limits::MAX_THREADS` before any thread starts.
+/// Applies the one thread rule (`gfsclik_study::limits::init_threads`) before a command runs:
+/// `--threads` when the command has it, else `RAYON_NUM_THREADS`, checked against
+/// 1..=`gfsclik_study::limits::MAX_THREADS` before any thread starts, in every command.
 pub fn set_threads(threads: Option<usize>) -> anyhow::Result<()> {
-    use gfsclik_study::limits::check_threads;
     if threads == Some(0) {
         anyhow::bail!("--threads 0: expected at least 1");
     }
-    let threads = match threads {
-        Some(n) => Some(check_threads("--threads", n as i128)?),
-        None => match std::env::var("RAYON_NUM_THREADS") {
-            // rayon itself treats 0 and unparsable values as "one per core".
-            Ok(v) => match v.trim().parse::<i128>() {
-                Ok(n) if n > 0 => Some(check_threads("RAYON_NUM_THREADS", n)?),
-                _ => None,
-            },
-            Err(_) => None,
-        },
-    };
-    if let Some(n) = threads {
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-            .map_err(|e| anyhow::anyhow!("cannot start {n} worker threads: {e}"))?;
-    }
+    gfsclik_study::limits::init_threads(threads)?;
     Ok(())
 }

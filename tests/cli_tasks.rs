@@ -644,3 +644,45 @@ fn task_instances_are_scenarios() {
     );
     assert!(err.contains("<task>/<split>:<index>"), "{err}");
 }
+
+/// The thread bound holds in every command (not only those with `--threads`), with one message,
+/// before any command starts a thread.
+#[test]
+fn every_command_refuses_a_thread_count_past_the_bound() {
+    let dir = workdir();
+    let commands: [&[&str]; 7] = [
+        &["tasks", "--config", "small.toml"],
+        &["scenarios", "--task", "paths", "--config", "small.toml"],
+        &["scenarios"],
+        &["simulate", "--scenario", "train", "--controller", "clik"],
+        &["config"],
+        &["genome"],
+        &["optimizers"],
+    ];
+    for value in ["300", "100000", "many"] {
+        for args in commands {
+            let out = Command::new(env!("CARGO_BIN_EXE_gfsclik"))
+                .args(args)
+                .current_dir(dir.path())
+                .env("RAYON_NUM_THREADS", value)
+                .output()
+                .unwrap();
+            assert!(!out.status.success(), "{args:?} with {value} threads ran");
+            assert_eq!(
+                text(&out.stderr).trim(),
+                format!("error: `RAYON_NUM_THREADS` = {value}: expected an integer in 1..=256"),
+                "{args:?}"
+            );
+        }
+    }
+    // Inside the bound (and rayon's default, 0) every command runs as before.
+    for value in ["256", "1", "0", ""] {
+        let out = Command::new(env!("CARGO_BIN_EXE_gfsclik"))
+            .args(["tasks", "--config", "small.toml"])
+            .current_dir(dir.path())
+            .env("RAYON_NUM_THREADS", value)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{value}: {}", text(&out.stderr));
+    }
+}

@@ -28,6 +28,13 @@ pub const MIN_JOINT_RANGE_RAD: f64 = 1e-3;
 pub const MAX_MONTE_CARLO: usize = 10_000;
 /// Range of the scheduler's normalisation constants `e_norm_m` and `edot_norm_mps`.
 pub const NORM_RANGE: (f64, f64) = (1e-6, 1e3);
+/// Largest magnitude of each component of a state, acceleration or torque handed to the arm's
+/// model functions from outside (`gfsclik.Arm`: `q` rad, `dq` rad/s, `ddq` rad/s², `tau` N·m):
+/// 10¹². Every model output stays finite inside it for every accepted arm (the Coriolis terms
+/// grow with q̇², the energy with m·l²·q̇²; `dq = 1e160` gave NaN and `energy` inf), with
+/// hundreds of orders of magnitude to spare; it is far beyond any physical joint (the plant's
+/// divergence speed is at most 10⁹). See [`crate::arm::check_joint_vector`].
+pub const ARM_INPUT_MAX: f64 = 1e12;
 
 /// Checks that an integer `value` named `name` is in `lo..=hi` (any integer type: a negative or
 /// too large value is refused before it is converted). The error carries the value as given.

@@ -42,6 +42,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Most instances a generated set may have (each costs one plain-CLIK episode to generate and
 /// one episode per evaluation; 10⁴ keeps a set's prepared references under ~2 GB).
@@ -665,6 +666,17 @@ impl TaskSet {
         )
     }
 
+    /// [`Self::fitness_of`], or `None` soon after `stop` is raised ([`set_fitness_until`]).
+    pub fn fitness_of_until(&self, genomes: &[Genome], stop: &AtomicBool) -> Option<Vec<f64>> {
+        set_fitness_until(
+            self.len(),
+            |i| &self.instances[i].prepared,
+            genomes,
+            self.gain_scale,
+            stop,
+        )
+    }
+
     /// Plain CLIK's set fitness.
     pub fn clik_fitness(&self) -> f64 {
         mean(
@@ -687,14 +699,43 @@ pub fn set_fitness<'a>(
     genomes: &[Genome],
     gain_scale: f64,
 ) -> Vec<f64> {
-    let js: Vec<f64> = (0..genomes.len() * n)
-        .into_par_iter()
-        .map(|k| {
-            let mut s = FuzzyScheduler::new(genomes[k / n].clone(), gain_scale);
-            episode::run(prepared(k % n), &mut s, false).fitness
-        })
-        .collect();
-    js.chunks(n.max(1)).map(mean).collect()
+    // Never stopped, so always `Some`.
+    set_fitness_until(n, prepared, genomes, gain_scale, &AtomicBool::new(false)).unwrap_or_default()
+}
+
+/// Most episodes [`set_fitness_until`] keeps the J of at once: the genomes are taken in groups
+/// of about this many episodes (at least one genome), so a large batch on a large set never
+/// holds more than 512 KiB of intermediate values. The values do not depend on it.
+pub const EPISODES_PER_GROUP: usize = 65_536;
+
+/// [`set_fitness`] that can be stopped: every episode first looks at `stop`, so `None` is
+/// returned within about one episode per worker thread after it is raised (how the Python
+/// bindings answer Ctrl-C during a long batch). Unstopped, the values are [`set_fitness`]'s, bit
+/// for bit, whatever the thread count.
+pub fn set_fitness_until<'a>(
+    n: usize,
+    prepared: impl Fn(usize) -> &'a PreparedScenario + Sync,
+    genomes: &[Genome],
+    gain_scale: f64,
+    stop: &AtomicBool,
+) -> Option<Vec<f64>> {
+    let n = n.max(1);
+    let group = (EPISODES_PER_GROUP / n).max(1);
+    let mut out = Vec::with_capacity(genomes.len());
+    for chunk in genomes.chunks(group) {
+        let js: Vec<f64> = (0..chunk.len() * n)
+            .into_par_iter()
+            .map(|k| {
+                if stop.load(Ordering::Relaxed) {
+                    return None;
+                }
+                let mut s = FuzzyScheduler::new(chunk[k / n].clone(), gain_scale);
+                Some(episode::run(prepared(k % n), &mut s, false).fitness)
+            })
+            .collect::<Option<Vec<f64>>>()?;
+        out.extend(js.chunks(n).map(mean));
+    }
+    Some(out)
 }
 
 /// The set fitness: the mean of the per-instance J, summed in order.
@@ -925,6 +966,13 @@ mod tests {
             })
             .collect();
         assert!(by_threads.iter().all(|v| v == &by_threads[0]));
+        // Stoppable: the same values unstopped; nothing once stopped.
+        let never = AtomicBool::new(false);
+        assert_eq!(
+            set.fitness_of_until(&genomes, &never).unwrap(),
+            by_threads[0]
+        );
+        assert_eq!(set.fitness_of_until(&genomes, &AtomicBool::new(true)), None);
         for (g, j) in genomes.iter().zip(&by_threads[0]) {
             let single: Vec<f64> = set
                 .instances

@@ -6,6 +6,7 @@ use gfsclik_env::config::Config;
 use gfsclik_env::scenario::{Scenario, ScenarioId};
 use numpy::{PyReadonlyArray1, PyUntypedArray, PyUntypedArrayMethods};
 use pyo3::prelude::*;
+use pyo3::types::PyType;
 
 /// Parses and validates a configuration given as JSON text (`None` = the defaults). The Python
 /// side turns dicts and TOML/JSON files into this text.
@@ -165,4 +166,111 @@ pub fn episode_info<'py>(
         result.summary().tracking_limit_exceeded,
     )?;
     Ok(dict)
+}
+
+/// An integer argument as Python gave it, extracted from any object: **the one integer rule**
+/// of the package. A Python `int` or numpy integer (anything with `__index__`) of any size is
+/// kept exactly; a `bool`, a `float` (`2.0`) or any other object is remembered with its type, so
+/// the error is the package's own exception naming the argument ([`IntArg::get`]) instead of
+/// pyo3's `TypeError`, or `OverflowError` for `2**64`. The range check and its message are the
+/// study crate's (`gfsclik_study::limits::check_integer_in`), shared with the CLI and study files.
+pub struct IntArg {
+    /// The value, or what was given instead (the value's text beyond 128 bits, or the type).
+    value: std::result::Result<i128, String>,
+}
+
+impl IntArg {
+    /// A default value.
+    pub const fn of(value: i128) -> Self {
+        Self { value: Ok(value) }
+    }
+
+    /// The value checked against `lo..=hi`: an error naming `name`, the value as given and the
+    /// range otherwise.
+    pub fn get(&self, name: &str, lo: i128, hi: i128) -> gfsclik_study::Result<i128> {
+        match &self.value {
+            Ok(v) => gfsclik_study::limits::check_integer_in(name, *v, lo, hi),
+            Err(given) => Err(gfsclik_study::limits::integer_error(name, given, lo, hi)),
+        }
+    }
+
+    /// [`Self::get`] with the error raised as the exception class `error` (a subclass of
+    /// `GfsClikError`: `ConfigError` for env parameters, `OptimizerError` for optimizer ones).
+    pub fn get_as(
+        &self,
+        name: &str,
+        lo: i128,
+        hi: i128,
+        error: &Bound<'_, PyType>,
+    ) -> PyResult<i128> {
+        self.get(name, lo, hi)
+            .map_err(|e| PyErr::from_type(error.clone(), format!("invalid argument {e}")))
+    }
+
+    /// [`Self::get`] for a count or size (`lo ≥ 0`), raising `ConfigError`.
+    pub fn config(&self, py: Python<'_>, name: &str, lo: usize, hi: usize) -> Result<usize> {
+        let v = self.get_as(
+            name,
+            lo as i128,
+            hi as i128,
+            &py.get_type::<crate::errors::ConfigError>(),
+        )?;
+        Ok(usize::try_from(v).unwrap_or(usize::MAX))
+    }
+
+    /// The argument as given, for checks that have their own message (`num_envs`'s memory
+    /// estimate): `Err` with the description of what was given instead of an integer.
+    pub fn raw(&self) -> std::result::Result<i128, &str> {
+        self.value.as_ref().copied().map_err(String::as_str)
+    }
+}
+
+impl<'a, 'py> FromPyObject<'a, 'py> for IntArg {
+    type Error = PyErr;
+    fn extract(obj: pyo3::Borrowed<'a, 'py, PyAny>) -> PyResult<Self> {
+        let described = |kind: String| {
+            let text = obj
+                .repr()
+                .map_or_else(|_| "?".to_string(), |r| r.to_string());
+            Self {
+                value: Err(format!("{text} (a {kind})")),
+            }
+        };
+        if obj.is_instance_of::<pyo3::types::PyBool>() {
+            return Ok(described("bool".into()));
+        }
+        let Ok(index) = obj.py().import("operator")?.call_method1("index", (&*obj,)) else {
+            return Ok(described(
+                obj.get_type()
+                    .name()
+                    .map_or_else(|_| "?".to_string(), |n| n.to_string()),
+            ));
+        };
+        Ok(Self {
+            value: index.extract::<i128>().map_err(|_| {
+                index
+                    .str()
+                    .map_or_else(|_| "?".to_string(), |t| t.to_string())
+            }),
+        })
+    }
+}
+
+/// `check_integer(name, value, lo, hi, error=ConfigError)`: `value` as an `int` when it is an
+/// integer (a Python `int` or numpy integer, not a `bool`) in `lo..=hi`, else `error` naming
+/// `name`, the value and the range. The package's one integer rule ([`IntArg`]) for the
+/// arguments the Python side checks itself (optimizer seeds and budgets, integers inside config
+/// dicts).
+#[pyfunction]
+#[pyo3(signature = (name, value, lo, hi, error=None))]
+pub fn check_integer(
+    py: Python<'_>,
+    name: &str,
+    value: IntArg,
+    lo: i128,
+    hi: i128,
+    error: Option<&Bound<'_, PyType>>,
+) -> PyResult<i128> {
+    let config = py.get_type::<crate::errors::ConfigError>();
+    value.get_as(name, lo, hi, error.unwrap_or(&config))
 }

@@ -7,7 +7,7 @@
 //! observations are fresh float32 arrays; rewards Python floats; `reset(seed)` reseeds the
 //! core's ChaCha8 stream when a seed is given and continues it otherwise.
 
-use crate::convert;
+use crate::convert::{self, IntArg};
 use crate::errors::{action_error, Error, Result};
 use gfsclik_env::episode::{EpisodeResult, PreparedScenario};
 use gfsclik_env::gym::{
@@ -452,13 +452,16 @@ impl PyScheduleEnvCore {
     /// end_on_violation=True, record_path=False, normalize_actions=True, reward="neg_j",
     /// task=None, split="train"): `scenario` (default `train`) or `task` and `split`.
     #[new]
-    #[pyo3(signature = (config_json=None, scenario=None, decision_interval_steps=1, end_on_violation=true, record_path=false, normalize_actions=true, reward="neg_j", task=None, split="train"))]
+    #[pyo3(
+        signature = (config_json=None, scenario=None, decision_interval_steps=IntArg::of(1), end_on_violation=true, record_path=false, normalize_actions=true, reward="neg_j", task=None, split="train"),
+        text_signature = "(config_json=None, scenario=None, decision_interval_steps=1, end_on_violation=True, record_path=False, normalize_actions=True, reward='neg_j', task=None, split='train')"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         config_json: Option<&str>,
         scenario: Option<&str>,
-        decision_interval_steps: i64,
+        decision_interval_steps: IntArg,
         end_on_violation: bool,
         record_path: bool,
         normalize_actions: bool,
@@ -468,16 +471,12 @@ impl PyScheduleEnvCore {
     ) -> Result<Self> {
         let cfg = convert::config(config_json)?;
         let source = env_source(scenario, task, split)?;
-        let interval = usize::try_from(decision_interval_steps)
-            .ok()
-            .filter(|n| (1..=1_000_000).contains(n))
-            .ok_or_else(|| {
-                crate::errors::config_error(
-                    "decision_interval",
-                    decision_interval_steps,
-                    "an integer in 1..=1000000 (control steps per action)",
-                )
-            })?;
+        let interval = decision_interval_steps.config(
+            py,
+            "decision_interval",
+            1,
+            gfsclik_env::gym::MAX_DECISION_INTERVAL_STEPS,
+        )?;
         let opts = ScheduleEnvConfig {
             decision_interval_steps: interval,
             end_on_violation,

@@ -9,13 +9,15 @@
 //! `envs.rs` the two single environments; `vector.rs` the native vector environments (numpy
 //! around the core's `gym::vector::VectorEnv`);
 //! `optimizer.rs` the optimizer plugins; `study.rs` the study runner shared with `gfsclik bench`;
-//! `task.rs` benchmark tasks (`tasks`, `evaluate_task`, `task_evaluation`).
+//! `task.rs` benchmark tasks (`tasks`, `evaluate_task`, `task_evaluation`); `signals.rs` long
+//! native work that Ctrl-C stops (`interruptible`).
 
 mod convert;
 mod envs;
 mod errors;
 mod model;
 mod optimizer;
+mod signals;
 mod study;
 mod task;
 mod vector;
@@ -24,6 +26,13 @@ use pyo3::prelude::*;
 
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    // The CLI's thread rule, once, before anything can start rayon's pool: `import gfsclik`
+    // with `RAYON_NUM_THREADS=300` fails with the CLI's message instead of spawning threads.
+    gfsclik_study::limits::init_threads(None)
+        .map_err(|e| errors::ConfigError::new_err(e.chain()))?;
+    m.add("MAX_THREADS", gfsclik_study::limits::MAX_THREADS)?;
+    m.add("MAX_BUDGET", gfsclik_study::limits::MAX_BUDGET)?;
+    m.add_function(wrap_pyfunction!(convert::check_integer, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("ENV_VERSION", gfsclik_env::ENV_VERSION)?;
     m.add("FITNESS_VERSION", gfsclik_env::FITNESS_VERSION)?;

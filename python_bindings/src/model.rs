@@ -90,7 +90,8 @@ fn shape_text(shape: &[usize]) -> String {
     }
 }
 
-/// A length-3 vector argument of the arm (`q`, `dq`, `tau`, `ddq`) with finite entries; a
+/// A length-3 vector argument of the arm (`q`, `dq`, `tau`, `ddq`) with finite entries within
+/// the core's magnitude bound (`gfsclik_env::arm::check_joint_vector`, docs/LIMITS.md); a
 /// `ConfigError` naming the argument otherwise.
 fn joint_vector(obj: &Bound<'_, PyAny>, name: &str, unit: &str) -> Result<[f64; 3]> {
     let expected = format!("3 finite values in {unit} (an array of shape (3,))");
@@ -109,7 +110,7 @@ fn joint_vector(obj: &Bound<'_, PyAny>, name: &str, unit: &str) -> Result<[f64; 
             "a finite number",
         ));
     }
-    Ok(arr)
+    Ok(gfsclik_env::arm::check_joint_vector(name, arr)?)
 }
 
 // `Genome.to_fll`'s default resolution is written as a literal (for its text signature).
@@ -577,16 +578,20 @@ impl PyGenome {
     /// ``kd_scale``; rule blocks ``kp``, ``kd``), as ``gfsclik export --fll`` writes it;
     /// ``resolution`` is the number of samples of fuzzylite's numeric centroid and ``config``
     /// supplies the scheduler and controller numbers recorded in the descriptions.
-    #[pyo3(signature = (name="gfsclik", resolution=10000, config=None))]
+    #[pyo3(
+        signature = (name="gfsclik", resolution=crate::convert::IntArg::of(10_000), config=None),
+        text_signature = "($self, name='gfsclik', resolution=10000, config=None)"
+    )]
     fn to_fll(
         &self,
+        py: Python<'_>,
         name: &str,
-        resolution: u32,
+        resolution: crate::convert::IntArg,
         config: Option<&Bound<'_, PyAny>>,
     ) -> Result<String> {
-        if resolution == 0 {
-            return Err(arg_error("resolution", "is 0", "at least 1"));
-        }
+        let most = u32::MAX as usize;
+        let resolution =
+            u32::try_from(resolution.config(py, "resolution", 1, most)?).unwrap_or(u32::MAX);
         let cfg = load_config(config)?;
         let options = FllOptions {
             resolution,
@@ -1052,6 +1057,12 @@ fn in_batch(i: usize, e: gfsclik_env::EnvError) -> Error {
 /// The batch as validated genomes: an `(n, 62)` real array, or a sequence whose items are
 /// `Genome`s or real vectors of 62 values.
 pub(crate) fn batch_genomes(genomes: &Bound<'_, PyAny>, normalized: bool) -> Result<Vec<Genome>> {
+    // The batch cap (docs/LIMITS.md), checked on the size before anything is converted.
+    let cap = |n: usize| -> Result<()> {
+        gfsclik_study::limits::check_batch("genomes", n)
+            .map(drop)
+            .map_err(|e| Error::Py(GenomeError::new_err(format!("invalid argument {e}"))))
+    };
     let decode = |i: usize, row: &[f64]| {
         let g = if normalized {
             Genome::from_normalized(row)
@@ -1069,6 +1080,7 @@ pub(crate) fn batch_genomes(genomes: &Bound<'_, PyAny>, normalized: bool) -> Res
                 shape_text(&shape)
             ))));
         }
+        cap(shape[0])?;
         let dtype = arr.dtype();
         let converted;
         let source = if dtype.kind() == b'f' && dtype.itemsize() == 8 {
@@ -1107,8 +1119,13 @@ pub(crate) fn batch_genomes(genomes: &Bound<'_, PyAny>, normalized: bool) -> Res
             type_name(genomes)
         )))
     })?;
+    if let Ok(n) = genomes.len() {
+        cap(n)?;
+    }
     let mut out = Vec::new();
     for (i, item) in items.enumerate() {
+        // An iterator has no length: counted as it is read.
+        cap(i + 1)?;
         let item = item?;
         if let Ok(g) = item.cast::<PyGenome>() {
             out.push(g.get().inner.clone());
@@ -1160,7 +1177,8 @@ fn evaluate_batch<'py>(
     let name = scenario.get("scenario", "a str: `train`, `test` or `mc:<index>`")?;
     let (_, scenario) = convert::scenario(&cfg, name)?;
     let objective = Objective::from_scenario(&cfg, &scenario)?;
-    let fitness: Vec<f64> = py.detach(|| objective.fitness_of(&genomes));
+    let fitness =
+        crate::signals::interruptible(py, |stop| objective.fitness_of_until(&genomes, stop))?;
     Ok(fitness.into_pyarray(py))
 }
 
@@ -1174,6 +1192,10 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add(
         "MAX_DOCUMENT_BYTES",
         gfsclik_study::files::MAX_DOCUMENT_BYTES,
+    )?;
+    m.add(
+        "MAX_EVALUATION_BATCH",
+        gfsclik_study::limits::MAX_EVALUATION_BATCH,
     )?;
     m.add("TRACE_COLUMNS", PyTuple::new(m.py(), trace_columns())?)?;
     Ok(())

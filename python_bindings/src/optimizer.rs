@@ -19,7 +19,7 @@ use std::ffi::CString;
 use std::path::PathBuf;
 use std::sync::Mutex;
 
-use crate::convert::json_to_py;
+use crate::convert::{json_to_py, IntArg};
 use crate::errors::{Error, OptimizerError as PyOptimizerError, Result};
 use gfsclik_optimizer::error::fmt_num;
 use gfsclik_optimizer::host::{Instance, Plugin, PluginSource};
@@ -248,7 +248,10 @@ impl PyOptimizerCore {
     /// variables flagged in `integer` restricted to integers, the run seed `seed` and the
     /// configuration `config_json` (a JSON object laid over the defaults; `None` = defaults).
     #[new]
-    #[pyo3(signature = (name_or_path, lower, upper, integer=None, seed=0, config_json=None, plugin_paths=None))]
+    #[pyo3(
+        signature = (name_or_path, lower, upper, integer=None, seed=IntArg::of(0), config_json=None, plugin_paths=None),
+        text_signature = "(name_or_path, lower, upper, integer=None, seed=0, config_json=None, plugin_paths=None)"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -256,10 +259,12 @@ impl PyOptimizerCore {
         lower: &Bound<'_, PyAny>,
         upper: &Bound<'_, PyAny>,
         integer: Option<&Bound<'_, PyAny>>,
-        seed: u64,
+        seed: IntArg,
         config_json: Option<&str>,
         plugin_paths: Option<Vec<PathBuf>>,
     ) -> Result<Self> {
+        let optimizer_error = py.get_type::<PyOptimizerError>();
+        let seed = seed.get_as("seed", 0, u64::MAX.into(), &optimizer_error)? as u64;
         let lower = number_vector(lower, "lower")?;
         let upper = number_vector(upper, "upper")?;
         let integer = integer
@@ -726,10 +731,14 @@ fn drive<'py>(
     py: Python<'py>,
     optimizer: &Bound<'py, PyAny>,
     objective: &Bound<'py, PyAny>,
-    budget: u64,
+    budget: IntArg,
     observer: Option<&Bound<'py, PyAny>>,
     status: bool,
 ) -> Result<Bound<'py, PyDict>> {
+    // `gfsclik train --budget`'s bound, with the package's one integer rule.
+    let most = gfsclik_study::limits::MAX_BUDGET;
+    let budget =
+        budget.get_as("budget", 1, most.into(), &py.get_type::<PyOptimizerError>())? as u64;
     let raised = Raised::default();
     let stop = std::sync::atomic::AtomicBool::new(false);
     let mut records: Vec<GenerationRecord> = Vec::new();

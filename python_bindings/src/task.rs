@@ -173,7 +173,7 @@ fn evaluate_task<'py>(
     normalized: bool,
 ) -> Result<Bound<'py, PyArray1<f64>>> {
     let (genomes, _, set) = batch_on_set(py, genomes, &task, &split, config, normalized)?;
-    let fitness = py.detach(|| set.fitness_of(&genomes));
+    let fitness = crate::signals::interruptible(py, |stop| set.fitness_of_until(&genomes, stop))?;
     Ok(fitness.into_pyarray(py))
 }
 
@@ -198,16 +198,29 @@ fn evaluate_task_instances<'py>(
 ) -> Result<Bound<'py, PyList>> {
     let (genomes, cfg, set) = batch_on_set(py, genomes, &task, &split, config, normalized)?;
     let n = set.len();
+    let results = genomes.len().saturating_mul(n);
+    let most = gfsclik_study::limits::MAX_INSTANCE_RESULTS;
+    if results > most {
+        return Err(Error::Py(crate::errors::GenomeError::new_err(format!(
+            "invalid argument `genomes`: {} genomes × {n} instances = {results} results; \
+             expected at most {most} per call (docs/LIMITS.md): split the batch",
+            genomes.len()
+        ))));
+    }
     let gain_scale = cfg.scheduler.gain_scale;
-    let runs: Vec<EpisodeMetrics> = py.detach(|| {
-        (0..genomes.len() * n)
+    let runs: Vec<EpisodeMetrics> = crate::signals::interruptible(py, |stop| {
+        (0..results)
             .into_par_iter()
             .map(|k| {
+                if stop.load(std::sync::atomic::Ordering::Relaxed) {
+                    return None;
+                }
                 let mut s = FuzzyScheduler::new(genomes[k / n].clone(), gain_scale);
-                EpisodeMetrics::from(&episode::run(&set.instances[k % n].prepared, &mut s, false))
+                let result = episode::run(&set.instances[k % n].prepared, &mut s, false);
+                Some(EpisodeMetrics::from(&result))
             })
-            .collect()
-    });
+            .collect::<Option<Vec<_>>>()
+    })?;
     let out = PyList::empty(py);
     for genome_runs in runs.chunks(n) {
         let row = PyList::empty(py);
@@ -301,5 +314,9 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(evaluate_task_instances, m)?)?;
     m.add_function(wrap_pyfunction!(task_evaluation, m)?)?;
     m.add("MAX_CACHED_TASK_SETS", MAX_CACHED_SETS)?;
+    m.add(
+        "MAX_INSTANCE_RESULTS",
+        gfsclik_study::limits::MAX_INSTANCE_RESULTS,
+    )?;
     Ok(())
 }

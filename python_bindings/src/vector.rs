@@ -11,7 +11,7 @@
 //! (`final_obs` is the terminal observation in `same_step` mode, else `None`). The Python
 //! classes in `gfsclik/vector.py` and `gfsclik/sb3.py` rely on this layout.
 
-use crate::convert;
+use crate::convert::{self, IntArg};
 use crate::errors::{config_error, Error, Result};
 use gfsclik_env::config::Config;
 use gfsclik_env::gym::vector::{check_num_envs, Autoreset, Outcome, SubEnv, VectorEnv};
@@ -306,6 +306,16 @@ fn read_sources(
         .collect()
 }
 
+/// The `num_envs` argument: the core's count check (its message estimates the memory of a
+/// count past the cap), after the package's one integer rule for anything that is not an
+/// integer or does not fit 128 bits.
+fn num_envs_arg(py: Python<'_>, num_envs: &IntArg) -> Result<usize> {
+    match num_envs.raw() {
+        Ok(n) => Ok(check_num_envs(n)?),
+        Err(_) => num_envs.config(py, "num_envs", 1, gfsclik_env::gym::vector::MAX_ENVS),
+    }
+}
+
 fn vector_f64<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
     PyArray1::from_slice(py, v)
 }
@@ -327,7 +337,7 @@ impl PyGenomeVectorCore {
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
-        num_envs: i64,
+        num_envs: IntArg,
         scenario: Option<&Bound<'_, PyAny>>,
         reward: &str,
         config: Option<&str>,
@@ -335,7 +345,7 @@ impl PyGenomeVectorCore {
         task: Option<&str>,
         split: &str,
     ) -> Result<Self> {
-        let n = check_num_envs(num_envs)?;
+        let n = num_envs_arg(py, &num_envs)?;
         let cfg = convert::config(config)?;
         let mode: Autoreset = autoreset.parse()?;
         let reward = crate::envs::reward_transform(reward)?;
@@ -433,13 +443,16 @@ impl PyScheduleVectorCore {
     /// `"neg_j"` or `"signed_log"`; `task` and `split` instead of `scenario`: every sub-env
     /// draws instances of the task's set (built once).
     #[new]
-    #[pyo3(signature = (num_envs, scenario = None, decision_interval = 1, end_on_violation = true, config = None, autoreset = "next_step", normalize_actions = true, reward = "neg_j", task = None, split = "train"))]
+    #[pyo3(
+        signature = (num_envs, scenario = None, decision_interval = IntArg::of(1), end_on_violation = true, config = None, autoreset = "next_step", normalize_actions = true, reward = "neg_j", task = None, split = "train"),
+        text_signature = "(num_envs, scenario=None, decision_interval=1, end_on_violation=True, config=None, autoreset='next_step', normalize_actions=True, reward='neg_j', task=None, split='train')"
+    )]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
-        num_envs: i64,
+        num_envs: IntArg,
         scenario: Option<&Bound<'_, PyAny>>,
-        decision_interval: i64,
+        decision_interval: IntArg,
         end_on_violation: bool,
         config: Option<&str>,
         autoreset: &str,
@@ -448,19 +461,15 @@ impl PyScheduleVectorCore {
         task: Option<&str>,
         split: &str,
     ) -> Result<Self> {
-        let n = check_num_envs(num_envs)?;
+        let n = num_envs_arg(py, &num_envs)?;
         let cfg = convert::config(config)?;
         let mode: Autoreset = autoreset.parse()?;
-        let decision_interval_steps = usize::try_from(decision_interval)
-            .ok()
-            .filter(|&k| k >= 1)
-            .ok_or_else(|| {
-                config_error(
-                    "decision_interval",
-                    decision_interval,
-                    "an integer in 1..=1000000",
-                )
-            })?;
+        let decision_interval_steps = decision_interval.config(
+            py,
+            "decision_interval",
+            1,
+            gfsclik_env::gym::MAX_DECISION_INTERVAL_STEPS,
+        )?;
         let opts = ScheduleEnvConfig {
             decision_interval_steps,
             end_on_violation,

@@ -136,6 +136,36 @@ def test_arm_bad_inputs_raise_config_error_naming_the_argument(call, match):
         call(Arm())
 
 
+@pytest.mark.parametrize(
+    "call, name, value",
+    [
+        (lambda a: a.forward_dynamics([0, 0, 0], [0, 1e160, 0], [0, 0, 0]), "dq[1]", "1e160"),
+        (lambda a: a.energy([0, 0, 0], [1e160, 0, 0]), "dq[0]", "1e160"),
+        (lambda a: a.coriolis_matrix([0, 0, 0], [0, 0, -1e13]), "dq[2]", "-1e13"),
+        (lambda a: a.inverse_dynamics([0, 0, 0], [0, 0, 0], [0, 1e300, 0]), "ddq[1]", "1e300"),
+        (lambda a: a.forward_dynamics([0, 0, 0], [0, 0, 0], [1e200, 0, 0]), "tau[0]", "1e200"),
+        (lambda a: a.mass_matrix([1e20, 0, 0]), "q[0]", "1e20"),
+    ],
+)
+def test_arm_refuses_magnitudes_whose_squares_overflow(call, name, value):
+    # The core's bound (docs/LIMITS.md): |x| <= 1e12 for every component; never NaN or inf out.
+    with pytest.raises(gfsclik.ConfigError) as e:
+        call(Arm())
+    assert f"`{name}` = {value}: expected a finite number in [-1e12, 1e12]" in str(e.value)
+
+
+def test_arm_outputs_are_finite_up_to_the_bound():
+    arm = Arm({"arm": {"masses_kg": [100, 0.001, 100], "link_lengths_m": [10, 0.001, 10]}})
+    big = [1e12, -1e12, 1e12]
+    for out in (
+        arm.forward_dynamics(big, big, big),
+        arm.inverse_dynamics(big, big, big),
+        arm.coriolis_matrix(big, big),
+        np.array(arm.energy(big, big)),
+    ):
+        assert np.isfinite(out).all()
+
+
 def test_arm_bad_config():
     with pytest.raises(gfsclik.ConfigError, match="arm.masses_kg"):
         Arm({"arm": {"masses_kg": [0.25, -1.0, 0.25]}})

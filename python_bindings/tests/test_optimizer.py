@@ -371,7 +371,7 @@ def test_c_plugin_runs(tmp_path):
         ("ga", {"mutation_rate": "high"}, "mutation_rate"),
         ("ga", {"mutation": "flip"}, "flip"),
         ("cmaes", {"sigma0": -1}, "`sigma0` = -1 is out of range"),
-        ("ga", {"mutation_rate": float("nan")}, "cannot be written as JSON"),
+        ("ga", {"mutation_rate": float("nan")}, "`config.mutation_rate` = nan: expected a finite"),
         ("ga", 42, "expected None, a dict"),
     ],
 )
@@ -422,10 +422,10 @@ def test_config_files(tmp_path):
         ({"bounds": [(0, 1)], "space": "genome"}, "give exactly one of bounds"),
         ({"space": "phenome"}, "space = 'phenome' is unknown"),
         ({"space": "genome", "integer": [True]}, "integer cannot be combined"),
-        ({"bounds": [(0, 1)], "seed": -1}, r"seed = -1 is invalid"),
-        ({"bounds": [(0, 1)], "seed": 2**64}, r"seed = 18446744073709551616 is invalid"),
-        ({"bounds": [(0, 1)], "seed": 1.5}, "seed is a float"),
-        ({"bounds": [(0, 1)], "seed": True}, "seed = True is invalid"),
+        ({"bounds": [(0, 1)], "seed": -1}, r"`seed` = -1: expected an integer in 0\.\.=2\d+5$"),
+        ({"bounds": [(0, 1)], "seed": 2**64}, r"`seed` = 18446744073709551616: expected"),
+        ({"bounds": [(0, 1)], "seed": 1.5}, r"`seed` = 1\.5 \(a float\): expected an integer"),
+        ({"bounds": [(0, 1)], "seed": True}, r"`seed` = True \(a bool\): expected an integer"),
     ],
 )
 def test_bad_spaces_and_seeds(kwargs, match):
@@ -551,8 +551,10 @@ def test_run_continues_an_optimizer_and_rejects_bad_budgets():
     assert gfsclik.run(opt, sphere, 38, progress=False).generations == 2
     more = gfsclik.run(opt, sphere, 18, progress=False)  # generation 3 of the same GA
     assert more.curve == [(18, records[2]["batch_best"])]
-    for budget, match in [(0, "budget = 0 is invalid"), (-3, "budget = -3"),
-                          (2.5, "budget is a float"), (True, "budget = True")]:
+    for budget, match in [(0, r"`budget` = 0: expected an integer in 1\.\.=100000000"),
+                          (-3, "`budget` = -3"), (2.5, r"`budget` = 2\.5 \(a float\)"),
+                          (True, r"`budget` = True \(a bool\)"),
+                          (2**64, "`budget` = 18446744073709551616: expected")]:
         with pytest.raises(OptimizerError, match=match):
             gfsclik.run(gfsclik.Optimizer("ga", [(-1, 1)]), sphere, budget, progress=False)
     with pytest.raises(OptimizerError, match="expected a gfsclik.Optimizer"):

@@ -41,7 +41,6 @@ pub fn run(args: &BenchArgs) -> Result<String> {
     if args.check {
         return Ok(leaderboard::check(&study)?);
     }
-    crate::set_threads(args.threads)?;
     std::fs::create_dir_all(&study.out)
         .with_context(|| format!("cannot create output directory `{}`", study.out.display()))?;
     // One writer per output directory, until this function returns.

@@ -21,7 +21,6 @@ pub fn run(args: &EvaluateArgs) -> Result<String> {
     }
     let cfg = files::load_config(args.config.as_deref())?;
     let genome = files::load_genome(&args.genome)?;
-    crate::set_threads(args.threads)?;
     let targets = if args.scenario.is_empty() {
         vec![
             EvalTarget::One(gfsclik_env::scenario::ScenarioId::Train),
@@ -79,7 +78,6 @@ fn run_task(args: &EvaluateArgs, task: TaskName) -> Result<String> {
     };
     let cfg = files::load_config(args.config.as_deref())?;
     let genome = files::load_genome(&args.genome)?;
-    crate::set_threads(args.threads)?;
     let hash = definition_hash(&cfg, task)?;
     let mut sets = Vec::new();
     // Four steps: build each set (one plain-CLIK episode per candidate), then run the genome

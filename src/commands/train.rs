@@ -287,7 +287,6 @@ pub fn run(args: &TrainArgs) -> Result<String> {
     let plugin = registry.resolve(&args.optimizer)?;
     let optimizer_config =
         optimizers::effective_config(&plugin.default_config_json()?, given.as_ref())?;
-    crate::set_threads(args.threads)?;
     let set = args
         .task
         .map(|task| {

@@ -8,8 +8,9 @@ use gfsclik_env::control::{ConstantScheduler, FuzzyScheduler};
 use gfsclik_env::episode::{self, EpisodeResult, PreparedScenario};
 use gfsclik_env::genome::{gene_specs, GeneKind, Genome};
 use gfsclik_env::scenario::{Scenario, ScenarioId};
-use gfsclik_env::task::{set_fitness, TaskSet};
+use gfsclik_env::task::{set_fitness, set_fitness_until, TaskSet};
 use gfsclik_optimizer::{SearchSpace, Variable};
+use std::sync::atomic::AtomicBool;
 
 /// The search space of the raw genome (Table 3 of the paper: 12 bounded reals, 50 integers in
 /// 1…5), built from the core's gene specs so that the two can never disagree.
@@ -102,6 +103,18 @@ impl Objective {
             |i| &self.prepared[i],
             genomes,
             self.gain_scale,
+        )
+    }
+
+    /// [`Self::fitness_of`], or `None` soon after `stop` is raised (within about one episode
+    /// per worker thread: [`gfsclik_env::task::set_fitness_until`]).
+    pub fn fitness_of_until(&self, genomes: &[Genome], stop: &AtomicBool) -> Option<Vec<f64>> {
+        set_fitness_until(
+            self.prepared.len(),
+            |i| &self.prepared[i],
+            genomes,
+            self.gain_scale,
+            stop,
         )
     }
 }

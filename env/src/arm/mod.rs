@@ -21,6 +21,17 @@ use crate::error::{check_range, fmt_num, EnvError, Result};
 use crate::limits;
 use serde::{Deserialize, Serialize};
 
+/// Checks a joint-space vector handed to the model functions from outside (`name` is `q`, `dq`,
+/// `ddq` or `tau`): every component finite and within ±[`limits::ARM_INPUT_MAX`], so that no
+/// square overflows and every output is finite. The error names the component (`dq[0]`).
+pub fn check_joint_vector(name: &str, v: [f64; 3]) -> Result<[f64; 3]> {
+    let max = limits::ARM_INPUT_MAX;
+    for (i, &x) in v.iter().enumerate() {
+        check_range(&format!("{name}[{i}]"), x, -max, max)?;
+    }
+    Ok(v)
+}
+
 /// Physical parameters of the arm. Defaults are the paper's (§4).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -121,5 +132,79 @@ impl ArmParams {
     /// Width of each joint's range (max(q) − min(q) in eq. 14).
     pub fn joint_ranges(&self) -> [f64; 3] {
         self.joint_limits_rad.map(|[lo, hi]| hi - lo)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+    use nalgebra::Vector3;
+
+    #[test]
+    fn inputs_within_the_bound_give_finite_outputs_on_every_accepted_arm() {
+        let max = limits::ARM_INPUT_MAX;
+        let (l_lo, l_hi) = limits::LINK_LENGTH_M;
+        let (m_lo, m_hi) = limits::MASS_KG;
+        let arms = [
+            (l_lo, m_lo),
+            (l_lo, m_hi),
+            (l_hi, m_lo),
+            (l_hi, m_hi + m_hi),
+        ]
+        .map(|(l, m)| ArmParams {
+            link_lengths_m: [l, l_hi, l],
+            masses_kg: [m, m_lo, m],
+            gravity_mps2: 1e3,
+            ..ArmParams::default()
+        });
+        let values = [-max, -1.0, 0.0, 0.7, 1e6, max];
+        for arm in &arms {
+            for &a in &values {
+                for &b in &values {
+                    let q = Vector3::new(a, 0.3 * b, 0.0);
+                    let dq = Vector3::new(b, a, -b);
+                    let tau = Vector3::new(max, a, -max);
+                    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+                    let m = arm.mass_matrix(&q);
+                    let c = arm.coriolis_matrix(&q, &dq);
+                    let ddq = arm.forward_dynamics(&q, &dq, &tau);
+                    let pose = Pose::new(arm, &q);
+                    let inv = Dynamics::new(arm, &pose, &dq).inverse(&Vector3::new(max, -max, a));
+                    let (t, u) = arm.energy(&q, &dq);
+                    assert!(
+                        finite(m.as_slice())
+                            && finite(c.as_slice())
+                            && finite(ddq.as_slice())
+                            && finite(inv.as_slice())
+                            && finite(arm.gravity(&q).as_slice())
+                            && finite(arm.jacobian(&q).as_slice())
+                            && t.is_finite()
+                            && u.is_finite(),
+                        "{arm:?} q {q:?} dq {dq:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_component_past_the_bound_is_refused_by_name() {
+        let at_bound = check_joint_vector("dq", [0.0, 1e12, -1e12]).unwrap();
+        assert_eq!(at_bound[1].to_bits(), 1e12_f64.to_bits());
+        let e = check_joint_vector("dq", [0.0, 1e160, 0.0])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`dq[1]`") && e.contains("1e160") && e.contains("1e12"),
+            "{e}"
+        );
+        assert!(check_joint_vector("q", [f64::NAN, 0.0, 0.0]).is_err());
+        // Just past the bound, where the old code still ran: now refused.
+        assert!(check_joint_vector("tau", [0.0, 0.0, 1.000_001e12]).is_err());
+        // What the bound prevents: past it, squares overflow.
+        let arm = ArmParams::default();
+        let dq = Vector3::new(0.0, 1e160, 0.0);
+        assert!(!arm.energy(&Vector3::zeros(), &dq).0.is_finite());
     }
 }

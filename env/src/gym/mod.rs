@@ -491,6 +491,9 @@ impl GenomeEnv {
     }
 }
 
+/// Most control steps per agent decision (`decision_interval_steps`; docs/LIMITS.md).
+pub const MAX_DECISION_INTERVAL_STEPS: usize = 1_000_000;
+
 /// Options of the per-step environment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -731,11 +734,11 @@ impl ScheduleEnv {
         opts: ScheduleEnvConfig,
         shared: &SharedSets,
     ) -> Result<Self> {
-        if !(1..=1_000_000).contains(&opts.decision_interval_steps) {
+        if !(1..=MAX_DECISION_INTERVAL_STEPS).contains(&opts.decision_interval_steps) {
             return Err(EnvError::InvalidParameter {
                 name: "decision_interval_steps".into(),
                 value: opts.decision_interval_steps.to_string(),
-                expected: "an integer in 1..=1000000".into(),
+                expected: format!("an integer in 1..={MAX_DECISION_INTERVAL_STEPS}"),
             });
         }
         if !opts.reward.is_per_step() {

@@ -12,6 +12,12 @@ ENV_VERSION: str
 FITNESS_VERSION: str
 GENOME_LEN: int
 OPTIMIZER_ABI_VERSION: int
+MAX_THREADS: int
+MAX_BUDGET: int
+
+def check_integer(
+    name: str, value: Any, lo: int, hi: int, error: Optional[type[GfsClikError]] = None
+) -> int: ...
 
 class GfsClikError(Exception): ...
 class ConfigError(GfsClikError): ...
@@ -135,6 +141,7 @@ def evaluate_batch(
     normalized: bool = False,
 ) -> npt.NDArray[np.float64]: ...
 MAX_DOCUMENT_BYTES: int
+MAX_EVALUATION_BATCH: int
 
 def read_document(path: Union[str, os.PathLike[str]], what: str = "config") -> str: ...
 
@@ -145,6 +152,7 @@ def read_document(path: Union[str, os.PathLike[str]], what: str = "config") -> s
 # ===== task (benchmark tasks) ============================================================
 
 MAX_CACHED_TASK_SETS: int
+MAX_INSTANCE_RESULTS: int
 
 def tasks(config: Optional[Any] = None) -> list[dict[str, Any]]: ...
 def evaluate_task(

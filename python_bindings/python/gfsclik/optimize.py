@@ -28,9 +28,7 @@ The fitness of the paper over the raw 62-gene genome is the space ``space="genom
 
 from __future__ import annotations
 
-import json
 import math
-import operator
 import os
 import sys
 import time
@@ -52,7 +50,9 @@ from typing import (
 import numpy as np
 import numpy.typing as npt
 
-from gfsclik._core import OptimizerCore, OptimizerError
+from gfsclik._core import MAX_BUDGET, OptimizerCore, OptimizerError
+from gfsclik._core import check_integer as _check_integer
+from gfsclik._config import plain_json
 from gfsclik._core import available_optimizers as _available_optimizers
 from gfsclik._core import drive as _drive
 from gfsclik._core import genome_space as _genome_space
@@ -134,27 +134,15 @@ def _optimizer_arg(name_or_path: Any) -> str:
 
 
 def _seed_arg(seed: Any) -> int:
-    if isinstance(seed, bool):
-        raise OptimizerError(f"seed = {seed!r} is invalid: expected an integer in 0..=2^64-1")
-    try:
-        value = operator.index(seed)
-    except TypeError:
-        raise OptimizerError(
-            f"seed is a {type(seed).__name__}: expected an integer in 0..=2^64-1"
-        ) from None
-    if not 0 <= value <= _U64_MAX:
-        raise OptimizerError(f"seed = {value} is invalid: expected an integer in 0..=2^64-1")
-    return value
+    # The package's one integer rule (`_core.check_integer`, the Rust extraction).
+    return _check_integer("seed", seed, 0, _U64_MAX, OptimizerError)
 
 
 def _config_arg(config: Any) -> Optional[str]:
     if config is None:
         return None
     if isinstance(config, Mapping):
-        try:
-            return json.dumps(dict(config), allow_nan=False)
-        except (TypeError, ValueError) as e:
-            raise OptimizerError(f"optimizer config cannot be written as JSON: {e}") from None
+        return plain_json(config, "config", OptimizerError)
     if isinstance(config, (str, os.PathLike)):
         # The CLI's `--optimizer-config` reader; it raises OptimizerError naming the file.
         return _read_document(config, "optimizer config")
@@ -676,7 +664,8 @@ def run(
             with ``batch=True``, ``f(X) -> array`` called once per batch with a fresh
             ``(k, dimension)`` float64 array, returning ``k`` values (e.g.
             ``lambda X: gfsclik.evaluate_batch(X, "train")`` on the genome space).
-        budget: maximum number of evaluations, at least 1.
+        budget: maximum number of evaluations, an integer in 1..=``MAX_BUDGET`` (10⁸, the
+            bound of ``gfsclik train --budget``).
         batch: pass whole batches to the objective.
         progress: ``None`` (default) shows a progress bar on stderr only if stderr is a terminal;
             ``True`` always shows one; ``False`` never writes anything. The bar is tqdm's when
@@ -709,16 +698,8 @@ def run(
         )
     if not callable(objective):
         raise OptimizerError(f"objective is a {type(objective).__name__}: expected a callable")
-    if isinstance(budget, bool):
-        raise OptimizerError(f"budget = {budget!r} is invalid: expected an integer >= 1")
-    try:
-        budget = operator.index(budget)
-    except TypeError:
-        raise OptimizerError(
-            f"budget is a {type(budget).__name__}: expected an integer >= 1"
-        ) from None
-    if budget < 1:
-        raise OptimizerError(f"budget = {budget} is invalid: expected at least 1 evaluation")
+    # `gfsclik train --budget`'s bound, with the package's one integer rule.
+    budget = _check_integer("budget", budget, 1, MAX_BUDGET, OptimizerError)
 
     name = _optimizer_name(optimizer)
     core = _native_core(optimizer)

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Tuple
 
-from gfsclik._core import StudyCore, StudyError
+from gfsclik._core import MAX_THREADS, StudyCore, StudyError
 
 __all__ = ["RayOptions", "StudyRunsFailed", "run_on_ray"]
 
@@ -189,7 +189,8 @@ def run_on_ray(
                 max_retries=options.max_retries,
                 retry_exceptions=False,
                 name=f"gfsclik-run {p['optimizer']} seed {p['seed']}",
-                runtime_env={"env_vars": {"RAYON_NUM_THREADS": str(n)}},
+                # The thread bound of every entry point (num_cpus may ask for more CPUs).
+                runtime_env={"env_vars": {"RAYON_NUM_THREADS": str(min(n, MAX_THREADS))}},
             ).remote(study_path, study_text, entries[p["optimizer"]], p, task_settings)
             pending[ref] = p
         total, finished = len(todo), 0

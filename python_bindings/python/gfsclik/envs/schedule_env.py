@@ -8,7 +8,7 @@ import numpy as np
 from gymnasium import spaces
 
 from gfsclik._config import ConfigLike, config_json
-from gfsclik._core import ConfigError, ScheduleEnvCore
+from gfsclik._core import ScheduleEnvCore
 from gfsclik.envs._native import NativeEnv, _own_spec
 from gfsclik.envs.rendering import ArmRenderer, check_render_mode
 
@@ -216,17 +216,11 @@ class GfsClikScheduleEnv(NativeEnv):
         }
         self.render_mode = render_mode
         self.spec = _own_spec("GfsClikSchedule-v0", self._kwargs)
-        if isinstance(decision_interval, bool) or not isinstance(
-            decision_interval, (int, np.integer)
-        ):
-            raise ConfigError(
-                f"invalid parameter `decision_interval` = {decision_interval!r}: expected an "
-                "integer in 1..=1000000 (control steps per action)"
-            )
+        # The core checks it (the package's one integer rule: ConfigError naming it).
         self._core = ScheduleEnvCore(
             config_json(config),
             scenario,
-            int(decision_interval),
+            decision_interval,
             bool(end_on_violation),
             record_path=render_mode is not None,
             normalize_actions=bool(normalize_actions),
