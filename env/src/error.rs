@@ -6,6 +6,10 @@
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum EnvError {
+    /// Work stopped on request before it finished (the stop flag of [`crate::task::TaskSet::build_until`]):
+    /// how the Python bindings end a set being built at Ctrl-C.
+    #[error("stopped before it finished")]
+    Stopped,
     /// A genome (raw or normalized) of the wrong length.
     #[error("genome has {got} genes, expected {expected}")]
     GenomeLength {

@@ -597,8 +597,20 @@ impl TaskSet {
     /// Builds split `split` of `task` under `cfg` (in parallel; the result does not depend on
     /// the thread count).
     pub fn build(cfg: &Config, task: TaskName, split: Split) -> Result<Self> {
+        Self::build_until(cfg, task, split, &AtomicBool::new(false))
+    }
+
+    /// [`Self::build`] that can be stopped: every instance first looks at `stop`, so
+    /// [`EnvError::Stopped`] is returned within about one episode per worker thread after it is
+    /// raised. Unstopped, the set is [`Self::build`]'s.
+    pub fn build_until(
+        cfg: &Config,
+        task: TaskName,
+        split: Split,
+        stop: &AtomicBool,
+    ) -> Result<Self> {
         cfg.validate()?;
-        Self::from_ids(cfg, task, split, &ids(cfg, task, split))
+        Self::from_ids_until(cfg, task, split, &ids(cfg, task, split), stop)
     }
 
     /// A set of the scenarios `ids` (in order), as `split` of `task`: how a study lays out the
@@ -609,10 +621,21 @@ impl TaskSet {
         split: Split,
         ids: &[ScenarioId],
     ) -> Result<Self> {
+        Self::from_ids_until(cfg, task, split, ids, &AtomicBool::new(false))
+    }
+
+    fn from_ids_until(
+        cfg: &Config,
+        task: TaskName,
+        split: Split,
+        ids: &[ScenarioId],
+        stop: &AtomicBool,
+    ) -> Result<Self> {
         cfg.validate()?;
         let built = ids
             .par_iter()
             .map(|id| match id {
+                _ if stop.load(Ordering::Relaxed) => Err(EnvError::Stopped),
                 ScenarioId::Instance { task, split, index } => generate(cfg, *task, *split, *index),
                 _ => Ok((baseline(cfg, &id.build(cfg)?)?, 1)),
             })
@@ -719,7 +742,9 @@ pub fn set_fitness_until<'a>(
     gain_scale: f64,
     stop: &AtomicBool,
 ) -> Option<Vec<f64>> {
-    let n = n.max(1);
+    if n == 0 {
+        return Some(Vec::new());
+    }
     let group = (EPISODES_PER_GROUP / n).max(1);
     let mut out = Vec::with_capacity(genomes.len());
     for chunk in genomes.chunks(group) {
@@ -973,6 +998,13 @@ mod tests {
             by_threads[0]
         );
         assert_eq!(set.fitness_of_until(&genomes, &AtomicBool::new(true)), None);
+        let stopped = TaskSet::build_until(
+            &cfg,
+            TaskName::Payload,
+            Split::Train,
+            &AtomicBool::new(true),
+        );
+        assert_eq!(stopped.err(), Some(EnvError::Stopped));
         for (g, j) in genomes.iter().zip(&by_threads[0]) {
             let single: Vec<f64> = set
                 .instances

@@ -53,7 +53,14 @@ pub(crate) fn task_set(
     {
         return Ok(Arc::clone(set));
     }
-    let set = Arc::new(py.detach(|| TaskSet::build(cfg, task, split))?);
+    // Interruptible: a large set takes a minute to build.
+    let built = crate::signals::interruptible(py, |stop| {
+        match TaskSet::build_until(cfg, task, split, stop) {
+            Err(gfsclik_env::EnvError::Stopped) => None,
+            other => Some(other),
+        }
+    })?;
+    let set = Arc::new(built?);
     let mut cached = lock();
     if cached.len() >= MAX_CACHED_SETS {
         cached.remove(0);

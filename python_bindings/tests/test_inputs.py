@@ -76,6 +76,10 @@ LONG_CALLS = {
     "evaluate_task_instances": lambda: gfsclik.evaluate_task_instances(
         np.zeros((7_000, 62)), "paths", config=SMALL, normalized=True
     ),
+    # Building a 10 000-instance set: ~30 000 plain-CLIK episodes.
+    "a task set's build": lambda: gfsclik.evaluate_task(
+        [gfsclik.Genome()], "paths", "heldout", config={"tasks": {"paths": {"heldout_count": 10_000}}}
+    ),
 }
 
 

@@ -422,7 +422,7 @@ def test_config_files(tmp_path):
         ({"bounds": [(0, 1)], "space": "genome"}, "give exactly one of bounds"),
         ({"space": "phenome"}, "space = 'phenome' is unknown"),
         ({"space": "genome", "integer": [True]}, "integer cannot be combined"),
-        ({"bounds": [(0, 1)], "seed": -1}, r"`seed` = -1: expected an integer in 0\.\.=2\d+5$"),
+        ({"bounds": [(0, 1)], "seed": -1}, r"`seed` = -1: expected an integer in 0\.\.=18446744073709551615$"),
         ({"bounds": [(0, 1)], "seed": 2**64}, r"`seed` = 18446744073709551616: expected"),
         ({"bounds": [(0, 1)], "seed": 1.5}, r"`seed` = 1\.5 \(a float\): expected an integer"),
         ({"bounds": [(0, 1)], "seed": True}, r"`seed` = True \(a bool\): expected an integer"),

@@ -173,7 +173,9 @@ mod tests {
 
     #[test]
     fn the_thread_variable_is_checked_before_any_thread_starts() {
-        // The only test of this crate that touches the variable (tests share the process).
+        // The only test of this crate that touches the variable (tests share the process):
+        // rayon's pool is started first, so no other test can read a value set here.
+        let _ = rayon::current_num_threads();
         let with = |v: Option<&str>| {
             match v {
                 Some(v) => std::env::set_var(THREADS_ENV, v),
