@@ -42,6 +42,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::fmt;
 use std::str::FromStr;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Most instances a generated set may have (each costs one plain-CLIK episode to generate and
 /// one episode per evaluation; 10⁴ keeps a set's prepared references under ~2 GB).
@@ -596,8 +597,20 @@ impl TaskSet {
     /// Builds split `split` of `task` under `cfg` (in parallel; the result does not depend on
     /// the thread count).
     pub fn build(cfg: &Config, task: TaskName, split: Split) -> Result<Self> {
+        Self::build_until(cfg, task, split, &AtomicBool::new(false))
+    }
+
+    /// [`Self::build`] that can be stopped: every instance first looks at `stop`, so
+    /// [`EnvError::Stopped`] is returned within about one episode per worker thread after it is
+    /// raised. Unstopped, the set is [`Self::build`]'s.
+    pub fn build_until(
+        cfg: &Config,
+        task: TaskName,
+        split: Split,
+        stop: &AtomicBool,
+    ) -> Result<Self> {
         cfg.validate()?;
-        Self::from_ids(cfg, task, split, &ids(cfg, task, split))
+        Self::from_ids_until(cfg, task, split, &ids(cfg, task, split), stop)
     }
 
     /// A set of the scenarios `ids` (in order), as `split` of `task`: how a study lays out the
@@ -608,10 +621,21 @@ impl TaskSet {
         split: Split,
         ids: &[ScenarioId],
     ) -> Result<Self> {
+        Self::from_ids_until(cfg, task, split, ids, &AtomicBool::new(false))
+    }
+
+    fn from_ids_until(
+        cfg: &Config,
+        task: TaskName,
+        split: Split,
+        ids: &[ScenarioId],
+        stop: &AtomicBool,
+    ) -> Result<Self> {
         cfg.validate()?;
         let built = ids
             .par_iter()
             .map(|id| match id {
+                _ if stop.load(Ordering::Relaxed) => Err(EnvError::Stopped),
                 ScenarioId::Instance { task, split, index } => generate(cfg, *task, *split, *index),
                 _ => Ok((baseline(cfg, &id.build(cfg)?)?, 1)),
             })
@@ -665,6 +689,17 @@ impl TaskSet {
         )
     }
 
+    /// [`Self::fitness_of`], or `None` soon after `stop` is raised ([`set_fitness_until`]).
+    pub fn fitness_of_until(&self, genomes: &[Genome], stop: &AtomicBool) -> Option<Vec<f64>> {
+        set_fitness_until(
+            self.len(),
+            |i| &self.instances[i].prepared,
+            genomes,
+            self.gain_scale,
+            stop,
+        )
+    }
+
     /// Plain CLIK's set fitness.
     pub fn clik_fitness(&self) -> f64 {
         mean(
@@ -687,14 +722,45 @@ pub fn set_fitness<'a>(
     genomes: &[Genome],
     gain_scale: f64,
 ) -> Vec<f64> {
-    let js: Vec<f64> = (0..genomes.len() * n)
-        .into_par_iter()
-        .map(|k| {
-            let mut s = FuzzyScheduler::new(genomes[k / n].clone(), gain_scale);
-            episode::run(prepared(k % n), &mut s, false).fitness
-        })
-        .collect();
-    js.chunks(n.max(1)).map(mean).collect()
+    // Never stopped, so always `Some`.
+    set_fitness_until(n, prepared, genomes, gain_scale, &AtomicBool::new(false)).unwrap_or_default()
+}
+
+/// Most episodes [`set_fitness_until`] keeps the J of at once: the genomes are taken in groups
+/// of about this many episodes (at least one genome), so a large batch on a large set never
+/// holds more than 512 KiB of intermediate values. The values do not depend on it.
+pub const EPISODES_PER_GROUP: usize = 65_536;
+
+/// [`set_fitness`] that can be stopped: every episode first looks at `stop`, so `None` is
+/// returned within about one episode per worker thread after it is raised (how the Python
+/// bindings answer Ctrl-C during a long batch). Unstopped, the values are [`set_fitness`]'s, bit
+/// for bit, whatever the thread count.
+pub fn set_fitness_until<'a>(
+    n: usize,
+    prepared: impl Fn(usize) -> &'a PreparedScenario + Sync,
+    genomes: &[Genome],
+    gain_scale: f64,
+    stop: &AtomicBool,
+) -> Option<Vec<f64>> {
+    if n == 0 {
+        return Some(Vec::new());
+    }
+    let group = (EPISODES_PER_GROUP / n).max(1);
+    let mut out = Vec::with_capacity(genomes.len());
+    for chunk in genomes.chunks(group) {
+        let js: Vec<f64> = (0..chunk.len() * n)
+            .into_par_iter()
+            .map(|k| {
+                if stop.load(Ordering::Relaxed) {
+                    return None;
+                }
+                let mut s = FuzzyScheduler::new(chunk[k / n].clone(), gain_scale);
+                Some(episode::run(prepared(k % n), &mut s, false).fitness)
+            })
+            .collect::<Option<Vec<f64>>>()?;
+        out.extend(js.chunks(n).map(mean));
+    }
+    Some(out)
 }
 
 /// The set fitness: the mean of the per-instance J, summed in order.
@@ -925,6 +991,20 @@ mod tests {
             })
             .collect();
         assert!(by_threads.iter().all(|v| v == &by_threads[0]));
+        // Stoppable: the same values unstopped; nothing once stopped.
+        let never = AtomicBool::new(false);
+        assert_eq!(
+            set.fitness_of_until(&genomes, &never).unwrap(),
+            by_threads[0]
+        );
+        assert_eq!(set.fitness_of_until(&genomes, &AtomicBool::new(true)), None);
+        let stopped = TaskSet::build_until(
+            &cfg,
+            TaskName::Payload,
+            Split::Train,
+            &AtomicBool::new(true),
+        );
+        assert_eq!(stopped.err(), Some(EnvError::Stopped));
         for (g, j) in genomes.iter().zip(&by_threads[0]) {
             let single: Vec<f64> = set
                 .instances
