@@ -48,6 +48,13 @@ use std::str::FromStr;
 pub const MAX_SET_INSTANCES: usize = 10_000;
 /// Most candidates drawn per instance before the generator gives up.
 pub const MAX_ATTEMPTS: usize = 10_000;
+/// Most bytes the sampled references of one set's instances may take (4 GiB), estimated from
+/// the control step, the longest episode the settings allow and the instance count before the
+/// set is built ([`check_set_bytes`]): every instance keeps its reference, one
+/// [`RefPoint`](crate::trajectory::RefPoint) (48 bytes) per control step, for as long as the
+/// set lives. `simulation.dt_s = 1e-5` with 100 s trajectories made one instance ≈ 480 MB and
+/// the held-out set of `paths` ≈ 96 GB: an abort on allocation instead of an error.
+pub const MAX_SET_BYTES: u64 = 4 << 30;
 
 /// The benchmark tasks.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -577,6 +584,67 @@ pub struct Instance {
     pub clik: EpisodeSummary,
 }
 
+/// The longest episode (s) scenario `id` can have under `cfg`: the fixed scenarios' own
+/// durations, the upper end of the drawn duration for a drawn one.
+fn longest_duration_s(cfg: &Config, id: &ScenarioId) -> f64 {
+    let test = scenario::testing().trajectory.duration_s;
+    match id {
+        ScenarioId::Train => scenario::training().trajectory.duration_s,
+        ScenarioId::Test => test,
+        ScenarioId::MonteCarlo(_) => cfg.monte_carlo.duration_s[1],
+        ScenarioId::Instance {
+            task: TaskName::Conveyor,
+            ..
+        } => cfg.tasks.conveyor.duration_s[1],
+        // The last held-out instance of a static task is the paper's testing path.
+        ScenarioId::Instance { .. } => cfg.monte_carlo.duration_s[1].max(test),
+    }
+}
+
+/// An upper bound of the bytes the references of the instances `ids` take under `cfg`: per
+/// instance, (⌈longest duration / dt⌉ + 1) reference points of 48 bytes.
+pub fn estimated_set_bytes(cfg: &Config, ids: &[ScenarioId]) -> f64 {
+    let dt = cfg.simulation.dt_s;
+    let point = std::mem::size_of::<crate::trajectory::RefPoint>() as f64;
+    ids.iter()
+        .map(|id| ((longest_duration_s(cfg, id) / dt).ceil() + 1.0) * point)
+        .sum()
+}
+
+/// Refuses a set whose references would take more than [`MAX_SET_BYTES`], with the estimate,
+/// before anything is allocated: the product of accepted bounds (`simulation.dt_s`, the
+/// durations, the set size) is bounded too.
+pub fn check_set_bytes(
+    cfg: &Config,
+    task: TaskName,
+    split: Split,
+    ids: &[ScenarioId],
+) -> Result<()> {
+    let bytes = estimated_set_bytes(cfg, ids);
+    if bytes <= MAX_SET_BYTES as f64 {
+        return Ok(());
+    }
+    let longest = ids
+        .iter()
+        .map(|id| longest_duration_s(cfg, id))
+        .fold(0.0, f64::max);
+    let gib = |b: f64| fmt_num((b / f64::from(1u32 << 30) * 10.0).round() / 10.0);
+    Err(EnvError::InvalidParameter {
+        name: "simulation.dt_s".into(),
+        value: format!(
+            "{} with episodes of up to {} s: the {} instances of the {task}/{split} set would take about {} GiB of references",
+            fmt_num(cfg.simulation.dt_s),
+            fmt_num(longest),
+            ids.len(),
+            gib(bytes)
+        ),
+        expected: format!(
+            "a set within {} GiB (task::MAX_SET_BYTES, docs/LIMITS.md): a larger `simulation.dt_s`, shorter durations or fewer instances",
+            gib(MAX_SET_BYTES as f64)
+        ),
+    })
+}
+
 /// A set of instances, built under one config.
 #[derive(Debug, Clone)]
 pub struct TaskSet {
@@ -609,6 +677,7 @@ impl TaskSet {
         ids: &[ScenarioId],
     ) -> Result<Self> {
         cfg.validate()?;
+        check_set_bytes(cfg, task, split, ids)?;
         let built = ids
             .par_iter()
             .map(|id| match id {

@@ -132,7 +132,10 @@ impl From<Error> for PyErr {
                     gfsclik_study::StudyError::Io { .. }
                     | gfsclik_study::StudyError::Parse { .. }
                     | gfsclik_study::StudyError::UnsupportedExtension { .. }
-                    | gfsclik_study::StudyError::TooLarge { .. } => ConfigError::new_err(msg),
+                    | gfsclik_study::StudyError::TooLarge { .. }
+                    | gfsclik_study::StudyError::NotARegularFile { .. } => {
+                        ConfigError::new_err(msg)
+                    }
                     _ => StudyError::new_err(msg),
                 }
             }

@@ -10,7 +10,7 @@ use gfsclik_study::lock::StudyLock;
 use gfsclik_study::progress::{DecileLines, Progress, Silent};
 use gfsclik_study::report::{self as board_report, git_provenance};
 use gfsclik_study::{
-    self as study, leaderboard, EntryKind, Evaluator, PlannedRun, RecordFile, RunRecord, Study,
+    self as study, leaderboard, EntryKind, Evaluator, PlannedRun, RunRecord, Study,
 };
 use pyo3::prelude::*;
 use pyo3::types::PyList;
@@ -143,7 +143,7 @@ impl StudyCore {
     /// Appends `record` to the output directory's `runs.jsonl` (atomically); returns it as JSON.
     /// Call it inside [`Self::writing`].
     fn append(&self, record: RunRecord) -> Result<String, gfsclik_study::StudyError> {
-        let mut file = RecordFile::open(&self.study.out)?;
+        let mut file = self.study.open_records()?;
         let text = serde_json::to_string(&record)?;
         file.append(record)?;
         Ok(text)
@@ -271,7 +271,7 @@ impl StudyCore {
     /// order a policy's per-instance evaluation must follow) and `done` (recorded in the
     /// output directory's `runs.jsonl`).
     fn plan<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
-        let file = RecordFile::open(&self.study.out).map_err(err)?;
+        let file = self.study.open_records().map_err(err)?;
         let list = PyList::empty(py);
         for p in self.study.plan().map_err(err)? {
             let v = json!({
@@ -292,7 +292,7 @@ impl StudyCore {
 
     /// Records in `runs.jsonl` that belong to no run of this study.
     fn foreign_records(&self) -> PyResult<usize> {
-        let file = RecordFile::open(&self.study.out).map_err(err)?;
+        let file = self.study.open_records().map_err(err)?;
         study::foreign_records(&self.study, &file).map_err(err)
     }
 
@@ -324,7 +324,7 @@ impl StudyCore {
         py.detach(|| {
             self.writing(|| {
                 let evaluator = Evaluator::new(&self.study);
-                let mut file = RecordFile::open(&self.study.out)?;
+                let mut file = self.study.open_records()?;
                 let selected = |id: &str| only.is_empty() || only.iter().any(|o| o == id);
                 let sink = progress_sink(progress);
                 self.study
@@ -397,29 +397,16 @@ impl StudyCore {
     fn record_run(&self, py: Python<'_>, record_json: &str) -> PyResult<String> {
         let record: RunRecord = serde_json::from_str(record_json)
             .map_err(|e| StudyError::new_err(format!("a run record is invalid: {e}")))?;
-        let (run, _) = self.planned(&record.run_key)?;
+        let (run, entry) = self.planned(&record.run_key)?;
+        // What the run key stands for, as the study gives it (the same check every reader of
+        // `runs.jsonl` makes); then who made it: this study file and this gfsclik.
+        self.study.check_record(&run, entry, &record).map_err(err)?;
         let expected = [
-            (
-                "optimizer",
-                run.optimizer.as_str(),
-                record.optimizer.as_str(),
-            ),
-            ("scenario", run.scenario.as_str(), record.scenario.as_str()),
             ("study", self.study.name.as_str(), record.study.as_str()),
             (
                 "gfsclik_version",
                 gfsclik_study::GFSCLIK_VERSION,
                 record.gfsclik_version.as_str(),
-            ),
-            (
-                "env_version",
-                gfsclik_env::ENV_VERSION,
-                record.env_version.as_str(),
-            ),
-            (
-                "fitness_version",
-                gfsclik_env::FITNESS_VERSION,
-                record.fitness_version.as_str(),
             ),
         ];
         for (field, want, got) in expected {
@@ -429,12 +416,6 @@ impl StudyCore {
                     record.run_key
                 )));
             }
-        }
-        if record.seed != run.seed {
-            return Err(StudyError::new_err(format!(
-                "the record of run {} has `seed` = {}: expected {}",
-                record.run_key, record.seed, run.seed
-            )));
         }
         record.check().map_err(err)?;
         py.detach(|| self.writing(|| self.append(record)))
@@ -447,7 +428,7 @@ impl StudyCore {
         let study = &self.study;
         py.detach(|| {
             self.writing(|| {
-                let file = RecordFile::open(&study.out)?;
+                let file = study.open_records()?;
                 let evaluator = Evaluator::new(study);
                 let board = leaderboard::build(study, &file, &evaluator, git_provenance(study))?;
                 board_report::write(study, &board)?;

@@ -7,7 +7,7 @@ use crate::progress::Bars;
 use crate::Interrupted;
 use anyhow::{bail, Context, Result};
 use gfsclik_study::report::{self as board_report, git_provenance};
-use gfsclik_study::{self as study, leaderboard, EntryKind, Evaluator, RecordFile, Study};
+use gfsclik_study::{self as study, leaderboard, EntryKind, Evaluator, Study};
 use std::sync::atomic::Ordering;
 
 /// Loads the study with `--out` applied.
@@ -46,7 +46,7 @@ pub fn run(args: &BenchArgs) -> Result<String> {
         .with_context(|| format!("cannot create output directory `{}`", study.out.display()))?;
     // One writer per output directory, until this function returns.
     let _lock = gfsclik_study::lock::StudyLock::acquire(&study.out)?;
-    let mut file = RecordFile::open(&study.out)?;
+    let mut file = study.open_records()?;
     let foreign = study::foreign_records(&study, &file)?;
     if foreign > 0 {
         eprintln!(

@@ -61,8 +61,8 @@ pub fn run(args: &ReproduceArgs) -> Result<String> {
         budget,
     };
     train::install_ctrlc(&STOP, train::TRAIN_INTERRUPT);
+    // The run keeps the optimizer alive until every file is written (`TrainRun::optimizer`).
     let run = train::execute(&spec, !args.no_progress, &STOP, |_| Ok(()))?;
-    train::write_outputs(&train_dir, &spec, &run)?;
     let interrupted = run.outcome.stop_reason == StopReason::Interrupted;
     let genome = &run.genome;
 
@@ -74,8 +74,10 @@ pub fn run(args: &ReproduceArgs) -> Result<String> {
     // 3. Monte Carlo.
     let mc = comparison::monte_carlo(&cfg, genome, &Bars::new(!args.no_progress))?;
 
-    // Outputs: controller export, figures, reproduce.json, all written atomically together.
-    let mut outputs: Vec<(PathBuf, Vec<u8>)> = vec![
+    // Outputs: the training run's files, controller export, figures and reproduce.json, all
+    // staged first and replaced together, reproduce.json last (`files::replace_set_atomic`).
+    let mut outputs: Vec<(PathBuf, Vec<u8>)> = train::output_files(&train_dir, &spec, &run)?;
+    outputs.extend([
         (
             args.out.join("gfs_controller.json"),
             genome.to_json().into_bytes(),
@@ -84,7 +86,7 @@ pub fn run(args: &ReproduceArgs) -> Result<String> {
             args.out.join("gfs_controller.fll"),
             gfsclik_env::fll::to_fll(genome, &cfg.scheduler, "gfsclik_gfs").into_bytes(),
         ),
-    ];
+    ]);
     if !args.no_plots {
         let label = if table2 {
             "GA (Table 2)"
@@ -119,7 +121,15 @@ pub fn run(args: &ReproduceArgs) -> Result<String> {
         .iter()
         .map(|(p, b)| (p.as_path(), b.as_slice()))
         .collect();
-    files::write_all_atomic(&refs)?;
+    // The figures of an earlier run that this one does not write (under `--no-plots`) go
+    // with its reproduce.json: the folder holds one run's set only.
+    let earlier: Vec<PathBuf> = FIGURES
+        .iter()
+        .map(|name| args.out.join(name))
+        .filter(|p| !outputs.iter().any(|(o, _)| o == p))
+        .collect();
+    let stale: Vec<&Path> = earlier.iter().map(PathBuf::as_path).collect();
+    files::replace_set_atomic(&refs, &stale)?;
 
     let text = if args.json {
         report_text
@@ -133,6 +143,16 @@ pub fn run(args: &ReproduceArgs) -> Result<String> {
     }
     Ok(text)
 }
+
+/// The figures `reproduce` writes (unless `--no-plots`), by file name.
+const FIGURES: [&str; 6] = [
+    "fig2_membership.png",
+    "fig2_rules_surfaces.png",
+    "fig3_4_training.png",
+    "fig5_6_testing.png",
+    "fig7_monte_carlo.png",
+    "convergence.png",
+];
 
 /// The evaluations a GA run with this configuration spends: the initial population, then the
 /// non-elite children of every further generation (elites keep their known fitness).

@@ -189,21 +189,34 @@ pub fn summary_table(spec: &TrainSpec<'_>, run: &TrainRun) -> Table {
     t
 }
 
-/// The files of a run, written into `dir` together at the end.
-pub fn write_outputs(dir: &Path, spec: &TrainSpec<'_>, run: &TrainRun) -> Result<()> {
+/// The files of a run in `dir` (log, best genome, result — the result last), with their bytes.
+pub fn output_files(
+    dir: &Path,
+    spec: &TrainSpec<'_>,
+    run: &TrainRun,
+) -> Result<Vec<(PathBuf, Vec<u8>)>> {
     let mut log = run.log.join("\n");
     log.push('\n');
     let mut result = serde_json::to_string_pretty(&result_json(spec, run)?)?;
     result.push('\n');
-    let genome = run.genome.to_json();
-    let log_path = dir.join("log.jsonl");
-    let genome_path = dir.join("best_genome.json");
-    let result_path = dir.join("result.json");
-    Ok(files::write_all_atomic(&[
-        (&log_path, log.as_bytes()),
-        (&genome_path, genome.as_bytes()),
-        (&result_path, result.as_bytes()),
-    ])?)
+    Ok(vec![
+        (dir.join("log.jsonl"), log.into_bytes()),
+        (
+            dir.join("best_genome.json"),
+            run.genome.to_json().into_bytes(),
+        ),
+        (dir.join("result.json"), result.into_bytes()),
+    ])
+}
+
+/// The files of a run, written into `dir` together at the end.
+pub fn write_outputs(dir: &Path, spec: &TrainSpec<'_>, run: &TrainRun) -> Result<()> {
+    let outputs = output_files(dir, spec, run)?;
+    let refs: Vec<(&Path, &[u8])> = outputs
+        .iter()
+        .map(|(p, b)| (p.as_path(), b.as_slice()))
+        .collect();
+    Ok(files::write_all_atomic(&refs)?)
 }
 
 /// Creates the output directory if needed and checks it is a directory.

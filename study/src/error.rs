@@ -67,6 +67,17 @@ pub enum StudyError {
         /// The cap, in bytes.
         limit: u64,
     },
+    /// A path that is not a regular file (a FIFO, a socket, a device, a directory), refused by
+    /// the one reader (`files::read_capped`) before anything is read.
+    #[error("{what} `{}` is {kind}: expected a regular file (a pipe or a device is not read: it could block or never end)", path.display())]
+    NotARegularFile {
+        /// What the file should hold (`config file`, `run records`).
+        what: String,
+        /// The path.
+        path: PathBuf,
+        /// What it is instead (`a FIFO (named pipe)`, `a character device`, …).
+        kind: &'static str,
+    },
     /// The committed board does not match the code and the study file.
     #[error("the leaderboard in `{}` is stale:\n  {}\nregenerate it with `{regenerate}` and commit the result", out.display(), problems.join("\n  "))]
     Stale {

@@ -211,30 +211,93 @@ pub fn read_document<T: DeserializeOwned>(path: &Path, what: &str) -> Result<T> 
     })
 }
 
-/// The text of `path`, refused when longer than `limit` bytes: a regular file by its size,
-/// without reading it; anything else (a pipe, a device such as `/dev/zero`, also through a
-/// symlink) after reading one byte past the cap. The one way the project reads a file:
-/// `what` names it in the errors ([`StudyError::TooLarge`] carries the limit).
+/// What a file that is not a regular file is, for the message refusing it (`None` for a
+/// regular file).
+fn irregular_kind(file_type: &fs::FileType) -> Option<&'static str> {
+    if file_type.is_file() {
+        return None;
+    }
+    if file_type.is_dir() {
+        return Some("a directory");
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if file_type.is_fifo() {
+            return Some("a FIFO (named pipe)");
+        }
+        if file_type.is_socket() {
+            return Some("a socket");
+        }
+        if file_type.is_char_device() {
+            return Some("a character device");
+        }
+        if file_type.is_block_device() {
+            return Some("a block device");
+        }
+    }
+    Some("not a regular file")
+}
+
+/// Opens `path` for reading without blocking on it: on Unix with `O_NONBLOCK`, so that a FIFO
+/// without a writer opens at once (and is then refused by its type) instead of waiting for one.
+fn open_for_reading(path: &Path) -> std::io::Result<fs::File> {
+    let mut options = fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        // The flag bits are a C `int`: the cast is lossless.
+        #[allow(clippy::cast_possible_wrap)]
+        options.custom_flags(rustix::fs::OFlags::NONBLOCK.bits() as i32);
+    }
+    options.open(path)
+}
+
+/// The text of `path`, refused when longer than `limit` bytes, found by its size without
+/// reading it. Only a regular file (also through a symlink) is read: a FIFO, a socket, a device
+/// such as `/dev/zero` or a directory is refused by its type before anything is read
+/// ([`StudyError::NotARegularFile`]) — a pipe without a writer, or with one that never closes,
+/// would block the reader forever. The one way the project reads a file: `what` names it in the
+/// errors ([`StudyError::TooLarge`] carries the limit).
 pub fn read_capped(path: &Path, what: &str, limit: u64) -> Result<String> {
     let io_error = |e| StudyError::io(format!("read {what}"), path, e);
-    let too_large = || StudyError::TooLarge {
+    let not_regular = |kind: &'static str| StudyError::NotARegularFile {
         what: what.into(),
         path: path.to_path_buf(),
-        limit,
+        kind,
     };
-    let file = fs::File::open(path).map_err(io_error)?;
-    if file
-        .metadata()
-        .is_ok_and(|m| m.is_file() && m.len() > limit)
+    // By its type first (`stat` does not block on a FIFO), then again on the opened file, in
+    // case the path was replaced in between.
+    if let Some(kind) = fs::metadata(path)
+        .ok()
+        .and_then(|m| irregular_kind(&m.file_type()))
     {
-        return Err(too_large());
+        return Err(not_regular(kind));
+    }
+    let file = open_for_reading(path).map_err(io_error)?;
+    let metadata = file.metadata().map_err(io_error)?;
+    if let Some(kind) = irregular_kind(&metadata.file_type()) {
+        return Err(not_regular(kind));
+    }
+    if metadata.len() > limit {
+        return Err(StudyError::TooLarge {
+            what: what.into(),
+            path: path.to_path_buf(),
+            limit,
+        });
     }
     let mut bytes = Vec::new();
+    // A regular file that grows while it is read stops one byte past the cap.
     file.take(limit + 1)
         .read_to_end(&mut bytes)
         .map_err(io_error)?;
     if bytes.len() as u64 > limit {
-        return Err(too_large());
+        return Err(StudyError::TooLarge {
+            what: what.into(),
+            path: path.to_path_buf(),
+            limit,
+        });
     }
     // The same error, with the same text, as `fs::read_to_string` gives.
     String::from_utf8(bytes).map_err(|_| {
@@ -314,9 +377,30 @@ impl Staged {
     }
 }
 
-/// Writes `bytes` to a temporary file in the directory of `target` and syncs it; nothing
-/// visible changes until [`Staged::commit`].
+/// The file a write to `path` replaces: `path` itself, or for a symlink the file it points to
+/// (followed to the end), so that an atomic rewrite replaces the link's target and keeps the
+/// link (a rename over the link would replace the link with a regular file and leave its
+/// target silently stale). A symlink whose target does not exist is refused, named.
+pub fn write_target(path: &Path) -> Result<PathBuf> {
+    let is_link = path
+        .symlink_metadata()
+        .is_ok_and(|m| m.file_type().is_symlink());
+    if !is_link {
+        return Ok(path.to_path_buf());
+    }
+    fs::canonicalize(path).map_err(|e| {
+        StudyError::io(
+            "follow the symlink (expected it to point to an existing file)",
+            path,
+            e,
+        )
+    })
+}
+
+/// Writes `bytes` to a temporary file in the directory of `target` (of its target, for a
+/// symlink: [`write_target`]) and syncs it; nothing visible changes until [`Staged::commit`].
 pub fn stage(target: &Path, bytes: &[u8]) -> Result<Staged> {
+    let target = &write_target(target)?;
     let dir = parent_dir(target);
     let name = target
         .file_name()
@@ -355,6 +439,36 @@ pub fn write_all_atomic(files: &[(&Path, &[u8])]) -> Result<()> {
         s.commit()?;
     }
     Ok(())
+}
+
+/// Replaces a set of files together, the last of `files` being the set's marker (the file that
+/// says the set is complete, e.g. `reproduce.json`): every file is staged first (a failure
+/// leaves every target untouched); then the old marker and the files in `stale` (an earlier
+/// set's files that this set does not have) are removed, the other files renamed over their
+/// targets, and the marker renamed last. A kill at any point leaves either the old set whole,
+/// or a folder without its marker (never a marker beside another set's files).
+pub fn replace_set_atomic(files: &[(&Path, &[u8])], stale: &[&Path]) -> Result<()> {
+    let mut staged = files
+        .iter()
+        .map(|(path, bytes)| stage(path, bytes))
+        .collect::<Result<Vec<_>>>()?;
+    let Some(marker) = staged.pop() else {
+        return Ok(());
+    };
+    let remove = |path: &Path| match fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(StudyError::io("remove the earlier", path, e))
+        }
+        _ => Ok(()),
+    };
+    remove(&marker.target)?;
+    for path in stale {
+        remove(path)?;
+    }
+    for s in staged {
+        s.commit()?;
+    }
+    marker.commit()
 }
 
 #[cfg(test)]
@@ -417,14 +531,12 @@ mod tests {
         );
         #[cfg(unix)]
         {
-            // A device has no size: the reader stops one byte past the cap.
+            // A device is refused by its type, before anything is read.
             let zero = dir.path().join("z.toml");
             std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
             let msg = load_config(Some(&zero)).unwrap_err().chain();
             assert!(
-                msg.contains("z.toml")
-                    && msg.contains("too large")
-                    && msg.contains(&MAX_DOCUMENT_BYTES.to_string()),
+                msg.contains("z.toml") && msg.contains("a character device"),
                 "{msg}"
             );
         }

@@ -386,29 +386,7 @@ pub fn build(
     provenance: Provenance,
 ) -> Result<Leaderboard> {
     let targets = study.targets();
-    let mut rows = Vec::new();
-    for entry in &study.entries {
-        for target in &targets {
-            rows.push(row(study, entry, target, file)?);
-        }
-    }
-    if let Some(reference) = &study.reference {
-        for target in &targets {
-            let name = target.to_string();
-            let reference_j: Vec<f64> = rows
-                .iter()
-                .find(|r| &r.id == reference && r.scenario == name)
-                .map(|r| r.seeds.iter().map(|s| s.heldout_j).collect())
-                .unwrap_or_default();
-            for r in rows
-                .iter_mut()
-                .filter(|r| &r.id != reference && r.scenario == name)
-            {
-                let x: Vec<f64> = r.seeds.iter().map(|s| s.heldout_j).collect();
-                r.rank_sum = rank_sum(&x, &reference_j);
-            }
-        }
-    }
+    let rows = rows(study, file)?;
     let plain_clik = targets
         .iter()
         .map(|target| baseline(study, evaluator, target))
@@ -451,6 +429,36 @@ pub fn build(
     })
 }
 
+/// The board's rows (one per entry and run target, in study order, with their rank-sum tests)
+/// from the records: the part of the board the records determine.
+fn rows(study: &Study, file: &RecordFile) -> Result<Vec<Row>> {
+    let targets = study.targets();
+    let mut rows = Vec::new();
+    for entry in &study.entries {
+        for target in &targets {
+            rows.push(row(study, entry, target, file)?);
+        }
+    }
+    if let Some(reference) = &study.reference {
+        for target in &targets {
+            let name = target.to_string();
+            let reference_j: Vec<f64> = rows
+                .iter()
+                .find(|r| &r.id == reference && r.scenario == name)
+                .map(|r| r.seeds.iter().map(|s| s.heldout_j).collect())
+                .unwrap_or_default();
+            for r in rows
+                .iter_mut()
+                .filter(|r| &r.id != reference && r.scenario == name)
+            {
+                let x: Vec<f64> = r.seeds.iter().map(|s| s.heldout_j).collect();
+                r.rank_sum = rank_sum(&x, &reference_j);
+            }
+        }
+    }
+    Ok(rows)
+}
+
 /// File names inside the output directory.
 pub const JSON_NAME: &str = "leaderboard.json";
 /// The Markdown board.
@@ -479,7 +487,11 @@ pub fn read(dir: &Path) -> Result<Leaderboard> {
 }
 
 /// Fails unless the board in the study's output directory was made by this code (env and
-/// fitness versions) from this study file (config hash), with every planned run recorded.
+/// fitness versions) from this study file (config hash) and from the records beside it: the
+/// records are the source of truth, so `runs.jsonl` must exist, every line of it must be a
+/// valid record, one per run key, each as the plan gives it (an error naming the line,
+/// [`Study::open_records`]), every planned run must have its record, and the board's rows must
+/// be those the records give.
 pub fn check(study: &Study) -> Result<String> {
     let board = read(&study.out)?;
     let mut problems = Vec::new();
@@ -506,6 +518,61 @@ pub fn check(study: &Study) -> Result<String> {
     if !incomplete.is_empty() {
         problems.push(format!("incomplete rows: {}", incomplete.join(", ")));
     }
+    let records_path = study.out.join(RecordFile::NAME);
+    let mut foreign = 0;
+    if records_path.symlink_metadata().is_err() {
+        problems.push(format!(
+            "`{}` is missing: the board cannot be checked against its records",
+            records_path.display()
+        ));
+    } else {
+        let file = study.open_records().map_err(|e| {
+            e.context(format!(
+                "cannot check the leaderboard in `{}` against its records",
+                study.out.display()
+            ))
+        })?;
+        let plan = study.plan()?;
+        let missing: Vec<&crate::PlannedRun> = plan
+            .iter()
+            .filter(|p| file.get(&p.run_key).is_none())
+            .collect();
+        if let Some(first) = missing.first() {
+            problems.push(format!(
+                "{} of the {} planned runs have no record in `{}` (the first: {} on {} with seed {})",
+                missing.len(),
+                plan.len(),
+                records_path.display(),
+                first.optimizer,
+                first.scenario,
+                first.seed
+            ));
+        } else {
+            let given = serde_json::to_value(rows(study, &file)?)?;
+            let shown = serde_json::to_value(&board.rows)?;
+            if given != shown {
+                let differing = match (given.as_array(), shown.as_array()) {
+                    (Some(a), Some(b)) if a.len() == b.len() => a
+                        .iter()
+                        .zip(b)
+                        .find(|(x, y)| x != y)
+                        .map_or_else(String::new, |(x, _)| {
+                            format!(" (the first: `{}` on `{}`)", x["id"], x["scenario"])
+                        }),
+                    _ => format!(
+                        " ({} rows for {})",
+                        shown.as_array().map_or(0, Vec::len),
+                        given.as_array().map_or(0, Vec::len)
+                    ),
+                };
+                problems.push(format!(
+                    "the board's rows are not those its records give{differing}: re-render it with `gfsclik bench --config {} --report-only`",
+                    study.path.display()
+                ));
+            }
+        }
+        foreign = crate::foreign_records(study, &file)?;
+    }
     if !problems.is_empty() {
         return Err(StudyError::Stale {
             out: study.out.clone(),
@@ -513,11 +580,19 @@ pub fn check(study: &Study) -> Result<String> {
             regenerate: regenerate_command(study),
         });
     }
-    Ok(format!(
-        "leaderboard `{}` is current: env version {}, fitness version {}, config hash {}\n",
+    let mut text = format!(
+        "leaderboard `{}` is current: env version {}, fitness version {}, config hash {}; every planned run's record checked in `{}`\n",
         study.out.join(JSON_NAME).display(),
         board.env_version,
         board.fitness_version,
-        board.config_hash
-    ))
+        board.config_hash,
+        records_path.display()
+    );
+    if foreign > 0 {
+        text.push_str(&format!(
+            "note: {foreign} record(s) in `{}` belong to no run of this study (an older study file?): kept, not on the board\n",
+            records_path.display()
+        ));
+    }
+    Ok(text)
 }

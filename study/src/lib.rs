@@ -135,3 +135,85 @@ pub fn foreign_records(study: &Study, file: &RecordFile) -> Result<usize> {
         .filter(|r| !keys.contains(&r.run_key))
         .count())
 }
+
+/// Checks every record of a planned run against the plan: what its run key stands for (entry,
+/// kind, task and its hash, training target, seed, budget, the entry table and its effective
+/// configuration, env and fitness versions) must be what the study gives for that key. A
+/// record that disagrees (hand-edited, or a key collision) is an error naming its line. Records
+/// of no planned run are left to [`foreign_records`].
+pub fn check_records(study: &Study, file: &RecordFile) -> Result<()> {
+    for p in study.plan()? {
+        let Some(record) = file.get(&p.run_key) else {
+            continue;
+        };
+        let entry = study
+            .entry(&p.optimizer)
+            .ok_or_else(|| StudyError::invalid("the plan names no entry (a bug)"))?;
+        study
+            .check_record(&p, entry, record)
+            .with_context(|| format!("{} disagrees with the study", file.location(&p.run_key)))?;
+    }
+    Ok(())
+}
+
+impl Study {
+    /// The study's record file (`<out>/runs.jsonl`), read whole and checked: every line a valid
+    /// record, one per run key ([`RecordFile::open`]), every record of a planned run as the plan
+    /// gives it ([`check_records`]). What `gfsclik bench` (running, resuming, `--report-only`)
+    /// and `python -m gfsclik.bench` open.
+    pub fn open_records(&self) -> Result<RecordFile> {
+        let file = RecordFile::open(&self.out)?;
+        check_records(self, &file)?;
+        Ok(file)
+    }
+
+    /// Checks that `record` is the record of planned run `run` (of `entry`): the fields its run
+    /// key stands for, as the study gives them (see [`check_records`]).
+    pub fn check_record(&self, run: &PlannedRun, entry: &Entry, record: &RunRecord) -> Result<()> {
+        use serde_json::{json, Value};
+        // As JSON values, so that a string reads quoted and a number bare in the message.
+        let expected: [(&str, Value, Value); 12] = [
+            ("run_key", json!(run.run_key), json!(record.run_key)),
+            ("optimizer", json!(run.optimizer), json!(record.optimizer)),
+            ("kind", json!(run.kind.name()), json!(record.kind)),
+            ("task", json!(run.task), json!(record.task)),
+            (
+                "task_hash",
+                json!(self.task_hash(run.task)?),
+                json!(record.task_hash),
+            ),
+            ("scenario", json!(run.scenario), json!(record.scenario)),
+            ("seed", json!(run.seed), json!(record.seed)),
+            ("budget", json!(self.budget), json!(record.budget)),
+            (
+                "env_version",
+                json!(gfsclik_env::ENV_VERSION),
+                json!(record.env_version),
+            ),
+            (
+                "fitness_version",
+                json!(gfsclik_env::FITNESS_VERSION),
+                json!(record.fitness_version),
+            ),
+            (
+                "entry",
+                Value::Object(entry.table.clone()),
+                record.entry.clone(),
+            ),
+            (
+                "optimizer_config",
+                entry.effective_config.clone(),
+                record.optimizer_config.clone(),
+            ),
+        ];
+        for (field, want, got) in expected {
+            if want != got {
+                return Err(StudyError::invalid(format!(
+                    "the record of run {} has `{field}` = {got}: expected {want}",
+                    record.run_key
+                )));
+            }
+        }
+        Ok(())
+    }
+}

@@ -344,6 +344,10 @@ impl RunRecord {
 pub struct RecordFile {
     path: PathBuf,
     records: Vec<RunRecord>,
+    /// The 1-based line of each record in the file (as read, or as last written).
+    lines: Vec<usize>,
+    /// The most bytes the file may hold ([`files::MAX_RECORDS_BYTES`]).
+    limit: u64,
 }
 
 impl RecordFile {
@@ -351,17 +355,29 @@ impl RecordFile {
     pub const NAME: &'static str = "runs.jsonl";
 
     /// Opens `dir/runs.jsonl` (an absent file is an empty study). A line that is not a valid
-    /// record is an error naming the line: the file is then left alone, never rewritten.
+    /// record, a truncated line and a second record of a run key already in the file are
+    /// errors naming the line (and the first record's line): the file is then left alone,
+    /// never rewritten. A symlink is followed (reading and writing go to its target); a
+    /// symlink whose target is missing is an error naming it.
     pub fn open(dir: &Path) -> Result<Self> {
         let path = dir.join(Self::NAME);
-        let records = if path.exists() {
-            let text =
-                crate::files::read_capped(&path, "run records", crate::files::MAX_RECORDS_BYTES)?;
+        let (records, lines) = if path.exists() {
+            let text = files::read_capped(&path, "run records", files::MAX_RECORDS_BYTES)?;
             parse_lines(&text, &path)?
+        } else if path.symlink_metadata().is_ok() {
+            bail!(
+                "`{}` is a symlink to a missing file: expected the study's record file or no file",
+                path.display()
+            );
         } else {
-            Vec::new()
+            (Vec::new(), Vec::new())
         };
-        Ok(Self { path, records })
+        Ok(Self {
+            path,
+            records,
+            lines,
+            limit: files::MAX_RECORDS_BYTES,
+        })
     }
 
     /// The path of the file.
@@ -377,6 +393,20 @@ impl RecordFile {
     /// The record of run `key`, if finished.
     pub fn get(&self, key: &str) -> Option<&RunRecord> {
         self.records.iter().find(|r| r.run_key == key)
+    }
+
+    /// Where the record of run `key` is, for a message: `` `<path>` line <n>`` when it was read
+    /// from the file, else `` `<path>` ``.
+    pub fn location(&self, key: &str) -> String {
+        let line = self
+            .records
+            .iter()
+            .position(|r| r.run_key == key)
+            .and_then(|i| self.lines.get(i).copied());
+        match line {
+            Some(n) => format!("`{}` line {n}", self.path.display()),
+            None => format!("`{}`", self.path.display()),
+        }
     }
 
     /// Adds a record (replacing any earlier record of the same run key) and rewrites the file
@@ -415,27 +445,44 @@ impl RecordFile {
         self.write(records)
     }
 
+    /// Rewrites the file with `records`, atomically, after checking that it stays within the
+    /// cap every reader applies ([`files::MAX_RECORDS_BYTES`]): a file the next `bench`,
+    /// `--report-only` or resume would refuse is never written. Through a symlink, the link's
+    /// target is replaced and the link kept ([`files::write_all_atomic`]).
     fn write(&mut self, records: Vec<RunRecord>) -> Result<()> {
         let mut text = String::new();
         for r in &records {
             text.push_str(&serde_json::to_string(r)?);
             text.push('\n');
         }
+        let bytes = text.len() as u64;
+        if bytes > self.limit {
+            bail!(
+                "cannot write `{}`: its {} records would take {bytes} bytes, above the cap of {} bytes on a record file (docs/LIMITS.md); the file was left unchanged (start a new output directory with `--out`, or split the study)",
+                self.path.display(),
+                records.len(),
+                self.limit
+            );
+        }
         files::write_all_atomic(&[(&self.path, text.as_bytes())])?;
+        // The lines of the new file: every record on its own line, in order.
+        self.lines = (1..=records.len()).collect();
         self.records = records;
         Ok(())
     }
 }
 
-fn parse_lines(text: &str, path: &Path) -> Result<Vec<RunRecord>> {
+fn parse_lines(text: &str, path: &Path) -> Result<(Vec<RunRecord>, Vec<usize>)> {
     let mut records = Vec::new();
+    let mut lines = Vec::new();
+    let mut first_line: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
     for (i, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
             continue;
         }
         let at = || format!("`{}` line {}", path.display(), i + 1);
         let record: RunRecord = serde_json::from_str(line).with_context(|| {
-            format!("{} is not a run record (the file was left unchanged)", at())
+            format!("{} is not a run record (truncated or not written by gfsclik? the file was left unchanged)", at())
         })?;
         record.check().with_context(|| {
             format!(
@@ -443,7 +490,25 @@ fn parse_lines(text: &str, path: &Path) -> Result<Vec<RunRecord>> {
                 at()
             )
         })?;
+        if let Some(first) = first_line.get(&record.run_key) {
+            bail!(
+                "{} holds a second record of run {} (first on line {first}): expected one record per run key (two output directories merged? keep one of the two lines; the file was left unchanged)",
+                at(),
+                record.run_key
+            );
+        }
+        first_line.insert(record.run_key.clone(), i + 1);
         records.push(record);
+        lines.push(i + 1);
     }
-    Ok(records)
+    Ok((records, lines))
+}
+
+#[cfg(test)]
+impl RecordFile {
+    /// The file with a smaller cap, for testing the cap without writing 256 MiB.
+    pub(crate) fn with_limit(mut self, limit: u64) -> Self {
+        self.limit = limit;
+        self
+    }
 }

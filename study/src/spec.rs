@@ -29,9 +29,9 @@ use crate::error::{bail, Result, ResultExt, StudyError};
 use crate::objective::genome_space;
 use crate::optimizers;
 use gfsclik_env::config::Config;
-use gfsclik_env::gym::{ScenarioSource, ScheduleObservation};
+use gfsclik_env::gym::{ScenarioSource, ScheduleObservation, MAX_DECISION_INTERVAL_STEPS};
 use gfsclik_env::scenario::ScenarioId;
-use gfsclik_env::task::TaskName;
+use gfsclik_env::task::{Split, TaskName};
 use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
@@ -299,6 +299,39 @@ pub fn fnv1a64(bytes: &[u8]) -> String {
 /// The hash of a JSON value in canonical form (serde_json's maps are sorted by key).
 pub fn hash_json(value: &Value) -> String {
     fnv1a64(value.to_string().as_bytes())
+}
+
+/// The largest seed of a study with an SB3 entry (2³²−1: stable-baselines3 and numpy seeds are
+/// 32-bit).
+pub const MAX_SB3_SEED: u64 = u32::MAX as u64;
+
+/// The longest `decision_interval_ms` of an SB3 entry (10⁸ ms: [`MAX_DECISION_INTERVAL_STEPS`]
+/// control steps of the longest control step, 0.1 s); under the study's own control step it
+/// must also be a whole number of steps, at most [`MAX_DECISION_INTERVAL_STEPS`].
+pub const MAX_DECISION_INTERVAL_MS: f64 = 1e8;
+
+/// The control steps between two decisions of an agent acting every `ms` milliseconds under a
+/// control step of `dt_s` seconds; `Err` says what was expected. The rule of the Python runner
+/// (a whole number of steps within a relative 10⁻⁶), checked when the study is loaded.
+pub fn decision_interval_steps(ms: f64, dt_s: f64) -> std::result::Result<usize, String> {
+    let dt_ms = dt_s * 1e3;
+    let steps = ms / dt_ms;
+    let k = steps.round();
+    let whole = k >= 1.0 && (steps - k).abs() <= 1e-6 * steps.max(1.0);
+    if !(ms.is_finite() && whole) {
+        return Err(format!(
+            "a positive multiple of the control step `simulation.dt_s` = {} ms",
+            gfsclik_env::limits::fmt_num(dt_ms)
+        ));
+    }
+    if k > MAX_DECISION_INTERVAL_STEPS as f64 {
+        return Err(format!(
+            "at most {MAX_DECISION_INTERVAL_STEPS} control steps of {} ms ({} ms)",
+            gfsclik_env::limits::fmt_num(dt_ms),
+            gfsclik_env::limits::fmt_num(MAX_DECISION_INTERVAL_STEPS as f64 * dt_ms)
+        ));
+    }
+    Ok(k as usize)
 }
 
 /// The SB3 algorithms the Python runner knows.
@@ -645,7 +678,7 @@ impl Study {
             }
             None => entries.iter().find(|e| e.id == "ga").map(|e| e.id.clone()),
         };
-        Ok(Self {
+        let study = Self {
             path: path.to_path_buf(),
             name,
             description,
@@ -661,7 +694,82 @@ impl Study {
             config,
             entries,
             warnings,
-        })
+        };
+        study.check_runs()?;
+        Ok(study)
+    }
+
+    /// What would fail once a run starts, refused now, naming the key as written: an SB3
+    /// entry's seeds (32-bit) and `decision_interval_ms` (a whole number of the study's control
+    /// steps, at most [`MAX_DECISION_INTERVAL_STEPS`]); a `budget` below one evaluation of a
+    /// genome on a task's training set; a set whose references would not fit in memory
+    /// ([`gfsclik_env::task::check_set_bytes`]).
+    fn check_runs(&self) -> Result<()> {
+        let dt_s = self.config.simulation.dt_s;
+        for entry in &self.entries {
+            let what = format!("optimizer `{}`", entry.id);
+            match &entry.spec {
+                EntrySpec::Sb3 {
+                    decision_interval_ms,
+                    ..
+                } => {
+                    if let Some(&seed) = self.seeds.iter().find(|&&s| s > MAX_SB3_SEED) {
+                        bail!(
+                            "`seeds` holds {seed}: expected seeds in 0..={MAX_SB3_SEED} (2³²−1) in a study with an SB3 entry ({what}): stable-baselines3 seeds are 32-bit"
+                        );
+                    }
+                    if let Some(ms) = *decision_interval_ms {
+                        let written = entry
+                            .table
+                            .get("decision_interval_ms")
+                            .map_or_else(|| gfsclik_env::limits::fmt_num(ms), ToString::to_string);
+                        decision_interval_steps(ms, dt_s).map_err(|expected| {
+                            StudyError::invalid(format!(
+                                "`decision_interval_ms` = {written} in {what}: expected {expected}"
+                            ))
+                        })?;
+                    }
+                }
+                EntrySpec::Plugin { .. } | EntrySpec::Python { .. } => {
+                    for target in self.targets() {
+                        let per_eval = self.instance_ids(&target)[0].len() as u64;
+                        if self.budget < per_eval {
+                            let key = match target.task {
+                                TaskName::Paper => String::new(),
+                                task => format!(" (`tasks.{task}.train_count` = {per_eval})"),
+                            };
+                            return Err(StudyError::value(
+                                "budget",
+                                self.budget,
+                                format!(
+                                    "at least {per_eval} closed-loop episodes: one evaluation of a genome on the training set of task `{}`{key} costs {per_eval} ({what})",
+                                    target.task
+                                ),
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+        let mut sets = Vec::new();
+        for target in self.targets() {
+            let [train, heldout] = self.instance_ids(&target);
+            sets.push((target.task, Split::Train, train));
+            sets.push((target.task, Split::Heldout, heldout));
+        }
+        if let Some(task) = self.zero_shot {
+            sets.push((
+                task,
+                Split::Heldout,
+                gfsclik_env::task::ids(&self.config, task, Split::Heldout),
+            ));
+        }
+        for (task, split, ids) in sets {
+            gfsclik_env::task::check_set_bytes(&self.config, task, split, &ids)
+                .map_err(StudyError::from)
+                .context("invalid [config]")?;
+        }
+        Ok(())
     }
 
     /// The entry with id `id`.
@@ -757,7 +865,7 @@ impl Study {
     /// The names of a target's training and held-out instances, in set order: for `paper`,
     /// `[scenario]` and `[test_scenario, mc:0, …]`; for a generated task its sets' instances.
     pub fn instance_ids(&self, target: &RunTarget) -> [Vec<ScenarioId>; 2] {
-        use gfsclik_env::task::{instance_count, Split};
+        use gfsclik_env::task::instance_count;
         match target.scenario {
             Some(s) => [
                 vec![s],
@@ -934,9 +1042,14 @@ fn parse_entry(
                 ("GfsClikSchedule-v0", None) => bail!(
                     "{what} trains on GfsClikSchedule-v0 but has no `decision_interval_ms`: expected the time between the agent's decisions, e.g. 50"
                 ),
-                ("GfsClikSchedule-v0", Some(ms)) if !(ms.is_finite() && ms > 0.0) => bail!(
-                    "`decision_interval_ms` = {written} in {what}: expected a positive number of milliseconds"
-                ),
+                ("GfsClikSchedule-v0", Some(ms))
+                    if !(ms.is_finite() && ms > 0.0 && ms <= MAX_DECISION_INTERVAL_MS) =>
+                {
+                    bail!(
+                        "`decision_interval_ms` = {written} in {what}: expected a positive number of milliseconds, at most {} ({MAX_DECISION_INTERVAL_STEPS} control steps of the longest control step, 0.1 s)",
+                        gfsclik_env::limits::fmt_num(MAX_DECISION_INTERVAL_MS)
+                    )
+                }
                 ("GfsClikSchedule-v0", Some(_)) | (_, None) => {}
                 (_, Some(_)) => bail!(
                     "`decision_interval_ms` = {written} in {what}: only GfsClikSchedule-v0 has decisions within an episode (GfsClik-v0 decides once per episode)"

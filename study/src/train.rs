@@ -12,7 +12,7 @@ use gfsclik_env::genome::Genome;
 use gfsclik_env::scenario::ScenarioId;
 use gfsclik_env::task::TaskSet;
 use gfsclik_optimizer::driver::{self, DriverError};
-use gfsclik_optimizer::host::{Plugin, PluginSource};
+use gfsclik_optimizer::host::{Instance, Plugin, PluginSource};
 use gfsclik_optimizer::{GenerationRecord, RunOutcome, StopReason};
 use serde_json::{json, Value};
 use std::sync::atomic::AtomicBool;
@@ -90,6 +90,9 @@ pub struct TrainRun {
     pub log: Vec<String>,
     /// Wall time of the optimization (s).
     pub wall_s: f64,
+    /// The optimizer, kept alive until the run is dropped: a caller writes the run's result
+    /// first, so that a plugin that crashes in `destroy` loses nothing.
+    pub optimizer: Instance,
 }
 
 /// Runs the optimizer. After every generation `on_generation` receives the driver's record and
@@ -178,6 +181,7 @@ pub fn execute(
         set_evaluation,
         log,
         wall_s,
+        optimizer: instance,
     })
 }
 

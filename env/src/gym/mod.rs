@@ -491,6 +491,11 @@ impl GenomeEnv {
     }
 }
 
+/// Most control steps between two decisions of the per-step env's agent
+/// ([`ScheduleEnvConfig::decision_interval_steps`]; a study's `decision_interval_ms` is checked
+/// against it under the study's control step).
+pub const MAX_DECISION_INTERVAL_STEPS: usize = 1_000_000;
+
 /// Options of the per-step environment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -731,11 +736,11 @@ impl ScheduleEnv {
         opts: ScheduleEnvConfig,
         shared: &SharedSets,
     ) -> Result<Self> {
-        if !(1..=1_000_000).contains(&opts.decision_interval_steps) {
+        if !(1..=MAX_DECISION_INTERVAL_STEPS).contains(&opts.decision_interval_steps) {
             return Err(EnvError::InvalidParameter {
                 name: "decision_interval_steps".into(),
                 value: opts.decision_interval_steps.to_string(),
-                expected: "an integer in 1..=1000000".into(),
+                expected: format!("an integer in 1..={MAX_DECISION_INTERVAL_STEPS}"),
             });
         }
         if !opts.reward.is_per_step() {

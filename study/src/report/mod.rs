@@ -445,7 +445,7 @@ pub fn write(study: &Study, board: &Leaderboard) -> Result<()> {
     let mut json = serde_json::to_string_pretty(board)?;
     json.push('\n');
     let mut md = markdown(board, &regenerate);
-    let sheets = controllers::board_sheets(study, &crate::RecordFile::open(&study.out)?)?;
+    let sheets = controllers::board_sheets(study, &study.open_records()?)?;
     md.push_str(&controllers::sheets_markdown(&sheets));
     if !sheets.is_empty() {
         let dir = study.out.join(controllers::CONTROLLERS_DIR);
