@@ -59,6 +59,7 @@ impl Config {
         self.plant.validate("plant")?;
         self.tasks.validate()?;
         self.tasks.validate_for(&self.arm)?;
+        self.tasks.conveyor.validate_with(&self.monte_carlo)?;
         Ok(())
     }
 }

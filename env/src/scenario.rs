@@ -540,7 +540,7 @@ pub(crate) fn draw_conveyor(
     name: String,
 ) -> Result<Scenario> {
     let range = |rng: &mut ChaCha8Rng, r: [f64; 2]| rng.gen_range(r[0]..=r[1]);
-    for _attempt in 0..10_000 {
+    for _attempt in 0..CONVEYOR_DRAWS {
         let moving = if rng.gen_bool(belt.place_fraction) {
             BeltEnd::Place
         } else {
@@ -593,14 +593,27 @@ pub(crate) fn draw_conveyor(
             return Ok(scenario);
         }
     }
+    let pair = |r: [f64; 2]| format!("[{}, {}]", fmt_num(r[0]), fmt_num(r[1]));
     Err(EnvError::InvalidParameter {
         name: "tasks.conveyor".into(),
-        value: format!("{belt:?}"),
-        expected:
-            "settings under which reachable conveyor motions exist (none found in 10000 draws)"
-                .into(),
+        value: format!(
+            "speed_mps = {}, meet_radius_m = {}, meet_angle_rad = {}, meet_s = {}, dwell_s = {}, duration_s = {}",
+            pair(belt.speed_mps),
+            pair(belt.meet_radius_m),
+            pair(belt.meet_angle_rad),
+            pair(belt.meet_s),
+            pair(belt.dwell_s),
+            pair(belt.duration_s)
+        ),
+        expected: format!(
+            "settings under which a conveyor motion stays within `monte_carlo.path_radius_m` = {} of the base (none in {CONVEYOR_DRAWS} draws): a faster belt, a longer ride or a longer motion carries the reference further out (lower `speed_mps`, `dwell_s` or `duration_s`)",
+            pair(cfg.path_radius_m)
+        ),
     })
 }
+
+/// Candidates [`draw_conveyor`] draws before it gives up on the settings.
+pub const CONVEYOR_DRAWS: usize = 10_000;
 
 #[cfg(test)]
 mod tests {

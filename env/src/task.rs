@@ -397,6 +397,29 @@ impl ConveyorTask {
         Ok(())
     }
 
+    /// Checks the meeting points against the Monte Carlo family the fixed points come from:
+    /// a whole reference stays within `monte_carlo.path_radius_m` of the base, so the meeting
+    /// radii must lie in that range too (a radius of 0 could never be drawn).
+    pub fn validate_with(&self, mc: &crate::scenario::MonteCarloConfig) -> Result<()> {
+        let [lo, hi] = mc.path_radius_m;
+        if self.meet_radius_m[0] < lo || self.meet_radius_m[1] > hi {
+            return Err(EnvError::InvalidParameter {
+                name: "tasks.conveyor.meet_radius_m".into(),
+                value: format!(
+                    "[{}, {}]",
+                    fmt_num(self.meet_radius_m[0]),
+                    fmt_num(self.meet_radius_m[1])
+                ),
+                expected: format!(
+                    "radii within `monte_carlo.path_radius_m` = [{}, {}] (every reference stays in that ring around the base)",
+                    fmt_num(lo),
+                    fmt_num(hi)
+                ),
+            });
+        }
+        Ok(())
+    }
+
     /// Checks that the meeting points can be reached by `arm`: the outer radius must stay
     /// below 95 % of its reach (a stretched arm is singular).
     pub fn validate_for(&self, arm: &crate::arm::ArmParams) -> Result<()> {
@@ -582,6 +605,25 @@ pub struct Instance {
     pub prepared: PreparedScenario,
     /// Plain CLIK's episode on it (the baseline of every ratio and win count).
     pub clik: EpisodeSummary,
+}
+
+/// Checks that the `conveyor` task's settings admit a motion at all, by drawing the first
+/// candidate of its first training instance (what building the set does first): settings under
+/// which no drawn motion stays reachable (a fast belt, a long ride or motion) are refused here,
+/// naming them, rather than when the set is built. Cheap when the settings are good (the first
+/// draws succeed); [`crate::scenario::CONVEYOR_DRAWS`] draws when they are not.
+pub fn check_conveyor(cfg: &Config) -> Result<()> {
+    cfg.validate()?;
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.tasks.seed);
+    rng.set_stream(TaskName::Conveyor.stream_code(Split::Train) << 32);
+    scenario::draw_conveyor(
+        &cfg.arm,
+        &cfg.monte_carlo,
+        &cfg.tasks.conveyor,
+        &mut rng,
+        "conveyor/train:0".into(),
+    )
+    .map(|_| ())
 }
 
 /// The longest episode (s) scenario `id` can have under `cfg`: the fixed scenarios' own

@@ -542,6 +542,99 @@ mod tests {
         }
     }
 
+    #[cfg(unix)]
+    #[test]
+    fn a_fifo_without_a_writer_a_socket_and_a_directory_are_refused_at_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("pipe.toml");
+        let made = std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap();
+        assert!(made.success());
+        let socket = dir.path().join("s.json");
+        let _listener = std::os::unix::net::UnixListener::bind(&socket).unwrap();
+        let link = dir.path().join("link.json");
+        std::os::unix::fs::symlink(&fifo, &link).unwrap();
+        let cases = [
+            (fifo.clone(), "a FIFO (named pipe)"),
+            (link, "a FIFO (named pipe)"),
+            (socket, "a socket"),
+            (dir.path().to_path_buf(), "a directory"),
+        ];
+        for (path, kind) in cases {
+            // On another thread, so that a reader that blocks fails the test instead of
+            // hanging it.
+            let (send, receive) = std::sync::mpsc::channel();
+            let p = path.clone();
+            std::thread::spawn(move || {
+                let _ = send.send(read_capped(&p, "config file", MAX_DOCUMENT_BYTES));
+            });
+            let result = receive
+                .recv_timeout(std::time::Duration::from_secs(10))
+                .unwrap_or_else(|_| panic!("reading `{}` blocked", path.display()));
+            let msg = result.unwrap_err().chain();
+            assert!(
+                msg.contains(&format!("is {kind}: expected a regular file"))
+                    && msg.contains(&path.display().to_string()),
+                "{msg}"
+            );
+        }
+        // Every document reader goes through it.
+        let msg = load_config(Some(&fifo)).unwrap_err().chain();
+        assert!(msg.contains("a FIFO"), "{msg}");
+        let msg = load_genome(&fifo).unwrap_err().chain();
+        assert!(msg.contains("a FIFO"), "{msg}");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn an_atomic_write_through_a_symlink_replaces_its_target_and_keeps_the_link() {
+        let dir = tempfile::tempdir().unwrap();
+        let other = tempfile::tempdir().unwrap();
+        let target = other.path().join("real.json");
+        fs::write(&target, "old").unwrap();
+        let link = dir.path().join("out.json");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        write_all_atomic(&[(&link, b"new")]).unwrap();
+        assert!(fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink());
+        assert_eq!(fs::read_to_string(&target).unwrap(), "new");
+        // No temporary file left beside either.
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+        assert_eq!(fs::read_dir(other.path()).unwrap().count(), 1);
+        let dangling = dir.path().join("gone.json");
+        std::os::unix::fs::symlink(other.path().join("missing.json"), &dangling).unwrap();
+        let msg = write_all_atomic(&[(&dangling, b"x")]).unwrap_err().chain();
+        assert!(
+            msg.contains("gone.json") && msg.contains("symlink"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn a_set_is_replaced_with_its_marker_last_and_the_stale_files_removed() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b, marker) = (
+            dir.path().join("a.txt"),
+            dir.path().join("old-figure.png"),
+            dir.path().join("report.json"),
+        );
+        for p in [&a, &b, &marker] {
+            fs::write(p, "old").unwrap();
+        }
+        replace_set_atomic(&[(&a, b"new"), (&marker, b"new")], &[&b]).unwrap();
+        assert_eq!(fs::read_to_string(&a).unwrap(), "new");
+        assert_eq!(fs::read_to_string(&marker).unwrap(), "new");
+        assert!(!b.exists());
+        // A set that cannot be staged changes nothing.
+        let bad = dir.path().join("missing").join("x");
+        assert!(replace_set_atomic(&[(&bad, b"x"), (&marker, b"newer")], &[]).is_err());
+        assert_eq!(fs::read_to_string(&marker).unwrap(), "new");
+    }
+
     #[test]
     fn both_formats_report_the_file_and_the_line() {
         let dir = tempfile::tempdir().unwrap();

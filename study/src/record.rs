@@ -512,3 +512,66 @@ impl RecordFile {
         self
     }
 }
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)]
+    use super::*;
+
+    /// A record of the committed board.
+    fn committed_record() -> RunRecord {
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../leaderboard/runs.jsonl");
+        let text = std::fs::read_to_string(path).unwrap();
+        serde_json::from_str(text.lines().next().unwrap()).unwrap()
+    }
+
+    #[test]
+    fn an_append_past_the_size_cap_is_refused_with_the_estimate_before_writing() {
+        let dir = tempfile::tempdir().unwrap();
+        let record = committed_record();
+        let line = serde_json::to_string(&record).unwrap().len() as u64 + 1;
+        let mut file = RecordFile::open(dir.path()).unwrap().with_limit(2 * line);
+        file.append(record.clone()).unwrap();
+        let mut second = record.clone();
+        second.run_key = "0000000000000002".into();
+        file.append(second.clone()).unwrap();
+        let before = std::fs::read(file.path()).unwrap();
+        assert_eq!(before.len() as u64, 2 * line);
+        // The third would make the file one the next reader refuses: it is not written.
+        let mut third = record;
+        third.run_key = "0000000000000003".into();
+        let e = file.append(third).unwrap_err().chain();
+        assert!(
+            e.contains(&format!("3 records would take {} bytes", 3 * line))
+                && e.contains(&format!("above the cap of {} bytes", 2 * line)),
+            "{e}"
+        );
+        assert_eq!(std::fs::read(file.path()).unwrap(), before);
+        assert_eq!(file.records().len(), 2);
+        // A rewrite in place is held to the cap too.
+        let mut bigger = second;
+        bigger.extra = serde_json::json!({"note": "x".repeat(100)});
+        assert!(file.replace(vec![bigger]).is_err());
+        assert_eq!(std::fs::read(file.path()).unwrap(), before);
+        // The cap every reader applies is the one the writer applies.
+        assert_eq!(
+            RecordFile::open(dir.path()).unwrap().limit,
+            files::MAX_RECORDS_BYTES
+        );
+    }
+
+    #[test]
+    fn records_written_are_located_by_their_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let record = committed_record();
+        let mut file = RecordFile::open(dir.path()).unwrap();
+        let mut second = record.clone();
+        second.run_key = "0000000000000002".into();
+        file.append(record).unwrap();
+        file.append(second).unwrap();
+        let reread = RecordFile::open(dir.path()).unwrap();
+        for f in [&file, &reread] {
+            assert!(f.location("0000000000000002").ends_with("line 2"));
+        }
+    }
+}

@@ -769,6 +769,11 @@ impl Study {
                 .map_err(StudyError::from)
                 .context("invalid [config]")?;
         }
+        if self.tasks.contains(&TaskName::Conveyor) || self.zero_shot == Some(TaskName::Conveyor) {
+            gfsclik_env::task::check_conveyor(&self.config)
+                .map_err(StudyError::from)
+                .context("invalid [config]")?;
+        }
         Ok(())
     }
 
@@ -1124,7 +1129,7 @@ mod tests {
 
     fn study(extra: &str) -> Study {
         let text = format!(
-            "seeds = [3, 1]\nbudget = 10\nmonte_carlo = 0\n{extra}\n[[optimizers]]\nid = \"ga\"\n\n[[optimizers]]\nid = \"p\"\nkind = \"python\"\nfactory = \"m:f\"\n"
+            "seeds = [3, 1]\nbudget = 16\nmonte_carlo = 0\n{extra}\n[[optimizers]]\nid = \"ga\"\n\n[[optimizers]]\nid = \"p\"\nkind = \"python\"\nfactory = \"m:f\"\n"
         );
         Study::from_toml(Path::new("dir/s.toml"), &text).unwrap()
     }
@@ -1160,11 +1165,12 @@ mod tests {
         assert_ne!(sized.plan().unwrap()[0].run_key, plan[0].run_key);
     }
 
-    /// A study of a per-step SB3 entry, a per-episode one and the GA on `paths` and
-    /// `conveyor`: its (optimizer, task, key) triples for seed 1.
+    /// A study of a per-step SB3 entry and a per-episode one on `paths` and `conveyor`: its
+    /// (optimizer, task, key) triples for seed 1. (The GA, once part of it, cannot train at
+    /// this budget of 10 on 16-instance sets: such a study is refused at load now. Its keys
+    /// never depended on the observation: `schedule_observation` is `None` for it, below.)
     fn observation_keys() -> Vec<(String, TaskName, String)> {
         let text = "seeds = [1]\nbudget = 10\nmonte_carlo = 0\ntasks = [\"paths\", \"conveyor\"]\n\
-            [[optimizers]]\nid = \"ga\"\n\n\
             [[optimizers]]\nid = \"sched\"\nkind = \"sb3\"\nalgorithm = \"PPO\"\n\
             env = \"GfsClikSchedule-v0\"\ndecision_interval_ms = 50\n\n\
             [[optimizers]]\nid = \"genome\"\nkind = \"sb3\"\nalgorithm = \"PPO\"\n\
@@ -1182,8 +1188,6 @@ mod tests {
         // The keys before the schedule env had the belt's entries (computed by the code of
         // then): every run but the per-step one on the conveyor keeps its key.
         let before = [
-            ("ga", "paths", "3b0258669b5c25e7"),
-            ("ga", "conveyor", "52bb3d51039c31af"),
             ("sched", "paths", "41eabb8e3cb83267"),
             ("sched", "conveyor", "b5f1574f8b156c2f"),
             ("genome", "paths", "0b7002191e7f1167"),

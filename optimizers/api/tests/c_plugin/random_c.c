@@ -144,6 +144,10 @@ static const char *status_json(void *h) {
 static void destroy(void *h) {
     RandomC *r = h;
     if (r == NULL) return;
+#ifdef RANDOM_C_ABORT_IN_DESTROY
+    /* A plugin that crashes when it is destroyed: the host must have written its result. */
+    abort();
+#endif
     free(r->vars);
     free(r->buffer);
     free(r);

@@ -1,0 +1,374 @@
+//! End to end, as a user (and CI) runs them: `bench --check` against the records of the
+//! committed board, resume and `--report-only` refusing the same broken record files, a
+//! symlinked `runs.jsonl`, study errors found at load, readers that do not block on a FIFO,
+//! `config` printing every key, and `reproduce`/`train` writing their output sets whole.
+
+#![allow(clippy::unwrap_used)]
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn gfsclik(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gfsclik"))
+        .args(args)
+        .current_dir(cwd)
+        .env_remove("GFSCLIK_PLUGIN_PATH")
+        .output()
+        .unwrap()
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+fn ok(args: &[&str], cwd: &Path) -> String {
+    let out = gfsclik(args, cwd);
+    assert!(
+        out.status.success(),
+        "gfsclik {args:?} failed:\n{}",
+        text(&out.stderr)
+    );
+    text(&out.stdout)
+}
+
+fn fails(args: &[&str], cwd: &Path) -> String {
+    let out = gfsclik(args, cwd);
+    assert_eq!(out.status.code(), Some(1), "gfsclik {args:?} should fail");
+    let err = text(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    err
+}
+
+/// A copy of the committed board's record file and board in a fresh directory.
+fn board_copy() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["runs.jsonl", "leaderboard.json"] {
+        fs::copy(root().join("leaderboard").join(name), dir.path().join(name)).unwrap();
+    }
+    dir
+}
+
+#[test]
+fn check_reads_the_records_of_the_committed_board() {
+    // What CI runs.
+    let out = ok(
+        &["bench", "--config", "studies/leaderboard.toml", "--check"],
+        &root(),
+    );
+    assert!(
+        out.contains("is current") && out.contains("runs.jsonl"),
+        "{out}"
+    );
+    let copy = board_copy();
+    let out_dir = copy.path().to_str().unwrap();
+    let args = [
+        "bench",
+        "--config",
+        "studies/leaderboard.toml",
+        "--out",
+        out_dir,
+        "--check",
+    ];
+    ok(&args, &root());
+    fs::remove_file(copy.path().join("runs.jsonl")).unwrap();
+    let err = fails(&args, &root());
+    assert!(
+        err.contains("runs.jsonl") && err.contains("is missing"),
+        "{err}"
+    );
+    fs::write(copy.path().join("runs.jsonl"), "").unwrap();
+    let err = fails(&args, &root());
+    assert!(
+        err.contains("300 of the 300 planned runs have no record"),
+        "{err}"
+    );
+}
+
+#[test]
+fn resume_and_report_only_refuse_a_merged_record_file_naming_the_lines() {
+    let copy = board_copy();
+    let path = copy.path().join("runs.jsonl");
+    let original = fs::read_to_string(&path).unwrap();
+    let first = original.lines().next().unwrap();
+    fs::write(&path, format!("{original}{first}\n")).unwrap();
+    let out_dir = copy.path().to_str().unwrap();
+    for extra in [
+        &["--report-only"][..],
+        &["--only", "ga"][..],
+        &["--check"][..],
+    ] {
+        let mut args = vec![
+            "bench",
+            "--config",
+            "studies/leaderboard.toml",
+            "--out",
+            out_dir,
+            "--no-progress",
+        ];
+        if extra == ["--check"] {
+            args.pop();
+        }
+        args.extend_from_slice(extra);
+        let err = fails(&args, &root());
+        assert!(
+            err.contains("line 301 holds a second record of run")
+                && err.contains("first on line 1"),
+            "{extra:?}: {err}"
+        );
+    }
+    // Refused, so left as it was.
+    assert_eq!(
+        fs::read_to_string(&path).unwrap(),
+        format!("{original}{first}\n")
+    );
+}
+
+const TINY: &str = "name = \"tiny\"\nout = \"results\"\nseeds = SEEDS\nbudget = 12\nmonte_carlo = 2\n\n[[optimizers]]\nid = \"ga\"\nconfig = { population_size = 6 }\n";
+
+#[cfg(unix)]
+#[test]
+fn a_symlinked_record_file_is_written_through() {
+    let dir = tempfile::tempdir().unwrap();
+    let study = dir.path().join("study.toml");
+    fs::write(&study, TINY.replace("SEEDS", "1")).unwrap();
+    let args = ["bench", "--config", "study.toml", "--no-progress"];
+    ok(&args, dir.path());
+    // The records live elsewhere; the output directory links to them.
+    let kept = dir.path().join("kept.jsonl");
+    let link = dir.path().join("results/runs.jsonl");
+    fs::rename(&link, &kept).unwrap();
+    std::os::unix::fs::symlink(&kept, &link).unwrap();
+    fs::write(&study, TINY.replace("SEEDS", "2")).unwrap();
+    let out = ok(&args, dir.path());
+    assert!(out.contains("1 run(s) done now"), "{out}");
+    assert!(fs::symlink_metadata(&link)
+        .unwrap()
+        .file_type()
+        .is_symlink());
+    assert_eq!(fs::read_to_string(&kept).unwrap().lines().count(), 2);
+    ok(&["bench", "--config", "study.toml", "--check"], dir.path());
+}
+
+#[test]
+fn study_errors_of_a_later_run_are_found_by_check() {
+    let dir = tempfile::tempdir().unwrap();
+    for (extra, needle) in [
+        (
+            "[[optimizers]]\nid = \"ppo\"\nkind = \"sb3\"\nalgorithm = \"PPO\"\nenv = \"GfsClikSchedule-v0\"\ndecision_interval_ms = 1e300\n",
+            "`decision_interval_ms` = 1e+300 in optimizer `ppo`",
+        ),
+        (
+            "tasks = [\"paths\"]\n",
+            "`budget` = 12: expected at least 16 closed-loop episodes",
+        ),
+    ] {
+        // (`tasks` must come before the tables.)
+        let text = if extra.starts_with("tasks") {
+            format!("{extra}{}", TINY.replace("SEEDS", "1"))
+        } else {
+            format!("{}{extra}", TINY.replace("SEEDS", "1"))
+        };
+        fs::write(dir.path().join("s.toml"), text).unwrap();
+        let err = fails(&["bench", "--config", "s.toml", "--check"], dir.path());
+        assert!(err.contains(needle), "{err}");
+        assert!(!dir.path().join("results").exists());
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn a_fifo_given_as_a_document_is_refused_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let fifo = dir.path().join("f.toml");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    for args in [
+        &["simulate", "--config", "f.toml"][..],
+        &["bench", "--config", "f.toml", "--check"][..],
+        &["config", "--config", "f.toml"][..],
+    ] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_gfsclik"))
+            .args(args)
+            .current_dir(dir.path())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let start = Instant::now();
+        let status = loop {
+            if let Some(status) = child.try_wait().unwrap() {
+                break status;
+            }
+            if start.elapsed() > Duration::from_secs(20) {
+                child.kill().unwrap();
+                panic!("gfsclik {args:?} blocked on a FIFO");
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+        assert_eq!(status.code(), Some(1), "{args:?}: {err}");
+        assert!(
+            err.contains("is a FIFO (named pipe): expected a regular file"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
+fn config_prints_the_conveyor_section_with_its_defaults() {
+    let dir = tempfile::tempdir().unwrap();
+    let toml_text = ok(&["config"], dir.path());
+    assert!(toml_text.contains("[tasks.conveyor]"), "{toml_text}");
+    for key in [
+        "train_count",
+        "speed_mps",
+        "meet_radius_m",
+        "meet_angle_rad",
+        "meet_s",
+        "dwell_s",
+        "duration_s",
+        "place_fraction",
+        "object_kg",
+    ] {
+        let section = toml_text.split("[tasks.conveyor]").nth(1).unwrap();
+        let section = section.split("\n[").next().unwrap();
+        assert!(section.contains(&format!("{key} = ")), "{key}: {section}");
+    }
+    let parsed: gfsclik_env::config::Config = toml::from_str(&toml_text).unwrap();
+    assert_eq!(parsed, gfsclik_env::config::Config::default());
+    let json: serde_json::Value =
+        serde_json::from_str(&ok(&["config", "--json"], dir.path())).unwrap();
+    assert_eq!(
+        json["tasks"]["conveyor"]["speed_mps"],
+        serde_json::json!([0.05, 0.25])
+    );
+    // Printed, not part of the configuration's identity: the default still serializes without it.
+    let cfg = serde_json::to_value(gfsclik_env::config::Config::default()).unwrap();
+    assert!(cfg["tasks"].get("conveyor").is_none());
+}
+
+fn reproduce(out: &Path, cwd: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "reproduce",
+        "--optimizer-config",
+        "ga.json",
+        "--config",
+        "env.toml",
+        "--out",
+        out.to_str().unwrap(),
+        "--no-progress",
+    ];
+    args.extend_from_slice(extra);
+    gfsclik(&args, cwd)
+}
+
+#[test]
+fn reproduce_replaces_its_output_set_whole() {
+    let tmp = tempfile::tempdir().unwrap();
+    fs::write(
+        tmp.path().join("ga.json"),
+        "{\"population_size\": 6, \"generations\": 2}",
+    )
+    .unwrap();
+    fs::write(tmp.path().join("env.toml"), "[monte_carlo]\ncount = 3\n").unwrap();
+    let out = tmp.path().join("r");
+    let first = reproduce(&out, tmp.path(), &["--seed", "1"]);
+    assert!(first.status.success(), "{}", text(&first.stderr));
+    assert!(out.join("fig7_monte_carlo.png").exists());
+    let second = reproduce(&out, tmp.path(), &["--seed", "2", "--no-plots"]);
+    assert!(second.status.success(), "{}", text(&second.stderr));
+    // One run's set: no figure of the first run beside the second's report.
+    for f in [
+        "fig7_monte_carlo.png",
+        "fig2_membership.png",
+        "convergence.png",
+    ] {
+        assert!(!out.join(f).exists(), "{f} of the first run is still there");
+    }
+    let report: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("reproduce.json")).unwrap()).unwrap();
+    let result: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("train/result.json")).unwrap()).unwrap();
+    assert_eq!(report["seed"], 2);
+    assert_eq!(result["seed"], 2);
+    assert_eq!(report["ga"]["best_fitness"], result["best_fitness"]);
+    // The training run's files are listed with the rest of the set.
+    let files: Vec<&str> = report["files"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    assert!(
+        files.iter().any(|f| f.ends_with("train/result.json")),
+        "{files:?}"
+    );
+    // No temporary file is left.
+    for entry in fs::read_dir(&out).unwrap() {
+        let name = entry.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(!name.ends_with(".tmp"), "{name}");
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn a_plugin_that_crashes_in_destroy_loses_no_train_result() {
+    let found = Command::new("cc")
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !found {
+        eprintln!("SKIPPED: no C compiler `cc` on PATH");
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let api = root().join("optimizers/api");
+    let lib = tmp.path().join("librandom_c_abort.so");
+    let built = Command::new("cc")
+        .args([
+            "-std=c11",
+            "-shared",
+            "-fPIC",
+            "-O1",
+            "-DRANDOM_C_ABORT_IN_DESTROY",
+            "-I",
+        ])
+        .arg(api.join("include"))
+        .arg("-o")
+        .arg(&lib)
+        .arg(api.join("tests/c_plugin/random_c.c"))
+        .arg("-lm")
+        .output()
+        .unwrap();
+    assert!(built.status.success(), "{}", text(&built.stderr));
+    let out = tmp.path().join("o");
+    let run = gfsclik(
+        &[
+            "train",
+            "--optimizer",
+            lib.to_str().unwrap(),
+            "--budget",
+            "8",
+            "--out",
+            out.to_str().unwrap(),
+            "--no-progress",
+        ],
+        tmp.path(),
+    );
+    // The process dies in `destroy` (abort), after writing every file.
+    assert!(!run.status.success());
+    let result: serde_json::Value =
+        serde_json::from_str(&fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    assert_eq!(result["evaluations"], 8, "{result}");
+    assert!(out.join("best_genome.json").exists() && out.join("log.jsonl").exists());
+}
