@@ -192,7 +192,15 @@ fn a_fifo_given_as_a_document_is_refused_at_once() {
         .unwrap()
         .success());
     for args in [
-        &["simulate", "--config", "f.toml"][..],
+        &[
+            "simulate",
+            "--scenario",
+            "test",
+            "--controller",
+            "clik",
+            "--config",
+            "f.toml",
+        ][..],
         &["bench", "--config", "f.toml", "--check"][..],
         &["config", "--config", "f.toml"][..],
     ] {

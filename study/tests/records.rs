@@ -193,7 +193,7 @@ fn a_symlinked_record_file_is_written_through_and_stays_a_link() {
         .file_type()
         .is_symlink());
     let again = RecordFile::open(dir.path()).unwrap();
-    assert_eq!(again.get(&record.run_key).unwrap().timing.wall_s, 12345.5);
+    assert_eq!(again.get(&record.run_key).unwrap(), &record);
     assert!(fs::read_to_string(&target).unwrap().contains("12345.5"));
     // A link to nothing is named, not taken for an empty study.
     fs::remove_file(&target).unwrap();
