@@ -498,8 +498,9 @@ Writes into --out: the training run (train/), reproduce.json (every number print
 evolved controller (gfs_controller.json, gfs_controller.fll for fuzzylite) and figures \
 (fig2_membership: the evolved membership functions as the paper's Fig. 2; \
 fig2_rules_surfaces: its rule tables and control surfaces with the visited operating points; \
-fig3-6 per scenario and controller, fig7 Monte Carlo, convergence). Files are written \
-atomically.
+fig3-6 per scenario and controller, fig7 Monte Carlo, convergence). The files are staged and \
+replaced together at the end, reproduce.json last (an earlier run's figures that this run does \
+not write are removed): a folder with reproduce.json holds one run's files.
 
 Examples:
   gfsclik reproduce
@@ -535,7 +536,9 @@ pub struct BenchArgs {
     pub report_only: bool,
 
     /// Do not run anything: fail unless the committed board was made by this code (env and
-    /// fitness versions) from this study file (config hash), with every run recorded.
+    /// fitness versions) from this study file (config hash) and from its records: every line
+    /// of runs.jsonl a valid record of the plan, one per run key, every planned run recorded,
+    /// the board's rows those the records give.
     #[arg(long, conflicts_with_all = ["report_only", "compare", "only"])]
     pub check: bool,
 
