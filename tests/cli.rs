@@ -457,15 +457,15 @@ fn bad_input_fails_cleanly_and_writes_nothing() {
     }
 }
 
-/// A path to something huge (here a device that never ends) is refused with the cap named,
-/// after reading at most one byte past it, for `--config` and `--optimizer-config` alike.
+/// A path to something that never ends (a device) is refused before anything is read, for
+/// `--config` and `--optimizer-config` alike (a regular file over the cap: by its size, in the
+/// study crate's tests).
 #[cfg(unix)]
 #[test]
 fn config_files_over_the_cap_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path();
     std::os::unix::fs::symlink("/dev/zero", p.join("z.toml")).unwrap();
-    let cap = gfsclik_study::files::MAX_DOCUMENT_BYTES.to_string();
     for args in [
         &[
             "simulate",
@@ -489,8 +489,10 @@ fn config_files_over_the_cap_are_refused() {
         let out = gfsclik(args, p);
         assert!(!out.status.success(), "{args:?} accepted /dev/zero");
         let err = stderr(&out);
+        // A device is refused by its type, before anything is read (the cap would stop a
+        // read of it too, but a pipe may never deliver the byte past it).
         assert!(
-            err.contains("`z.toml` is too large") && err.contains(&cap),
+            err.contains("`z.toml` is a character device: expected a regular file"),
             "{args:?}: {err}"
         );
     }
