@@ -217,7 +217,12 @@ fn unbounded_reads_are_capped() {
             .unwrap_err()
             .chain(),
     ];
+    // Refused by its type before anything is read (a device or a pipe may never end, or
+    // never deliver a byte); a regular file over the cap is refused by its size (files.rs).
     for e in results {
-        assert!(e.contains("too large") && e.contains("4194304"), "{e}");
+        assert!(
+            e.contains("is a character device: expected a regular file"),
+            "{e}"
+        );
     }
 }
