@@ -565,7 +565,7 @@ def test_a_bad_config_file_fails_with_the_clis_message(cli, tmp_path, name):
 
     path = tmp_path / name
     if name == "z.toml":
-        # A file with no end: refused by the cap, after reading at most one byte past it.
+        # A file with no end (a device): refused by its type, before anything is read.
         os.symlink("/dev/zero", path)
     elif name in BAD_CONFIGS:
         body = BAD_CONFIGS[name]
