@@ -211,30 +211,93 @@ pub fn read_document<T: DeserializeOwned>(path: &Path, what: &str) -> Result<T> 
     })
 }
 
-/// The text of `path`, refused when longer than `limit` bytes: a regular file by its size,
-/// without reading it; anything else (a pipe, a device such as `/dev/zero`, also through a
-/// symlink) after reading one byte past the cap. The one way the project reads a file:
-/// `what` names it in the errors ([`StudyError::TooLarge`] carries the limit).
+/// What a file that is not a regular file is, for the message refusing it (`None` for a
+/// regular file).
+fn irregular_kind(file_type: &fs::FileType) -> Option<&'static str> {
+    if file_type.is_file() {
+        return None;
+    }
+    if file_type.is_dir() {
+        return Some("a directory");
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if file_type.is_fifo() {
+            return Some("a FIFO (named pipe)");
+        }
+        if file_type.is_socket() {
+            return Some("a socket");
+        }
+        if file_type.is_char_device() {
+            return Some("a character device");
+        }
+        if file_type.is_block_device() {
+            return Some("a block device");
+        }
+    }
+    Some("not a regular file")
+}
+
+/// Opens `path` for reading without blocking on it: on Unix with `O_NONBLOCK`, so that a FIFO
+/// without a writer opens at once (and is then refused by its type) instead of waiting for one.
+fn open_for_reading(path: &Path) -> std::io::Result<fs::File> {
+    let mut options = fs::OpenOptions::new();
+    options.read(true);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        // The flag bits are a C `int`: the cast is lossless.
+        #[allow(clippy::cast_possible_wrap)]
+        options.custom_flags(rustix::fs::OFlags::NONBLOCK.bits() as i32);
+    }
+    options.open(path)
+}
+
+/// The text of `path`, refused when longer than `limit` bytes, found by its size without
+/// reading it. Only a regular file (also through a symlink) is read: a FIFO, a socket, a device
+/// such as `/dev/zero` or a directory is refused by its type before anything is read
+/// ([`StudyError::NotARegularFile`]) — a pipe without a writer, or with one that never closes,
+/// would block the reader forever. The one way the project reads a file: `what` names it in the
+/// errors ([`StudyError::TooLarge`] carries the limit).
 pub fn read_capped(path: &Path, what: &str, limit: u64) -> Result<String> {
     let io_error = |e| StudyError::io(format!("read {what}"), path, e);
-    let too_large = || StudyError::TooLarge {
+    let not_regular = |kind: &'static str| StudyError::NotARegularFile {
         what: what.into(),
         path: path.to_path_buf(),
-        limit,
+        kind,
     };
-    let file = fs::File::open(path).map_err(io_error)?;
-    if file
-        .metadata()
-        .is_ok_and(|m| m.is_file() && m.len() > limit)
+    // By its type first (`stat` does not block on a FIFO), then again on the opened file, in
+    // case the path was replaced in between.
+    if let Some(kind) = fs::metadata(path)
+        .ok()
+        .and_then(|m| irregular_kind(&m.file_type()))
     {
-        return Err(too_large());
+        return Err(not_regular(kind));
+    }
+    let file = open_for_reading(path).map_err(io_error)?;
+    let metadata = file.metadata().map_err(io_error)?;
+    if let Some(kind) = irregular_kind(&metadata.file_type()) {
+        return Err(not_regular(kind));
+    }
+    if metadata.len() > limit {
+        return Err(StudyError::TooLarge {
+            what: what.into(),
+            path: path.to_path_buf(),
+            limit,
+        });
     }
     let mut bytes = Vec::new();
+    // A regular file that grows while it is read stops one byte past the cap.
     file.take(limit + 1)
         .read_to_end(&mut bytes)
         .map_err(io_error)?;
     if bytes.len() as u64 > limit {
-        return Err(too_large());
+        return Err(StudyError::TooLarge {
+            what: what.into(),
+            path: path.to_path_buf(),
+            limit,
+        });
     }
     // The same error, with the same text, as `fs::read_to_string` gives.
     String::from_utf8(bytes).map_err(|_| {
@@ -314,9 +377,30 @@ impl Staged {
     }
 }
 
-/// Writes `bytes` to a temporary file in the directory of `target` and syncs it; nothing
-/// visible changes until [`Staged::commit`].
+/// The file a write to `path` replaces: `path` itself, or for a symlink the file it points to
+/// (followed to the end), so that an atomic rewrite replaces the link's target and keeps the
+/// link (a rename over the link would replace the link with a regular file and leave its
+/// target silently stale). A symlink whose target does not exist is refused, named.
+pub fn write_target(path: &Path) -> Result<PathBuf> {
+    let is_link = path
+        .symlink_metadata()
+        .is_ok_and(|m| m.file_type().is_symlink());
+    if !is_link {
+        return Ok(path.to_path_buf());
+    }
+    fs::canonicalize(path).map_err(|e| {
+        StudyError::io(
+            "follow the symlink (expected it to point to an existing file)",
+            path,
+            e,
+        )
+    })
+}
+
+/// Writes `bytes` to a temporary file in the directory of `target` (of its target, for a
+/// symlink: [`write_target`]) and syncs it; nothing visible changes until [`Staged::commit`].
 pub fn stage(target: &Path, bytes: &[u8]) -> Result<Staged> {
+    let target = &write_target(target)?;
     let dir = parent_dir(target);
     let name = target
         .file_name()
@@ -355,6 +439,36 @@ pub fn write_all_atomic(files: &[(&Path, &[u8])]) -> Result<()> {
         s.commit()?;
     }
     Ok(())
+}
+
+/// Replaces a set of files together, the last of `files` being the set's marker (the file that
+/// says the set is complete, e.g. `reproduce.json`): every file is staged first (a failure
+/// leaves every target untouched); then the old marker and the files in `stale` (an earlier
+/// set's files that this set does not have) are removed, the other files renamed over their
+/// targets, and the marker renamed last. A kill at any point leaves either the old set whole,
+/// or a folder without its marker (never a marker beside another set's files).
+pub fn replace_set_atomic(files: &[(&Path, &[u8])], stale: &[&Path]) -> Result<()> {
+    let mut staged = files
+        .iter()
+        .map(|(path, bytes)| stage(path, bytes))
+        .collect::<Result<Vec<_>>>()?;
+    let Some(marker) = staged.pop() else {
+        return Ok(());
+    };
+    let remove = |path: &Path| match fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(StudyError::io("remove the earlier", path, e))
+        }
+        _ => Ok(()),
+    };
+    remove(&marker.target)?;
+    for path in stale {
+        remove(path)?;
+    }
+    for s in staged {
+        s.commit()?;
+    }
+    marker.commit()
 }
 
 #[cfg(test)]
@@ -417,17 +531,108 @@ mod tests {
         );
         #[cfg(unix)]
         {
-            // A device has no size: the reader stops one byte past the cap.
+            // A device is refused by its type, before anything is read.
             let zero = dir.path().join("z.toml");
             std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
             let msg = load_config(Some(&zero)).unwrap_err().chain();
             assert!(
-                msg.contains("z.toml")
-                    && msg.contains("too large")
-                    && msg.contains(&MAX_DOCUMENT_BYTES.to_string()),
+                msg.contains("z.toml") && msg.contains("a character device"),
                 "{msg}"
             );
         }
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_fifo_without_a_writer_a_socket_and_a_directory_are_refused_at_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("pipe.toml");
+        let made = std::process::Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap();
+        assert!(made.success());
+        let socket = dir.path().join("s.json");
+        let _listener = std::os::unix::net::UnixListener::bind(&socket).unwrap();
+        let link = dir.path().join("link.json");
+        std::os::unix::fs::symlink(&fifo, &link).unwrap();
+        let cases = [
+            (fifo.clone(), "a FIFO (named pipe)"),
+            (link, "a FIFO (named pipe)"),
+            (socket, "a socket"),
+            (dir.path().to_path_buf(), "a directory"),
+        ];
+        for (path, kind) in cases {
+            // On another thread, so that a reader that blocks fails the test instead of
+            // hanging it.
+            let (send, receive) = std::sync::mpsc::channel();
+            let p = path.clone();
+            std::thread::spawn(move || {
+                let _ = send.send(read_capped(&p, "config file", MAX_DOCUMENT_BYTES));
+            });
+            let result = receive
+                .recv_timeout(std::time::Duration::from_secs(10))
+                .unwrap_or_else(|_| panic!("reading `{}` blocked", path.display()));
+            let msg = result.unwrap_err().chain();
+            assert!(
+                msg.contains(&format!("is {kind}: expected a regular file"))
+                    && msg.contains(&path.display().to_string()),
+                "{msg}"
+            );
+        }
+        // Every document reader goes through it.
+        let msg = load_config(Some(&fifo)).unwrap_err().chain();
+        assert!(msg.contains("a FIFO"), "{msg}");
+        let msg = load_genome(&fifo).unwrap_err().chain();
+        assert!(msg.contains("a FIFO"), "{msg}");
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn an_atomic_write_through_a_symlink_replaces_its_target_and_keeps_the_link() {
+        let dir = tempfile::tempdir().unwrap();
+        let other = tempfile::tempdir().unwrap();
+        let target = other.path().join("real.json");
+        fs::write(&target, "old").unwrap();
+        let link = dir.path().join("out.json");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        write_all_atomic(&[(&link, b"new")]).unwrap();
+        assert!(fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink());
+        assert_eq!(fs::read_to_string(&target).unwrap(), "new");
+        // No temporary file left beside either.
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 1);
+        assert_eq!(fs::read_dir(other.path()).unwrap().count(), 1);
+        let dangling = dir.path().join("gone.json");
+        std::os::unix::fs::symlink(other.path().join("missing.json"), &dangling).unwrap();
+        let msg = write_all_atomic(&[(&dangling, b"x")]).unwrap_err().chain();
+        assert!(
+            msg.contains("gone.json") && msg.contains("symlink"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn a_set_is_replaced_with_its_marker_last_and_the_stale_files_removed() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b, marker) = (
+            dir.path().join("a.txt"),
+            dir.path().join("old-figure.png"),
+            dir.path().join("report.json"),
+        );
+        for p in [&a, &b, &marker] {
+            fs::write(p, "old").unwrap();
+        }
+        replace_set_atomic(&[(&a, b"new"), (&marker, b"new")], &[&b]).unwrap();
+        assert_eq!(fs::read_to_string(&a).unwrap(), "new");
+        assert_eq!(fs::read_to_string(&marker).unwrap(), "new");
+        assert!(!b.exists());
+        // A set that cannot be staged changes nothing.
+        let bad = dir.path().join("missing").join("x");
+        assert!(replace_set_atomic(&[(&bad, b"x"), (&marker, b"newer")], &[]).is_err());
+        assert_eq!(fs::read_to_string(&marker).unwrap(), "new");
     }
 
     #[test]

@@ -491,7 +491,9 @@ impl GenomeEnv {
     }
 }
 
-/// Most control steps per agent decision (`decision_interval_steps`; docs/LIMITS.md).
+/// Most control steps between two decisions of the per-step env's agent
+/// ([`ScheduleEnvConfig::decision_interval_steps`]; a study's `decision_interval_ms` is checked
+/// against it under the study's control step).
 pub const MAX_DECISION_INTERVAL_STEPS: usize = 1_000_000;
 
 /// Options of the per-step environment.
