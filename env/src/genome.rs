@@ -411,8 +411,20 @@ impl Genome {
     /// [`from_raw`](Self::from_raw) ([`EnvError::InvalidGene`] naming σ); finally `mf`, which is
     /// optional, but if present must agree with the triangles implied by `a`, `b` to 1e-12.
     pub fn from_json(text: &str) -> Result<Self> {
-        let doc: GenomeDoc =
-            serde_json::from_str(text).map_err(|err| EnvError::GenomeJson(err.to_string()))?;
+        // The key path of a failure inside the document (`fis_kp.e.mf.VS`), as the readers of
+        // configuration files name it, and a document followed by anything is refused.
+        let mut de = serde_json::Deserializer::from_str(text);
+        let doc: GenomeDoc = serde_path_to_error::deserialize(&mut de).map_err(|err| {
+            let path = err.path().to_string();
+            let inner = err.into_inner();
+            EnvError::GenomeJson(if path.is_empty() || path == "." {
+                inner.to_string()
+            } else {
+                format!("`{path}`: {inner}")
+            })
+        })?;
+        de.end()
+            .map_err(|err| EnvError::GenomeJson(err.to_string()))?;
         if doc.format != FORMAT {
             return Err(EnvError::GenomeJson(format!(
                 "`format` is {:?}, expected {FORMAT:?}",
@@ -440,7 +452,10 @@ impl Genome {
                 if !same_range(vd.range, range) {
                     return Err(EnvError::GenomeJson(format!(
                         "`{key}.{var_key}.range` is [{}, {}], expected the fixed range [{}, {}]",
-                        vd.range[0], vd.range[1], range[0], range[1]
+                        crate::error::fmt_num(vd.range[0]),
+                        crate::error::fmt_num(vd.range[1]),
+                        crate::error::fmt_num(range[0]),
+                        crate::error::fmt_num(range[1])
                     )));
                 }
                 let base = REALS_PER_FIS * fis + 2 * var;
@@ -544,6 +559,7 @@ impl FisDoc {
 #[derive(Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct VariableDoc {
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     range: [f64; 2],
     a: f64,
     b: f64,
@@ -573,14 +589,19 @@ impl VariableDoc {
 #[serde(deny_unknown_fields)]
 struct MfDoc {
     #[serde(rename = "VS")]
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     vs: [f64; 3],
     #[serde(rename = "S")]
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     s: [f64; 3],
     #[serde(rename = "M")]
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     m: [f64; 3],
     #[serde(rename = "L")]
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     l: [f64; 3],
     #[serde(rename = "VL")]
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     vl: [f64; 3],
 }
 
@@ -590,14 +611,19 @@ struct MfDoc {
 #[serde(deny_unknown_fields)]
 struct RulesDoc {
     #[serde(rename = "VS")]
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     vs: [String; 5],
     #[serde(rename = "S")]
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     s: [String; 5],
     #[serde(rename = "M")]
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     m: [String; 5],
     #[serde(rename = "L")]
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     l: [String; 5],
     #[serde(rename = "VL")]
+    #[serde(deserialize_with = "crate::limits::strict_array")]
     vl: [String; 5],
 }
 
@@ -628,13 +654,19 @@ fn check_mf(
             .zip(&want)
             .all(|(g, w)| (g - w).abs() <= MF_TOLERANCE);
         if !agrees {
+            let list = |v: &[f64]| {
+                let items: Vec<String> = v.iter().map(|&x| crate::error::fmt_num(x)).collect();
+                format!("[{}]", items.join(", "))
+            };
             return Err(EnvError::GenomeJson(format!(
-                "`{fis_key}.{var_key}.mf.{}` is {tri:?}, but a = {}, b = {} (σ{}, σ{}) imply {want:?}",
+                "`{fis_key}.{var_key}.mf.{}` is {}, but a = {}, b = {} (σ{}, σ{}) imply {}",
                 LABELS[k],
-                part.a(),
-                part.b(),
+                list(tri),
+                crate::error::fmt_num(part.a()),
+                crate::error::fmt_num(part.b()),
                 a_index + 1,
-                a_index + 2
+                a_index + 2,
+                list(&want)
             )));
         }
     }
@@ -1229,6 +1261,48 @@ mod tests {
         expect_json_error(Genome::from_json(&text), &["fis_kd.rules_layout"]);
         let text = edited(|v| v["fis_kp"]["rules"]["M"] = serde_json::json!(["M", "M", "M", "M"]));
         expect_json_error(Genome::from_json(&text), &["invalid length 4"]);
+    }
+
+    #[test]
+    fn json_arrays_of_the_wrong_length_name_the_key_and_both_lengths() {
+        // One element too long, as too short: the key path and the lengths, never "trailing
+        // characters".
+        for (len, given) in [(4, "invalid length 4"), (2, "invalid length 2")] {
+            let mut tri = vec![0.0, 0.5, 1.0];
+            tri.resize(len, 1.0);
+            let text = edited(|v| v["fis_kp"]["e"]["mf"]["VS"] = serde_json::json!(tri));
+            let msg = expect_json_error(
+                Genome::from_json(&text),
+                &["`fis_kp.e.mf.VS`", given, "expected an array of length 3"],
+            );
+            assert!(!msg.contains("trailing"), "{msg}");
+        }
+        let text = edited(|v| {
+            v["fis_kd"]["rules"]["VL"] = serde_json::json!(["M", "M", "M", "M", "M", "M"])
+        });
+        expect_json_error(
+            Genome::from_json(&text),
+            &["`fis_kd.rules.VL`", "invalid length 6", "length 5"],
+        );
+        let text = edited(|v| v["fis_kp"]["output"]["range"] = serde_json::json!([0.0, 1.0, 2.0]));
+        expect_json_error(
+            Genome::from_json(&text),
+            &["`fis_kp.output.range`", "invalid length 3", "length 2"],
+        );
+        // A document followed by more text is still refused.
+        let text = format!("{}{{}}", Genome::neutral().to_json());
+        expect_json_error(Genome::from_json(&text), &["trailing characters"]);
+    }
+
+    #[test]
+    fn json_messages_print_huge_numbers_compactly() {
+        let text =
+            edited(|v| v["fis_kd"]["output"]["mf"]["L"] = serde_json::json!([1e300, 0.7, 1.0]));
+        let msg = expect_json_error(Genome::from_json(&text), &["fis_kd.output.mf.L", "1e300"]);
+        assert!(!msg.contains("000000000"), "{msg}");
+        let text = edited(|v| v["fis_kp"]["edot"]["range"] = serde_json::json!([-1e300, 1.0]));
+        let msg = expect_json_error(Genome::from_json(&text), &["fis_kp.edot.range", "-1e300"]);
+        assert!(!msg.contains("000000000"), "{msg}");
     }
 
     #[test]

@@ -124,6 +124,98 @@ pub fn parse_document<T: DeserializeOwned>(
     }
 }
 
+/// A JSON value read from a document, refusing the non-finite numbers TOML can spell (`nan`,
+/// `inf`, `-inf`): JSON, in which a configuration reaches an optimizer, has none (serde would
+/// turn them into `null`, and the optimizer would then complain of a `null` the user never
+/// wrote). Read through [`parse_document`], the error names the file, the key and the line.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FiniteValue(pub serde_json::Value);
+
+impl<'de> serde::Deserialize<'de> for FiniteValue {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        d.deserialize_any(FiniteVisitor).map(FiniteValue)
+    }
+}
+
+struct FiniteVisitor;
+
+impl<'de> serde::de::Visitor<'de> for FiniteVisitor {
+    type Value = serde_json::Value;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("a value")
+    }
+
+    fn visit_bool<E>(self, v: bool) -> std::result::Result<Self::Value, E> {
+        Ok(v.into())
+    }
+
+    fn visit_i64<E>(self, v: i64) -> std::result::Result<Self::Value, E> {
+        Ok(v.into())
+    }
+
+    fn visit_u64<E>(self, v: u64) -> std::result::Result<Self::Value, E> {
+        Ok(v.into())
+    }
+
+    fn visit_f64<E: serde::de::Error>(self, v: f64) -> std::result::Result<Self::Value, E> {
+        serde_json::Number::from_f64(v)
+            .map(serde_json::Value::Number)
+            .ok_or_else(|| {
+                E::custom(format!(
+                    "{} is not a finite number: expected a finite number",
+                    gfsclik_env::error::fmt_num(v)
+                ))
+            })
+    }
+
+    fn visit_str<E>(self, v: &str) -> std::result::Result<Self::Value, E> {
+        Ok(v.into())
+    }
+
+    fn visit_string<E>(self, v: String) -> std::result::Result<Self::Value, E> {
+        Ok(v.into())
+    }
+
+    fn visit_unit<E>(self) -> std::result::Result<Self::Value, E> {
+        Ok(serde_json::Value::Null)
+    }
+
+    fn visit_none<E>(self) -> std::result::Result<Self::Value, E> {
+        Ok(serde_json::Value::Null)
+    }
+
+    fn visit_some<D: serde::Deserializer<'de>>(
+        self,
+        d: D,
+    ) -> std::result::Result<Self::Value, D::Error> {
+        d.deserialize_any(self)
+    }
+
+    fn visit_seq<A: serde::de::SeqAccess<'de>>(
+        self,
+        mut seq: A,
+    ) -> std::result::Result<Self::Value, A::Error> {
+        let mut items = Vec::new();
+        while let Some(FiniteValue(v)) = seq.next_element()? {
+            items.push(v);
+        }
+        Ok(serde_json::Value::Array(items))
+    }
+
+    fn visit_map<A: serde::de::MapAccess<'de>>(
+        self,
+        mut map: A,
+    ) -> std::result::Result<Self::Value, A::Error> {
+        let mut object = serde_json::Map::new();
+        while let Some(key) = map.next_key::<String>()? {
+            let FiniteValue(v) = map.next_value()?;
+            object.insert(key, v);
+        }
+        Ok(serde_json::Value::Object(object))
+    }
+}
+
 /// [`parse_document`] for an already parsed JSON value (a study handed over by Python).
 pub fn parse_value<T: DeserializeOwned>(
     value: serde_json::Value,
@@ -361,6 +453,39 @@ pub fn write_all_atomic(files: &[(&Path, &[u8])]) -> Result<()> {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+
+    #[test]
+    fn non_finite_numbers_are_refused_naming_the_file_and_key() {
+        let dir = tempfile::tempdir().unwrap();
+        for (value, shown) in [("nan", "NaN"), ("inf", "inf"), ("-inf", "-inf")] {
+            let path = dir.path().join("opt.toml");
+            fs::write(
+                &path,
+                format!("population_size = 20\n[nested]\nsigma0 = {value}\n"),
+            )
+            .unwrap();
+            let msg = crate::optimizers::load_optimizer_config(&path)
+                .unwrap_err()
+                .chain();
+            for needle in [
+                "opt.toml",
+                "`nested.sigma0`",
+                shown,
+                "not a finite number",
+                "line 3",
+            ] {
+                assert!(msg.contains(needle), "{msg:?} should mention {needle:?}");
+            }
+            assert!(!msg.contains("null"), "{msg}");
+        }
+        // Finite numbers, tables and arrays read as before.
+        let path = dir.path().join("ok.toml");
+        fs::write(&path, "a = 1.5\nb = [1, 2]\nc = { d = \"x\" }\n").unwrap();
+        assert_eq!(
+            crate::optimizers::load_optimizer_config(&path).unwrap(),
+            serde_json::json!({"a": 1.5, "b": [1, 2], "c": {"d": "x"}})
+        );
+    }
 
     #[test]
     fn atomic_write_replaces_and_cleans_up() {

@@ -58,12 +58,18 @@ pub enum OptimizerError {
     },
 }
 
-/// Format a float for error messages: shortest round-trip form, `NaN`/`inf` spelled out.
+/// Format a float for error messages, in the compact form of every message of the project
+/// (`gfsclik_env::error::fmt_num`, which this layer cannot see: it knows nothing of robots):
+/// shortest round-trip form when moderate, scientific notation when huge or tiny (so 1e300
+/// does not print as 301 digits), `NaN`/`inf` spelled out.
 pub fn fmt_num(x: f64) -> String {
+    let a = x.abs();
     if x.is_nan() {
         "NaN".to_string()
     } else if x.is_infinite() {
         if x > 0.0 { "inf" } else { "-inf" }.to_string()
+    } else if a != 0.0 && !(1e-4..1e9).contains(&a) {
+        format!("{x:e}")
     } else {
         format!("{x}")
     }

@@ -212,6 +212,18 @@ mod tests {
     use super::*;
 
     #[test]
+    fn candidate_messages_print_numbers_compactly() {
+        let space = SearchSpace::uniform_real(2, 0.0, 1.0).unwrap();
+        let msg = space.check(&[0.5, 1e300]).unwrap_err().to_string();
+        assert!(msg.contains("1e300") && !msg.contains("000000000"), "{msg}");
+        assert_eq!(fmt_num(1e300), "1e300");
+        assert_eq!(fmt_num(-2.5e-7), "-2.5e-7");
+        assert_eq!(fmt_num(0.25), "0.25");
+        assert_eq!(fmt_num(f64::NAN), "NaN");
+        assert_eq!(fmt_num(f64::NEG_INFINITY), "-inf");
+    }
+
+    #[test]
     fn rejects_bad_bounds() {
         assert!(SearchSpace::new(vec![]).is_err());
         assert!(SearchSpace::uniform_real(2, 1.0, 1.0).is_err());

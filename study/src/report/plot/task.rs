@@ -309,10 +309,12 @@ pub fn render_pareto(format: PlotFormat, input: &ParetoPlotInput<'_>) -> Result<
         for &(e, r) in s.points {
             if !(e.is_finite() && r.is_finite() && e >= 0.0 && r >= 0.0) {
                 bail!(
-                    "cannot plot the Pareto figure of {}: entry `{}` has the point ({e}, {r}); \
+                    "cannot plot the Pareto figure of {}: entry `{}` has the point ({}, {}); \
                      ratios must be finite and >= 0",
                     input.target,
-                    s.label
+                    s.label,
+                    gfsclik_env::error::fmt_num(e),
+                    gfsclik_env::error::fmt_num(r)
                 );
             }
         }
@@ -528,6 +530,21 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert!(err.contains("`nan`") && err.contains("NaN"), "{err}");
+        // A huge coordinate in the compact number format, not 300 digits.
+        let huge = [(-1e300, 1.0)];
+        let err = render_pareto(
+            PlotFormat::Png,
+            &ParetoPlotInput {
+                target: "t",
+                series: &[ParetoSeries {
+                    label: "huge",
+                    points: &huge,
+                }],
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("(-1e300, 1)"), "{err}");
         let err = render_pareto(
             PlotFormat::Png,
             &ParetoPlotInput {
