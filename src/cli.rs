@@ -549,9 +549,24 @@ pub struct BenchArgs {
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
 
+    /// The per-run time limit of a run of a plugin library (run in a process of its own): a
+    /// run still going after this many seconds is ended and recorded as failed (default
+    /// 14400, 4 h; at most 2592000, 30 days; docs/LIMITS.md).
+    #[arg(long, value_name = "SECONDS")]
+    pub run_timeout: Option<u64>,
+
     /// Do not show progress on stderr.
     #[arg(long)]
     pub no_progress: bool,
+
+    /// Internal: run only the planned run with this key, in this process, and write its
+    /// outcome as JSON to --run-output (how a plugin library's run is isolated from the study).
+    #[arg(long, hide = true, value_name = "KEY", requires = "run_output")]
+    pub run_one: Option<String>,
+
+    /// Internal: where --run-one writes its outcome.
+    #[arg(long, hide = true, value_name = "FILE", requires = "run_one")]
+    pub run_output: Option<PathBuf>,
 }
 
 /// Arguments of `gfsclik train`.

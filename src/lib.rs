@@ -51,10 +51,18 @@ pub fn run_cli(cli: &cli::Cli) -> ExitCode {
                 eprintln!("interrupted: a partial result was written");
                 ExitCode::from(130)
             }
-            Err(err) => {
-                eprintln!("error: {err:#}");
-                ExitCode::FAILURE
-            }
+            Err(err) => match err.downcast::<RunsFailed>() {
+                Ok(failed) => {
+                    print!("{}", failed.output);
+                    let _ = std::io::stdout().flush();
+                    eprintln!("error: {failed}");
+                    ExitCode::from(failed.exit_status())
+                }
+                Err(err) => {
+                    eprintln!("error: {err:#}");
+                    ExitCode::FAILURE
+                }
+            },
         },
     }
 }
@@ -74,6 +82,45 @@ impl std::fmt::Display for Interrupted {
 }
 
 impl std::error::Error for Interrupted {}
+
+/// Runs of a study failed while the others went on and the board was written: `output` goes
+/// to stdout and the exit status is the number of failed runs, at most
+/// [`RunsFailed::MAX_STATUS`].
+#[derive(Debug)]
+pub struct RunsFailed {
+    /// The report of the study.
+    pub output: String,
+    /// Runs that failed.
+    pub failed: usize,
+    /// Runs attempted.
+    pub planned: usize,
+}
+
+impl RunsFailed {
+    /// The largest exit status: 100 or more failed runs.
+    pub const MAX_STATUS: u8 = 100;
+
+    /// The exit status: the number of failed runs, at most [`Self::MAX_STATUS`].
+    pub fn exit_status(&self) -> u8 {
+        u8::try_from(self.failed.min(usize::from(Self::MAX_STATUS))).unwrap_or(Self::MAX_STATUS)
+    }
+}
+
+impl std::fmt::Display for RunsFailed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} of {} run(s) failed (recorded as failed in runs.jsonl and shown on the board; \
+             the others are recorded, and the same command retries the failed ones); exit \
+             status {}",
+            self.failed,
+            self.planned,
+            self.exit_status()
+        )
+    }
+}
+
+impl std::error::Error for RunsFailed {}
 
 /// Sizes rayon's global pool when `--threads` is given (otherwise rayon reads
 /// RAYON_NUM_THREADS, else uses one thread per core).

@@ -4,10 +4,10 @@
 //! `OptimizerCore` or any Python ask/tell object, with a Python objective and observer (the loop
 //! of `gfsclik.run`).
 //!
-//! Optimizers are found exactly as the CLI finds them (`study/src/optimizers.rs`): the bundled tables,
-//! then the libraries in the directories of `GFSCLIK_PLUGIN_PATH` (broken ones are warnings),
-//! then the extra `plugin_paths`, and a name is resolved by `Registry::resolve` (a registered
-//! name, else a path to a library). The configuration given is laid over the optimizer's
+//! Optimizers are found by the CLI's own resolver (`gfsclik_study::optimizers::resolve`): a
+//! bundled name loads nothing; any other name is looked up after loading the extra
+//! `plugin_paths` and the libraries in the directories of `GFSCLIK_PLUGIN_PATH` (broken ones are
+//! warnings), else loaded as a path to a library. The configuration given is laid over the optimizer's
 //! defaults one level deep, as `gfsclik train --optimizer-config` does, so the same seed and
 //! configuration give the same candidates from Python and from the CLI.
 //!
@@ -25,7 +25,6 @@ use gfsclik_optimizer::error::fmt_num;
 use gfsclik_optimizer::host::{Instance, Plugin, PluginSource};
 use gfsclik_optimizer::registry::Registry;
 use gfsclik_optimizer::{OptimizerError, SearchSpace, Variable};
-use gfsclik_study::optimizers::bundled;
 use numpy::ndarray::Array2;
 use numpy::{
     IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyUntypedArray, PyUntypedArrayMethods,
@@ -54,33 +53,20 @@ fn warn_all(py: Python<'_>, warnings: Vec<OptimizerError>) -> Result<()> {
     Ok(())
 }
 
-/// The registry the CLI would build: bundled, then (if `scan`) the search path, then every
+/// The full registry `gfsclik optimizers` lists: bundled, the search path, then every
 /// `plugin_paths` entry (a directory is scanned like a search-path directory; a file must load).
-fn build_registry(py: Python<'_>, plugin_paths: &[PathBuf], scan: bool) -> Result<Registry> {
-    let mut registry = Registry::new(&bundled())?;
-    if scan {
-        let warnings = registry.scan_search_path();
-        warn_all(py, warnings)?;
-    }
-    for path in plugin_paths {
-        if path.is_dir() {
-            let warnings = registry.scan_dirs(path.as_os_str());
-            warn_all(py, warnings)?;
-        } else {
-            registry.load_file(path)?;
-        }
-    }
+fn build_registry(py: Python<'_>, plugin_paths: &[PathBuf]) -> Result<Registry> {
+    let (registry, warnings) = gfsclik_study::optimizers::registry(plugin_paths)?;
+    warn_all(py, warnings)?;
     Ok(registry)
 }
 
-/// Resolves a name or path as `gfsclik train --optimizer` does. The search path is only scanned
-/// when the name is not bundled (a bundled name wins over the search path anyway).
+/// Resolves a name or path as `gfsclik train --optimizer` does, by the study crate's one
+/// resolver (the search path is only scanned when the name is not bundled).
 fn resolve(py: Python<'_>, name_or_path: &str, plugin_paths: &[PathBuf]) -> Result<Plugin> {
-    let is_bundled = bundled()
-        .iter()
-        .any(|vtable| Plugin::bundled(vtable).is_ok_and(|plugin| plugin.name() == name_or_path));
-    let mut registry = build_registry(py, plugin_paths, !is_bundled)?;
-    Ok(registry.resolve(name_or_path)?.clone())
+    let (plugin, warnings) = gfsclik_study::optimizers::resolve(name_or_path, plugin_paths)?;
+    warn_all(py, warnings)?;
+    Ok(plugin)
 }
 
 fn source_kind(plugin: &Plugin) -> (&'static str, Option<String>) {
@@ -464,7 +450,7 @@ fn available_optimizers<'py>(
     py: Python<'py>,
     plugin_paths: Option<Vec<PathBuf>>,
 ) -> Result<Bound<'py, PyList>> {
-    let registry = build_registry(py, plugin_paths.as_deref().unwrap_or(&[]), true)?;
+    let registry = build_registry(py, plugin_paths.as_deref().unwrap_or(&[]))?;
     let list = PyList::empty(py);
     for plugin in registry.plugins() {
         let (source, path) = source_kind(plugin);

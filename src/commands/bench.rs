@@ -4,11 +4,210 @@
 use crate::cli::BenchArgs;
 use crate::commands::train::{install_ctrlc, STOP};
 use crate::progress::Bars;
-use crate::Interrupted;
+use crate::{Interrupted, RunsFailed};
 use anyhow::{bail, Context, Result};
+use gfsclik_study::limits::{check_run_timeout, DEFAULT_RUN_TIMEOUT_S};
 use gfsclik_study::report::{self as board_report, git_provenance};
-use gfsclik_study::{self as study, leaderboard, EntryKind, Evaluator, RecordFile, Study};
+use gfsclik_study::{
+    self as study, leaderboard, EntryKind, Evaluator, FailedRun, PlannedRun, RecordFile, RunRecord,
+    Study,
+};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+use std::process::{Command, Stdio};
 use std::sync::atomic::Ordering;
+use std::time::{Duration, Instant};
+
+/// How one planned run ended.
+enum Outcome {
+    /// Its record.
+    Done(Box<RunRecord>),
+    /// It failed: why.
+    Failed(String),
+    /// Ctrl-C: not recorded.
+    Interrupted,
+}
+
+/// What the process of an isolated run writes to `--run-output` (one JSON object).
+#[derive(Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+enum ChildOutcome {
+    /// The run's record.
+    Record(Box<RunRecord>),
+    /// Why it failed.
+    Error(String),
+}
+
+/// Runs one planned run in this process (the plugin entry's optimizer driven by the study):
+/// a bundled optimizer's run, or, in the process of an isolated run, a plugin library's.
+fn run_here(
+    study: &Study,
+    evaluator: &Evaluator<'_>,
+    p: &PlannedRun,
+    bars: &Bars,
+) -> Result<Outcome> {
+    let entry = study
+        .entry(&p.optimizer)
+        .context("plan names no entry (a bug)")?;
+    Ok(
+        match study.run_plugin(evaluator, entry, &p.target, p.seed, bars, &STOP) {
+            Ok(Some(record)) => Outcome::Done(Box::new(record)),
+            Ok(None) => Outcome::Interrupted,
+            Err(e) => Outcome::Failed(e.chain()),
+        },
+    )
+}
+
+/// `--run-one KEY --run-output FILE`: the process of an isolated run. Runs the planned run
+/// `key` and writes its record or its error to `output` (atomically); Ctrl-C ends it unrecorded.
+fn run_one(args: &BenchArgs, study: &Study, key: &str, output: &Path) -> Result<String> {
+    crate::set_threads(args.threads)?;
+    let plan = study.plan()?;
+    let Some(p) = plan.iter().find(|p| p.run_key == key) else {
+        bail!(
+            "no planned run of `{}` has the key {key} (the study file or a plugin library changed since the study started)",
+            args.config.display()
+        );
+    };
+    let evaluator = Evaluator::new(study);
+    let bars = Bars::new(!args.no_progress);
+    let outcome = match run_here(study, &evaluator, p, &bars)? {
+        Outcome::Done(record) => ChildOutcome::Record(record),
+        Outcome::Failed(error) => ChildOutcome::Error(error),
+        Outcome::Interrupted => {
+            return Err(Interrupted {
+                output: String::new(),
+            }
+            .into())
+        }
+    };
+    let text = serde_json::to_string(&outcome)?;
+    gfsclik_study::files::write_all_atomic(&[(output, text.as_bytes())])?;
+    Ok(String::new())
+}
+
+/// The name of a signal that ends a crashed run's process.
+fn signal_name(signal: i32) -> String {
+    let name = match signal {
+        4 => "SIGILL",
+        6 => "SIGABRT",
+        7 => "SIGBUS",
+        8 => "SIGFPE",
+        9 => "SIGKILL",
+        11 => "SIGSEGV",
+        15 => "SIGTERM",
+        _ => return format!("signal {signal}"),
+    };
+    format!("signal {signal} ({name})")
+}
+
+/// Runs one planned run of a plugin library in a process of its own (this binary with the
+/// hidden `--run-one`), so that the plugin's abort, segfault or endless loop ends that run
+/// only: a crash, an exit without an outcome, or a run still going after `timeout` is a
+/// failure; Ctrl-C ends the process and the run is not recorded.
+fn run_isolated(
+    args: &BenchArgs,
+    study: &Study,
+    p: &PlannedRun,
+    timeout: Duration,
+) -> Result<Outcome> {
+    let output = study.out.join(format!(".run-{}.json", p.run_key));
+    let _ = std::fs::remove_file(&output);
+    let exe = std::env::current_exe().context("cannot find this program to run a plugin run")?;
+    let mut command = Command::new(exe);
+    command
+        .arg("bench")
+        .arg("--config")
+        .arg(&args.config)
+        .arg("--out")
+        .arg(&study.out)
+        .arg("--run-one")
+        .arg(&p.run_key)
+        .arg("--run-output")
+        .arg(&output)
+        .stdin(Stdio::null());
+    if let Some(threads) = args.threads {
+        command.arg("--threads").arg(threads.to_string());
+    }
+    if args.no_progress {
+        command.arg("--no-progress");
+    }
+    let mut child = command
+        .spawn()
+        .context("cannot start the process of a plugin run")?;
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().context("cannot wait for a plugin run")? {
+            break Some(status);
+        }
+        if STOP.load(Ordering::SeqCst) {
+            let _ = child.kill();
+            let _ = child.wait();
+            let _ = std::fs::remove_file(&output);
+            return Ok(Outcome::Interrupted);
+        }
+        if started.elapsed() >= timeout {
+            let _ = child.kill();
+            let _ = child.wait();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    let written = output
+        .exists()
+        .then(|| {
+            gfsclik_study::files::read_capped(
+                &output,
+                "run outcome",
+                gfsclik_study::files::MAX_RECORDS_BYTES,
+            )
+        })
+        .transpose();
+    let _ = std::fs::remove_file(&output);
+    let Some(status) = status else {
+        return Ok(Outcome::Failed(format!(
+            "the run exceeded the per-run time limit of {} s (--run-timeout; docs/LIMITS.md): its process was ended",
+            timeout.as_secs()
+        )));
+    };
+    if status.code() == Some(130) || STOP.load(Ordering::SeqCst) {
+        return Ok(Outcome::Interrupted);
+    }
+    let failed_process = || {
+        use std::os::unix::process::ExitStatusExt;
+        match (status.signal(), status.code()) {
+            (Some(signal), _) => format!("the run's process was killed by {}", signal_name(signal)),
+            (None, Some(code)) => {
+                format!("the run's process exited with status {code} without an outcome")
+            }
+            (None, None) => "the run's process ended without an outcome".to_string(),
+        }
+    };
+    let text = match written {
+        Ok(Some(text)) if status.success() => text,
+        Ok(_) => return Ok(Outcome::Failed(failed_process())),
+        Err(e) => {
+            return Ok(Outcome::Failed(format!(
+                "{}: {}",
+                failed_process(),
+                e.chain()
+            )))
+        }
+    };
+    match serde_json::from_str::<ChildOutcome>(&text) {
+        Ok(ChildOutcome::Record(record)) if record.run_key == p.run_key => {
+            Ok(Outcome::Done(record))
+        }
+        Ok(ChildOutcome::Record(record)) => Ok(Outcome::Failed(format!(
+            "the run's process returned the record of run {} (a bug)",
+            record.run_key
+        ))),
+        Ok(ChildOutcome::Error(error)) => Ok(Outcome::Failed(error)),
+        Err(e) => Ok(Outcome::Failed(format!(
+            "the run's process wrote an unreadable outcome: {e}"
+        ))),
+    }
+}
 
 /// Loads the study with `--out` applied.
 fn load(args: &BenchArgs) -> Result<Study> {
@@ -37,10 +236,21 @@ fn load(args: &BenchArgs) -> Result<Study> {
 
 /// Runs the command and returns what goes to stdout.
 pub fn run(args: &BenchArgs) -> Result<String> {
+    if let (Some(key), Some(output)) = (&args.run_one, &args.run_output) {
+        let mut study = Study::load(&args.config)?;
+        if let Some(out) = &args.out {
+            study.out.clone_from(out);
+        }
+        return run_one(args, &study, key, output);
+    }
     let study = load(args)?;
     if args.check {
         return Ok(leaderboard::check(&study)?);
     }
+    let timeout = Duration::from_secs(match args.run_timeout {
+        Some(s) => check_run_timeout("--run-timeout", i128::from(s))?,
+        None => DEFAULT_RUN_TIMEOUT_S,
+    });
     crate::set_threads(args.threads)?;
     std::fs::create_dir_all(&study.out)
         .with_context(|| format!("cannot create output directory `{}`", study.out.display()))?;
@@ -61,7 +271,9 @@ pub fn run(args: &BenchArgs) -> Result<String> {
     let selected = |id: &str| args.only.is_empty() || args.only.iter().any(|o| o == id);
     let mut interrupted = false;
     let mut ran = 0usize;
+    let mut failed: Vec<FailedRun> = Vec::new();
     let mut skipped_python = 0usize;
+    let mut plugin_total = 0usize;
     if !args.report_only {
         let todo: Vec<_> = plan
             .iter()
@@ -76,6 +288,7 @@ pub fn run(args: &BenchArgs) -> Result<String> {
         }
         let (plugin_runs, other): (Vec<_>, Vec<_>) =
             todo.into_iter().partition(|p| p.kind == EntryKind::Plugin);
+        plugin_total = plugin_runs.len();
         skipped_python = other.len();
         let done = plan
             .iter()
@@ -103,12 +316,28 @@ pub fn run(args: &BenchArgs) -> Result<String> {
                     p.seed
                 );
             }
-            match study.run_plugin(&evaluator, entry, &p.target, p.seed, &bars, &STOP)? {
-                Some(record) => {
-                    file.append(record)?;
+            // A plugin library runs in a process of its own; a bundled optimizer (this
+            // binary's own code) here.
+            let outcome = if entry.plugin_identity.is_some() {
+                run_isolated(args, &study, p, timeout)?
+            } else {
+                run_here(&study, &evaluator, p, &bars)?
+            };
+            match outcome {
+                Outcome::Done(record) => {
+                    file.append(*record)?;
                     ran += 1;
                 }
-                None => {
+                Outcome::Failed(error) => {
+                    eprintln!(
+                        "run failed: {} on {} seed {}: {error}",
+                        p.optimizer, p.scenario, p.seed
+                    );
+                    let failure = FailedRun::new(&study.name, p, error);
+                    file.append_failure(failure.clone())?;
+                    failed.push(failure);
+                }
+                Outcome::Interrupted => {
                     interrupted = true;
                     break;
                 }
@@ -134,6 +363,14 @@ pub fn run(args: &BenchArgs) -> Result<String> {
     }
     if interrupted {
         return Err(Interrupted { output: text }.into());
+    }
+    if !failed.is_empty() {
+        return Err(RunsFailed {
+            output: text,
+            failed: failed.len(),
+            planned: plugin_total,
+        }
+        .into());
     }
     if let Some(other) = &args.compare {
         text.push_str(&study::compare_outputs(&study, other)?);

@@ -34,8 +34,7 @@ pub fn run(args: &ReproduceArgs) -> Result<String> {
     let started = Instant::now();
     let cfg = files::load_config(args.config.as_deref())?;
     crate::set_threads(args.threads)?;
-    let mut registry = optimizers::registry(&[])?;
-    let plugin = registry.resolve("ga")?;
+    let plugin = &optimizers::resolve("ga", &[])?;
     let given = args
         .optimizer_config
         .as_deref()

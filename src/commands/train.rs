@@ -17,6 +17,7 @@ use crate::report::{num, Table};
 use crate::{files, Interrupted};
 use anyhow::{bail, Context, Result};
 use gfsclik_env::task::{Split, TaskSet};
+use gfsclik_optimizer::limits::PLUGIN_CALL_LIMIT;
 use gfsclik_optimizer::StopReason;
 use gfsclik_study::text::counted;
 pub use gfsclik_study::train::{
@@ -26,6 +27,7 @@ use gfsclik_study::StudyError;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::AtomicBool;
+use std::time::Duration;
 
 /// Runs the optimizer with a progress bar (when `progress`); `on_line` receives every log line
 /// as it is produced.
@@ -251,9 +253,38 @@ impl Drop for InProgress {
     }
 }
 
+/// What to say at the first Ctrl-C: `message` (what the command will still do), unless a plugin
+/// call has been running for a second or more, which must return first: then that call, how
+/// long it has run, and past [`PLUGIN_CALL_LIMIT`] that it is not responding (no promise of
+/// a result that may never come).
+pub fn interrupt_message(message: &str) -> String {
+    let calls = gfsclik_optimizer::host::calls_in_progress();
+    let Some(call) = calls
+        .first()
+        .filter(|c| c.elapsed >= Duration::from_secs(1))
+    else {
+        return message.to_string();
+    };
+    let (name, function, secs) = (&call.optimizer, call.call, call.elapsed.as_secs());
+    let limit = PLUGIN_CALL_LIMIT.as_secs();
+    if call.elapsed >= PLUGIN_CALL_LIMIT {
+        format!(
+            "interrupted: optimizer `{name}`'s `{function}` has not returned for {secs} s, more \
+             than the {limit} s a plugin call may take (docs/LIMITS.md): it is not responding, \
+             and nothing more can be written until it returns (Ctrl-C again to abort)"
+        )
+    } else {
+        format!(
+            "interrupted: waiting for optimizer `{name}`'s `{function}`, running for {secs} s; \
+             a call that does not return within {limit} s is not responding (Ctrl-C again to \
+             abort)"
+        )
+    }
+}
+
 /// Installs the Ctrl-C handler: the first Ctrl-C raises `stop` and prints `message` (what the
-/// command will still do, e.g. [`TRAIN_INTERRUPT`]), a second one removes any file in progress
-/// and exits at once.
+/// command will still do, e.g. [`TRAIN_INTERRUPT`]) or, while a plugin call is still running,
+/// [`interrupt_message`]; a second one removes any file in progress and exits at once.
 pub fn install_ctrlc(stop: &'static AtomicBool, message: &'static str) {
     let result = ctrlc::set_handler(move || {
         if stop.swap(true, std::sync::atomic::Ordering::SeqCst) {
@@ -261,7 +292,7 @@ pub fn install_ctrlc(stop: &'static AtomicBool, message: &'static str) {
             eprintln!("\ninterrupted again: exiting without writing results");
             std::process::exit(130);
         }
-        eprintln!("\n{message}");
+        eprintln!("\n{}", interrupt_message(message));
     });
     if let Err(e) = result {
         eprintln!("warning: cannot install the Ctrl-C handler: {e}");
@@ -278,13 +309,12 @@ pub fn run(args: &TrainArgs) -> Result<String> {
     }
     gfsclik_study::limits::check_budget("--budget", i128::from(args.budget))?;
     let cfg = files::load_config(args.config.as_deref())?;
-    let mut registry = optimizers::registry(&args.plugin)?;
     let given = args
         .optimizer_config
         .as_deref()
         .map(optimizers::load_optimizer_config)
         .transpose()?;
-    let plugin = registry.resolve(&args.optimizer)?;
+    let plugin = &optimizers::resolve(&args.optimizer, &args.plugin)?;
     let optimizer_config =
         optimizers::effective_config(&plugin.default_config_json()?, given.as_ref())?;
     crate::set_threads(args.threads)?;
@@ -331,7 +361,7 @@ pub fn run(args: &TrainArgs) -> Result<String> {
             .map_err(|e| StudyError::io("write", &partial_path, e))
     });
     drop(partial);
-    let run = run?;
+    let run = run.context("no result was written")?;
     write_outputs(&args.out, &spec, &run)?;
     remove_in_progress();
     let text = if args.json {

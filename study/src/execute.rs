@@ -381,11 +381,11 @@ impl Study {
             ),
         };
         // Warnings about the search path were reported when the study was loaded.
-        let (mut registry, _warnings) = optimizers::registry(&[])?;
-        let plugin = registry.resolve(&plugin_reference(
-            plugin_name,
-            &crate::files::parent_dir(&self.path),
-        ))?;
+        let (plugin, _warnings) = optimizers::resolve(
+            &plugin_reference(plugin_name, &crate::files::parent_dir(&self.path)),
+            &[],
+        )?;
+        let plugin = &plugin;
         let [train_set, _] = evaluator.sets(target)?;
         let spec = TrainSpec {
             cfg: &self.config,

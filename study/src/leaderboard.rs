@@ -66,6 +66,15 @@ pub struct SeedResult {
     pub zero_shot_violations: Option<usize>,
 }
 
+/// A seed of a row whose run failed.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FailedSeed {
+    /// Seed.
+    pub seed: u64,
+    /// Why the run failed.
+    pub error: String,
+}
+
 /// One entry on one run target (a task; the `paper` task once per training scenario).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Row {
@@ -83,6 +92,10 @@ pub struct Row {
     pub runs: usize,
     /// Seeds without a record yet.
     pub missing_seeds: Vec<u64>,
+    /// The missing seeds whose last attempt failed, with the error (`runs.jsonl`'s failure
+    /// lines; absent when none failed).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub failed: Vec<FailedSeed>,
     /// Each run's solution's mean J on the held-out set (the rank).
     pub heldout_j: Option<Summary>,
     /// Median over the held-out instances of its effort / plain CLIK's.
@@ -274,10 +287,20 @@ fn summary(records: &[&RunRecord], f: impl Fn(&RunRecord) -> Option<f64>) -> Opt
 fn row(study: &Study, entry: &Entry, target: &RunTarget, file: &RecordFile) -> Result<Row> {
     let mut records = Vec::new();
     let mut missing = Vec::new();
+    let mut failed = Vec::new();
     for &seed in &study.seeds {
-        match file.get(&study.run_key(entry, target, seed)?) {
+        let key = study.run_key(entry, target, seed)?;
+        match file.get(&key) {
             Some(r) => records.push(r),
-            None => missing.push(seed),
+            None => {
+                missing.push(seed);
+                if let Some(f) = file.failure(&key) {
+                    failed.push(FailedSeed {
+                        seed,
+                        error: f.error.clone(),
+                    });
+                }
+            }
         }
     }
     let mc = |f: fn(&MonteCarloWins) -> usize| {
@@ -296,6 +319,7 @@ fn row(study: &Study, entry: &Entry, target: &RunTarget, file: &RecordFile) -> R
         scenario: target.to_string(),
         runs: records.len(),
         missing_seeds: missing,
+        failed,
         heldout_j: summary(&records, held(|e| e.mean_fitness)),
         heldout_effort_ratio: summary(&records, held(|e| e.median_effort_ratio)),
         heldout_rmse_ratio: summary(&records, held(|e| e.median_rmse_ratio)),

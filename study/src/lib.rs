@@ -37,7 +37,7 @@ pub mod train;
 pub use error::{Result, ResultExt, StudyError};
 pub use execute::{Evaluator, RunOutput};
 pub use leaderboard::Leaderboard;
-pub use record::{RecordFile, RunRecord};
+pub use record::{FailedRun, RecordFile, RunRecord};
 pub use spec::{Entry, EntryKind, EntrySpec, PlannedRun, Study};
 
 use std::path::Path;

@@ -15,6 +15,23 @@ pub const MAX_BUDGET: u64 = 100_000_000;
 /// Results never depend on the count; 100 000 threads spent over a minute being spawned.
 pub const MAX_THREADS: usize = 256;
 
+/// The default per-run time limit of a study run of a plugin library (`gfsclik bench
+/// --run-timeout`): 4 h, ~27× the longest run of the committed leaderboard (~9 min). Such a
+/// run executes in a process of its own; past the limit the process is ended and the run
+/// recorded as failed.
+pub const DEFAULT_RUN_TIMEOUT_S: u64 = 4 * 3600;
+
+/// The longest per-run time limit `--run-timeout` accepts (30 days; a typo guard).
+pub const MAX_RUN_TIMEOUT_S: u64 = 30 * 24 * 3600;
+
+/// Checks a per-run time limit in seconds against 1..=[`MAX_RUN_TIMEOUT_S`].
+///
+/// # Errors
+/// An error naming `key`, the value and the range.
+pub fn check_run_timeout(key: &str, seconds: i128) -> Result<u64> {
+    check_integer(key, seconds, 1, u128::from(MAX_RUN_TIMEOUT_S)).map(|s| s as u64)
+}
+
 /// Checks an evaluation budget (`--budget`, a study's `budget`) against 1..=[`MAX_BUDGET`].
 ///
 /// # Errors

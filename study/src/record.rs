@@ -15,6 +15,68 @@ use std::path::{Path, PathBuf};
 /// The `schema` of every record.
 pub const RECORD_SCHEMA: &str = "gfsclik.study.run/2";
 
+/// The `schema` of a failed run's line in `runs.jsonl` ([`FailedRun`]).
+pub const FAILURE_SCHEMA: &str = "gfsclik.study.failed/1";
+
+/// A planned run that failed: its plugin reported an error, returned an invalid candidate,
+/// crashed, or exceeded the per-run time limit (docs/LIMITS.md). One line of `runs.jsonl`
+/// beside the records; not a result: the run has no record, the board shows it as failed, and
+/// a resumed study runs it again (its line is then replaced by the run's record, or by its new
+/// failure).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FailedRun {
+    /// [`FAILURE_SCHEMA`].
+    pub schema: String,
+    /// Study name.
+    pub study: String,
+    /// The planned run's key.
+    pub run_key: String,
+    /// Entry id.
+    pub optimizer: String,
+    /// The benchmark task.
+    pub task: TaskName,
+    /// What it trained on: the `paper` task's training scenario, or `<task>/train`.
+    pub scenario: String,
+    /// Run seed.
+    pub seed: u64,
+    /// Why it failed.
+    pub error: String,
+    /// Version of the software that ran it.
+    pub gfsclik_version: String,
+}
+
+impl FailedRun {
+    /// The failure of planned run `run` of study `study` with the message `error`.
+    pub fn new(study: &str, run: &crate::spec::PlannedRun, error: String) -> Self {
+        Self {
+            schema: FAILURE_SCHEMA.to_string(),
+            study: study.to_string(),
+            run_key: run.run_key.clone(),
+            optimizer: run.optimizer.clone(),
+            task: run.task,
+            scenario: run.scenario.clone(),
+            seed: run.seed,
+            error,
+            gfsclik_version: crate::GFSCLIK_VERSION.to_string(),
+        }
+    }
+
+    /// Checks the line's invariants.
+    pub fn check(&self) -> Result<()> {
+        if self.schema != FAILURE_SCHEMA {
+            bail!(
+                "`schema` = {:?}: expected {FAILURE_SCHEMA:?} (written by another gfsclik version?)",
+                self.schema
+            );
+        }
+        if self.error.trim().is_empty() {
+            bail!("`error` is empty: expected why the run failed");
+        }
+        Ok(())
+    }
+}
+
 /// One episode's numbers, as the study keeps them.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -344,6 +406,7 @@ impl RunRecord {
 pub struct RecordFile {
     path: PathBuf,
     records: Vec<RunRecord>,
+    failures: Vec<FailedRun>,
 }
 
 impl RecordFile {
@@ -354,14 +417,18 @@ impl RecordFile {
     /// record is an error naming the line: the file is then left alone, never rewritten.
     pub fn open(dir: &Path) -> Result<Self> {
         let path = dir.join(Self::NAME);
-        let records = if path.exists() {
+        let (records, failures) = if path.exists() {
             let text =
                 crate::files::read_capped(&path, "run records", crate::files::MAX_RECORDS_BYTES)?;
             parse_lines(&text, &path)?
         } else {
-            Vec::new()
+            (Vec::new(), Vec::new())
         };
-        Ok(Self { path, records })
+        Ok(Self {
+            path,
+            records,
+            failures,
+        })
     }
 
     /// The path of the file.
@@ -379,8 +446,18 @@ impl RecordFile {
         self.records.iter().find(|r| r.run_key == key)
     }
 
-    /// Adds a record (replacing any earlier record of the same run key) and rewrites the file
-    /// atomically. The directory must exist.
+    /// Every failed run without a record, in file order.
+    pub fn failures(&self) -> &[FailedRun] {
+        &self.failures
+    }
+
+    /// The failure of run `key`, if its last attempt failed (and it has no record).
+    pub fn failure(&self, key: &str) -> Option<&FailedRun> {
+        self.failures.iter().find(|f| f.run_key == key)
+    }
+
+    /// Adds a record (replacing any earlier record or failure of the same run key) and
+    /// rewrites the file atomically. The directory must exist.
     pub fn append(&mut self, record: RunRecord) -> Result<()> {
         record
             .check()
@@ -388,7 +465,33 @@ impl RecordFile {
         let mut records = self.records.clone();
         records.retain(|r| r.run_key != record.run_key);
         records.push(record);
-        self.write(records)
+        let key = records[records.len() - 1].run_key.clone();
+        let failures = self
+            .failures
+            .iter()
+            .filter(|f| f.run_key != key)
+            .cloned()
+            .collect();
+        self.write(records, failures)
+    }
+
+    /// Records that run `failure.run_key` failed (replacing an earlier failure of it) and
+    /// rewrites the file atomically; a run that has a record cannot fail (an error).
+    pub fn append_failure(&mut self, failure: FailedRun) -> Result<()> {
+        failure
+            .check()
+            .with_context(|| format!("invalid failure of run {}", failure.run_key))?;
+        if self.get(&failure.run_key).is_some() {
+            bail!(
+                "run {} already has a record in `{}`: a finished run is not marked failed",
+                failure.run_key,
+                self.path.display()
+            );
+        }
+        let mut failures = self.failures.clone();
+        failures.retain(|f| f.run_key != failure.run_key);
+        failures.push(failure);
+        self.write(self.records.clone(), failures)
     }
 
     /// Replaces records in place (each the record of the same run key, which must be in the
@@ -412,31 +515,68 @@ impl RecordFile {
             };
             *slot = record;
         }
-        self.write(records)
+        self.write(records, self.failures.clone())
     }
 
-    fn write(&mut self, records: Vec<RunRecord>) -> Result<()> {
+    /// Writes the records, then the failures (so a file without failures is what it always
+    /// was).
+    fn write(&mut self, records: Vec<RunRecord>, failures: Vec<FailedRun>) -> Result<()> {
         let mut text = String::new();
         for r in &records {
             text.push_str(&serde_json::to_string(r)?);
             text.push('\n');
         }
+        for f in &failures {
+            text.push_str(&serde_json::to_string(f)?);
+            text.push('\n');
+        }
         files::write_all_atomic(&[(&self.path, text.as_bytes())])?;
         self.records = records;
+        self.failures = failures;
         Ok(())
     }
 }
 
-fn parse_lines(text: &str, path: &Path) -> Result<Vec<RunRecord>> {
+/// Just the `schema` of a line, to tell a failure line from a record.
+#[derive(Deserialize)]
+struct SchemaOf {
+    schema: String,
+}
+
+fn parse_lines(text: &str, path: &Path) -> Result<(Vec<RunRecord>, Vec<FailedRun>)> {
     let mut records = Vec::new();
+    let mut failures: Vec<FailedRun> = Vec::new();
     for (i, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
             continue;
         }
         let at = || format!("`{}` line {}", path.display(), i + 1);
-        let record: RunRecord = serde_json::from_str(line).with_context(|| {
-            format!("{} is not a run record (the file was left unchanged)", at())
-        })?;
+        let record: RunRecord = match serde_json::from_str(line) {
+            Ok(record) => record,
+            // Only a line that is not a record is looked at again, as a failed run.
+            Err(e) => {
+                let is_failure = serde_json::from_str::<SchemaOf>(line)
+                    .is_ok_and(|s| s.schema == FAILURE_SCHEMA);
+                if !is_failure {
+                    return Err(StudyError::from(e).context(format!(
+                        "{} is not a run record (the file was left unchanged)",
+                        at()
+                    )));
+                }
+                let failure: FailedRun = serde_json::from_str(line).with_context(|| {
+                    format!("{} is not a failed run (the file was left unchanged)", at())
+                })?;
+                failure.check().with_context(|| {
+                    format!(
+                        "{} is not a valid failed run (the file was left unchanged)",
+                        at()
+                    )
+                })?;
+                failures.retain(|f| f.run_key != failure.run_key);
+                failures.push(failure);
+                continue;
+            }
+        };
         record.check().with_context(|| {
             format!(
                 "{} is not a valid run record (the file was left unchanged)",
@@ -445,5 +585,8 @@ fn parse_lines(text: &str, path: &Path) -> Result<Vec<RunRecord>> {
         })?;
         records.push(record);
     }
-    Ok(records)
+    // A failure followed by a record of the same run (a retry that succeeded, written by
+    // another tool) counts as the record.
+    failures.retain(|f| !records.iter().any(|r| r.run_key == f.run_key));
+    Ok((records, failures))
 }

@@ -163,6 +163,12 @@ pub struct Entry {
     /// of `python -m gfsclik.bench`). Scheduling only: results do not depend on it, so it is
     /// not part of `table`, the run key or the record.
     pub num_cpus: u64,
+    /// For a plugin loaded from a library file: its identity (name, ABI version and a content
+    /// hash of the file, [`optimizers::plugin_identity`]), part of the run keys and of the
+    /// config hash, so that a library rebuilt at the same path makes new runs. `None` for a
+    /// bundled optimizer and the other kinds (their keys are what they always were).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plugin_identity: Option<Value>,
 }
 
 impl Entry {
@@ -400,7 +406,8 @@ struct StudyFile {
     reference: Option<String>,
     zero_shot: Option<String>,
     config: Option<Config>,
-    optimizers: Option<Vec<Value>>,
+    /// Finite numbers only: a `nan` or `inf` in an entry's `config` is refused naming its key.
+    optimizers: Option<Vec<crate::files::FiniteValue>>,
 }
 
 /// The text of a serde error about a study file, in the study's words (a key, not a field).
@@ -616,7 +623,7 @@ impl Study {
         let mut entries: Vec<Entry> = Vec::new();
         let mut warnings = Vec::new();
         for (i, t) in tables.iter().enumerate() {
-            let entry = parse_entry(t, i, &dir, &mut warnings)?;
+            let entry = parse_entry(&t.0, i, &dir, &mut warnings)?;
             if entries.iter().any(|e| e.id == entry.id) {
                 bail!(
                     "two optimizer entries have the id `{}`: ids must be unique",
@@ -685,10 +692,17 @@ impl Study {
             "monte_carlo": self.monte_carlo,
             "reference": self.reference,
             "config": self.config,
-            "optimizers": self.entries.iter().map(|e| json!({
-                "table": e.table,
-                "effective_config": e.effective_config,
-            })).collect::<Vec<_>>(),
+            "optimizers": self.entries.iter().map(|e| {
+                let mut optimizer = json!({
+                    "table": e.table,
+                    "effective_config": e.effective_config,
+                });
+                // Only for a library file, so a study of bundled optimizers keeps its hash.
+                if let Some(plugin) = &e.plugin_identity {
+                    optimizer["plugin"] = plugin.clone();
+                }
+                optimizer
+            }).collect::<Vec<_>>(),
         });
         // Present only when set, so the hash of a study without it is what it always was.
         if let (Some(task), Some(map)) = (self.zero_shot, identity.as_object_mut()) {
@@ -705,7 +719,8 @@ impl Study {
     /// The key of one run: entry, target, seed and every setting shared by all runs; for an
     /// entry on `GfsClikSchedule-v0` whose observation has more than the 13 entries (the
     /// conveyor task's belt), also that layout's id (`"observation"`; absent otherwise, so
-    /// every other run keeps its key).
+    /// every other run keeps its key); for a plugin loaded from a library file, its identity
+    /// (`"plugin"`: name, ABI version, content hash; absent for a bundled optimizer).
     pub fn run_key(&self, entry: &Entry, target: &RunTarget, seed: u64) -> Result<String> {
         let mut key = json!({
             "study_version": STUDY_VERSION,
@@ -724,6 +739,9 @@ impl Study {
         });
         if let Some(layout) = entry.schedule_observation(target) {
             key["observation"] = json!(layout.id());
+        }
+        if let Some(plugin) = &entry.plugin_identity {
+            key["plugin"] = plugin.clone();
         }
         Ok(hash_json(&key))
     }
@@ -871,6 +889,7 @@ fn parse_entry(
         }
         Ok(())
     };
+    let mut plugin_identity = None;
     let effective_config = match &mut spec {
         EntrySpec::Plugin { id, plugin, config } => {
             if table.contains_key("plugin") {
@@ -882,17 +901,16 @@ fn parse_entry(
             let given = table
                 .contains_key("config")
                 .then(|| Value::Object(config.clone()));
-            let (mut registry, found) = optimizers::registry(&[])?;
-            warnings.extend(found.iter().map(ToString::to_string));
-            let resolved = registry
-                .resolve(&plugin_reference(plugin, dir))
+            let (resolved, found) = optimizers::resolve(&plugin_reference(plugin, dir), &[])
                 .with_context(|| format!("{what}: cannot find plugin `{plugin}`"))?;
+            warnings.extend(found.iter().map(ToString::to_string));
             let effective =
                 optimizers::effective_config(&resolved.default_config_json()?, given.as_ref())?;
             // Let the optimizer reject bad hyperparameters now, not after hours of other runs.
             resolved
                 .create(&genome_space()?, 1, &effective.to_string())
                 .with_context(|| format!("{what}: the optimizer rejects its configuration"))?;
+            plugin_identity = optimizers::plugin_identity(&resolved)?;
             effective
         }
         EntrySpec::Python {
@@ -979,6 +997,7 @@ fn parse_entry(
         table,
         effective_config,
         num_cpus,
+        plugin_identity,
     })
 }
 
@@ -1045,6 +1064,27 @@ mod tests {
         // A task's settings change its runs' keys (through the task hash) and the hash.
         let sized = study("[config.tasks.paths]\ntrain_count = 3");
         assert_ne!(sized.plan().unwrap()[0].run_key, plan[0].run_key);
+    }
+
+    #[test]
+    fn a_non_finite_config_value_is_refused_naming_the_file_and_key() {
+        for (value, shown) in [("nan", "NaN"), ("-inf", "-inf")] {
+            let text = format!(
+                "seeds = 1\nbudget = 10\n[[optimizers]]\nid = \"cmaes\"\nconfig = {{ sigma0 = {value} }}\n"
+            );
+            let e = Study::from_toml(Path::new("dir/s.toml"), &text)
+                .unwrap_err()
+                .chain();
+            for needle in [
+                "dir/s.toml",
+                "`optimizers[0].config.sigma0`",
+                shown,
+                "line 5",
+            ] {
+                assert!(e.contains(needle), "{e:?} should mention {needle:?}");
+            }
+            assert!(!e.contains("null"), "{e}");
+        }
     }
 
     /// A study of a per-step SB3 entry, a per-episode one and the GA on `paths` and

@@ -148,16 +148,10 @@ pub fn execute(
     let outcome = match outcome {
         Ok(o) => o,
         Err(DriverError::Objective(e)) => return Err(e.context("evaluation failed")),
-        Err(DriverError::Optimizer(e)) => {
-            return Err(StudyError::from(e).context(format!(
-                "optimizer `{}` failed; no result was written",
-                spec.plugin.name()
-            )))
-        }
-        Err(e) => bail!(
-            "optimizer `{}` failed; no result was written: {e}",
-            spec.plugin.name()
-        ),
+        // The caller says what becomes of the run (`train` writes no result, a study records
+        // the run as failed); the plugin's own message already names it.
+        Err(DriverError::Optimizer(e)) => return Err(StudyError::from(e)),
+        Err(e) => bail!("optimizer `{}` failed: {e}", spec.plugin.name()),
     };
     if let Some(e) = line_error {
         return Err(e);

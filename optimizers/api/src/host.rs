@@ -14,6 +14,9 @@ use crate::limits::MAX_BATCH;
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::path::{Path, PathBuf};
 use std::ptr::NonNull;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
 
 use crate::abi::{
     CVariable, EntryFn, OptimizerVTable, ABI_VERSION, ENTRY_SYMBOL, STATUS_ERROR,
@@ -23,6 +26,64 @@ use crate::error::{fmt_num, OptimizerError};
 use crate::space::{SearchSpace, Variable};
 
 type Result<T, E = OptimizerError> = std::result::Result<T, E>;
+
+/// A call into a plugin that has not returned yet ([`calls_in_progress`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CallInProgress {
+    /// The optimizer's name.
+    pub optimizer: String,
+    /// The function called (`create`, `ask`, `tell`, `status_json`, `destroy`).
+    pub call: &'static str,
+    /// How long it has been running.
+    pub elapsed: Duration,
+}
+
+/// Every plugin call in flight in this process: (token, optimizer, function, start).
+static IN_FLIGHT: Mutex<Vec<(u64, String, &'static str, Instant)>> = Mutex::new(Vec::new());
+static NEXT_CALL: AtomicU64 = AtomicU64::new(0);
+
+/// The plugin calls of this process that have not returned, longest-running first: what a
+/// front end reports when a run does not stop (a call running past
+/// [`crate::limits::PLUGIN_CALL_LIMIT`] is not responding).
+pub fn calls_in_progress() -> Vec<CallInProgress> {
+    let now = Instant::now();
+    let mut calls: Vec<CallInProgress> = IN_FLIGHT
+        .lock()
+        .map(|calls| {
+            calls
+                .iter()
+                .map(|(_, optimizer, call, start)| CallInProgress {
+                    optimizer: optimizer.clone(),
+                    call,
+                    elapsed: now.saturating_duration_since(*start),
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    calls.sort_by(|a, b| b.elapsed.cmp(&a.elapsed));
+    calls
+}
+
+/// Marks one plugin call as in flight until dropped.
+struct CallGuard(u64);
+
+impl CallGuard {
+    fn enter(optimizer: &str, call: &'static str) -> Self {
+        let token = NEXT_CALL.fetch_add(1, Ordering::Relaxed);
+        if let Ok(mut calls) = IN_FLIGHT.lock() {
+            calls.push((token, optimizer.to_string(), call, Instant::now()));
+        }
+        Self(token)
+    }
+}
+
+impl Drop for CallGuard {
+    fn drop(&mut self) {
+        if let Ok(mut calls) = IN_FLIGHT.lock() {
+            calls.retain(|c| c.0 != self.0);
+        }
+    }
+}
 
 /// Where a [`Plugin`] comes from.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -275,6 +336,7 @@ impl Plugin {
             message: "the configuration contains a NUL byte".into(),
         })?;
         let mut handle: *mut c_void = std::ptr::null_mut();
+        let guard = CallGuard::enter(&self.name, "create");
         // SAFETY: `vars` holds `vars.len()` variables and `config` is NUL-terminated, both alive
         // for the call; `handle` is a writable pointer slot.
         let status = unsafe {
@@ -286,6 +348,7 @@ impl Plugin {
                 &mut handle,
             )
         };
+        drop(guard);
         match status {
             STATUS_OK => match NonNull::new(handle) {
                 Some(handle) => Ok(Instance {
@@ -467,9 +530,11 @@ impl Instance {
         };
         let mut values: *const f64 = std::ptr::null();
         let mut count: usize = 0;
+        let guard = CallGuard::enter(&self.name, "ask");
         // SAFETY: the handle is live and used by this thread only (`&mut self`); both out
         // pointers are writable locals.
         let status = unsafe { ask(self.handle.as_ptr(), &mut values, &mut count) };
+        drop(guard);
         if status != STATUS_OK {
             let error = self.failed(status_message(self.vtable, "ask", status));
             return Err(self.poison(error));
@@ -551,9 +616,11 @@ impl Instance {
         let Some(tell) = self.vtable.tell else {
             return Err(self.failed("tell is null".into()));
         };
+        let guard = CallGuard::enter(&self.name, "tell");
         // SAFETY: the handle is live and used by this thread only; `fitness` holds `len` values
         // alive for the call.
         let status = unsafe { tell(self.handle.as_ptr(), fitness.as_ptr(), fitness.len()) };
+        drop(guard);
         if status != STATUS_OK {
             let error = self.failed(status_message(self.vtable, "tell", status));
             return Err(self.poison(error));
@@ -572,9 +639,11 @@ impl Instance {
         let Some(status_json) = self.vtable.status_json else {
             return Err(self.failed("status_json is null".into()));
         };
+        let guard = CallGuard::enter(&self.name, "status_json");
         // SAFETY: the handle is live; `Instance` is not `Sync`, so `&self` means this thread is
         // the only one calling it. The result is copied before the next call.
         let ptr = unsafe { status_json(self.handle.as_ptr()) };
+        drop(guard);
         if ptr.is_null() {
             return Err(self.failed(format!(
                 "status_json failed: {}",
@@ -596,6 +665,7 @@ impl Instance {
 impl Drop for Instance {
     fn drop(&mut self) {
         if let Some(destroy) = self.vtable.destroy {
+            let _guard = CallGuard::enter(&self.name, "destroy");
             // SAFETY: the handle came from `create` and is destroyed exactly once, here.
             unsafe { destroy(self.handle.as_ptr()) };
         }

@@ -12,6 +12,13 @@ pub const MAX_BATCH: usize = 1 << 16;
 /// batch to 2³² values, and a space to ~1.5 MiB of bounds.
 pub const MAX_DIMENSION: usize = 1 << 16;
 
+/// The time one plugin call (`create`, `ask`, `tell`, `status_json`, `destroy`) is expected to
+/// return within (60 s; the bundled optimizers' calls take milliseconds at every accepted
+/// configuration). A call still running past it is reported as not responding
+/// ([`crate::host::calls_in_progress`]): by `gfsclik train` at Ctrl-C, instead of promising
+/// a partial result that may never come.
+pub const PLUGIN_CALL_LIMIT: std::time::Duration = std::time::Duration::from_secs(60);
+
 /// Checks that the integer `value` of the configuration field `field` is in `lo..=hi`; the
 /// message names the field, its value and the range, like every optimizer configuration error.
 ///

@@ -296,6 +296,30 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
         md.push_str(&parts.join("; "));
         md.push_str(" (a `plugin` entry runs with `gfsclik bench`; `sb3` and `python` entries with `python -m gfsclik.bench`).\n");
     }
+    let failed: Vec<String> = board
+        .rows
+        .iter()
+        .flat_map(|r| {
+            r.failed.iter().map(move |f| {
+                format!(
+                    "- `{}` on `{}` seed {}: {}\n",
+                    r.id,
+                    r.scenario,
+                    f.seed,
+                    f.error.replace('\n', " ")
+                )
+            })
+        })
+        .collect();
+    if !failed.is_empty() {
+        md.push_str(&format!(
+            "\n**Failed runs** ({}; retried when the study is run again):\n\n",
+            failed.len()
+        ));
+        for line in failed {
+            md.push_str(&line);
+        }
+    }
     md
 }
 
