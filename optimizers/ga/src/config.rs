@@ -7,6 +7,15 @@ use gfsclik_optimizer::CreateError;
 /// Most generations a configuration may ask for (10⁸, the most episodes a study or `train` may
 /// budget): a larger number could never run to its end.
 pub const MAX_GENERATIONS: usize = 100_000_000;
+
+/// Most contestants per tournament (64). Selection draws `tournament_size` contestants for each
+/// parent, about 1.8 · population_size · tournament_size draws per generation with the default
+/// fractions, inside the plugin's `ask`: at most ~7.5 M draws (~0.12 s on this machine's
+/// cores) at the largest population, 65 536, against 65 536 episodes of evaluation. Without the
+/// cap, `population_size = tournament_size = 65 536` spent 121 s per generation in selection
+/// alone (tournament 4 096: 8 s). 64 contestants drawn with replacement already pick from the
+/// top ~1.5 % of any population.
+pub const MAX_TOURNAMENT_SIZE: usize = 64;
 use serde::{Deserialize, Serialize};
 
 /// How a mutation child's selected genes are changed. Integer genes are always redrawn uniformly
@@ -41,7 +50,8 @@ pub struct GaConfig {
     /// `MaxGenerations = 100` corresponds to `generations = 101` here.)
     pub generations: usize,
     /// Contestants per tournament, drawn uniformly with replacement; the fittest wins, ties go to
-    /// the lower population index. Default 4 (Table 2). Valid: 1..=population_size.
+    /// the lower population index. Default 4 (Table 2). Valid: 1..=min(population_size,
+    /// [`MAX_TOURNAMENT_SIZE`]).
     pub tournament_size: usize,
     /// Fraction of the non-elite slots of each new generation filled by scattered-crossover
     /// children, `round(crossover_fraction · (population_size − elites))`; the rest are mutation
@@ -100,10 +110,16 @@ impl GaConfig {
     pub fn validate(&self) -> Result<(), String> {
         check_count("population_size", self.population_size, 2, MAX_BATCH)?;
         check_count("generations", self.generations, 1, MAX_GENERATIONS)?;
-        if !(1..=self.population_size).contains(&self.tournament_size) {
+        let most = self.population_size.min(MAX_TOURNAMENT_SIZE);
+        if !(1..=most).contains(&self.tournament_size) {
+            let why = if most == self.population_size {
+                "population_size".to_string()
+            } else {
+                format!("at most {MAX_TOURNAMENT_SIZE}: selection draws tournament_size contestants per parent, inside the plugin call, docs/LIMITS.md")
+            };
             return Err(format!(
-                "tournament_size = {} is invalid: expected an integer in 1..={} (population_size)",
-                self.tournament_size, self.population_size
+                "tournament_size = {} is invalid: expected an integer in 1..={most} ({why})",
+                self.tournament_size
             ));
         }
         check_unit("crossover_fraction", self.crossover_fraction)?;
@@ -232,6 +248,16 @@ mod tests {
                 r#"{"tournament_size": 21}"#,
                 "tournament_size = 21",
                 "1..=20",
+            ),
+            (
+                r#"{"population_size": 65536, "tournament_size": 65536}"#,
+                "tournament_size = 65536",
+                "1..=64 (at most 64",
+            ),
+            (
+                r#"{"population_size": 65536, "tournament_size": 65}"#,
+                "tournament_size = 65",
+                "1..=64",
             ),
             (
                 r#"{"crossover_fraction": 1.5}"#,
