@@ -60,7 +60,7 @@ pub fn calls_in_progress() -> Vec<CallInProgress> {
                 .collect()
         })
         .unwrap_or_default();
-    calls.sort_by(|a, b| b.elapsed.cmp(&a.elapsed));
+    calls.sort_by_key(|c| std::cmp::Reverse(c.elapsed));
     calls
 }
 
