@@ -96,7 +96,10 @@ too, with identical results; both write to the same output directory.
 Output directory (the study's `out`, or --out):
   runs.jsonl        one JSON record per finished run: entry, effective config, seed, versions, \
 anytime curve, best genome, evaluation, wall time. Rewritten atomically after each run; a killed \
-study resumes where it stopped (finished runs, found by key, are not redone).
+study resumes where it stopped (finished runs, found by key, are not redone). A run that \
+fails (an error, a crash, or the per-run time limit, --run-timeout) is a failure line there: the \
+other runs go on, the board shows it, the exit status is the number of failed runs, and the next \
+run of the command retries it. A plugin library's runs execute in a process of their own.
   leaderboard.json  every metric: median and quartiles over seeds, rank-sum test, anytime curves
   LEADERBOARD.md    the board, with provenance (env/fitness version, config hash, commit)
   convergence.svg   median best J against episodes (and convergence.png)
