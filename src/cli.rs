@@ -116,7 +116,10 @@ too, with identical results; both write to the same output directory.
 Output directory (the study's `out`, or --out):
   runs.jsonl        one JSON record per finished run: entry, effective config, seed, versions, \
 anytime curve, best genome, evaluation, wall time. Rewritten atomically after each run; a killed \
-study resumes where it stopped (finished runs, found by key, are not redone).
+study resumes where it stopped (finished runs, found by key, are not redone). A run that \
+fails (an error, a crash, or the per-run time limit, --run-timeout) is a failure line there: the \
+other runs go on, the board shows it, the exit status is the number of failed runs, and the next \
+run of the command retries it. A plugin library's runs execute in a process of their own.
   leaderboard.json  every metric: median and quartiles over seeds, rank-sum test, anytime curves
   LEADERBOARD.md    the board, with provenance (env/fitness version, config hash, commit)
   convergence.svg   median best J against episodes (and convergence.png)
@@ -572,9 +575,24 @@ pub struct BenchArgs {
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
 
+    /// The per-run time limit of a run of a plugin library (run in a process of its own): a
+    /// run still going after this many seconds is ended and recorded as failed (default
+    /// 14400, 4 h; at most 2592000, 30 days; docs/LIMITS.md).
+    #[arg(long, value_name = "SECONDS")]
+    pub run_timeout: Option<u64>,
+
     /// Do not show progress on stderr.
     #[arg(long)]
     pub no_progress: bool,
+
+    /// Internal: run only the planned run with this key, in this process, and write its
+    /// outcome as JSON to --run-output (how a plugin library's run is isolated from the study).
+    #[arg(long, hide = true, value_name = "KEY", requires = "run_output")]
+    pub run_one: Option<String>,
+
+    /// Internal: where --run-one writes its outcome.
+    #[arg(long, hide = true, value_name = "FILE", requires = "run_one")]
+    pub run_output: Option<PathBuf>,
 }
 
 /// Arguments of `gfsclik train`.

@@ -33,8 +33,7 @@ use std::time::Instant;
 pub fn run(args: &ReproduceArgs) -> Result<String> {
     let started = Instant::now();
     let cfg = files::load_config(args.config.as_deref())?;
-    let mut registry = optimizers::registry(&[])?;
-    let plugin = registry.resolve("ga")?;
+    let plugin = &optimizers::resolve("ga", &[])?;
     let given = args
         .optimizer_config
         .as_deref()

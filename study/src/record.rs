@@ -15,6 +15,68 @@ use std::path::{Path, PathBuf};
 /// The `schema` of every record.
 pub const RECORD_SCHEMA: &str = "gfsclik.study.run/2";
 
+/// The `schema` of a failed run's line in `runs.jsonl` ([`FailedRun`]).
+pub const FAILURE_SCHEMA: &str = "gfsclik.study.failed/1";
+
+/// A planned run that failed: its plugin reported an error, returned an invalid candidate,
+/// crashed, or exceeded the per-run time limit (docs/LIMITS.md). One line of `runs.jsonl`
+/// beside the records; not a result: the run has no record, the board shows it as failed, and
+/// a resumed study runs it again (its line is then replaced by the run's record, or by its new
+/// failure).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FailedRun {
+    /// [`FAILURE_SCHEMA`].
+    pub schema: String,
+    /// Study name.
+    pub study: String,
+    /// The planned run's key.
+    pub run_key: String,
+    /// Entry id.
+    pub optimizer: String,
+    /// The benchmark task.
+    pub task: TaskName,
+    /// What it trained on: the `paper` task's training scenario, or `<task>/train`.
+    pub scenario: String,
+    /// Run seed.
+    pub seed: u64,
+    /// Why it failed.
+    pub error: String,
+    /// Version of the software that ran it.
+    pub gfsclik_version: String,
+}
+
+impl FailedRun {
+    /// The failure of planned run `run` of study `study` with the message `error`.
+    pub fn new(study: &str, run: &crate::spec::PlannedRun, error: String) -> Self {
+        Self {
+            schema: FAILURE_SCHEMA.to_string(),
+            study: study.to_string(),
+            run_key: run.run_key.clone(),
+            optimizer: run.optimizer.clone(),
+            task: run.task,
+            scenario: run.scenario.clone(),
+            seed: run.seed,
+            error,
+            gfsclik_version: crate::GFSCLIK_VERSION.to_string(),
+        }
+    }
+
+    /// Checks the line's invariants.
+    pub fn check(&self) -> Result<()> {
+        if self.schema != FAILURE_SCHEMA {
+            bail!(
+                "`schema` = {:?}: expected {FAILURE_SCHEMA:?} (written by another gfsclik version?)",
+                self.schema
+            );
+        }
+        if self.error.trim().is_empty() {
+            bail!("`error` is empty: expected why the run failed");
+        }
+        Ok(())
+    }
+}
+
 /// One episode's numbers, as the study keeps them.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -348,6 +410,7 @@ pub struct RecordFile {
     lines: Vec<usize>,
     /// The most bytes the file may hold ([`files::MAX_RECORDS_BYTES`]).
     limit: u64,
+    failures: Vec<FailedRun>,
 }
 
 impl RecordFile {
@@ -361,7 +424,7 @@ impl RecordFile {
     /// symlink whose target is missing is an error naming it.
     pub fn open(dir: &Path) -> Result<Self> {
         let path = dir.join(Self::NAME);
-        let (records, lines) = if path.exists() {
+        let (records, lines, failures) = if path.exists() {
             let text = files::read_capped(&path, "run records", files::MAX_RECORDS_BYTES)?;
             parse_lines(&text, &path)?
         } else if path.symlink_metadata().is_ok() {
@@ -377,6 +440,7 @@ impl RecordFile {
             records,
             lines,
             limit: files::MAX_RECORDS_BYTES,
+            failures,
         })
     }
 
@@ -409,8 +473,18 @@ impl RecordFile {
         }
     }
 
-    /// Adds a record (replacing any earlier record of the same run key) and rewrites the file
-    /// atomically. The directory must exist.
+    /// Every failed run without a record, in file order.
+    pub fn failures(&self) -> &[FailedRun] {
+        &self.failures
+    }
+
+    /// The failure of run `key`, if its last attempt failed (and it has no record).
+    pub fn failure(&self, key: &str) -> Option<&FailedRun> {
+        self.failures.iter().find(|f| f.run_key == key)
+    }
+
+    /// Adds a record (replacing any earlier record or failure of the same run key) and
+    /// rewrites the file atomically. The directory must exist.
     pub fn append(&mut self, record: RunRecord) -> Result<()> {
         record
             .check()
@@ -418,7 +492,33 @@ impl RecordFile {
         let mut records = self.records.clone();
         records.retain(|r| r.run_key != record.run_key);
         records.push(record);
-        self.write(records)
+        let key = records[records.len() - 1].run_key.clone();
+        let failures = self
+            .failures
+            .iter()
+            .filter(|f| f.run_key != key)
+            .cloned()
+            .collect();
+        self.write(records, failures)
+    }
+
+    /// Records that run `failure.run_key` failed (replacing an earlier failure of it) and
+    /// rewrites the file atomically; a run that has a record cannot fail (an error).
+    pub fn append_failure(&mut self, failure: FailedRun) -> Result<()> {
+        failure
+            .check()
+            .with_context(|| format!("invalid failure of run {}", failure.run_key))?;
+        if self.get(&failure.run_key).is_some() {
+            bail!(
+                "run {} already has a record in `{}`: a finished run is not marked failed",
+                failure.run_key,
+                self.path.display()
+            );
+        }
+        let mut failures = self.failures.clone();
+        failures.retain(|f| f.run_key != failure.run_key);
+        failures.push(failure);
+        self.write(self.records.clone(), failures)
     }
 
     /// Replaces records in place (each the record of the same run key, which must be in the
@@ -442,17 +542,22 @@ impl RecordFile {
             };
             *slot = record;
         }
-        self.write(records)
+        self.write(records, self.failures.clone())
     }
 
-    /// Rewrites the file with `records`, atomically, after checking that it stays within the
-    /// cap every reader applies ([`files::MAX_RECORDS_BYTES`]): a file the next `bench`,
-    /// `--report-only` or resume would refuse is never written. Through a symlink, the link's
-    /// target is replaced and the link kept ([`files::write_all_atomic`]).
-    fn write(&mut self, records: Vec<RunRecord>) -> Result<()> {
+    /// Rewrites the file with `records`, then the failures (so a file without failures is what
+    /// it always was), atomically, after checking that it stays within the cap every reader
+    /// applies ([`files::MAX_RECORDS_BYTES`]): a file the next `bench`, `--report-only` or
+    /// resume would refuse is never written. Through a symlink, the link's target is replaced
+    /// and the link kept ([`files::write_all_atomic`]).
+    fn write(&mut self, records: Vec<RunRecord>, failures: Vec<FailedRun>) -> Result<()> {
         let mut text = String::new();
         for r in &records {
             text.push_str(&serde_json::to_string(r)?);
+            text.push('\n');
+        }
+        for f in &failures {
+            text.push_str(&serde_json::to_string(f)?);
             text.push('\n');
         }
         let bytes = text.len() as u64;
@@ -460,7 +565,7 @@ impl RecordFile {
             bail!(
                 "cannot write `{}`: its {} records would take {bytes} bytes, above the cap of {} bytes on a record file (docs/LIMITS.md); the file was left unchanged (start a new output directory with `--out`, or split the study)",
                 self.path.display(),
-                records.len(),
+                records.len() + failures.len(),
                 self.limit
             );
         }
@@ -468,22 +573,56 @@ impl RecordFile {
         // The lines of the new file: every record on its own line, in order.
         self.lines = (1..=records.len()).collect();
         self.records = records;
+        self.failures = failures;
         Ok(())
     }
 }
 
-fn parse_lines(text: &str, path: &Path) -> Result<(Vec<RunRecord>, Vec<usize>)> {
+/// Just the `schema` of a line, to tell a failure line from a record.
+#[derive(Deserialize)]
+struct SchemaOf {
+    schema: String,
+}
+
+/// The records (with their 1-based lines) and the failed runs of a record file's text.
+type Parsed = (Vec<RunRecord>, Vec<usize>, Vec<FailedRun>);
+
+fn parse_lines(text: &str, path: &Path) -> Result<Parsed> {
     let mut records = Vec::new();
     let mut lines = Vec::new();
+    let mut failures: Vec<FailedRun> = Vec::new();
     let mut first_line: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
     for (i, line) in text.lines().enumerate() {
         if line.trim().is_empty() {
             continue;
         }
         let at = || format!("`{}` line {}", path.display(), i + 1);
-        let record: RunRecord = serde_json::from_str(line).with_context(|| {
-            format!("{} is not a run record (truncated or not written by gfsclik? the file was left unchanged)", at())
-        })?;
+        let record: RunRecord = match serde_json::from_str(line) {
+            Ok(record) => record,
+            // Only a line that is not a record is looked at again, as a failed run.
+            Err(e) => {
+                let is_failure = serde_json::from_str::<SchemaOf>(line)
+                    .is_ok_and(|s| s.schema == FAILURE_SCHEMA);
+                if !is_failure {
+                    return Err(StudyError::from(e).context(format!(
+                        "{} is not a run record (truncated or not written by gfsclik? the file was left unchanged)",
+                        at()
+                    )));
+                }
+                let failure: FailedRun = serde_json::from_str(line).with_context(|| {
+                    format!("{} is not a failed run (the file was left unchanged)", at())
+                })?;
+                failure.check().with_context(|| {
+                    format!(
+                        "{} is not a valid failed run (the file was left unchanged)",
+                        at()
+                    )
+                })?;
+                failures.retain(|f| f.run_key != failure.run_key);
+                failures.push(failure);
+                continue;
+            }
+        };
         record.check().with_context(|| {
             format!(
                 "{} is not a valid run record (the file was left unchanged)",
@@ -501,7 +640,10 @@ fn parse_lines(text: &str, path: &Path) -> Result<(Vec<RunRecord>, Vec<usize>)> 
         records.push(record);
         lines.push(i + 1);
     }
-    Ok((records, lines))
+    // A failure followed by a record of the same run (a retry that succeeded, written by
+    // another tool) counts as the record.
+    failures.retain(|f| !records.iter().any(|r| r.run_key == f.run_key));
+    Ok((records, lines, failures))
 }
 
 #[cfg(test)]
