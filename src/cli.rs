@@ -45,7 +45,8 @@ pub enum Command {
     /// List the training, testing and Monte Carlo scenarios.
     #[command(long_about = SCENARIOS_LONG_ABOUT)]
     Scenarios(ScenariosArgs),
-    /// List the benchmark tasks (paper, paths, paths-accurate, payload, conveyor): parameters,
+    /// List the benchmark tasks (paper, paths, paths-accurate, payload, conveyor, noisy,
+    /// saturated, disturbed): parameters,
     /// instance
     /// counts of the training and held-out sets, rejection rates, plain CLIK's set fitness.
     #[command(long_about = TASKS_LONG_ABOUT)]
@@ -177,10 +178,12 @@ pose q0, the end-effector position it puts the arm at, pick and place points, pa
 duration.
 
 Every instance of a benchmark task is a scenario too, named `<task>/<split>:<index>` with task \
-`paths`, `paths-accurate`, `payload` or `conveyor`, split `train` (index 0..train_count, default \
-16) or `heldout` (index 0..=heldout_count, default 200; the last one is the paper's `test` path \
-under the task's rules; `conveyor` has no `test`: index 0..heldout_count), e.g. \
-`paths/heldout:3`. `gfsclik tasks` lists the sets; `--task` lists a \
+`paths`, `paths-accurate`, `payload`, `conveyor`, `noisy`, `saturated` or `disturbed`, split \
+`train` (index 0..train_count, default 16) or `heldout` (index 0..=heldout_count, default 200; \
+the last one is the paper's `test` path under the task's rules; `conveyor`, `noisy`, \
+`saturated` and `disturbed` have no `test`: index 0..heldout_count), or, for `noisy`, \
+`saturated` and `disturbed`, `heldout-ood` (index 0..heldout_count, drawn outside the training \
+ranges), e.g. `paths/heldout:3`, `noisy/heldout-ood:3`. `gfsclik tasks` lists the sets; `--task` lists a \
 task's instances here (building them costs one plain-CLIK episode per candidate).
 
 Examples:
@@ -204,6 +207,14 @@ link-mass errors (default ±10 %) in the plant; the controller keeps the nominal
 (default 0.05-0.25 m/s) with matched position and velocity, rides with it, and goes on to rest; \
 the object is picked from the belt or (the mirror case) placed on it, and its mass (default \
 0-0.3 kg) is in the plant only; held out: 200 other motions (no `test`)
+  noisy           as paths, with Gaussian noise on the measured angles, encoder quantization \
+(16-20 bits/rev, speeds by finite differences) and viscous and Coulomb friction in the plant
+  saturated       as paths, with per-joint torque limits (1.5-3x the joint's largest static \
+gravity torque), an unknown payload and link-mass errors
+  disturbed       as paths, with an impulse (2-10 N) and a step (0.5-2 N) force on the end \
+effector and a control delay of 1-3 steps
+  (noisy, saturated and disturbed: held out also `heldout-ood`, 200 instances drawn outside the \
+training ranges; their candidates are never filtered on plain CLIK's result)
 
 Generated instances (every task but paper) are drawn from the Monte Carlo path family \
 (`monte_carlo` in the config) with their own seeded streams (`tasks.seed`), disjoint from every \
@@ -325,8 +336,8 @@ pub struct TasksArgs {
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
 
-    /// List only this task (repeatable): `paper`, `paths`, `paths-accurate`, `payload` or
-    /// `conveyor`.
+    /// List only this task (repeatable): `paper`, `paths`, `paths-accurate`, `payload`,
+    /// `conveyor`, `noisy`, `saturated` or `disturbed`.
     #[arg(long, value_name = "NAME", value_parser = parse_task)]
     pub task: Vec<TaskName>,
 

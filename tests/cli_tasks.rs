@@ -32,6 +32,18 @@ heldout_count = 3
 [tasks.conveyor]
 train_count = 2
 heldout_count = 3
+
+[tasks.noisy]
+train_count = 2
+heldout_count = 2
+
+[tasks.saturated]
+train_count = 2
+heldout_count = 2
+
+[tasks.disturbed]
+train_count = 2
+heldout_count = 2
 ";
 
 fn gfsclik(args: &[&str], cwd: &Path) -> Output {
@@ -95,11 +107,30 @@ fn tasks_lists_every_task_with_its_sets() {
     let names: Vec<&str> = tasks.iter().map(|t| t["name"].as_str().unwrap()).collect();
     assert_eq!(
         names,
-        ["paper", "paths", "paths-accurate", "payload", "conveyor"]
+        [
+            "paper",
+            "paths",
+            "paths-accurate",
+            "payload",
+            "conveyor",
+            "noisy",
+            "saturated",
+            "disturbed"
+        ]
     );
     let cfg = small_config();
-    // (The conveyor's held-out set has no paper `test` at its end.)
-    let counts = [(1, 4), (3, 5), (2, 3), (2, 4), (2, 3)];
+    // (The held-out sets of conveyor and the tasks with effects have no paper `test` at
+    // their end.)
+    let counts = [
+        (1, 4),
+        (3, 5),
+        (2, 3),
+        (2, 4),
+        (2, 3),
+        (2, 2),
+        (2, 2),
+        (2, 2),
+    ];
     for (t, (train, heldout)) in tasks.iter().zip(counts) {
         let task: TaskName = t["name"].as_str().unwrap().parse().unwrap();
         assert!(!t["description"].as_str().unwrap().is_empty());
@@ -107,7 +138,13 @@ fn tasks_lists_every_task_with_its_sets() {
             t["definition_hash"],
             gfsclik_study::task::definition_hash(&cfg, task).unwrap()
         );
-        for (key, n) in [("train", train), ("heldout", heldout)] {
+        let keys: &[&str] = if task.has_ood() {
+            &["train", "heldout", "heldout_ood"]
+        } else {
+            assert!(t.get("heldout_ood").is_none());
+            &["train", "heldout"]
+        };
+        for (&key, n) in keys.iter().zip([train, heldout, heldout]) {
             let s = &t[key];
             assert_eq!(s["count"], n, "{task}/{key}");
             let attempts = s["attempts"].as_u64().unwrap();
@@ -116,7 +153,12 @@ fn tasks_lists_every_task_with_its_sets() {
             assert_eq!(rate, 1.0 - n as f64 / attempts as f64);
             assert!(s["clik_mean_fitness"].as_f64().unwrap() > 0.0);
             assert!(s["first"].is_string() && s["last"].is_string());
-            if task != TaskName::Paper {
+            let split = key.replace('_', "-");
+            if task.has_ood() {
+                // Never filtered on plain CLIK: one candidate per instance.
+                assert_eq!(attempts, n, "{task}/{key}");
+                assert_eq!(s["first"], format!("{task}/{split}:0"));
+            } else if task != TaskName::Paper {
                 // Generated sets are baseline-clean.
                 assert_eq!(s["clik_violations"], 0, "{task}/{key}");
                 assert_eq!(s["first"], format!("{task}/{key}:0"));
@@ -643,4 +685,135 @@ fn task_instances_are_scenarios() {
         p,
     );
     assert!(err.contains("<task>/<split>:<index>"), "{err}");
+}
+
+#[test]
+fn the_tasks_with_effects_are_listed_with_their_ranges_and_simulated() {
+    let dir = workdir();
+    let p = dir.path();
+    let v = json(
+        &[
+            "tasks",
+            "--json",
+            "--config",
+            "small.toml",
+            "--task",
+            "noisy",
+            "--task",
+            "saturated",
+            "--task",
+            "disturbed",
+        ],
+        p,
+    );
+    let tasks = v["tasks"].as_array().unwrap();
+    assert_eq!(tasks.len(), 3);
+    let noisy = &tasks[0]["parameters"];
+    assert_eq!(noisy["tasks.noisy.ranges.encoder_bits"][0], 16);
+    assert_eq!(noisy["tasks.noisy.ood.q_noise_rad"][1], 1.5e-4);
+    let sat = &tasks[1]["parameters"];
+    assert_eq!(sat["tasks.saturated.ranges.limit_factor"][0], 1.5);
+    assert_eq!(sat["tasks.saturated.ood.limit_factor"][1], 1.4);
+    let dist = &tasks[2]["parameters"];
+    assert_eq!(dist["tasks.disturbed.ranges.delay_steps"][1], 3);
+    assert_eq!(dist["tasks.disturbed.ood.impulse_n"][1], 20.0);
+    for t in tasks {
+        assert_eq!(t["heldout_ood"]["count"], 2);
+    }
+    // The text listing names the ranges and the third set.
+    let text = ok(&["tasks", "--config", "small.toml", "--task", "noisy"], p);
+    assert!(
+        text.contains("tasks.noisy.ood.encoder_bits = [13,14]"),
+        "{text}"
+    );
+    assert!(text.contains("held-out (ood)") && text.contains("noisy/heldout-ood:0"));
+    // One instance of each split simulates; the JSON is that of the instance's own episode.
+    for id in [
+        "noisy/heldout:1",
+        "noisy/heldout-ood:1",
+        "saturated/train:0",
+        "disturbed/heldout-ood:0",
+    ] {
+        let sim = json(
+            &[
+                "simulate",
+                "--scenario",
+                id,
+                "--controller",
+                "clik",
+                "--config",
+                "small.toml",
+                "--json",
+            ],
+            p,
+        );
+        assert_eq!(sim["scenario"], id);
+        assert!(sim["effort"].as_f64().unwrap() > 0.0);
+        let again = json(
+            &[
+                "simulate",
+                "--scenario",
+                id,
+                "--controller",
+                "clik",
+                "--config",
+                "small.toml",
+                "--json",
+            ],
+            p,
+        );
+        assert_eq!(sim, again, "{id} is not seeded");
+    }
+    // The default sets: `noisy/heldout:3` exists without a config.
+    let sim = json(
+        &[
+            "simulate",
+            "--scenario",
+            "noisy/heldout:3",
+            "--controller",
+            "clik",
+            "--json",
+        ],
+        p,
+    );
+    assert_eq!(sim["scenario"], "noisy/heldout:3");
+    // No `heldout-ood` on the tasks without ranges to leave; out-of-range indices name the range.
+    let err = fails(
+        &[
+            "simulate",
+            "--scenario",
+            "paths/heldout-ood:0",
+            "--controller",
+            "clik",
+        ],
+        p,
+    );
+    assert!(
+        err.contains("heldout-ood") && err.contains("noisy"),
+        "{err}"
+    );
+    let err = fails(
+        &[
+            "simulate",
+            "--scenario",
+            "noisy/heldout-ood:2",
+            "--controller",
+            "clik",
+            "--config",
+            "small.toml",
+        ],
+        p,
+    );
+    assert!(err.contains("0..2"), "{err}");
+    // A bad range is refused with its key and value.
+    fs::write(
+        p.join("bad.toml"),
+        "[tasks.noisy.ranges]\nq_noise_rad = [0.0, 1.0]\nencoder_bits = [16, 20]\nviscous_nms = [0.0, 0.05]\ncoulomb_nm = [0.0, 0.05]\n",
+    )
+    .unwrap();
+    let err = fails(&["tasks", "--config", "bad.toml", "--task", "noisy"], p);
+    assert!(
+        err.contains("tasks.noisy.ranges.q_noise_rad") && err.contains("[0, 1]"),
+        "{err}"
+    );
 }

@@ -4,16 +4,25 @@
 //! the gain multipliers from the FIS inputs, CLIK gives the computed torque, which is held over
 //! [t_k, t_k + dt] while RK4 advances the plant. Effort accumulates τᵀτ·dt (exact for the held
 //! torque); errors and limits are checked at every t_k and at the final state.
+//!
+//! With a scenario's [`Effects`] (all off by default, and then nothing below happens): the
+//! controller observes the sensor's measurement instead of the state; its command goes through
+//! the delay line and the drives' saturation, and the applied torque is what the effort counts
+//! and RK4 integrates, with friction and pushes added in the plant; the errors, the RMSE and the
+//! limits are always those of the true state.
 
 use crate::arm::ArmParams;
 use crate::config::Config;
 use crate::control::{Clik, GainScheduler, Gains, ScheduleInput, SchedulerConfig};
+use crate::effects::{Effects, Sensor};
 use crate::error::Result;
 use crate::fitness::{fitness, FitnessConfig, Penalties, Violations};
-use crate::plant::{rk4_step_from, PlantState};
+use crate::plant::{effect_forces, rk4_step_forced, rk4_step_from, PlantState};
 use crate::scenario::Scenario;
 use crate::trajectory::RefPoint;
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
+use std::collections::VecDeque;
 use std::sync::Arc;
 
 /// Most control steps an episode may have (10⁷: about 0.5 GB of reference, plus the trace).
@@ -38,6 +47,12 @@ struct Prepared {
     plant_is_model: bool,
     /// A conveyor object changing hands: the plant from a control step on.
     handover: Option<Handover>,
+    /// The scenario's plant and sensor effects (all off for every scenario but the `noisy`,
+    /// `saturated` and `disturbed` tasks' instances).
+    effects: Effects,
+    /// The torque the drives hold before the first delayed command arrives: the controller
+    /// model's gravity torque at the start pose, G(q₀).
+    hold_torque: Vector3<f64>,
 }
 
 /// The control step at which the conveyor object changes hands: the one nearest
@@ -103,6 +118,8 @@ impl PreparedScenario {
             plant_is_model: plant == cfg.arm,
             plant,
             handover,
+            effects: scenario.effects.clone(),
+            hold_torque: cfg.arm.gravity(&Vector3::from(scenario.q0_rad)),
             clik: Clik::new(cfg.arm.clone(), cfg.controller.clone()),
             scheduler_cfg: cfg.scheduler.clone(),
             fitness_cfg: cfg.fitness.clone(),
@@ -153,12 +170,18 @@ impl PreparedScenario {
 
     /// The operating points `[e, ė]` of the FIS along a trace of this scenario: row `i` of an
     /// episode's trace is control step `i`, so this is what the scheduler saw at every step
-    /// (see [`fis_inputs_at`](Self::fis_inputs_at)).
+    /// (see [`fis_inputs_at`](Self::fis_inputs_at)); with sensor effects the trace holds the
+    /// true state, so these are the noise-free operating points.
     pub fn fis_inputs_of_trace(&self, rows: &[TraceRow]) -> Vec<[f64; 2]> {
         rows.iter()
             .enumerate()
             .map(|(k, row)| self.fis_inputs_at(k, &row.q, &row.dq))
             .collect()
+    }
+
+    /// The scenario's plant and sensor effects.
+    pub fn effects(&self) -> &Effects {
+        &self.0.effects
     }
 
     /// The fitness settings.
@@ -295,9 +318,17 @@ pub struct EpisodeResult {
     pub steps: usize,
     /// Simulated time (s).
     pub duration_s: f64,
+    /// Control steps at which the drives clamped a joint's torque to its limit
+    /// ([`Effects::torque_limit_nm`]; 0, and not serialized, without saturation).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub saturated_steps: usize,
     /// Per-step trace, when requested.
     #[serde(skip)]
     pub trace: Option<Vec<TraceRow>>,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }
 
 /// The one metrics record of an episode: what studies, comparisons and the Python runners keep
@@ -375,6 +406,8 @@ struct Tally {
     divergence: Option<Divergence>,
     /// The scenario's relative accuracy limit was exceeded (known at the end of the episode).
     rmse_limit_exceeded: bool,
+    /// Control steps with a clamped torque.
+    saturated_steps: usize,
 }
 
 impl Tally {
@@ -464,6 +497,12 @@ impl Tally {
 pub struct Episode {
     prepared: PreparedScenario,
     state: PlantState,
+    /// What the controller measures of `state` at this control step (= `state` without sensor
+    /// effects).
+    measured: PlantState,
+    sensor: Option<Sensor>,
+    /// Commands on their way to the drives (the delay line, `delay_steps` long).
+    delay: VecDeque<Vector3<f64>>,
     k: usize,
     tally: Tally,
     trace: Option<Vec<TraceRow>>,
@@ -475,18 +514,31 @@ impl Episode {
         let state = PlantState::at_rest(prepared.0.scenario.q0_rad);
         let mut tally = Tally::default();
         tally.check_state(&prepared.0, &state, 0.0);
+        let p = &*prepared.0;
+        let mut sensor = Sensor::new(&p.effects, p.dt_s);
+        let measured = measure(sensor.as_mut(), &state);
+        let delay = std::iter::repeat_n(p.hold_torque, p.effects.delay_steps).collect();
         Self {
             prepared: prepared.clone(),
             state,
+            measured,
+            sensor,
+            delay,
             k: 0,
             tally,
             trace: record_trace.then(|| Vec::with_capacity(prepared.steps())),
         }
     }
 
-    /// The plant state now.
+    /// The plant state now (the true state: what the metrics use).
     pub fn state(&self) -> &PlantState {
         &self.state
+    }
+
+    /// What the controller measures now: the state it computes this step's torque from (the
+    /// true state unless the scenario has sensor effects, [`crate::effects`]).
+    pub fn measured_state(&self) -> &PlantState {
+        &self.measured
     }
 
     /// Control steps done.
@@ -509,14 +561,15 @@ impl Episode {
         &self.prepared
     }
 
-    /// The current task-space error x_d − r₃ and its rate, from the controller's model.
+    /// The current task-space error x_d − r₃ and its rate, as the controller sees them: from its
+    /// model at the [measured state](Self::measured_state).
     pub fn tracking_error(&self) -> (nalgebra::Vector2<f64>, nalgebra::Vector2<f64>) {
         let r = self.prepared.reference(self.k.min(self.prepared.steps()));
         let obs = self
             .prepared
             .0
             .clik
-            .observe(&self.state.q, &self.state.dq, r);
+            .observe(&self.measured.q, &self.measured.dq, r);
         (obs.e, obs.edot)
     }
 
@@ -547,8 +600,18 @@ impl Episode {
         let t = self.k as f64 * dt;
         let reference = &p.reference[self.k];
         let (q, dq) = (self.state.q, self.state.dq);
-        let obs = p.clik.observe(&q, &dq, reference);
-        let (e_norm, edot_norm) = (obs.e.norm(), obs.edot.norm());
+        let sensed = self.sensor.is_some();
+        // The controller computes from the measurement; the metrics use the true state.
+        let obs = if sensed {
+            p.clik
+                .observe(&self.measured.q, &self.measured.dq, reference)
+        } else {
+            p.clik.observe(&q, &dq, reference)
+        };
+        let truth = sensed.then(|| p.clik.observe(&q, &dq, reference));
+        let true_obs = truth.as_ref().unwrap_or(&obs);
+        let (e_norm, edot_norm) = (true_obs.e.norm(), true_obs.edot.norm());
+        let true_x = true_obs.kin.x;
         tally.sq_err_sum += e_norm * e_norm;
         tally.samples += 1;
         tally.check_errors(&p.fitness_cfg, t, e_norm, edot_norm);
@@ -558,9 +621,10 @@ impl Episode {
             e: e_in,
             edot: edot_in,
         });
+        let (qc, dqc) = (self.measured.q, self.measured.dq);
         let ddq =
             p.clik
-                .joint_acceleration(&obs, &q, &dq, reference, gains.kp_scale, gains.kd_scale);
+                .joint_acceleration(&obs, &qc, &dqc, reference, gains.kp_scale, gains.kd_scale);
         let tau = ddq
             .map(|ddq| p.clik.torque(&obs, &ddq))
             .filter(|tau| tau.iter().all(|v| v.is_finite()));
@@ -574,6 +638,15 @@ impl Episode {
                 new_penalty,
             };
         };
+        // The command goes down the delay line, the drives clamp what arrives.
+        let tau = if p.effects.delay_steps > 0 {
+            self.delay.push_back(tau);
+            self.delay.pop_front().unwrap_or(tau)
+        } else {
+            tau
+        };
+        let (tau, clamped) = p.effects.saturate(tau);
+        tally.saturated_steps += usize::from(clamped);
         let step_effort = tau.norm_squared() * dt;
         tally.effort += step_effort;
         if let Some(trace) = self.trace.as_mut() {
@@ -583,7 +656,7 @@ impl Episode {
                 dq: dq.into(),
                 tau: tau.into(),
                 xd: reference.x.into(),
-                x: obs.kin.x.into(),
+                x: true_x.into(),
                 kp: gains.kp_scale,
                 kd: gains.kd_scale,
             });
@@ -591,8 +664,14 @@ impl Episode {
         // Without model mismatch the controller's dynamics at this state are the plant's, and
         // give RK4's first stage for free.
         let (plant, plant_is_model) = self.prepared.plant_phase(self.k);
-        let k1 = plant_is_model.then(|| obs.dynamics.forward(&tau));
-        self.state = rk4_step_from(plant, &self.state, &tau, dt, k1);
+        if p.effects.has_plant_forces() {
+            let extra = effect_forces(plant, &p.effects, t);
+            self.state = rk4_step_forced(plant, &self.state, &tau, dt, extra);
+        } else {
+            let k1 = (plant_is_model && !sensed).then(|| obs.dynamics.forward(&tau));
+            self.state = rk4_step_from(plant, &self.state, &tau, dt, k1);
+        }
+        self.measured = measure(self.sensor.as_mut(), &self.state);
         self.k += 1;
         let t_next = self.k as f64 * dt;
         tally.check_state(p, &self.state, t_next);
@@ -646,11 +725,23 @@ impl Episode {
             velocity_violation_time_s: t.vel_time,
             rmse_limit_exceeded: t.rmse_limit_exceeded,
             divergence: t.divergence.clone(),
+            saturated_steps: t.saturated_steps,
             penalties,
             fitness: j,
             steps: self.k,
             duration_s: self.time_s(),
             trace,
+        }
+    }
+}
+
+/// The measurement of `state` by `sensor` (the state itself without one).
+fn measure(sensor: Option<&mut Sensor>, state: &PlantState) -> PlantState {
+    match sensor {
+        None => *state,
+        Some(s) => {
+            let (q, dq) = s.measure(&state.q, &state.dq);
+            PlantState { q, dq }
         }
     }
 }

@@ -11,7 +11,7 @@
 //! Developer map: `arm/` kinematics and dynamics; `plant.rs` RK4; `trajectory.rs` reference
 //! splines; `scenario.rs` training/testing/Monte Carlo; `control/` CLIK and schedulers;
 //! `fuzzy.rs` the Mamdani FIS with exact centroid; `genome.rs` the 62-gene layout and its one
-//! shared normalized decoder; `fitness.rs` eq. 15; `episode.rs` the loop; `task.rs` the benchmark tasks (training and held-out sets); `gym/` the envs (`gym/vector.rs` N of them stepped in parallel).
+//! shared normalized decoder; `effects.rs` plant and sensor effects (noise, quantization, saturation, friction, pushes, delay; all off by default); `fitness.rs` eq. 15; `episode.rs` the loop; `task.rs` the benchmark tasks (training and held-out sets); `gym/` the envs (`gym/vector.rs` N of them stepped in parallel).
 //!
 //! ```
 //! use gfsclik_env::{config::Config, control::ConstantScheduler, episode, scenario::ScenarioId};
@@ -25,6 +25,7 @@
 pub mod arm;
 pub mod config;
 pub mod control;
+pub mod effects;
 pub mod episode;
 pub mod error;
 pub mod fitness;

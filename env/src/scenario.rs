@@ -3,6 +3,7 @@
 
 use crate::arm::ArmParams;
 use crate::config::Config;
+use crate::effects::Effects;
 use crate::error::{check_range, fmt_num, EnvError, Result};
 use crate::task::{Split, TaskName};
 use crate::trajectory::{Belt, BeltEnd, Trajectory};
@@ -79,6 +80,10 @@ pub struct Scenario {
     /// episode's RMSE exceeds this (m). `None` (the paper's scenarios): absolute limits only.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub rmse_limit_m: Option<f64>,
+    /// Plant and sensor effects ([`crate::effects`]; the tasks `noisy`, `saturated` and
+    /// `disturbed` draw them), left out while all off.
+    #[serde(default, skip_serializing_if = "Effects::is_off")]
+    pub effects: Effects,
 }
 
 impl Scenario {
@@ -95,6 +100,7 @@ impl Scenario {
         }
         self.trajectory.validate("scenario.trajectory")?;
         self.plant.validate("scenario.plant")?;
+        self.effects.validate("scenario.effects")?;
         if let Some(limit) = self.rmse_limit_m {
             check_range("scenario.rmse_limit_m", limit, 0.0, 1e3)?;
         }
@@ -221,6 +227,7 @@ pub fn training() -> Scenario {
         },
         plant: PlantMismatch::default(),
         rmse_limit_m: None,
+        effects: Effects::default(),
     }
 }
 
@@ -245,6 +252,7 @@ pub fn testing() -> Scenario {
         },
         plant: PlantMismatch::default(),
         rmse_limit_m: None,
+        effects: Effects::default(),
     }
 }
 
@@ -467,6 +475,7 @@ pub(crate) fn draw(
                 trajectory,
                 plant: PlantMismatch::default(),
                 rmse_limit_m: None,
+                effects: Effects::default(),
             });
         }
     }
@@ -588,6 +597,7 @@ pub(crate) fn draw_conveyor(
                 trajectory,
                 plant: PlantMismatch::default(),
                 rmse_limit_m: None,
+                effects: Effects::default(),
             };
             scenario.validate()?;
             return Ok(scenario);

@@ -9,6 +9,17 @@
 //! | `paths-accurate` | as `paths`, Δ_P also when RMSE > rmse_ratio × plain CLIK's RMSE    ||
 //! | `payload`        | as `paths`, each with an unknown payload and link-mass errors      ||
 //! | `conveyor`       | N conveyor motions (default 16)    | 200 others (no `test`: it is static) |
+//! | `noisy`          | N paths with sensor noise, encoder quantization, friction | 200 others; `heldout-ood`: 200 outside the ranges |
+//! | `saturated`      | N paths with torque limits, payload, mass errors | 200 others; `heldout-ood`: 200 outside the ranges |
+//! | `disturbed`      | N paths with an impulse, a step force and a control delay | 200 others; `heldout-ood`: 200 outside the ranges |
+//!
+//! The last three draw per instance the effects of [`crate::effects`] from stated ranges
+//! ([`NoisyRanges`], [`SaturatedRanges`], [`DisturbedRanges`]); their held-out sets have no
+//! `test` (its path carries no drawn effects), and each has a third set, `heldout-ood`
+//! (`<task>/heldout-ood:<i>`), of the same size, drawn from the `ood` ranges outside the
+//! training ranges: `heldout` measures interpolation, `heldout-ood` extrapolation. Their
+//! instances are not filtered on plain CLIK's result (see [`TaskName::has_ood`] and
+//! `effect_instance`).
 //!
 //! A `conveyor` instance meets a point moving on a straight belt with matched position and
 //! velocity ([`crate::trajectory::Belt`]): the object is picked from the belt and placed at a
@@ -23,7 +34,7 @@
 //! trajectories (seed `monte_carlo.seed`, streams below 2³²) are never drawn again. An instance
 //! does not depend on how many others are drawn, nor in what order, nor on the thread count.
 //!
-//! A benchmark whose baseline fails on its instances mostly measures unavoidable penalties (34 of
+//! For the first four generated tasks, a benchmark whose baseline fails on its instances mostly measures unavoidable penalties (34 of
 //! the paper's 200 `mc:i` make plain CLIK leave a joint limit), so a generated instance is kept
 //! only when plain CLIK (the hand-tuned gains) incurs no penalty on it; otherwise the next
 //! candidate of the same stream is drawn, up to [`TasksConfig::max_attempts`] per instance.
@@ -31,6 +42,7 @@
 
 use crate::config::Config;
 use crate::control::{ConstantScheduler, FuzzyScheduler};
+use crate::effects::{Effects, Push};
 use crate::episode::{self, EpisodeResult, EpisodeSummary, PreparedScenario};
 use crate::error::{check_range, fmt_num, EnvError, Result};
 use crate::genome::Genome;
@@ -62,17 +74,42 @@ pub enum TaskName {
     Payload,
     /// Conveyor pick-and-place: the pick (or the place) point rides a belt.
     Conveyor,
+    /// As [`TaskName::Paths`], with sensor noise, encoder quantization and friction.
+    Noisy,
+    /// As [`TaskName::Paths`], with torque limits, an unknown payload and link-mass errors.
+    Saturated,
+    /// As [`TaskName::Paths`], with pushes on the end effector and a control delay.
+    Disturbed,
 }
 
 impl TaskName {
     /// Every task, in the order they are listed.
-    pub const ALL: [TaskName; 5] = [
+    pub const ALL: [TaskName; 8] = [
         TaskName::Paper,
         TaskName::Paths,
         TaskName::PathsAccurate,
         TaskName::Payload,
         TaskName::Conveyor,
+        TaskName::Noisy,
+        TaskName::Saturated,
+        TaskName::Disturbed,
     ];
+
+    /// Whether the task has a `heldout-ood` set (drawn outside its training ranges): the tasks
+    /// with plant and sensor effects.
+    pub fn has_ood(self) -> bool {
+        matches!(self, Self::Noisy | Self::Saturated | Self::Disturbed)
+    }
+
+    /// The splits of the task: `train`, `heldout` and, for [`has_ood`](Self::has_ood),
+    /// `heldout-ood`.
+    pub fn splits(self) -> &'static [Split] {
+        if self.has_ood() {
+            &[Split::Train, Split::Heldout, Split::HeldoutOod]
+        } else {
+            &[Split::Train, Split::Heldout]
+        }
+    }
 
     /// The task's name as written in configs and on the command line.
     pub fn as_str(self) -> &'static str {
@@ -82,6 +119,9 @@ impl TaskName {
             Self::PathsAccurate => "paths-accurate",
             Self::Payload => "payload",
             Self::Conveyor => "conveyor",
+            Self::Noisy => "noisy",
+            Self::Saturated => "saturated",
+            Self::Disturbed => "disturbed",
         }
     }
 
@@ -93,10 +133,14 @@ impl TaskName {
             Self::PathsAccurate => "as `paths`, but Δ_P also applies when an episode's RMSE exceeds rmse_ratio × plain CLIK's on the same instance",
             Self::Payload => "as `paths`, each instance with an unknown payload and link-mass errors in the plant (the controller keeps the nominal model)",
             Self::Conveyor => "conveyor pick-and-place: the reference meets a point moving on a belt with matched velocity (picked from the belt, or the mirror case, placed on it); the plant carries the object between pick and place, the model does not",
+            Self::Noisy => "as `paths`, with Gaussian noise on the measured angles, encoder quantization (speeds by finite differences) and viscous and Coulomb friction in the plant; held out also outside the training ranges (`heldout-ood`)",
+            Self::Saturated => "as `paths`, with per-joint torque limits at the drives, an unknown payload and link-mass errors; held out also outside the training ranges (`heldout-ood`)",
+            Self::Disturbed => "as `paths`, with an impulse and a step force on the end effector and a control delay of a few steps; held out also outside the training ranges (`heldout-ood`)",
         }
     }
 
-    /// The stream code of a generated set (distinct for every task and split, ≥ 1).
+    /// The stream code of a generated set (distinct for every task and split, ≥ 1; the
+    /// `heldout-ood` sets' are 100 + the task's number).
     fn stream_code(self, split: Split) -> u64 {
         let base = match self {
             Self::Paper => 0,
@@ -104,12 +148,18 @@ impl TaskName {
             Self::PathsAccurate => 2,
             Self::Payload => 3,
             Self::Conveyor => 4,
+            Self::Noisy => 5,
+            Self::Saturated => 6,
+            Self::Disturbed => 7,
         };
-        2 * base + u64::from(split == Split::Heldout) - 1
+        match split {
+            Split::HeldoutOod => 100 + base,
+            _ => 2 * base + u64::from(split == Split::Heldout) - 1,
+        }
     }
 }
 
-const TASK_FORMS: &str = "`paper`, `paths`, `paths-accurate`, `payload` or `conveyor`";
+const TASK_FORMS: &str = "`paper`, `paths`, `paths-accurate`, `payload`, `conveyor`, `noisy`, `saturated` or `disturbed`";
 
 impl FromStr for TaskName {
     type Err = EnvError;
@@ -152,6 +202,10 @@ pub enum Split {
     Train,
     /// What its solution is scored on.
     Heldout,
+    /// A second held-out set drawn outside the training ranges (extrapolation; the tasks with
+    /// effects only: [`TaskName::has_ood`]).
+    #[serde(rename = "heldout-ood")]
+    HeldoutOod,
 }
 
 impl Split {
@@ -160,6 +214,7 @@ impl Split {
         match self {
             Self::Train => "train",
             Self::Heldout => "heldout",
+            Self::HeldoutOod => "heldout-ood",
         }
     }
 }
@@ -170,10 +225,11 @@ impl FromStr for Split {
         match s {
             "train" => Ok(Self::Train),
             "heldout" => Ok(Self::Heldout),
+            "heldout-ood" => Ok(Self::HeldoutOod),
             _ => Err(EnvError::InvalidParameter {
                 name: "split".into(),
                 value: format!("`{s}`"),
-                expected: "`train` or `heldout`".into(),
+                expected: "`train`, `heldout` or `heldout-ood`".into(),
             }),
         }
     }
@@ -412,6 +468,363 @@ impl ConveyorTask {
     }
 }
 
+/// A range `[min, max]` of integers (inclusive), drawn uniformly.
+fn check_int_interval(name: &str, v: [u32; 2], lo: u32, hi: u32) -> Result<()> {
+    if lo <= v[0] && v[0] <= v[1] && v[1] <= hi {
+        Ok(())
+    } else {
+        Err(EnvError::InvalidParameter {
+            name: name.into(),
+            value: format!("[{}, {}]", v[0], v[1]),
+            expected: format!("[min, max] with {lo} ≤ min ≤ max ≤ {hi}"),
+        })
+    }
+}
+
+fn draw_in(rng: &mut ChaCha8Rng, r: [f64; 2]) -> f64 {
+    rng.gen_range(r[0]..=r[1])
+}
+
+/// The ranges the `noisy` task draws per instance (every value uniformly and independently,
+/// per joint where it is per joint; every value absolute, i.e. additive to a noise-free,
+/// frictionless arm).
+///
+/// Physical references: the sensor is a joint-side absolute encoder of 2^bits counts/rev with
+/// velocity by finite differences (17–20 bits: the RLS/Renishaw AksIM-2 family of robot-joint
+/// encoders; 14 bits: a magnetic encoder such as the ams AS5047P); the noise on q is of the
+/// order of one count of such an encoder (4.8·10⁻⁵ rad at 17 bits). Friction is that of small
+/// geared servos of the arm's size (the Dynamixel X class of the ROBOTIS OpenManipulator-X, whose
+/// links and masses are close to this arm's): Coulomb and viscous terms of a few hundredths of
+/// N·m and N·m·s/rad, about 1 % of the 4.1 N·m stall torque of an XM430-W350.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NoisyRanges {
+    /// σ of the Gaussian noise on each measured angle (rad).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub q_noise_rad: [f64; 2],
+    /// Encoder resolution in bits per revolution (an integer, drawn uniformly).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub encoder_bits: [u32; 2],
+    /// Viscous friction per joint (N·m·s/rad).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub viscous_nms: [f64; 2],
+    /// Coulomb friction per joint (N·m; smooth, tanh with v_s = 0.01 rad/s).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub coulomb_nm: [f64; 2],
+}
+
+impl NoisyRanges {
+    fn validate(&self, prefix: &str) -> Result<()> {
+        use crate::effects as fx;
+        use crate::scenario::check_interval;
+        check_interval(
+            &format!("{prefix}.q_noise_rad"),
+            self.q_noise_rad,
+            0.0,
+            fx::MAX_Q_NOISE_RAD,
+        )?;
+        check_int_interval(
+            &format!("{prefix}.encoder_bits"),
+            self.encoder_bits,
+            fx::ENCODER_BITS.0,
+            fx::ENCODER_BITS.1,
+        )?;
+        check_interval(
+            &format!("{prefix}.viscous_nms"),
+            self.viscous_nms,
+            0.0,
+            fx::MAX_FRICTION,
+        )?;
+        check_interval(
+            &format!("{prefix}.coulomb_nm"),
+            self.coulomb_nm,
+            0.0,
+            fx::MAX_FRICTION,
+        )
+    }
+
+    fn draw(&self, rng: &mut ChaCha8Rng) -> Effects {
+        let q_noise_rad = draw_in(rng, self.q_noise_rad);
+        let encoder_bits = Some(rng.gen_range(self.encoder_bits[0]..=self.encoder_bits[1]));
+        let viscous_nms = [0; 3].map(|_| draw_in(rng, self.viscous_nms));
+        let coulomb_nm = [0; 3].map(|_| draw_in(rng, self.coulomb_nm));
+        Effects {
+            q_noise_rad,
+            encoder_bits,
+            viscous_nms,
+            coulomb_nm,
+            noise_seed: rng.gen_range(0..=i64::MAX as u64),
+            ..Effects::default()
+        }
+    }
+}
+
+/// The `noisy` task: generated paths (the `paths` family) with sensor noise, encoder
+/// quantization (speeds by finite differences) and friction in the plant.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NoisyTask {
+    /// Set sizes (`heldout_count` is also the size of `heldout-ood`).
+    #[serde(flatten)]
+    pub sizes: SetSizes,
+    /// The ranges of the training and held-out sets.
+    pub ranges: NoisyRanges,
+    /// The ranges of the `heldout-ood` set (outside `ranges`: more noise, coarser encoders,
+    /// more friction).
+    pub ood: NoisyRanges,
+}
+
+impl Default for NoisyTask {
+    fn default() -> Self {
+        Self {
+            sizes: SetSizes::default(),
+            ranges: NoisyRanges {
+                q_noise_rad: [0.0, 5e-5],
+                encoder_bits: [16, 20],
+                viscous_nms: [0.0, 0.05],
+                coulomb_nm: [0.0, 0.05],
+            },
+            ood: NoisyRanges {
+                q_noise_rad: [7.5e-5, 1.5e-4],
+                encoder_bits: [13, 14],
+                viscous_nms: [0.075, 0.15],
+                coulomb_nm: [0.075, 0.15],
+            },
+        }
+    }
+}
+
+/// The ranges the `saturated` task draws per instance. The payload is additive (kg at the end
+/// effector, as `payload`), the link-mass errors and the torque limits multiplicative: each true
+/// link mass is the model's × a factor in [1 − e, 1 + e], and each joint's limit is τ_max,i =
+/// s_i · G_i, s_i drawn in `limit_factor`, where G_i is the largest static gravity torque
+/// joint i meets with the true plant (its drawn masses and payload), the arm stretched
+/// horizontally: G_i = g Σ_{j ≥ i} m_j · (distance from joint i to mass j). At the default
+/// arm G = (4.41, 2.21, 0.74) N·m without payload, so τ_max,1 ranges over 6.6–26 N·m, the class
+/// of the Dynamixel XM430-W350 (4.1 N·m stall) to XM540-W270 (10.6 N·m stall) servos of
+/// arms of this size; sizing an actuator at 1.5–3× its worst static load is the usual margin,
+/// and the `heldout-ood` factors (1.1–1.4) are an under-sized arm.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SaturatedRanges {
+    /// τ_max,i / G_i, drawn per joint.
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub limit_factor: [f64; 2],
+    /// Unknown payload (kg).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub payload_kg: [f64; 2],
+    /// Link-mass error e (each factor in [1 − e, 1 + e]).
+    pub mass_error: f64,
+}
+
+impl SaturatedRanges {
+    fn validate(&self, prefix: &str) -> Result<()> {
+        use crate::scenario::check_interval;
+        check_interval(
+            &format!("{prefix}.limit_factor"),
+            self.limit_factor,
+            0.1,
+            100.0,
+        )?;
+        check_interval(&format!("{prefix}.payload_kg"), self.payload_kg, 0.0, 100.0)?;
+        check_range(&format!("{prefix}.mass_error"), self.mass_error, 0.0, 0.9)?;
+        Ok(())
+    }
+
+    fn draw(&self, arm: &crate::arm::ArmParams, rng: &mut ChaCha8Rng) -> (PlantMismatch, Effects) {
+        let e = self.mass_error;
+        let plant = PlantMismatch {
+            payload_kg: draw_in(rng, self.payload_kg),
+            mass_scale: [0; 3].map(|_| rng.gen_range(1.0 - e..=1.0 + e)),
+        };
+        let g = static_gravity_torques(&plant.apply(arm));
+        let limits = g.map(|gi| gi * draw_in(rng, self.limit_factor));
+        let effects = Effects {
+            torque_limit_nm: Some(limits),
+            ..Effects::default()
+        };
+        (plant, effects)
+    }
+}
+
+/// The largest static gravity torque of each joint of `arm`, stretched horizontally (N·m).
+pub fn static_gravity_torques(arm: &crate::arm::ArmParams) -> [f64; 3] {
+    let l = arm.link_lengths_m;
+    let m = arm.masses_kg;
+    [0, 1, 2].map(|i| {
+        (i..3)
+            .map(|j| m[j] * l[i..=j].iter().sum::<f64>())
+            .sum::<f64>()
+            * arm.gravity_mps2
+    })
+}
+
+/// The `saturated` task: generated paths with per-joint torque limits, an unknown payload and
+/// link-mass errors ([`SaturatedRanges`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SaturatedTask {
+    /// Set sizes (`heldout_count` is also the size of `heldout-ood`).
+    #[serde(flatten)]
+    pub sizes: SetSizes,
+    /// The ranges of the training and held-out sets.
+    pub ranges: SaturatedRanges,
+    /// The ranges of the `heldout-ood` set (tighter limits, heavier payloads).
+    pub ood: SaturatedRanges,
+}
+
+impl Default for SaturatedTask {
+    fn default() -> Self {
+        Self {
+            sizes: SetSizes::default(),
+            ranges: SaturatedRanges {
+                limit_factor: [1.5, 3.0],
+                payload_kg: [0.0, 0.5],
+                mass_error: 0.1,
+            },
+            ood: SaturatedRanges {
+                limit_factor: [1.1, 1.4],
+                payload_kg: [0.5, 0.75],
+                mass_error: 0.15,
+            },
+        }
+    }
+}
+
+/// The ranges the `disturbed` task draws per instance: one impulse and one step on the end
+/// effector, each at a start time uniform in [0.5 s, T − 0.5 s] and a direction uniform in the
+/// plane, with sizes (N) and the impulse's duration (s) uniform in their ranges (the step lasts
+/// to the end of the episode), and a control delay of an integer number of control steps.
+///
+/// Physical references: the impulses (2–10 N over 20–100 ms) are a light touch or a bump —
+/// far below the ISO/TS 15066 quasi-static contact limits for a hand (140 N) —, the steps
+/// (0.5–2 N, up to the weight of a 0.2 kg object) an unmodelled constant load such as a
+/// cable's drag or a contact; 1–3 ms of delay at a 1 kHz loop is the bus cycle plus the
+/// computation of a servo network (one to three 1 kHz cycles of EtherCAT or Dynamixel
+/// Protocol 2.0 round trips).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbedRanges {
+    /// Size of the impulse (N).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub impulse_n: [f64; 2],
+    /// Duration of the impulse (s).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub impulse_s: [f64; 2],
+    /// Size of the step (N).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub step_n: [f64; 2],
+    /// Control delay (control steps, an integer, drawn uniformly).
+    #[serde(deserialize_with = "crate::limits::strict_array")]
+    pub delay_steps: [u32; 2],
+}
+
+impl DisturbedRanges {
+    fn validate(&self, prefix: &str) -> Result<()> {
+        use crate::effects as fx;
+        use crate::scenario::check_interval;
+        check_interval(
+            &format!("{prefix}.impulse_n"),
+            self.impulse_n,
+            0.0,
+            fx::MAX_PUSH_N,
+        )?;
+        check_interval(&format!("{prefix}.impulse_s"), self.impulse_s, 0.0, 10.0)?;
+        check_interval(
+            &format!("{prefix}.step_n"),
+            self.step_n,
+            0.0,
+            fx::MAX_PUSH_N,
+        )?;
+        check_int_interval(
+            &format!("{prefix}.delay_steps"),
+            self.delay_steps,
+            0,
+            fx::MAX_DELAY_STEPS as u32,
+        )
+    }
+
+    fn draw(&self, duration_s: f64, rng: &mut ChaCha8Rng) -> Effects {
+        let mut push = |size: [f64; 2], length: Option<[f64; 2]>| {
+            let start_s = rng.gen_range(0.5..=(duration_s - 0.5).max(0.5));
+            let dir = rng.gen_range(-std::f64::consts::PI..std::f64::consts::PI);
+            let f = draw_in(rng, size);
+            let duration_s = match length {
+                Some(r) => draw_in(rng, r),
+                None => duration_s - start_s,
+            };
+            Push {
+                start_s,
+                duration_s,
+                force_n: [f * dir.cos(), f * dir.sin()],
+            }
+        };
+        let impulse = push(self.impulse_n, Some(self.impulse_s));
+        let step = push(self.step_n, None);
+        Effects {
+            pushes: vec![impulse, step],
+            delay_steps: rng.gen_range(self.delay_steps[0]..=self.delay_steps[1]) as usize,
+            ..Effects::default()
+        }
+    }
+}
+
+/// The `disturbed` task: generated paths with pushes on the end effector and a control delay
+/// ([`DisturbedRanges`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DisturbedTask {
+    /// Set sizes (`heldout_count` is also the size of `heldout-ood`).
+    #[serde(flatten)]
+    pub sizes: SetSizes,
+    /// The ranges of the training and held-out sets.
+    pub ranges: DisturbedRanges,
+    /// The ranges of the `heldout-ood` set (stronger pushes, longer delays).
+    pub ood: DisturbedRanges,
+}
+
+impl Default for DisturbedTask {
+    fn default() -> Self {
+        Self {
+            sizes: SetSizes::default(),
+            ranges: DisturbedRanges {
+                impulse_n: [2.0, 10.0],
+                impulse_s: [0.02, 0.1],
+                step_n: [0.5, 2.0],
+                delay_steps: [1, 3],
+            },
+            ood: DisturbedRanges {
+                impulse_n: [10.0, 20.0],
+                impulse_s: [0.02, 0.1],
+                step_n: [2.0, 4.0],
+                delay_steps: [4, 6],
+            },
+        }
+    }
+}
+
+macro_rules! effect_task_common {
+    ($t:ty, $name:literal) => {
+        impl $t {
+            /// Whether every field has its default (then the config serializes without the
+            /// section, so the other tasks' configs, run keys and hashes stay as they were).
+            pub fn is_default(&self) -> bool {
+                *self == Self::default()
+            }
+
+            /// Checks every field; the error names the offending one.
+            pub fn validate(&self) -> Result<()> {
+                self.sizes.validate($name)?;
+                self.ranges.validate(concat!("tasks.", $name, ".ranges"))?;
+                self.ood.validate(concat!("tasks.", $name, ".ood"))
+            }
+        }
+    };
+}
+effect_task_common!(NoisyTask, "noisy");
+effect_task_common!(SaturatedTask, "saturated");
+effect_task_common!(DisturbedTask, "disturbed");
+
 /// Every task's parameters (the `[tasks]` section of a config).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -430,6 +843,15 @@ pub struct TasksConfig {
     /// The `conveyor` task (left out of the serialized config while it has its defaults).
     #[serde(skip_serializing_if = "ConveyorTask::is_default")]
     pub conveyor: ConveyorTask,
+    /// The `noisy` task (left out of the serialized config while it has its defaults).
+    #[serde(skip_serializing_if = "NoisyTask::is_default")]
+    pub noisy: NoisyTask,
+    /// The `saturated` task (left out of the serialized config while it has its defaults).
+    #[serde(skip_serializing_if = "SaturatedTask::is_default")]
+    pub saturated: SaturatedTask,
+    /// The `disturbed` task (left out of the serialized config while it has its defaults).
+    #[serde(skip_serializing_if = "DisturbedTask::is_default")]
+    pub disturbed: DisturbedTask,
 }
 
 impl Default for TasksConfig {
@@ -441,6 +863,9 @@ impl Default for TasksConfig {
             paths_accurate: AccurateTask::default(),
             payload: PayloadTask::default(),
             conveyor: ConveyorTask::default(),
+            noisy: NoisyTask::default(),
+            saturated: SaturatedTask::default(),
+            disturbed: DisturbedTask::default(),
         }
     }
 }
@@ -482,6 +907,9 @@ impl TasksConfig {
             0.9,
         )?;
         self.conveyor.validate()?;
+        self.noisy.validate()?;
+        self.saturated.validate()?;
+        self.disturbed.validate()?;
         Ok(())
     }
 
@@ -498,6 +926,9 @@ impl TasksConfig {
             TaskName::PathsAccurate => Some(self.paths_accurate.sizes),
             TaskName::Payload => Some(self.payload.sizes),
             TaskName::Conveyor => Some(self.conveyor.sizes),
+            TaskName::Noisy => Some(self.noisy.sizes),
+            TaskName::Saturated => Some(self.saturated.sizes),
+            TaskName::Disturbed => Some(self.disturbed.sizes),
         }
     }
 }
@@ -516,14 +947,26 @@ pub struct TaskDefinition {
     /// config leaves out), so that its hash changes with them. `None` for the other tasks.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub conveyor: Option<ConveyorTask>,
+    /// The `noisy` task's settings, as `conveyor`'s. `None` for the other tasks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub noisy: Option<NoisyTask>,
+    /// The `saturated` task's settings, as `conveyor`'s. `None` for the other tasks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub saturated: Option<SaturatedTask>,
+    /// The `disturbed` task's settings, as `conveyor`'s. `None` for the other tasks.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub disturbed: Option<DisturbedTask>,
 }
 
-/// The number of instances of a task's split under `cfg`.
+/// The number of instances of a task's split under `cfg` (0 for a `heldout-ood` split of a
+/// task without one).
 pub fn instance_count(cfg: &Config, task: TaskName, split: Split) -> usize {
     match (task, cfg.tasks.sizes(task), split) {
+        (_, _, Split::HeldoutOod) if !task.has_ood() => 0,
         (TaskName::Paper, _, Split::Train) => 1,
         (TaskName::Paper, _, Split::Heldout) => 1 + cfg.monte_carlo.count,
-        (TaskName::Conveyor, Some(s), Split::Heldout) => s.heldout_count,
+        (_, Some(s), Split::HeldoutOod) => s.heldout_count,
+        (t, Some(s), Split::Heldout) if t == TaskName::Conveyor || t.has_ood() => s.heldout_count,
         (_, Some(s), Split::Train) => s.train_count,
         (_, Some(s), Split::Heldout) => s.heldout_count + 1,
         (_, None, _) => unreachable!("every generated task has set sizes"),
@@ -537,6 +980,7 @@ pub fn test_index(cfg: &Config, task: TaskName) -> Option<usize> {
     match task {
         TaskName::Paper => Some(0),
         TaskName::Conveyor => None,
+        t if t.has_ood() => None,
         _ => instance_count(cfg, task, Split::Heldout).checked_sub(1),
     }
 }
@@ -549,6 +993,7 @@ pub fn ids(cfg: &Config, task: TaskName, split: Split) -> Vec<ScenarioId> {
         (TaskName::Paper, Split::Heldout) => std::iter::once(ScenarioId::Test)
             .chain((0..cfg.monte_carlo.count).map(ScenarioId::MonteCarlo))
             .collect(),
+        (TaskName::Paper, Split::HeldoutOod) => Vec::new(),
         _ => (0..instance_count(cfg, task, split))
             .map(|index| ScenarioId::Instance { task, split, index })
             .collect(),
@@ -565,6 +1010,9 @@ pub fn definition(cfg: &Config, task: TaskName) -> TaskDefinition {
         ],
         config: cfg.clone(),
         conveyor: (task == TaskName::Conveyor).then(|| cfg.tasks.conveyor.clone()),
+        noisy: (task == TaskName::Noisy).then(|| cfg.tasks.noisy.clone()),
+        saturated: (task == TaskName::Saturated).then(|| cfg.tasks.saturated.clone()),
+        disturbed: (task == TaskName::Disturbed).then(|| cfg.tasks.disturbed.clone()),
     }
 }
 
@@ -597,6 +1045,13 @@ impl TaskSet {
     /// the thread count).
     pub fn build(cfg: &Config, task: TaskName, split: Split) -> Result<Self> {
         cfg.validate()?;
+        if split == Split::HeldoutOod && !task.has_ood() {
+            return Err(EnvError::InvalidParameter {
+                name: "split".into(),
+                value: format!("`{task}/{split}`"),
+                expected: "`train` or `heldout` (only `noisy`, `saturated` and `disturbed` have `heldout-ood`)".into(),
+            });
+        }
         Self::from_ids(cfg, task, split, &ids(cfg, task, split))
     }
 
@@ -731,6 +1186,10 @@ fn generate(cfg: &Config, task: TaskName, split: Split, index: usize) -> Result<
                 TaskName::Paper => {
                     "the `paper` task's instances are `train`, `test` and `mc:<index>`".into()
                 }
+                _ if split == Split::HeldoutOod && !task.has_ood() => format!(
+                    "a split `train` or `heldout`: only `noisy`, `saturated` and `disturbed` \
+                     have `heldout-ood` (the `{task}` task has no ranges to leave)"
+                ),
                 _ => format!("an index in 0..{count} (`gfsclik tasks` lists the sets)"),
             },
         });
@@ -743,6 +1202,9 @@ fn generate(cfg: &Config, task: TaskName, split: Split, index: usize) -> Result<
         }
         baseline(cfg, &scenario)
     };
+    if task.has_ood() {
+        return effect_instance(cfg, task, split, index, name);
+    }
     if split == Split::Heldout && index == count - 1 && task != TaskName::Conveyor {
         let mut test = scenario::testing();
         test.name = name;
@@ -780,6 +1242,52 @@ fn generate(cfg: &Config, task: TaskName, split: Split, index: usize) -> Result<
         value: format!("{} candidates", cfg.tasks.max_attempts),
         expected: "settings under which plain CLIK keeps every limit on some candidate (raise tasks.max_attempts or widen monte_carlo's ranges)".into(),
     })
+}
+
+/// Instance `index` of a task with effects ([`TaskName::has_ood`]): a path of the `paths`
+/// family drawn from the instance's stream, then its effects from the same stream, from the
+/// task's `ranges` (`train`, `heldout`) or `ood` (`heldout-ood`). No candidate is refused: the
+/// generator's only refusals are geometric (a path leaving the workspace, a start pose within
+/// `joint_margin_rad` of a limit: `monte_carlo`'s rules, which no gain schedule changes), so
+/// the set counts one attempt per instance, and plain CLIK's violations on it are counted,
+/// not filtered away.
+fn effect_instance(
+    cfg: &Config,
+    task: TaskName,
+    split: Split,
+    index: usize,
+    name: String,
+) -> Result<(Instance, usize)> {
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.tasks.seed);
+    rng.set_stream((task.stream_code(split) << 32) | index as u64);
+    let mut scenario = scenario::draw(&cfg.arm, &cfg.monte_carlo, &mut rng, name)?;
+    let ood = split == Split::HeldoutOod;
+    let t = &cfg.tasks;
+    match task {
+        TaskName::Noisy => {
+            let r = if ood { &t.noisy.ood } else { &t.noisy.ranges };
+            scenario.effects = r.draw(&mut rng);
+        }
+        TaskName::Saturated => {
+            let r = if ood {
+                &t.saturated.ood
+            } else {
+                &t.saturated.ranges
+            };
+            (scenario.plant, scenario.effects) = r.draw(&cfg.arm, &mut rng);
+        }
+        TaskName::Disturbed => {
+            let r = if ood {
+                &t.disturbed.ood
+            } else {
+                &t.disturbed.ranges
+            };
+            scenario.effects = r.draw(scenario.trajectory.duration_s, &mut rng);
+        }
+        _ => unreachable!("only the tasks with effects"),
+    }
+    scenario.validate()?;
+    Ok((baseline(cfg, &scenario)?, 1))
 }
 
 #[cfg(test)]

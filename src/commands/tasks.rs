@@ -74,6 +74,95 @@ pub fn parameters(cfg: &Config, task: TaskName) -> Vec<(&'static str, Value)> {
             ]);
             v
         }
+        TaskName::Noisy => {
+            let n = &t.noisy;
+            let mut v = generated(
+                ["tasks.noisy.train_count", "tasks.noisy.heldout_count"],
+                n.sizes,
+            );
+            for (set, r) in [("ranges", &n.ranges), ("ood", &n.ood)] {
+                let k = |key: &'static str| -> &'static str {
+                    match (set, key) {
+                        ("ranges", "q") => "tasks.noisy.ranges.q_noise_rad",
+                        ("ranges", "b") => "tasks.noisy.ranges.encoder_bits",
+                        ("ranges", "v") => "tasks.noisy.ranges.viscous_nms",
+                        ("ranges", _) => "tasks.noisy.ranges.coulomb_nm",
+                        (_, "q") => "tasks.noisy.ood.q_noise_rad",
+                        (_, "b") => "tasks.noisy.ood.encoder_bits",
+                        (_, "v") => "tasks.noisy.ood.viscous_nms",
+                        _ => "tasks.noisy.ood.coulomb_nm",
+                    }
+                };
+                v.extend([
+                    (k("q"), json!(r.q_noise_rad)),
+                    (k("b"), json!(r.encoder_bits)),
+                    (k("v"), json!(r.viscous_nms)),
+                    (k("c"), json!(r.coulomb_nm)),
+                ]);
+            }
+            v
+        }
+        TaskName::Saturated => {
+            let n = &t.saturated;
+            let mut v = generated(
+                [
+                    "tasks.saturated.train_count",
+                    "tasks.saturated.heldout_count",
+                ],
+                n.sizes,
+            );
+            v.extend([
+                (
+                    "tasks.saturated.ranges.limit_factor",
+                    json!(n.ranges.limit_factor),
+                ),
+                (
+                    "tasks.saturated.ranges.payload_kg",
+                    json!(n.ranges.payload_kg),
+                ),
+                (
+                    "tasks.saturated.ranges.mass_error",
+                    json!(n.ranges.mass_error),
+                ),
+                (
+                    "tasks.saturated.ood.limit_factor",
+                    json!(n.ood.limit_factor),
+                ),
+                ("tasks.saturated.ood.payload_kg", json!(n.ood.payload_kg)),
+                ("tasks.saturated.ood.mass_error", json!(n.ood.mass_error)),
+            ]);
+            v
+        }
+        TaskName::Disturbed => {
+            let n = &t.disturbed;
+            let mut v = generated(
+                [
+                    "tasks.disturbed.train_count",
+                    "tasks.disturbed.heldout_count",
+                ],
+                n.sizes,
+            );
+            v.extend([
+                (
+                    "tasks.disturbed.ranges.impulse_n",
+                    json!(n.ranges.impulse_n),
+                ),
+                (
+                    "tasks.disturbed.ranges.impulse_s",
+                    json!(n.ranges.impulse_s),
+                ),
+                ("tasks.disturbed.ranges.step_n", json!(n.ranges.step_n)),
+                (
+                    "tasks.disturbed.ranges.delay_steps",
+                    json!(n.ranges.delay_steps),
+                ),
+                ("tasks.disturbed.ood.impulse_n", json!(n.ood.impulse_n)),
+                ("tasks.disturbed.ood.impulse_s", json!(n.ood.impulse_s)),
+                ("tasks.disturbed.ood.step_n", json!(n.ood.step_n)),
+                ("tasks.disturbed.ood.delay_steps", json!(n.ood.delay_steps)),
+            ]);
+            v
+        }
     }
 }
 
@@ -130,6 +219,10 @@ pub struct TaskInfo {
     pub train: SetInfo,
     /// The held-out set.
     pub heldout: SetInfo,
+    /// The held-out set drawn outside the training ranges (`noisy`, `saturated`,
+    /// `disturbed` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub heldout_ood: Option<SetInfo>,
 }
 
 /// Every task of `tasks` with both sets built under `cfg`.
@@ -151,6 +244,11 @@ pub fn describe(cfg: &Config, tasks: &[TaskName]) -> Result<Vec<TaskInfo>> {
                 definition_hash: definition_hash(cfg, task)?,
                 train: SetInfo::of(&build(Split::Train)?),
                 heldout: SetInfo::of(&build(Split::Heldout)?),
+                heldout_ood: if task.has_ood() {
+                    Some(SetInfo::of(&build(Split::HeldoutOod)?))
+                } else {
+                    None
+                },
             })
         })
         .collect()
@@ -183,8 +281,11 @@ pub fn run(args: &TasksArgs) -> Result<String> {
          A set's fitness is the mean J over its instances; one evaluation on N instances costs N \
          episodes.\n\
          Generated instances come from the `monte_carlo` path family with their own streams; a \
-         candidate is kept\nonly when plain CLIK keeps every limit on it (rejected = candidates \
-         drawn − instances).\n",
+         candidate of `paths`,\n`paths-accurate`, `payload` and `conveyor` is kept only when \
+         plain CLIK keeps every limit on it (rejected = candidates\ndrawn − instances); `noisy`, \
+         `saturated` and `disturbed` keep every candidate and add a `heldout-ood` set drawn\n\
+         outside their training ranges (`ranges` draws the training and held-out sets, `ood` \
+         the other).\n",
     );
     for t in &list {
         let _ = writeln!(out, "\n{} — {}", t.name, t.description);
@@ -193,7 +294,12 @@ pub fn run(args: &TasksArgs) -> Result<String> {
             .map(|(k, v)| format!("{k} = {v}"))
             .collect();
         let _ = writeln!(out, "  parameters       {}", params.join(", "));
-        for (label, s) in [("training set", &t.train), ("held-out set", &t.heldout)] {
+        let sets = [
+            Some(("training set", &t.train)),
+            Some(("held-out set", &t.heldout)),
+            t.heldout_ood.as_ref().map(|s| ("held-out (ood)", s)),
+        ];
+        for (label, s) in sets.into_iter().flatten() {
             let range = if s.count == 1 {
                 s.first.clone()
             } else {

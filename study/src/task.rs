@@ -125,7 +125,7 @@ pub fn evaluate_genome(
 #[derive(Debug)]
 pub struct TaskSets {
     cfg: Config,
-    built: Mutex<BTreeMap<(TaskName, bool), Arc<TaskSet>>>,
+    built: Mutex<BTreeMap<(TaskName, &'static str), Arc<TaskSet>>>,
 }
 
 impl TaskSets {
@@ -144,7 +144,7 @@ impl TaskSets {
 
     /// Split `split` of `task`.
     pub fn get(&self, task: TaskName, split: Split) -> Result<Arc<TaskSet>> {
-        let key = (task, split == Split::Heldout);
+        let key = (task, split.as_str());
         if let Some(set) = self.lock().get(&key) {
             return Ok(set.clone());
         }
@@ -153,7 +153,7 @@ impl TaskSets {
         Ok(self.lock().entry(key).or_insert(set).clone())
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, BTreeMap<(TaskName, bool), Arc<TaskSet>>> {
+    fn lock(&self) -> std::sync::MutexGuard<'_, BTreeMap<(TaskName, &'static str), Arc<TaskSet>>> {
         // A panic while holding the lock cannot leave the map half-updated (one insert).
         self.built.lock().unwrap_or_else(|e| e.into_inner())
     }

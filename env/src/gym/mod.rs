@@ -542,12 +542,17 @@ pub const BELT_VELOCITY_BOUND_MPS: f64 = crate::trajectory::MAX_BELT_SPEED_MPS;
 /// | 2–3 | ė/ė_norm, its rate (x, y)                          | −4 L ω_div/ė_norm | 4 L ω_div/ė_norm |
 /// | 4   | FIS input e (clamped)                              | 0            | 1           |
 /// | 5   | FIS input ė (clamped)                              | −1           | 1           |
-/// | 6–8 | q, joint angles (rad)                              | −4π          | 4π          |
-/// | 9–11| q̇, joint speeds (rad/s)                            | −ω_div       | ω_div       |
+/// | 6–8 | q, measured joint angles (rad)                     | −4π          | 4π          |
+/// | 9–11| q̇, measured joint speeds (rad/s)                   | −ω_div       | ω_div       |
 /// | 12  | t/T, time fraction                                 | 0            | 1           |
 /// | 13–14 | belt velocity v·d (x, y; m/s), `Belt` only       | −2           | 2           |
 /// | 15  | (t − t_h)/T, signed time to the hand-over, `Belt` only | −1       | 1           |
 /// | 16  | 1 while the arm holds the object, else 0, `Belt` only | 0         | 1           |
+///
+/// Entries 0–11 are what the controller measures ([`Episode::measured_state`]): with the sensor
+/// effects of the `noisy` task (noise, encoder quantization, finite-difference speeds) they
+/// are the noisy values, never the true state; without them, the true state. The layout is
+/// the same either way.
 ///
 /// t_h is [`Belt::handover_s`](crate::trajectory::Belt::handover_s), T the trajectory's
 /// duration; entry 16 follows the plant's own rule
@@ -645,7 +650,9 @@ impl ScheduleObservation {
         let cfg = prepared.scheduler_config();
         let (e, edot) = episode.tracking_error();
         let (e_in, edot_in) = cfg.fis_inputs(&e, &edot);
-        let s = episode.state();
+        // What a real controller could know: the measurement, never the true state (the same
+        // values without sensor effects).
+        let s = episode.measured_state();
         out.extend_from_slice(&[e.x / cfg.e_norm_m, e.y / cfg.e_norm_m]);
         out.extend_from_slice(&[edot.x / cfg.edot_norm_mps, edot.y / cfg.edot_norm_mps]);
         out.extend_from_slice(&[e_in, edot_in]);
