@@ -64,9 +64,11 @@ pub(crate) fn task_set(
 
 /// Parses the `task` and `split` arguments (errors name the value and the accepted forms).
 pub(crate) fn task_and_split(task: &NameArg, split: &NameArg) -> Result<(TaskName, Split)> {
-    let forms = "`paper`, `paths`, `paths-accurate`, `payload` or `conveyor`";
+    let forms = "`paper`, `paths`, `paths-accurate`, `payload`, `conveyor`, `noisy`, `saturated` or `disturbed`";
     let task: TaskName = task.get("task", forms)?.parse()?;
-    let split: Split = split.get("split", "`train` or `heldout`")?.parse()?;
+    let split: Split = split
+        .get("split", "`train`, `heldout` or `heldout-ood`")?
+        .parse()?;
     Ok((task, split))
 }
 
@@ -101,8 +103,10 @@ fn metrics_dict<'py>(py: Python<'py>, m: &EpisodeMetrics) -> Result<Bound<'py, P
 /// "train_count", "heldout_count", "train", "heldout", "definition_hash"}``, where ``train``
 /// and ``heldout`` are the instance names in set order (each a scenario name that
 /// :func:`simulate`, ``reset(options={"scenario": ...})`` and the CLI accept) and
-/// ``definition_hash`` the hash of the task's definition kept in study records. Nothing is
-/// built (the names do not need the instances).
+/// ``definition_hash`` the hash of the task's definition kept in study records; the tasks with
+/// plant and sensor effects (``noisy``, ``saturated``, ``disturbed``) also have
+/// ``"heldout_ood_count"`` and ``"heldout_ood"``, their set drawn outside the training ranges.
+/// Nothing is built (the names do not need the instances).
 ///
 /// Args:
 ///     config: ``None``, a dict of config sections, or a ``.toml``/``.json`` path (its
@@ -116,10 +120,17 @@ fn tasks<'py>(py: Python<'py>, config: Option<&Bound<'py, PyAny>>) -> Result<Bou
         let d = PyDict::new(py);
         d.set_item("task", t.as_str())?;
         d.set_item("description", t.description())?;
+        let ood = t
+            .has_ood()
+            .then_some((Split::HeldoutOod, "heldout_ood", "heldout_ood_count"));
         for (split, key, count_key) in [
-            (Split::Train, "train", "train_count"),
-            (Split::Heldout, "heldout", "heldout_count"),
-        ] {
+            Some((Split::Train, "train", "train_count")),
+            Some((Split::Heldout, "heldout", "heldout_count")),
+            ood,
+        ]
+        .into_iter()
+        .flatten()
+        {
             let names: Vec<String> = task::ids(&cfg, t, split)
                 .iter()
                 .map(ToString::to_string)
