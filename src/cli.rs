@@ -341,6 +341,18 @@ pub struct TasksArgs {
     #[arg(long, value_name = "NAME", value_parser = parse_task)]
     pub task: Vec<TaskName>,
 
+    /// Also measure each task's headroom for constant gains: plain CLIK, the best constant
+    /// (K_p, K_d) multiplier pair on the training set (a 7 × 7 grid in [0.25, 2], 49 episodes
+    /// per training instance) and the per-instance oracle of the same grid, on the held-out
+    /// sets (and `heldout-ood`).
+    #[arg(long)]
+    pub headroom: bool,
+
+    /// With --headroom: score on the first N instances of each held-out set (default: all;
+    /// the oracle costs 49 episodes per instance).
+    #[arg(long, value_name = "N", requires = "headroom")]
+    pub headroom_instances: Option<usize>,
+
     /// Print the list as JSON instead of a table.
     #[arg(long)]
     pub json: bool,

@@ -817,3 +817,52 @@ fn the_tasks_with_effects_are_listed_with_their_ranges_and_simulated() {
         "{err}"
     );
 }
+
+#[test]
+fn tasks_headroom_measures_tuned_constant_gains_and_the_oracle() {
+    let dir = workdir();
+    let p = dir.path();
+    let v = json(
+        &[
+            "tasks",
+            "--json",
+            "--config",
+            "small.toml",
+            "--task",
+            "disturbed",
+            "--headroom",
+            "--headroom-instances",
+            "1",
+        ],
+        p,
+    );
+    let h = &v["tasks"][0]["headroom"];
+    assert_eq!(h["tuning_episodes"], 49 * 2);
+    let grid: Vec<f64> = serde_json::from_value(h["grid"].clone()).unwrap();
+    let pair: [f64; 2] = serde_json::from_value(h["tuned_pair"].clone()).unwrap();
+    assert!(grid.contains(&pair[0]) && grid.contains(&pair[1]));
+    let sets = h["sets"].as_array().unwrap();
+    let splits: Vec<&str> = sets.iter().map(|s| s["split"].as_str().unwrap()).collect();
+    assert_eq!(splits, ["heldout", "heldout-ood"]);
+    for s in sets {
+        assert_eq!(s["count"], 1);
+        assert_eq!(s["clik"]["fitness_ratio"], 1.0);
+        let j = |k: &str| s[k]["mean_fitness"].as_f64().unwrap();
+        assert!(j("oracle") <= j("tuned") && j("oracle") <= j("clik"));
+    }
+    // Without the flag the listing has no headroom (and costs nothing more).
+    let v = json(
+        &[
+            "tasks",
+            "--json",
+            "--config",
+            "small.toml",
+            "--task",
+            "disturbed",
+        ],
+        p,
+    );
+    assert!(v["tasks"][0].get("headroom").is_none());
+    let err = fails(&["tasks", "--headroom-instances", "3"], p);
+    assert!(err.contains("--headroom"), "{err}");
+}

@@ -29,6 +29,9 @@ SMALL = {
         "paths-accurate": {"train_count": 2, "heldout_count": 2},
         "payload": {"train_count": 3, "heldout_count": 2},
         "conveyor": {"train_count": 2, "heldout_count": 2},
+        "noisy": {"train_count": 2, "heldout_count": 2},
+        "saturated": {"train_count": 2, "heldout_count": 2},
+        "disturbed": {"train_count": 2, "heldout_count": 2},
     },
     "monte_carlo": {"count": 3},
 }
@@ -49,8 +52,16 @@ def _listed(task):
 def test_tasks_list_every_task_with_its_instance_names_and_counts():
     listed = gfsclik.tasks(SMALL)
     assert [t["task"] for t in listed] == [
-        "paper", "paths", "paths-accurate", "payload", "conveyor"
+        "paper", "paths", "paths-accurate", "payload", "conveyor", "noisy", "saturated",
+        "disturbed",
     ]
+    for t in listed:
+        # Only the tasks with effects have a set drawn outside their training ranges.
+        has_ood = t["task"] in ("noisy", "saturated", "disturbed")
+        assert ("heldout_ood" in t) == has_ood
+        if has_ood:
+            assert t["heldout_ood"] == [f"{t['task']}/heldout-ood:{i}" for i in range(2)]
+            assert t["heldout"] == [f"{t['task']}/heldout:{i}" for i in range(2)]
     paper, paths = listed[0], listed[1]
     assert paper["train"] == ["train"] and paper["heldout"] == ["test", "mc:0", "mc:1", "mc:2"]
     assert paths["train"] == [f"paths/train:{i}" for i in range(3)]
@@ -156,6 +167,13 @@ def _no_warnings(check, env):
         lambda: GfsClikEnv(task="paths", config=SMALL),
         lambda: GfsClikEnv(task="payload", split="heldout", config=SMALL),
         lambda: GfsClikEnv(task="conveyor", split="heldout", config=SMALL),
+        lambda: GfsClikEnv(task="noisy", config=SMALL),
+        lambda: GfsClikEnv(task="saturated", split="heldout-ood", config=SMALL),
+        lambda: GfsClikScheduleEnv(task="noisy", decision_interval=50, config=SMALL),
+        lambda: GfsClikScheduleEnv(task="disturbed", split="heldout-ood", decision_interval=100,
+                                   config=SMALL),
+        lambda: gymnasium.make("GfsClikSchedule-v0", task="saturated", decision_interval=100,
+                               config=SMALL).unwrapped,
         lambda: gymnasium.make("GfsClik-v0", task="paths", config=SMALL).unwrapped,
         lambda: GfsClikScheduleEnv(task="paths", decision_interval=50, config=SMALL),
         lambda: gymnasium.make(
@@ -276,6 +294,9 @@ def test_native_vector_envs_on_a_task_equal_sync_vector_envs_of_the_single_envs(
     for env_id, kwargs, action in [
         ("GfsClik-v0", {"task": "paths"}, np.zeros((3, 62), np.float32)),
         ("GfsClikSchedule-v0", {"task": "payload", "decision_interval": 1500},
+         np.zeros((3, 2), np.float32)),
+        ("GfsClik-v0", {"task": "disturbed"}, np.zeros((3, 62), np.float32)),
+        ("GfsClikSchedule-v0", {"task": "noisy", "decision_interval": 1500},
          np.zeros((3, 2), np.float32)),
     ]:
         kwargs = dict(kwargs, config=SMALL)
@@ -420,3 +441,67 @@ def test_an_sb3_genome_agent_on_a_task_returns_its_final_policy_genome():
     assert gfsclik.evaluate_task(raw[None, :], "paths", config=SMALL)[0] == o.extra[
         "final_policy_fitness"
     ]
+
+
+# --- the tasks with plant and sensor effects -------------------------------------------------
+
+
+def test_the_schedule_env_observes_the_measured_state_on_the_noisy_task():
+    # A 14-bit encoder and no other noise: every observed angle is a whole count and every
+    # observed speed a whole number of counts per control period (finite differences) — the
+    # measurement, never the true state.
+    bits = 14
+    config = {
+        "tasks": {
+            "noisy": {
+                "train_count": 2,
+                "heldout_count": 2,
+                "ranges": {
+                    "q_noise_rad": [0.0, 0.0],
+                    "encoder_bits": [bits, bits],
+                    "viscous_nms": [0.0, 0.05],
+                    "coulomb_nm": [0.0, 0.05],
+                },
+            }
+        }
+    }
+    step = 2 * np.pi / 2**bits
+    env = GfsClikScheduleEnv(task="noisy", decision_interval=7, config=config)
+    obs, _ = env.reset(seed=2)
+    assert env.observation_space.shape == (13,)
+    speeds = []
+    for _ in range(40):
+        q = obs[6:9].astype(np.float64) / step
+        assert np.allclose(q, np.round(q), atol=1e-3), q
+        dq = obs[9:12].astype(np.float64) * 1e-3 / step
+        assert np.allclose(dq, np.round(dq), atol=1e-3), dq
+        speeds.append(obs[9:12].copy())
+        obs, _, terminated, _, _ = env.step(np.zeros(2, np.float32))
+        assert not terminated
+    assert np.any(np.abs(np.array(speeds)) > 0)
+    # The same instance without the encoder: the observation is the true state, off the grid.
+    clean = dict(config["tasks"]["noisy"], ranges=dict(config["tasks"]["noisy"]["ranges"],
+                                                       encoder_bits=[32, 32]))
+    env = GfsClikScheduleEnv(task="noisy", decision_interval=7,
+                             config={"tasks": {"noisy": clean}})
+    obs, _ = env.reset(seed=2)
+    for _ in range(5):
+        obs, *_ = env.step(np.zeros(2, np.float32))
+    q = obs[6:9].astype(np.float64) / step
+    assert not np.allclose(q, np.round(q), atol=1e-3)
+
+
+def test_effect_task_instances_simulate_and_evaluate_like_any_set():
+    for task in ("noisy", "saturated", "disturbed"):
+        listed = _listed(task)
+        X = _genomes(1)
+        for split in ("heldout", "heldout-ood"):
+            names = listed[split.replace("-", "_")]
+            j = gfsclik.evaluate_task(X, task, split, config=SMALL, normalized=True)[0]
+            g = gfsclik.Genome.from_normalized(X[0])
+            single = [gfsclik.simulate(n, "gfs", g, config=SMALL, trace=False).fitness
+                      for n in names]
+            assert j == pytest.approx(np.mean(single), rel=1e-12)
+    with pytest.raises(ConfigError, match="heldout-ood"):
+        gfsclik.evaluate_task(_genomes(1), "paths", "heldout-ood", config=SMALL,
+                              normalized=True)

@@ -7,6 +7,7 @@ use crate::report::num;
 use anyhow::{Context, Result};
 use gfsclik_env::config::Config;
 use gfsclik_env::task::{SetSizes, Split, TaskName, TaskSet};
+use gfsclik_study::headroom::{self, Headroom};
 use gfsclik_study::task::definition_hash;
 use serde::Serialize;
 use serde_json::{json, Map, Value};
@@ -223,6 +224,9 @@ pub struct TaskInfo {
     /// `disturbed` only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub heldout_ood: Option<SetInfo>,
+    /// The headroom for constant gains (with `--headroom` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub headroom: Option<Headroom>,
 }
 
 /// Every task of `tasks` with both sets built under `cfg`.
@@ -249,6 +253,7 @@ pub fn describe(cfg: &Config, tasks: &[TaskName]) -> Result<Vec<TaskInfo>> {
                 } else {
                     None
                 },
+                headroom: None,
             })
         })
         .collect()
@@ -265,7 +270,15 @@ pub fn run(args: &TasksArgs) -> Result<String> {
             .filter(|t| args.task.contains(t))
             .collect()
     };
-    let list = describe(&cfg, &tasks)?;
+    let mut list = describe(&cfg, &tasks)?;
+    if args.headroom {
+        for t in &mut list {
+            t.headroom = Some(
+                headroom::measure(&cfg, t.name, args.headroom_instances)
+                    .with_context(|| format!("cannot measure the headroom of `{}`", t.name))?,
+            );
+        }
+    }
     if args.json {
         let mut text = serde_json::to_string_pretty(&json!({
             "env_version": gfsclik_env::ENV_VERSION,
@@ -319,8 +332,45 @@ pub fn run(args: &TasksArgs) -> Result<String> {
             );
         }
         let _ = writeln!(out, "  definition hash  {}", t.definition_hash);
+        if let Some(h) = &t.headroom {
+            out.push_str(&headroom_text(h));
+        }
     }
     Ok(out)
+}
+
+/// The headroom table of one task.
+fn headroom_text(h: &Headroom) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "  headroom         tuned pair (m_p, m_d) = ({}, {}) on the training set ({} episodes; \
+         mean J {} against plain CLIK's {})",
+        num(h.tuned_pair[0]),
+        num(h.tuned_pair[1]),
+        h.tuning_episodes,
+        num(h.train_fitness[0]),
+        num(h.train_fitness[1]),
+    );
+    for s in &h.sets {
+        let _ = writeln!(
+            out,
+            "    {} (first {}): {:<12} {:>9} {:>12} {:>10} {:>10}",
+            s.split, s.count, "", "J ratio", "effort ratio", "RMSE ratio", "violations"
+        );
+        for (label, r) in [
+            ("plain CLIK", &s.clik),
+            ("tuned constant", &s.tuned),
+            ("oracle", &s.oracle),
+        ] {
+            let _ = writeln!(
+                out,
+                "      {label:<28} {:>9.4} {:>12.4} {:>10.4} {:>5}/{:<4}",
+                r.fitness_ratio, r.clean_effort_ratio, r.clean_rmse_ratio, r.violations, s.count
+            );
+        }
+    }
+    out
 }
 
 /// `n thing` or `n things`.

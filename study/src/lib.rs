@@ -18,6 +18,7 @@ pub mod comparison;
 pub mod error;
 pub mod execute;
 pub mod files;
+pub mod headroom;
 pub mod leaderboard;
 pub mod limits;
 pub mod lock;
