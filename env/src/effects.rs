@@ -252,9 +252,8 @@ impl Effects {
             Some(limit) => {
                 let mut clamped = false;
                 let applied = Vector3::from([0, 1, 2].map(|i| {
-                    let v = tau[i].clamp(-limit[i], limit[i]);
-                    clamped |= v != tau[i];
-                    v
+                    clamped |= tau[i].abs() > limit[i];
+                    tau[i].clamp(-limit[i], limit[i])
                 }));
                 (applied, clamped)
             }
@@ -337,7 +336,7 @@ impl Sensor {
 
 #[cfg(test)]
 mod tests {
-    #![allow(clippy::unwrap_used, clippy::float_cmp)]
+    #![allow(clippy::unwrap_used, clippy::float_cmp, clippy::type_complexity)]
     use super::*;
     use rand::SeedableRng;
 
@@ -346,10 +345,7 @@ mod tests {
         let e = Effects::default();
         assert!(e.is_off() && !e.has_sensor() && !e.has_plant_forces());
         e.validate("scenario.effects").unwrap();
-        assert_eq!(
-            serde_json::to_string(&e).unwrap().contains("encoder"),
-            false
-        );
+        assert!(!serde_json::to_string(&e).unwrap().contains("encoder"));
     }
 
     #[test]

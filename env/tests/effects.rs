@@ -93,8 +93,8 @@ fn saturation_is_never_exceeded_and_the_effort_counts_the_applied_torque() {
     let r = run(&cfg, &s, true);
     let trace = r.trace.as_ref().unwrap();
     for row in trace {
-        for i in 0..3 {
-            assert!(row.tau[i].abs() <= limits[i], "{row:?}");
+        for (tau, limit) in row.tau.iter().zip(limits) {
+            assert!(tau.abs() <= limit, "{row:?}");
         }
     }
     assert!(r.saturated_steps > 0 && r.saturated_steps <= r.steps);
