@@ -146,7 +146,8 @@ class GfsClikEnv(NativeEnv):
       ``"random"``; ``reset(options={"scenario": ...})`` overrides it for one episode (an
       instance of the env's own set is taken from the set, not generated again).
     * ``task``: a benchmark task, instead of ``scenario`` (giving both is a
-      :class:`gfsclik.ConfigError`); ``split``: its ``"train"`` (default) or ``"heldout"`` set.
+      :class:`gfsclik.ConfigError`); ``split``: its ``"train"`` (default) or ``"heldout"`` set
+      (``"heldout-ood"`` too on ``noisy``, ``saturated`` and ``disturbed``).
     * ``reward``: ``"neg_j"`` (default), ``"neg_log_j"`` or ``"signed_log"`` (see Rewards).
     * ``config``: None (the paper's settings), a dict of config sections, or a path to a
       ``.toml`` / ``.json`` config file (as the CLI's ``--config``).

@@ -61,6 +61,9 @@ class GfsClikScheduleEnv(NativeEnv):
     belt adds rows 13-16. L is the arm's reach (0.9 m by default), e_norm =
     ``scheduler.e_norm_m`` (0.2 m), ė_norm = ``scheduler.edot_norm_mps`` (1 m/s), ω_div =
     ``fitness.divergence_joint_speed_radps`` (100 rad/s, above which a run counts as diverged).
+    Rows 0-11 are what the controller measures, never the true state: on the ``noisy`` task
+    (sensor noise, encoder quantization, speeds by finite differences) they are the noisy
+    values the controller computes its torque from; elsewhere the measurement is exact.
 
     | Num | Observation                                           | Min          | Max         | Unit  |
     |-----|-------------------------------------------------------|--------------|-------------|-------|
@@ -166,7 +169,8 @@ class GfsClikScheduleEnv(NativeEnv):
       instance of the env's own set is taken from the set, not generated again).
     * ``task``: a benchmark task (``"paper"``, ``"paths"``, ``"paths-accurate"``,
       ``"payload"``, ``"conveyor"``) instead of ``scenario`` (both: :class:`gfsclik.ConfigError`); ``split``:
-      its ``"train"`` (default) or ``"heldout"`` set.
+      its ``"train"`` (default) or ``"heldout"`` set, or on ``noisy``, ``saturated`` and
+      ``disturbed`` also ``"heldout-ood"`` (drawn outside the training ranges).
     * ``config``: None, a dict of config sections, or a ``.toml`` / ``.json`` path.
     * ``render_mode``: None, ``"rgb_array"`` or ``"human"`` (pygame), drawn as ``GfsClik-v0``'s
       (the belt and its object on the conveyor task). Rendering records the end-effector path
