@@ -363,10 +363,15 @@ fn headroom_text(h: &Headroom) -> String {
             ("tuned constant", &s.tuned),
             ("oracle", &s.oracle),
         ] {
+            let ratio = |v: Option<f64>| v.map_or("–".to_string(), |v| format!("{v:.4}"));
             let _ = writeln!(
                 out,
-                "      {label:<28} {:>9.4} {:>12.4} {:>10.4} {:>5}/{:<4}",
-                r.fitness_ratio, r.clean_effort_ratio, r.clean_rmse_ratio, r.violations, s.count
+                "      {label:<28} {:>9.4} {:>12} {:>10} {:>5}/{:<4}",
+                r.fitness_ratio,
+                ratio(r.clean_effort_ratio),
+                ratio(r.clean_rmse_ratio),
+                r.violations,
+                s.count
             );
         }
     }

@@ -60,10 +60,10 @@ pub struct Row {
     pub mean_fitness: f64,
     /// Mean J / plain CLIK's.
     pub fitness_ratio: f64,
-    /// Geometric mean of effort / plain CLIK's over the clean instances.
-    pub clean_effort_ratio: f64,
-    /// Geometric mean of RMSE / plain CLIK's over the clean instances.
-    pub clean_rmse_ratio: f64,
+    /// Geometric mean of effort / plain CLIK's over the clean instances (`None` without one).
+    pub clean_effort_ratio: Option<f64>,
+    /// Geometric mean of RMSE / plain CLIK's over the clean instances (`None` without one).
+    pub clean_rmse_ratio: Option<f64>,
     /// Instances on which neither this nor plain CLIK breaks a limit.
     pub clean: usize,
     /// Instances with a violation.
@@ -138,8 +138,9 @@ fn row(pair: Option<[f64; 2]>, runs: &[EpisodeSummary], clik: &[EpisodeSummary])
         .zip(clik)
         .filter(|(r, c)| !violated(r) && !violated(c))
         .collect();
-    let geo =
-        |f: fn(&EpisodeSummary) -> f64| mean(clean.iter().map(|(r, c)| (f(r) / f(c)).ln())).exp();
+    let geo = |f: fn(&EpisodeSummary) -> f64| {
+        (!clean.is_empty()).then(|| mean(clean.iter().map(|(r, c)| (f(r) / f(c)).ln())).exp())
+    };
     let mean_fitness = mean(runs.iter().map(|r| r.fitness));
     let violations = runs.iter().filter(|r| violated(r)).count();
     Row {
@@ -233,7 +234,9 @@ mod tests {
         assert_eq!(h.sets.len(), 2);
         for s in &h.sets {
             assert_eq!(s.clik.fitness_ratio, 1.0);
-            assert_eq!(s.clik.clean_effort_ratio, 1.0);
+            let unit = (s.clik.clean > 0).then_some(1.0);
+            assert_eq!(s.clik.clean_effort_ratio, unit);
+            assert_eq!(s.clik.clean_rmse_ratio, unit);
             // The oracle picks the best pair per instance: no worse than any one pair.
             assert!(s.oracle.mean_fitness <= s.tuned.mean_fitness);
             assert!(s.oracle.mean_fitness <= s.clik.mean_fitness);
