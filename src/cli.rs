@@ -78,15 +78,25 @@ pub enum Command {
     Optimizers(OptimizersArgs),
     /// Run a comparison study (optimizers × seeds × scenarios at one budget of episodes) from a
     /// study file and write its leaderboard.
-    #[command(long_about = BENCH_LONG_ABOUT)]
+    #[command(long_about = bench_long_about())]
     Bench(BenchArgs),
 }
 
-const BENCH_LONG_ABOUT: &str = "\
-Run a comparison study and write its leaderboard. A study is optimizers × seeds × training \
-scenarios at one budget counted in closed-loop episodes (one GA evaluation = one episode); each \
-run's best solution is re-scored on its training scenario, tested on the testing scenario and \
-compared with plain CLIK on the Monte Carlo set.
+/// `gfsclik bench --help`: the study file's schema is the study crate's one annotated example.
+fn bench_long_about() -> String {
+    let schema: String = gfsclik_study::spec::STUDY_FILE_EXAMPLE
+        .lines()
+        .map(|l| format!("  {l}\n"))
+        .collect();
+    format!("{BENCH_INTRO}\nThe study file (TOML; every key, docs/STUDIES.md):\n{schema}\n{BENCH_OUTRO}")
+}
+
+const BENCH_INTRO: &str = "\
+Run a comparison study and write its leaderboard. A study is optimizers × seeds × benchmark \
+tasks at one budget counted in closed-loop episodes (one GA evaluation of one instance = one \
+episode); each run trains on its task's training set, and its best solution is scored against \
+plain CLIK on the task's held-out set (on `paper`: the testing scenario and the Monte Carlo set), \
+which the board ranks on.
 
 This command runs the `plugin` entries (bundled GA, CMA-ES, random search, or any plugin \
 library). `sb3` (stable-baselines3 agents) and `python` (Python ask/tell optimizers such as \
@@ -99,40 +109,11 @@ anytime curve, best genome, evaluation, wall time. Rewritten atomically after ea
 study resumes where it stopped (finished runs, found by key, are not redone).
   leaderboard.json  every metric: median and quartiles over seeds, rank-sum test, anytime curves
   LEADERBOARD.md    the board, with provenance (env/fitness version, config hash, commit)
-  convergence.svg   median best J against episodes (and convergence.png)
+  convergence-<task>.svg / .png   median best training J against episodes, per task
+  controllers/      the median run's controller sheet of each genome entry
+";
 
-The study file (TOML):
-  name = \"leaderboard\"        # names the study (default: the file stem)
-  description = \"...\"         # optional, shown on the board
-  out = \"../leaderboard\"      # output directory, relative to the file (default <name>-study)
-  seeds = 10                  # seeds 1..=10, or a list: seeds = [1, 5, 9]
-  budget = 2000               # closed-loop episodes per run
-  scenarios = [\"train\"]       # training scenarios (default [\"train\"])
-  test_scenario = \"test\"      # default \"test\"
-  monte_carlo = 200           # Monte Carlo trajectories per evaluation (0: none)
-  reference = \"ga\"            # the entry the rank-sum test compares against (default \"ga\")
-  [config]                    # optional environment settings (keys of `gfsclik config`)
-
-  [[optimizers]]              # one per row
-  id = \"ga\"                   # row name
-  kind = \"plugin\"             # plugin | sb3 | python
-  plugin = \"ga\"               # bundled name, search-path name, or library path (default: id)
-  config = { population_size = 20 }  # hyperparameters over the plugin's defaults
-
-  [[optimizers]]
-  id = \"ppo-schedule\"
-  kind = \"sb3\"
-  algorithm = \"PPO\"           # PPO, A2C, SAC, TD3, DDPG
-  env = \"GfsClikSchedule-v0\"  # or GfsClik-v0
-  decision_interval_ms = 50   # GfsClikSchedule-v0 only
-  hyperparameters = { n_steps = 1024 }
-
-  [[optimizers]]
-  id = \"pycma\"
-  kind = \"python\"
-  factory = \"gfsclik.bench.optimizers:PyCma\"
-  config = { popsize = 20 }
-
+const BENCH_OUTRO: &str = "\
 Every random draw comes from the run seed: the same study gives the same records and board \
 (except wall times) whatever the thread count. docs/STUDIES.md has a worked example.
 
@@ -167,7 +148,8 @@ file is left untouched.
 Examples:
   gfsclik simulate --scenario train --controller clik
   gfsclik simulate --scenario test --controller gfs --genome best.json --json
-  gfsclik simulate --scenario mc:17 --controller gfs --trace mc17.csv --plot mc17.svg";
+  gfsclik simulate --scenario mc:17 --controller gfs --trace mc17.csv --plot mc17.svg
+  gfsclik simulate --scenario paths/heldout:3 --controller clik --json   # a task instance";
 
 const SCENARIOS_LONG_ABOUT: &str = "\
 List the scenarios that `simulate --scenario` accepts: `train` and `test` (the paper's start \
@@ -254,8 +236,9 @@ impl Controller {
 /// Arguments of `gfsclik simulate`.
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// Scenario: `train`, `test` or `mc:<index>` (Monte Carlo, index in 0..count; count is
-    /// `monte_carlo.count` in the configuration, default 200). See `gfsclik scenarios`.
+    /// Scenario: `train`, `test`, `mc:<index>` (Monte Carlo, index in 0..count; count is
+    /// `monte_carlo.count` in the configuration, default 200), or an instance of a task's set,
+    /// `<task>/<split>:<index>` (e.g. `paths/heldout:3`). See `gfsclik scenarios --help`.
     #[arg(long, value_name = "ID", value_parser = parse_scenario)]
     pub scenario: ScenarioId,
 

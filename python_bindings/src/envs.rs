@@ -20,7 +20,7 @@ use gfsclik_env::EnvError;
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::intern;
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyDict, PyString, PyTuple};
 
 /// The accepted scenario names, for error messages.
 const SCENARIO_FORMS: &str =
@@ -400,15 +400,28 @@ pub struct PyScheduleEnvCore {
     /// multipliers in [0, gain_scale].
     bounds: Bounds,
     obs: Vec<f64>,
+    /// The current episode's scenario name as a Python string, made once per reset and put in
+    /// every step's info (`info["scenario"]`).
+    scenario_py: Option<Py<PyString>>,
+    /// The K_p and K_d multipliers of the last step (None before the first step of an
+    /// episode), for the rendered frame's text.
+    gains: Option<(f64, f64)>,
 }
 
 impl PyScheduleEnvCore {
-    /// The per-step info dict: effort, penalty, time_s, kp, kd; on the terminal step also
-    /// `fitness` (J) and `episode_result` (the episode's metrics, as `GenomeEnvCore`'s info; not
-    /// `episode`, which gymnasium's RecordEpisodeStatistics and SB3's Monitor write).
-    fn info<'py>(py: Python<'py>, out: &StepCore) -> Result<Bound<'py, PyDict>> {
+    /// The per-step info dict: effort, penalty, time_s, kp, kd, scenario; on the terminal step
+    /// also `fitness` (J) and `episode_result` (the episode's metrics, as `GenomeEnvCore`'s
+    /// info; not `episode`, which gymnasium's RecordEpisodeStatistics and SB3's Monitor write).
+    fn info<'py>(
+        py: Python<'py>,
+        out: &StepCore,
+        scenario: Option<&Py<PyString>>,
+    ) -> Result<Bound<'py, PyDict>> {
         let info = PyDict::new(py);
         let i = &out.info;
+        if let Some(name) = scenario {
+            info.set_item(intern!(py, "scenario"), name.bind(py))?;
+        }
         info.set_item(intern!(py, "effort"), i.effort)?;
         info.set_item(intern!(py, "penalty"), i.penalty)?;
         info.set_item(intern!(py, "time_s"), i.time_s)?;
@@ -496,6 +509,8 @@ impl PyScheduleEnvCore {
             record_path,
             bounds,
             obs: Vec::with_capacity(SCHEDULE_BELT_OBS_DIM),
+            scenario_py: None,
+            gains: None,
         })
     }
 
@@ -614,6 +629,12 @@ impl PyScheduleEnvCore {
         self.env.scenario().map(|s| s.name.clone())
     }
 
+    /// The (K_p, K_d) multipliers the last step applied, or None before an episode's first step.
+    #[getter]
+    fn gains(&self) -> Option<(f64, f64)> {
+        self.gains
+    }
+
     /// Decision steps of a full episode of the current scenario (None before the first reset).
     #[getter]
     fn episode_decisions(&self) -> Option<usize> {
@@ -637,6 +658,11 @@ impl PyScheduleEnvCore {
         let this = &mut *guard;
         let source = scenario.map(scenario_source).transpose()?;
         let obs = this.env.reset_from(seed, source)?;
+        this.scenario_py = this
+            .env
+            .scenario()
+            .map(|s| PyString::new(py, &s.name).unbind());
+        this.gains = None;
         Ok(observation(py, &obs))
     }
 
@@ -656,7 +682,8 @@ impl PyScheduleEnvCore {
         } else {
             this.env.step_into(&action, &mut this.obs)?
         };
-        let info = Self::info(py, &out)?;
+        this.gains = Some((out.info.gains.kp_scale, out.info.gains.kd_scale));
+        let info = Self::info(py, &out, this.scenario_py.as_ref())?;
         Ok((
             observation(py, &this.obs),
             out.reward,

@@ -551,11 +551,21 @@ fn board_text(board_json: &str) -> PyResult<String> {
     Ok(board_report::board_text(&board))
 }
 
+/// The line a study prints when one of its `total` runs finishes: `[done/total] done: what (run
+/// 12 s; elapsed 3 min 05 s, ETA 41 min)` (the study crate's `progress::run_done_line`, as
+/// `gfsclik bench` prints it).
+#[pyfunction]
+fn run_done_line(done: usize, total: usize, what: &str, run_s: f64, elapsed_s: f64) -> String {
+    gfsclik_study::progress::run_done_line(done, total, what, run_s, elapsed_s)
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<StudyCore>()?;
     m.add_function(wrap_pyfunction!(board_text, m)?)?;
     m.add_function(wrap_pyfunction!(check_entry, m)?)?;
     m.add_function(wrap_pyfunction!(rank_sum, m)?)?;
     m.add_function(wrap_pyfunction!(format_number, m)?)?;
+    m.add_function(wrap_pyfunction!(run_done_line, m)?)?;
+    m.add("STUDY_FILE_EXAMPLE", gfsclik_study::spec::STUDY_FILE_EXAMPLE)?;
     Ok(())
 }

@@ -225,10 +225,22 @@ def test_the_command_line(tmp_path: pathlib.Path) -> None:
     for needle in ["[[optimizers]]", "closed-loop episodes", "runs.jsonl", "decision_interval_ms",
                    "factory", "resumes"]:
         assert needle in help_.stdout, needle
+    # The schema in the help is the study crate's one example, line for line (argparse's raw
+    # formatter keeps it), so it names every key the parser accepts (a Rust test checks that).
+    for line in gfsclik._core.STUDY_FILE_EXAMPLE.splitlines():
+        assert f"  {line}" in help_.stdout, line
     path = _study(tmp_path)
     done = run("--config", str(path), "--only", "ga", "--no-progress")
     assert done.returncode == 0, done.stderr
     assert "plain CLIK" in done.stdout and "ga" in done.stdout
+    assert "done:" not in done.stderr
+    # stderr is a pipe here, as when a study's output goes to a log: no bars, but a line per
+    # finished run with the count and an ETA.
+    logged = run("--config", str(path), "--only", "ga", "--out", "logged")
+    assert logged.returncode == 0, logged.stderr
+    lines = [l for l in logged.stderr.splitlines() if "] done: ga on " in l]
+    assert len(lines) == 2 and lines[0].startswith("[1/2] done: ga on ") and "ETA" in lines[0]
+    assert lines[1].startswith("[2/2]") and lines[1].endswith("ETA 0 ms)"), lines
     bad = tmp_path / "bad.toml"
     bad.write_text(STUDY.format(budget=0))
     res = run("--config", str(bad))

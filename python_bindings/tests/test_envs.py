@@ -79,6 +79,41 @@ def test_checkers_pass_through_gymnasium_make():
         assert all("different from the unwrapped version" in str(w.message) for w in caught)
 
 
+#: An install without pygame (the package's own dependencies only): pygame is hidden before
+#: gfsclik is imported, then both checkers run on ``gymnasium.make(...).unwrapped`` with the
+#: render check, which makes the env in every mode it advertises.
+_WITHOUT_PYGAME = """
+import sys, warnings
+sys.modules["pygame"] = None
+import gymnasium, gfsclik
+from gymnasium.utils.env_checker import check_env
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+for env_id in ("GfsClik-v0", "GfsClikSchedule-v0"):
+    env = gymnasium.make(env_id).unwrapped
+    assert env.metadata["render_modes"] == ["rgb_array"], env.metadata
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env)
+        sb3_check_env(gymnasium.make(env_id).unwrapped)
+    assert [str(w.message) for w in caught] == [], [str(w.message) for w in caught]
+    try:
+        type(env)(render_mode="human")
+    except gfsclik.ConfigError as e:
+        assert "needs pygame" in str(e), e
+    else:
+        raise AssertionError("human mode without pygame was accepted")
+print("ok")
+"""
+
+
+def test_checkers_pass_on_an_install_without_pygame():
+    import subprocess
+    import sys
+
+    res = subprocess.run([sys.executable, "-c", _WITHOUT_PYGAME], capture_output=True, text=True)
+    assert res.returncode == 0 and res.stdout.strip() == "ok", res.stderr
+
+
 def test_raw_multiplier_space_only_draws_the_normalization_advice():
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
@@ -174,7 +209,7 @@ def test_the_conveyor_task_adds_the_belt_entries_and_the_others_keep_13():
 def test_observations_describe_the_scenario():
     env = GfsClikEnv()
     obs, info = env.reset(seed=0)
-    assert info == {}
+    assert info == {"scenario": "train"}
     assert obs.dtype == np.float32 and obs.shape == (14,)
     np.testing.assert_allclose(obs[:3], [0.1311, -0.5174, 1.5273], rtol=1e-6)
     assert obs[13] == pytest.approx(6.0)
@@ -186,6 +221,25 @@ def test_observations_describe_the_scenario():
     for key in ("effort", "rmse", "max_position_error", "max_velocity_error", "fitness"):
         assert isinstance(info[key], float) and math.isfinite(info[key])
     assert info["position_violated"] is False and info["joint_limit_violated"] is False
+
+
+def test_info_names_the_scenario_at_reset_and_on_every_step():
+    # As python_bindings/README.md documents: `info["scenario"]` at reset and on every step of
+    # the schedule env, also when each reset draws an instance of a task's set.
+    env = GfsClikScheduleEnv(decision_interval=500, task="paths")
+    for seed in (0, 1):
+        _, info = env.reset(seed=seed)
+        name = info["scenario"]
+        assert name == env.scenario_name and name.startswith("paths/train:")
+        while True:
+            _, _, terminated, _, info = env.step(np.zeros(2, np.float32))
+            assert info["scenario"] == name
+            if terminated:
+                break
+        assert info["episode_result"]["scenario"] == name
+    genome = GfsClikEnv(scenario="mc:3")
+    assert genome.reset(seed=0)[1] == {"scenario": "mc:3"}
+    assert genome.step(NEUTRAL)[4]["scenario"] == "mc:3"
 
 
 # --- seeding and determinism ----------------------------------------------------------------
@@ -440,6 +494,29 @@ def test_rgb_array_frames_show_the_arm_and_change_as_it_moves():
     g.step(NEUTRAL)
     after = g.render()  # with the whole end-effector path
     assert before.shape == (500, 500, 3) and not np.array_equal(before, after)
+
+
+def test_frames_carry_the_time_and_the_gain_multipliers_as_text():
+    from gfsclik.envs.rendering import TEXT, ArmRenderer, draw_text, text_width
+
+    env = GfsClikScheduleEnv(decision_interval=100, render_mode="rgb_array")
+    env.reset(seed=0)
+    assert env.unwrapped._core.gains is None
+    env.step(np.array([0.5, -0.5], np.float32))  # multipliers (1.5, 0.5) at gain_scale 2
+    assert env.unwrapped._core.gains == pytest.approx((1.5, 0.5))
+    frame = env.render()
+    # The text is the renderer's own: drawing the same strings on a blank frame of the same
+    # data gives the same ink in the text rows.
+    expected = np.zeros_like(frame)
+    draw_text(expected, "t = 0.10 s / 6.00 s", 6, 6)
+    draw_text(expected, "Kp x1.50  Kd x0.50", 6, 24)
+    ink = np.all(expected == np.array(TEXT, np.uint8), axis=-1)
+    assert ink.sum() > 200
+    assert np.all(frame[ink] == np.array(TEXT, np.uint8))
+    # The bar's label, and no gain text before a step or on the genome env.
+    assert _has(frame[-30:, :40], TEXT)
+    blank = ArmRenderer().frame(env.unwrapped._core.render_data())
+    assert not _has(blank[20:40, 6 : 6 + text_width("Kp x1.50  Kd x0.50")], TEXT)
 
 
 def _has(frame: np.ndarray, colour: "tuple[int, int, int]") -> bool:

@@ -675,6 +675,15 @@ def test_run_result_to_dict_is_json():
     assert d["best_fitness"] == r.best_fitness and len(d["best_x"]) == 2
 
 
+def test_run_result_repr_is_one_short_line():
+    r = gfsclik.run(gfsclik.Optimizer("random", [(-1, 1)] * 62, seed=5), sphere, 400,
+                    progress=False)
+    text = repr(r)
+    assert "\n" not in text and len(text) < 300, text
+    assert "optimizer='random'" in text and "evaluations=400" in text
+    assert f"curve=<{len(r.curve)} points>" in text and "best_x=<62 values>" in text
+
+
 # --- run() is the Rust driver: foreign optimizers, exceptions, threads -----------------------
 
 

@@ -89,6 +89,7 @@ pub fn run(args: &BenchArgs) -> Result<String> {
             "interrupted: the current run stops and is not recorded (finished runs are); the \
              board is written, and the same command resumes (Ctrl-C again to abort)",
         );
+        let started = std::time::Instant::now();
         for (i, p) in plugin_runs.iter().enumerate() {
             let entry = study
                 .entry(&p.optimizer)
@@ -103,10 +104,23 @@ pub fn run(args: &BenchArgs) -> Result<String> {
                     p.seed
                 );
             }
+            let run_started = std::time::Instant::now();
             match study.run_plugin(&evaluator, entry, &p.target, p.seed, &bars, &STOP)? {
                 Some(record) => {
                     file.append(record)?;
                     ran += 1;
+                    if progress {
+                        eprintln!(
+                            "{}",
+                            gfsclik_study::progress::run_done_line(
+                                i + 1,
+                                plugin_runs.len(),
+                                &format!("{} on {} seed {}", p.optimizer, p.scenario, p.seed),
+                                run_started.elapsed().as_secs_f64(),
+                                started.elapsed().as_secs_f64(),
+                            )
+                        );
+                    }
                 }
                 None => {
                     interrupted = true;

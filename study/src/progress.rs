@@ -78,9 +78,59 @@ impl Progress for DecileLines {
     }
 }
 
+/// The line a study prints when one of its `total` runs finishes, for logs (stderr not a
+/// terminal; a board takes hours): `[done/total] what (run 12 s; elapsed 3 min 05 s, ETA 41 min)`.
+/// The ETA assumes the remaining runs cost what the finished ones did on average; runs found
+/// in the records are not counted. Both study runners (`gfsclik bench`, `python -m
+/// gfsclik.bench`) print it.
+pub fn run_done_line(done: usize, total: usize, what: &str, run_s: f64, elapsed_s: f64) -> String {
+    let remaining = total.saturating_sub(done);
+    let eta = if done == 0 {
+        "unknown".to_owned()
+    } else {
+        duration_text(elapsed_s / done as f64 * remaining as f64)
+    };
+    format!(
+        "[{done}/{total}] done: {what} (run {}; elapsed {}, ETA {eta})",
+        duration_text(run_s),
+        duration_text(elapsed_s)
+    )
+}
+
+/// A duration for people: `850 ms`, `12 s`, `3 min 05 s`, `2 h 07 min`.
+pub fn duration_text(seconds: f64) -> String {
+    if !seconds.is_finite() || seconds < 0.0 {
+        return "unknown".to_owned();
+    }
+    if seconds < 1.0 {
+        return format!("{:.0} ms", seconds * 1e3);
+    }
+    let s = seconds.round() as u64;
+    match s {
+        0..=59 => format!("{s} s"),
+        60..=3599 => format!("{} min {:02} s", s / 60, s % 60),
+        _ => format!("{} h {:02} min", s / 3600, (s % 3600) / 60),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_finished_run_line_has_the_count_and_an_eta() {
+        assert_eq!(
+            run_done_line(2, 10, "ga on paths seed 2", 12.4, 30.0),
+            "[2/10] done: ga on paths seed 2 (run 12 s; elapsed 30 s, ETA 2 min 00 s)"
+        );
+        assert_eq!(
+            run_done_line(0, 3, "x", 0.25, 0.0),
+            "[0/3] done: x (run 250 ms; elapsed 0 ms, ETA unknown)"
+        );
+        assert!(run_done_line(1, 400, "x", 1.0, 3600.0).ends_with("ETA 399 h 00 min)"));
+        assert_eq!(duration_text(f64::NAN), "unknown");
+        assert_eq!(duration_text(7325.0), "2 h 02 min");
+    }
 
     #[test]
     fn a_line_per_tenth() {

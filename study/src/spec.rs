@@ -2,28 +2,9 @@
 //! on its task's held-out set), parsed and checked once, and the plan of runs it expands to,
 //! each with a stable key.
 //!
-//! ```toml
-//! name = "leaderboard"        # names the study in records and reports (default: file stem)
-//! description = "…"           # optional, shown in LEADERBOARD.md
-//! out = "../leaderboard"      # output directory, relative to this file (default: `<name>-study`)
-//! seeds = 10                  # seeds 1..=10, or an explicit list: seeds = [1, 2, 7]
-//! budget = 2000               # closed-loop episodes per run
-//! tasks = ["paper", "paths"]  # benchmark tasks (default ["paper"]; `gfsclik tasks` lists them)
-//! scenarios = ["train"]       # the `paper` task's training scenarios (default ["train"])
-//! test_scenario = "test"      # the `paper` task's testing scenario (default "test")
-//! monte_carlo = 200           # Monte Carlo trajectories in the `paper` task's held-out set
-//! reference = "ga"            # the row the rank-sum test compares against (default "ga")
-//! zero_shot = "conveyor"      # also score every genome of the other tasks, untrained, on this
-//!                             # task's held-out set (optional; not part of the run keys)
-//!
-//! [config]                    # optional environment settings over the defaults (`gfsclik config`)
-//!
-//! [[optimizers]]              # one table per row of the board; `id` names it
-//! id = "ga"
-//! kind = "plugin"             # plugin (Rust, run by both runners) | sb3 | python (Python runner)
-//! plugin = "ga"               # bundled name, a name on GFSCLIK_PLUGIN_PATH, or a library path
-//! config = { population_size = 50 }
-//! ```
+//! The schema, every key with its meaning, is [`STUDY_FILE_EXAMPLE`] (`study/src/study_file.toml`):
+//! `gfsclik bench --help`, `python -m gfsclik.bench --help` and docs/STUDIES.md show that one
+//! text, and tests check that it parses and names every key the parser accepts.
 
 use crate::error::{bail, Result, ResultExt, StudyError};
 use crate::objective::genome_space;
@@ -35,6 +16,12 @@ use gfsclik_env::task::TaskName;
 use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::{json, Map, Value};
 use std::path::{Path, PathBuf};
+
+/// An annotated study file that uses every key of the schema (top level and each entry kind),
+/// with its meaning and default: the one text of the schema that `gfsclik bench --help`,
+/// `python -m gfsclik.bench --help` and docs/STUDIES.md show. Tests check that it loads and that
+/// it names every key the parser accepts, so the help and the docs cannot drift from the code.
+pub const STUDY_FILE_EXAMPLE: &str = include_str!("study_file.toml");
 
 /// Version of the study semantics (budget counting, evaluation protocol, record layout). Part
 /// of every run key and of the config hash.
@@ -1001,6 +988,50 @@ pub fn plugin_reference(plugin: &str, dir: &Path) -> String {
 mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
+
+    /// The keys a `deny_unknown_fields` type accepts, read off the error serde gives for an
+    /// unknown one ("unknown field `…`, expected one of `a`, `b`"): the parser's own list.
+    fn accepted_keys(error: &str) -> Vec<String> {
+        let list = error
+            .split("expected one of ")
+            .nth(1)
+            .or_else(|| error.split("expected ").nth(1))
+            .unwrap_or_else(|| panic!("no key list in {error:?}"));
+        list.split(',')
+            .filter_map(|k| k.split('`').nth(1))
+            .map(str::to_owned)
+            .collect()
+    }
+
+    #[test]
+    fn the_study_file_example_loads_and_names_every_key_of_the_schema() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("example.toml");
+        let study = Study::from_toml(&path, STUDY_FILE_EXAMPLE).unwrap();
+        assert_eq!(
+            study.entries.iter().map(|e| e.kind()).collect::<Vec<_>>(),
+            [EntryKind::Plugin, EntryKind::Sb3, EntryKind::Python]
+        );
+        let written = |key: &str| {
+            STUDY_FILE_EXAMPLE
+                .lines()
+                .any(|l| l.trim_start().starts_with(&format!("{key} =")) || l.starts_with(&format!("[{key}]")) || l.starts_with(&format!("[[{key}]]")))
+        };
+        let top = toml::from_str::<StudyFile>("__probe__ = 1").unwrap_err().to_string();
+        let mut keys = accepted_keys(&top);
+        assert!(keys.len() >= 13, "{keys:?}");
+        for kind in ["plugin", "sb3", "python"] {
+            let e = serde_json::from_value::<EntrySpec>(json!({"kind": kind, "__probe__": 1}))
+                .unwrap_err()
+                .to_string();
+            let entry_keys = accepted_keys(&e);
+            assert!(entry_keys.contains(&"id".to_owned()), "{kind}: {entry_keys:?}");
+            keys.extend(entry_keys);
+        }
+        keys.extend(["kind".to_owned(), "num_cpus".to_owned()]);
+        let missing: Vec<_> = keys.iter().filter(|k| !written(k)).collect();
+        assert!(missing.is_empty(), "keys of the parser not in study_file.toml: {missing:?}");
+    }
 
     #[test]
     fn fnv1a64_matches_the_reference_vectors() {

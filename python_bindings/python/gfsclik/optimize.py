@@ -436,6 +436,17 @@ class RunResult:
     seed: int = 0
     wall_s: float = 0.0
 
+    def __repr__(self) -> str:
+        """One line: the optimizer, the outcome and the sizes, not the whole curve and
+        candidate (``to_dict()`` has everything)."""
+        return (
+            f"RunResult(optimizer={self.optimizer!r}, seed={self.seed}, "
+            f"best_fitness={self.best_fitness:.6g}, evaluations={self.evaluations}, "
+            f"generations={self.generations}, stop_reason={self.stop_reason!r}, "
+            f"best_x=<{len(self.best_x)} values>, curve=<{len(self.curve)} points>, "
+            f"wall_s={self.wall_s:.3g})"
+        )
+
     def to_dict(self) -> Dict[str, Any]:
         """The result as plain Python values (JSON-serializable)."""
         return {

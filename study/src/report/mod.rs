@@ -4,6 +4,7 @@
 //! no embedded font, no subprocess.
 
 pub mod controllers;
+pub mod findings;
 pub mod plot;
 
 use crate::error::Result;
@@ -154,6 +155,8 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
         board.budget,
         board.reference.as_deref().unwrap_or("–"),
     ));
+    md.push_str(&findings::block(board));
+    md.push('\n');
     md.push_str(&format!(
         "| provenance | |\n|---|---|\n| env version | {} |\n| fitness version | {} |\n| config hash | `{}` |\n| commit | {} |\n| gfsclik | {} |\n\n",
         board.env_version,
@@ -187,8 +190,9 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
                 )
             } else {
                 format!(
-                    ", generated from {} candidates ({rejected} rejected because plain CLIK left a limit on them), plus the paper's testing path",
-                    clik.heldout_attempts
+                    ", generated from {} candidates ({rejected} rejected because plain CLIK left a limit on them){}",
+                    clik.heldout_attempts,
+                    if clik.test.is_some() { ", plus the paper's testing path" } else { "" }
                 )
             }
         ));

@@ -14,19 +14,19 @@ from ._executors import StudyRunsFailed
 from ._study import StudyInterrupted, check_study, compare_studies, run_study
 
 DESCRIPTION = """\
-Run a comparison study and write its leaderboard. A study is optimizers x seeds x training
-scenarios at one budget counted in closed-loop episodes: one GA or CMA-ES evaluation, one RL
-step on GfsClik-v0 (one step is one episode), or one whole episode of GfsClikSchedule-v0 each
-cost one unit, so evolution and RL compare at equal cost (wall time is reported too). Each
-run's solution (best genome, or the RL agent's final deterministic policy) is re-scored on its
-training scenario, tested on the testing scenario and compared with plain CLIK on the Monte
-Carlo set.
+Run a comparison study and write its leaderboard. A study is optimizers x seeds x benchmark
+tasks at one budget counted in closed-loop episodes: one GA or CMA-ES evaluation of one
+instance, one RL step on GfsClik-v0 (one step is one episode), or one whole episode of
+GfsClikSchedule-v0 each cost one unit, so evolution and RL compare at equal cost (wall time is
+reported too). Each run trains on its task's training set; its solution (best genome, or the RL
+agent's final deterministic policy) is scored against plain CLIK on the task's held-out set
+(on `paper`: the testing scenario and the Monte Carlo set), which the board ranks on.
 
 This runs every entry: `plugin` entries (GA, CMA-ES, random search, plugin libraries; the same
 code and results as `gfsclik bench`), `sb3` entries (stable-baselines3 agents) and `python`
 entries (Python ask/tell optimizers such as pycma)."""
 
-EPILOG = """\
+_OUTPUT = """\
 output directory (the study's `out`, or --out):
   runs.jsonl        one JSON record per finished run (entry, effective config, seed, env and
                     fitness versions, anytime curve, best genome or policy, evaluation, wall
@@ -35,42 +35,12 @@ output directory (the study's `out`, or --out):
   leaderboard.json  every metric: median and quartiles over seeds, rank-sum test against the
                     reference entry, anytime curves, per-seed results
   LEADERBOARD.md    the board with provenance (env/fitness version, config hash, commit)
-  convergence.svg   median best J against episodes
+  convergence-<task>.svg / .png   median best training J against episodes, per task
+  controllers/      the median run's controller sheet of each genome entry
   policies/         the RL agents trained on GfsClikSchedule-v0 (SB3 .zip)
+"""
 
-study file (TOML):
-  name = "leaderboard"          # names the study (default: the file stem)
-  description = "..."           # optional, shown on the board
-  out = "../leaderboard"        # output directory, relative to the file
-  seeds = 10                    # seeds 1..=10, or a list: seeds = [1, 5, 9]
-  budget = 2000                 # closed-loop episodes per run
-  scenarios = ["train"]         # training scenarios (default ["train"])
-  test_scenario = "test"        # default "test"
-  monte_carlo = 200             # Monte Carlo trajectories per evaluation (0: none)
-  reference = "ga"              # entry the rank-sum test compares against
-  [config]                      # optional environment settings (keys of `gfsclik config`)
-
-  [[optimizers]]                # one table per row of the board
-  id = "ga"
-  kind = "plugin"               # bundled name, search-path name or library path:
-  plugin = "ga"
-  config = { population_size = 20 }
-
-  [[optimizers]]
-  id = "ppo-schedule"
-  kind = "sb3"
-  algorithm = "PPO"             # PPO, A2C, SAC, TD3, DDPG
-  env = "GfsClikSchedule-v0"    # or "GfsClik-v0"
-  decision_interval_ms = 50     # GfsClikSchedule-v0 only: time between decisions
-  reward = "signed_log"         # schedule env: signed_log | raw; GfsClik-v0: neg_log_j | neg_j
-  hyperparameters = { n_steps = 1024, batch_size = 64 }
-
-  [[optimizers]]
-  id = "pycma"
-  kind = "python"
-  factory = "gfsclik.bench.optimizers:PyCma"   # factory(lower, upper, integer, seed, config)
-  config = { popsize = 20, sigma0 = 0.3 }
-
+_EXAMPLES = """\
 Every random draw comes from the run seed: the same study gives the same records and board
 (wall times aside). docs/STUDIES.md has a worked example of adding an optimizer.
 
@@ -81,6 +51,16 @@ examples:
   python -m gfsclik.bench --config studies/ci.toml --out target/b --compare target/a
   python -m gfsclik.bench --config studies/ci.toml --backend ray --ray-address auto
 """
+
+#: The study file's schema is the Rust study crate's one annotated example (``gfsclik bench
+#: --help`` and docs/STUDIES.md show the same text).
+EPILOG = (
+    _OUTPUT
+    + "\nstudy file (TOML; every key, docs/STUDIES.md):\n"
+    + "".join(f"  {line}\n" for line in _core.STUDY_FILE_EXAMPLE.splitlines())
+    + "\n"
+    + _EXAMPLES
+)
 
 
 def _parser() -> argparse.ArgumentParser:

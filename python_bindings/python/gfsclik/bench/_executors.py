@@ -25,6 +25,8 @@ from typing import Any, Dict, List, Mapping, Optional, Tuple
 
 from gfsclik._core import StudyCore, StudyError
 
+from ._progress import RunLog, describe, say
+
 __all__ = ["RayOptions", "StudyRunsFailed", "run_on_ray"]
 
 
@@ -131,10 +133,6 @@ def _write_atomically(path: Path, data: bytes) -> None:
         raise
 
 
-def _describe(run: Mapping[str, Any]) -> str:
-    return f"{run['optimizer']} on {run['scenario']} seed {run['seed']}"
-
-
 def _first_line(e: BaseException) -> str:
     text = str(e).strip()
     # A RayTaskError's text is a traceback: its last line is the run's own error.
@@ -149,13 +147,13 @@ def run_on_ray(
     settings: Mapping[str, Any],
     options: RayOptions,
     progress: bool,
+    log: Optional[RunLog] = None,
 ) -> List[Tuple[Dict[str, Any], str]]:
     """Runs every planned run of ``todo`` as one Ray task (``num_cpus`` of its entry, Rust's
-    thread pool sized to match), recording each in this process as it finishes. Returns the
-    failed runs with their messages. KeyboardInterrupt cancels the pending tasks and propagates
-    (the finished runs are recorded)."""
-    from ._study import _say
-
+    thread pool sized to match), recording each in this process as it finishes (a line per run
+    on ``log``). Returns the failed runs with their messages. KeyboardInterrupt cancels the
+    pending tasks and propagates (the finished runs are recorded)."""
+    log = log if log is not None else RunLog(len(todo), progress)
     ray = _import_ray()
     if isinstance(options.max_retries, bool) or not isinstance(options.max_retries, int) or (
         options.max_retries < 0
@@ -193,10 +191,10 @@ def run_on_ray(
             ).remote(study_path, study_text, entries[p["optimizer"]], p, task_settings)
             pending[ref] = p
         total, finished = len(todo), 0
-        start = time.perf_counter()
-        if progress:
+        submitted = {id(p): time.perf_counter() for p in todo}
+        if progress or log.enabled:
             cpus = ray.cluster_resources().get("CPU", 0)
-            _say(True, f"ray: {total} runs submitted to a cluster of {cpus:g} CPUs")
+            say(True, f"ray: {total} runs submitted to a cluster of {cpus:g} CPUs")
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
             for ref in ready:
@@ -210,10 +208,11 @@ def run_on_ray(
                 except (ray.exceptions.RayError, StudyError) as e:
                     message = _first_line(e)
                     failures.append((p, message))
-                    _say(True, f"[{finished}/{total}] FAILED: {_describe(p)}: {message}")
+                    say(True, f"[{finished}/{total}] FAILED: {describe(p)}: {message}")
+                    log.finished += 1
                     continue
-                _say(progress, f"[{finished}/{total}] done: {_describe(p)} "
-                     f"({time.perf_counter() - start:.1f} s)")
+                # On a cluster a run's own time is not seen here: since submission.
+                log.done(p, time.perf_counter() - submitted[id(p)])
     except BaseException:
         for ref in pending:
             try:

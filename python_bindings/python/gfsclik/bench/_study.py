@@ -10,11 +10,13 @@ from __future__ import annotations
 import json
 import os
 import sys
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence
 
 from gfsclik._core import StudyCore, StudyError
 
+from ._progress import RunLog, say
 from ._runners import RunOutput, run_python_optimizer, run_sb3
 
 if TYPE_CHECKING:
@@ -42,12 +44,6 @@ def _output_json(output: RunOutput, out: str) -> str:
         except ValueError:  # pragma: no cover - another drive on Windows
             pass
     return json.dumps(d, allow_nan=False)
-
-
-def _say(enabled: bool, text: str) -> None:
-    if enabled:
-        sys.stderr.write(text + "\n")
-        sys.stderr.flush()
 
 
 def _training_scenario(p: Dict[str, Any]) -> str:
@@ -90,16 +86,16 @@ def _run_parallel(
     todo: List[Dict[str, Any]],
     settings: Dict[str, Any],
     jobs: int,
-    progress: bool,
+    log: RunLog,
 ) -> bool:
     """Trains the Python runs in ``jobs`` worker processes while this process runs the plugin
-    runs; records every run here, as it finishes. Returns whether it was interrupted."""
+    runs; records every run here, as it finishes (a line per run on ``log``). Returns whether
+    it was interrupted."""
     import concurrent.futures as cf
     import multiprocessing
 
     python_runs = [p for p in todo if p["kind"] != "plugin"]
     plugin_runs = [p for p in todo if p["kind"] == "plugin"]
-    total, finished = len(todo), 0
     ctx = multiprocessing.get_context("spawn")
     with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
         futures = {
@@ -108,19 +104,16 @@ def _run_parallel(
         }
         try:
             for p in plugin_runs:
+                started = time.perf_counter()
                 core.run_plugin(p["run_key"], False)
-                finished += 1
-                _say(progress, f"[{finished}/{total}] done: {p['optimizer']} on {p['scenario']} "
-                     f"seed {p['seed']}")
+                log.done(p, time.perf_counter() - started)
             for fut in cf.as_completed(futures):
                 p = futures[fut]
                 output = fut.result()
                 if output.stop_reason == "interrupted":
                     raise KeyboardInterrupt
                 core.finish_run(p["run_key"], _output_json(output, core.out), False)
-                finished += 1
-                _say(progress, f"[{finished}/{total}] done: {p['optimizer']} on {p['scenario']} "
-                     f"seed {p['seed']}")
+                log.done(p, float(output.wall_s))
         except BaseException:
             for fut in futures:
                 fut.cancel()
@@ -147,7 +140,9 @@ def run_study(
         out: output directory (default: the study's ``out``).
         only: run only these entry ids (the board still shows every entry).
         report_only: run nothing; rebuild the board from the records.
-        progress: progress bars on stderr (default: if stderr is a terminal).
+        progress: progress bars on stderr (default: if stderr is a terminal). Unless it is
+            False, a line per finished run (count, time, ETA) goes to stderr too, so a study
+            whose stderr is a log still shows how far it is.
         save_policies: save each RL agent on the per-step env to ``<out>/policies/``.
         jobs: runs of ``sb3``/``python`` entries trained at once, each in its own process (SB3
             agents use one thread each; plugin runs and every evaluation stay in this process,
@@ -167,6 +162,7 @@ def run_study(
         StudyRunsFailed: (Ray backend) runs that failed after Ray's retries; the others are
             recorded and the board is written.
     """
+    run_lines = progress is not False
     if progress is None:
         progress = sys.stderr.isatty()
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
@@ -184,7 +180,9 @@ def run_study(
     # One writer per output directory (`<out>/.lock`): a second bench on it is refused.
     core.acquire_lock()
     try:
-        return _run_locked(core, only, report_only, progress, save_policies, jobs, backend, ray)
+        return _run_locked(
+            core, only, report_only, progress, run_lines, save_policies, jobs, backend, ray
+        )
     finally:
         core.release_lock()
 
@@ -194,6 +192,7 @@ def _run_locked(
     only: Sequence[str],
     report_only: bool,
     progress: bool,
+    run_lines: bool,
     save_policies: bool,
     jobs: int,
     backend: str,
@@ -208,14 +207,14 @@ def _run_locked(
             )
     foreign = core.foreign_records()
     if foreign:
-        _say(True, f"note: {foreign} record(s) in {core.out}/runs.jsonl belong to no run of this "
-             "study (an older study file?): kept, but left off the board")
+        say(True, f"note: {foreign} record(s) in {core.out}/runs.jsonl belong to no run of this "
+            "study (an older study file?): kept, but left off the board")
     env_config = json.loads(core.config_json)
     plan: List[Dict[str, Any]] = core.plan()
     todo = [p for p in plan if not p["done"] and (not only or p["optimizer"] in only)]
     done = sum(1 for p in plan if p["done"])
     if done and not report_only:
-        _say(progress, f"resuming: {done} of {len(plan)} runs already recorded")
+        say(progress or run_lines, f"resuming: {done} of {len(plan)} runs already recorded")
     policy_dir = Path(core.out) / "policies" if save_policies else None
     settings = {
         "budget": core.budget,
@@ -229,26 +228,36 @@ def _run_locked(
     if not report_only:
         completed = core.complete_records(list(only), progress)
         if completed:
-            _say(progress, f"completed {completed} record(s) with their zero-shot evaluation")
+            say(
+                progress or run_lines,
+                f"completed {completed} record(s) with their zero-shot evaluation",
+            )
+        log = RunLog(len(todo), run_lines)
         try:
             if backend == "ray":
                 from ._executors import RayOptions, run_on_ray
 
-                failed = run_on_ray(core, entries, todo, settings, ray or RayOptions(), progress)
+                failed = run_on_ray(
+                    core, entries, todo, settings, ray or RayOptions(), progress, log
+                )
             elif jobs <= 1:
                 for i, p in enumerate(todo):
-                    _say(progress, f"[{i + 1}/{len(todo)}] {p['optimizer']} on {p['scenario']} "
-                         f"seed {p['seed']}")
+                    say(progress, f"[{i + 1}/{len(todo)}] {p['optimizer']} on {p['scenario']} "
+                        f"seed {p['seed']}")
+                    started = time.perf_counter()
                     if p["kind"] == "plugin":
                         core.run_plugin(p["run_key"], progress)
-                        continue
-                    output = _run_python(entries[p["optimizer"]], p, settings, progress)
-                    if output.stop_reason == "interrupted":
-                        interrupted = True
-                        break
-                    core.finish_run(p["run_key"], _output_json(output, core.out), progress)
+                    else:
+                        output = _run_python(entries[p["optimizer"]], p, settings, progress)
+                        if output.stop_reason == "interrupted":
+                            interrupted = True
+                            break
+                        core.finish_run(
+                            p["run_key"], _output_json(output, core.out), progress
+                        )
+                    log.done(p, time.perf_counter() - started)
             else:
-                interrupted = _run_parallel(core, entries, todo, settings, jobs, progress)
+                interrupted = _run_parallel(core, entries, todo, settings, jobs, log)
         except KeyboardInterrupt:
             interrupted = True
     board: Dict[str, Any] = json.loads(core.report())

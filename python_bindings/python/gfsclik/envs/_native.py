@@ -67,7 +67,8 @@ class NativeEnv(gym.Env[np.ndarray, np.ndarray]):
     def reset(
         self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None
     ) -> Tuple[np.ndarray, Dict[str, Any]]:
-        """Starts an episode: returns ``(observation, {})``; see the class docstring.
+        """Starts an episode: returns ``(observation, {"scenario": name})``; see the class
+        docstring.
 
         ``options={"scenario": name}`` runs this episode on another scenario.
         """
@@ -78,7 +79,7 @@ class NativeEnv(gym.Env[np.ndarray, np.ndarray]):
         )
         if self.render_mode == "human":
             self.render()
-        return obs, {}
+        return obs, {"scenario": self._core.scenario_name}
 
     def step(
         self, action: np.ndarray
@@ -99,7 +100,7 @@ class NativeEnv(gym.Env[np.ndarray, np.ndarray]):
             return None
         if self._renderer is None:
             self._renderer = ArmRenderer(render_fps=self.metadata["render_fps"])
-        frame = self._renderer.frame(self._core.render_data())
+        frame = self._renderer.frame(self._core.render_data(), getattr(self._core, "gains", None))
         if self.render_mode == "human":
             self._renderer.show(frame, self._env_id)
             return None

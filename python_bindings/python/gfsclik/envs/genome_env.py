@@ -10,7 +10,7 @@ from gymnasium import spaces
 from gfsclik._config import ConfigLike, config_json
 from gfsclik._core import GenomeEnvCore
 from gfsclik.envs._native import NativeEnv, _own_spec
-from gfsclik.envs.rendering import ArmRenderer, check_render_mode
+from gfsclik.envs.rendering import RENDER_MODES, ArmRenderer, check_render_mode
 
 
 class GfsClikEnv(NativeEnv):
@@ -115,7 +115,8 @@ class GfsClikEnv(NativeEnv):
 
     ## Info
 
-    The episode's metrics (``reset`` returns an empty dict): ``fitness`` (J), ``effort``
+    ``reset`` returns ``{"scenario": name}`` (the episode's scenario id, as below). After
+    the step, the episode's metrics: ``fitness`` (J), ``effort``
     (N²·m²·s), ``rmse`` (m), ``max_position_error`` (m), ``max_velocity_error`` (m/s),
     ``joint_limit_violated``, ``joint_limit`` (joint, time, angle, limits or None),
     ``position_violated`` / ``velocity_violated`` and their first times
@@ -163,7 +164,7 @@ class GfsClikEnv(NativeEnv):
     * v0: initial version (fitness version ``gfsclik.FITNESS_VERSION``).
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 4}
+    metadata = {"render_modes": RENDER_MODES, "render_fps": 4}
     _env_id = "GfsClik-v0"
 
     def __init__(

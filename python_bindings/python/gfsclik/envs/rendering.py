@@ -4,18 +4,28 @@
 reference path (blue), on a conveyor task the belt (brown: the segment its moving point covers
 over the episode) and the object while the belt carries it (a brown square), the end-effector
 path so far (orange), the current target (red), the three links (dark grey) with their joints,
-and a time bar. ``human`` mode shows the same frame
+the time as text and as a bar along the bottom edge (``t/T``), and on the per-step env the
+gain multipliers of the last step. ``human`` mode shows the same frame
 in a pygame window, like gymnasium's classic-control environments; pygame is imported only
 then (``pip install "gfsclik[render]"``).
 """
 
 from __future__ import annotations
 
-from typing import Any, Optional, Tuple
+import importlib.util
+from typing import Any, List, Optional, Tuple
 
 import numpy as np
 
 from gfsclik._core import ConfigError
+
+#: The render modes the envs advertise in ``metadata["render_modes"]``: ``rgb_array`` always,
+#: ``human`` only where pygame is installed (``pip install "gfsclik[render]"``), so that
+#: gymnasium's ``check_env``, which makes the env in every advertised mode, passes on an
+#: install without pygame too.
+RENDER_MODES: List[str] = (
+    ["human", "rgb_array"] if importlib.util.find_spec("pygame") is not None else ["rgb_array"]
+)
 
 #: Colours (RGB).
 BACKGROUND = (255, 255, 255)
@@ -30,6 +40,64 @@ BAR = (120, 170, 120)
 BELT = (196, 160, 120)
 OBJECT = (150, 100, 50)
 
+#: Text in frames.
+TEXT = (40, 40, 48)
+
+#: A 5 × 7 pixel font for the frame's text (rows top to bottom, "#" = ink), so that frames
+#: need numpy alone. Only the characters the frames use.
+_GLYPHS = {
+    "0": [".###.", "#...#", "#..##", "#.#.#", "##..#", "#...#", ".###."],
+    "1": ["..#..", ".##..", "..#..", "..#..", "..#..", "..#..", ".###."],
+    "2": [".###.", "#...#", "....#", "...#.", "..#..", ".#...", "#####"],
+    "3": ["####.", "....#", "....#", ".###.", "....#", "....#", "####."],
+    "4": ["...#.", "..##.", ".#.#.", "#..#.", "#####", "...#.", "...#."],
+    "5": ["#####", "#....", "####.", "....#", "....#", "#...#", ".###."],
+    "6": ["..##.", ".#...", "#....", "####.", "#...#", "#...#", ".###."],
+    "7": ["#####", "....#", "...#.", "..#..", ".#...", ".#...", ".#..."],
+    "8": [".###.", "#...#", "#...#", ".###.", "#...#", "#...#", ".###."],
+    "9": [".###.", "#...#", "#...#", ".####", "....#", "...#.", ".##.."],
+    ".": [".....", ".....", ".....", ".....", ".....", ".##..", ".##.."],
+    "=": [".....", ".....", "#####", ".....", "#####", ".....", "....."],
+    "/": ["....#", "....#", "...#.", "..#..", ".#...", "#....", "#...."],
+    "-": [".....", ".....", ".....", "#####", ".....", ".....", "....."],
+    " ": [".....", ".....", ".....", ".....", ".....", ".....", "....."],
+    "t": [".#...", ".#...", "####.", ".#...", ".#...", ".#..#", "..##."],
+    "s": [".....", ".....", ".####", "#....", ".###.", "....#", "####."],
+    "T": ["#####", "..#..", "..#..", "..#..", "..#..", "..#..", "..#.."],
+    "K": ["#...#", "#..#.", "#.#..", "##...", "#.#..", "#..#.", "#...#"],
+    "p": [".....", ".....", "####.", "#...#", "####.", "#....", "#...."],
+    "d": ["....#", "....#", ".####", "#...#", "#...#", "#...#", ".####"],
+    "x": [".....", ".....", "#...#", ".#.#.", "..#..", ".#.#.", "#...#"],
+    "i": ["..#..", ".....", ".##..", "..#..", "..#..", "..#..", ".###."],
+    "m": [".....", ".....", "##.#.", "#.#.#", "#.#.#", "#...#", "#...#"],
+    "e": [".....", ".....", ".###.", "#...#", "#####", "#....", ".###."],
+}
+
+
+def text_width(text: str, scale: int = 2) -> int:
+    """Width in pixels of ``text`` drawn by :func:`draw_text` at ``scale``."""
+    return 6 * scale * len(text)
+
+
+def draw_text(img: np.ndarray, text: str, x: int, y: int, scale: int = 2,
+              colour: Tuple[int, int, int] = TEXT) -> None:
+    """Draws ``text`` into ``img`` with its top-left corner at pixel (x, y), each font pixel a
+    ``scale`` × ``scale`` square; characters outside the font are drawn as blanks, pixels
+    outside the image are cut."""
+    h, w = img.shape[:2]
+    for n, ch in enumerate(text):
+        glyph = _GLYPHS.get(ch, _GLYPHS[" "])
+        left = x + 6 * scale * n
+        for r, row in enumerate(glyph):
+            for c, cell in enumerate(row):
+                if cell != "#":
+                    continue
+                y0, x0 = y + r * scale, left + c * scale
+                if y0 >= h or x0 >= w or y0 + scale <= 0 or x0 + scale <= 0:
+                    continue
+                img[max(0, y0) : y0 + scale, max(0, x0) : x0 + scale] = colour
+
+
 #: The render data of a core: arm joints (4, 2), end-effector path (n, 2), reference path
 #: (m, 2), current target (2,) in m; reach (m), time t and duration T (s); the belt (2, 2) and
 #: the object on it at t (1, 2) in m, each with 0 rows when there is none.
@@ -40,6 +108,11 @@ RenderData = Tuple[
 
 def check_render_mode(render_mode: Optional[str], modes: "list[str]") -> None:
     """Raises :class:`ConfigError` unless ``render_mode`` is None or one of ``modes``."""
+    if render_mode == "human" and "human" not in modes:
+        raise ConfigError(
+            'invalid parameter `render_mode` = "human": it needs pygame, which is not '
+            'installed (`pip install "gfsclik[render]"`); "rgb_array" works without it'
+        )
     if render_mode is not None and render_mode not in modes:
         raise ConfigError(
             f"invalid parameter `render_mode` = {render_mode!r}: expected None or one of {modes}"
@@ -59,8 +132,13 @@ class ArmRenderer:
 
     # --- drawing ----------------------------------------------------------------------------
 
-    def frame(self, data: Optional[RenderData]) -> np.ndarray:
-        """The frame of ``data`` (a blank workspace when ``data`` is None, before any reset)."""
+    def frame(
+        self, data: Optional[RenderData], gains: Optional[Tuple[float, float]] = None
+    ) -> np.ndarray:
+        """The frame of ``data`` (a blank workspace when ``data`` is None, before any reset):
+        the arm and paths, the time as text (``t = 1.23 s / 6.00 s``) above a bar labelled
+        ``t/T``, and, with ``gains``, the K_p and K_d multipliers applied at the last step
+        (``Kp x1.00  Kd x1.25``)."""
         img = np.empty((self.height, self.width, 3), dtype=np.uint8)
         img[:] = BACKGROUND
         if data is None:
@@ -91,9 +169,13 @@ class ArmRenderer:
         for j in joints[:-1]:
             _disk(img, j, 5.0, JOINT)
         _disk(img, joints[-1], 4.0, PATH)
-        # Time bar along the bottom edge: t / T.
+        # Time bar along the bottom edge, t / T, labelled, with the time as text.
         frac = min(1.0, max(0.0, float(time_s) / max(float(duration_s), 1e-12)))
         img[self.height - 6 :, : int(round(frac * self.width))] = BAR
+        draw_text(img, "t/T", 4, self.height - 6 - 2 - 14)
+        draw_text(img, f"t = {float(time_s):.2f} s / {float(duration_s):.2f} s", 6, 6)
+        if gains is not None:
+            draw_text(img, f"Kp x{gains[0]:.2f}  Kd x{gains[1]:.2f}", 6, 24)
         return img
 
     # --- human mode -------------------------------------------------------------------------

@@ -10,7 +10,7 @@ from gymnasium import spaces
 from gfsclik._config import ConfigLike, config_json
 from gfsclik._core import ConfigError, ScheduleEnvCore
 from gfsclik.envs._native import NativeEnv, _own_spec
-from gfsclik.envs.rendering import ArmRenderer, check_render_mode
+from gfsclik.envs.rendering import RENDER_MODES, ArmRenderer, check_render_mode
 
 
 def _float32_at_most(x: float) -> np.float32:
@@ -133,12 +133,13 @@ class GfsClikScheduleEnv(NativeEnv):
 
     ## Info
 
-    Every step (cheap: five floats): ``effort`` (N²·m²·s, this interval), ``penalty`` (this
-    interval), ``time_s`` (simulated time after the step, s), ``kp``, ``kd`` (the multipliers
-    applied). On the terminal step also ``fitness`` (the episode's J) and ``episode_result``: the
+    Every step (cheap: five floats and the scenario's name): ``effort`` (N²·m²·s, this
+    interval), ``penalty`` (this interval), ``time_s`` (simulated time after the step, s),
+    ``kp``, ``kd`` (the multipliers applied), ``scenario`` (the episode's scenario or task
+    instance, e.g. ``paths/train:3``). On the terminal step also ``fitness`` (the episode's J) and ``episode_result``: the
     episode's metrics, the same dict as ``GfsClik-v0``'s info (fitness, effort, rmse, max
     errors, violations, penalties, steps, duration, scenario id: ``scenario`` names the
-    episode's scenario or task instance, e.g. ``paths/train:3``). ``reset`` returns ``{}``.
+    episode's scenario or task instance). ``reset`` returns ``{"scenario": name}``.
 
     ## Seeding
 
@@ -184,7 +185,7 @@ class GfsClikScheduleEnv(NativeEnv):
     * v0: initial version (fitness version ``gfsclik.FITNESS_VERSION``).
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+    metadata = {"render_modes": RENDER_MODES, "render_fps": 50}
     _env_id = "GfsClikSchedule-v0"
 
     #: The native core (``gfsclik._core.ScheduleEnvCore``).

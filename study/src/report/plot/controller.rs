@@ -471,15 +471,25 @@ where
             colour.stroke_width(3),
         ))?;
     }
-    // Data units per pixel, to keep the σ boxes inside the panel.
-    let (plot_w, _) = chart.plotting_area().dim_in_pixel();
+    // Data units per pixel, to keep the σ boxes inside the panel and apart from each other.
+    let (plot_w, plot_h) = chart.plotting_area().dim_in_pixel();
     let per_px = 1.02 * span / f64::from(plot_w.max(1));
-    for (i, x) in [ours.a(), ours.b()].into_iter().enumerate() {
-        let text = format!("σ{} = {}", first_sigma + i, tick(x));
-        let y = if i == 0 { 0.08 } else { 0.2 };
-        let half = 5 * text.chars().count() as i32;
-        let margin = f64::from(half + 4) * per_px;
-        let at = x.clamp(lo + margin, hi - margin);
+    let per_py = 1.32 / f64::from(plot_h.max(1));
+    let boxes: Vec<(String, i32, f64)> = [ours.a(), ours.b()]
+        .into_iter()
+        .enumerate()
+        .map(|(i, x)| {
+            let text = format!("σ{} = {}", first_sigma + i, tick(x));
+            let half = 5 * text.chars().count() as i32;
+            let margin = f64::from(half + 4) * per_px;
+            (text, half, x.clamp(lo + margin, hi - margin))
+        })
+        .collect();
+    // The second box (22 px tall) sits 28 px above the first when they would overlap
+    // horizontally, else at a fixed height.
+    let apart = (boxes[0].2 - boxes[1].2).abs() > f64::from(boxes[0].1 + boxes[1].1 + 8) * per_px;
+    let heights = [0.08, if apart { 0.2 } else { 0.08 + 28.0 * per_py }];
+    for ((text, half, at), y) in boxes.into_iter().zip(heights) {
         chart.draw_series(std::iter::once(
             EmptyElement::at((at, y))
                 + Rectangle::new([(-half, -11), (half, 11)], WHITE.mix(0.9).filled())
@@ -505,7 +515,7 @@ where
         let x = peaks[k].clamp(lo + 0.025 * span, hi - 0.025 * span);
         chart.draw_series(std::iter::once(Text::new(
             LABELS[k],
-            (x, 1.08 + 0.1 * f64::from(level)),
+            (x, 1.08 + (24.0 * per_py).max(0.1) * f64::from(level)),
             (FAMILY, 19)
                 .into_font()
                 .color(&LABEL_LINE[k])
@@ -539,9 +549,14 @@ where
         "cells: output label of each rule; surfaces: the gain multiplier the controller applies at each FIS input (exact centroid)".to_string()
     } else {
         let names: Vec<&str> = input.visits.iter().map(|v| v.label).collect();
+        let names = if names.len() == 1 {
+            names.concat()
+        } else {
+            format!("the {} episodes ({})", names.len(), names.join(", "))
+        };
         format!(
-            "cells: output label, share of the control steps ({}) at which the rule fired; surfaces: the multiplier applied, with the visited inputs",
-            names.join(", ")
+            "cells: output label, and the share of the control steps of {} together at which the rule fired; surfaces: the multiplier applied, with the visited inputs",
+            names
         )
     };
     let body = body.titled(

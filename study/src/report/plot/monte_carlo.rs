@@ -1,5 +1,6 @@
 //! The Monte Carlo figure, like the paper's Fig. 7: every reference path in the workspace, and
-//! per trajectory GFS-CLIK against plain CLIK in control effort and in RMSE.
+//! per trajectory the ratio GFS-CLIK / plain CLIK of control effort and of RMSE against plain
+//! CLIK's value.
 
 use super::axis::{sci, Axis};
 use super::{
@@ -150,6 +151,9 @@ where
     Ok(())
 }
 
+/// One metric per trajectory as the ratio GFS-CLIK / plain CLIK against plain CLIK's value:
+/// differences of a fraction of a percent, invisible on a y = x plot of values spanning the
+/// whole range, read directly off the ratio axis (1 = equal, below = GFS lower).
 fn scatter<DB>(
     area: &DrawingArea<DB, Shift>,
     what: &str,
@@ -163,18 +167,41 @@ where
 {
     let n = clik.len();
     let (lower, ties) = lower_and_ties(clik, gfs);
-    let all: Vec<f64> = clik.iter().chain(gfs).copied().collect();
-    let axis = Axis::auto(&all, 2.0, 0.05);
-    let scale = if axis.is_log() { ", log axes" } else { "" };
-    let caption = if ties > 0 {
-        format!("{what}: GFS lower in {lower}/{n} (tied in {ties}){scale}")
-    } else {
-        format!("{what}: GFS lower in {lower}/{n}{scale}")
+    // A zero baseline has no ratio: such a trajectory is drawn at ratio 1 only if both are 0.
+    let ratio = |c: f64, g: f64| {
+        if c > 0.0 {
+            g / c
+        } else if g == c {
+            1.0
+        } else {
+            f64::NAN
+        }
     };
+    let ratios: Vec<f64> = clik.iter().zip(gfs).map(|(&c, &g)| ratio(c, g)).collect();
+    let x_axis = Axis::auto(clik, 2.0, 0.05);
+    let y_axis = Axis::auto(
+        &ratios.iter().copied().chain([1.0]).collect::<Vec<_>>(),
+        2.0,
+        0.08,
+    );
+    let scale = if x_axis.is_log() { ", log x axis" } else { "" };
+    let mut sorted: Vec<f64> = ratios.iter().copied().filter(|r| r.is_finite()).collect();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN);
+    let tied = if ties > 0 {
+        format!(" (tied in {ties})")
+    } else {
+        String::new()
+    };
+    let caption = format!(
+        "{what}: GFS lower in {lower}/{n}{tied}; median ratio {}{scale}",
+        crate::text::num(median)
+    );
     // The legend goes in the corner with the fewest points (in the chart's own fractions).
-    let frac = |v: f64| f64::from(axis.map(&axis.clamp(v), (0, 1000))) / 1000.0;
+    let fx = |v: f64| f64::from(x_axis.map(&x_axis.clamp(v), (0, 1000))) / 1000.0;
+    let fy = |v: f64| f64::from(y_axis.map(&y_axis.clamp(v), (0, 1000))) / 1000.0;
     let corner = quiet_corner(
-        clik.iter().zip(gfs).map(|(&c, &g)| (frac(c), frac(g))),
+        clik.iter().zip(&ratios).map(|(&c, &r)| (fx(c), fy(r))),
         &(0.0..1.0),
         &(0.0..1.0),
         (0.42, 0.3),
@@ -185,11 +212,11 @@ where
         .margin_right(30)
         .x_label_area_size(50)
         .y_label_area_size(90)
-        .build_cartesian_2d(axis.clone(), axis.clone())?;
+        .build_cartesian_2d(x_axis.clone(), y_axis.clone())?;
     chart
         .configure_mesh()
         .x_desc(format!("plain CLIK {what} ({unit})"))
-        .y_desc(format!("GFS-CLIK {what} ({unit})"))
+        .y_desc(format!("{what}: GFS-CLIK / plain CLIK"))
         .label_style((FAMILY, 14))
         .axis_desc_style((FAMILY, 16))
         .bold_line_style(C_GRID_BOLD)
@@ -199,33 +226,34 @@ where
         .x_label_formatter(&|v| sci(*v))
         .y_label_formatter(&|v| sci(*v))
         .draw()?;
-    let (lo, hi) = (axis.lo(), axis.hi());
+    let (lo, hi) = (x_axis.lo(), x_axis.hi());
     chart
         .draw_series(DashedLineSeries::new(
-            [(lo, lo), (hi, hi)],
+            [(lo, 1.0), (hi, 1.0)],
             10,
             6,
             BLACK.stroke_width(1),
         ))?
-        .label("y = x")
+        .label("ratio 1 (equal)")
         .legend(|(x, y)| {
             DashedPathElement::new(vec![(x, y), (x + 20, y)], 6, 4, BLACK.stroke_width(1))
         });
     let groups = [
-        (C_BETTER, "GFS lower (below y = x)", 1i8),
-        (C_WORSE, "plain CLIK lower (above)", -1),
+        (C_BETTER, "GFS lower (ratio < 1)", 1i8),
+        (C_WORSE, "plain CLIK lower (ratio > 1)", -1),
         (C_GREY, "equal", 0),
     ];
     for (colour, label, sign) in groups {
         let points: Vec<(f64, f64)> = clik
             .iter()
             .zip(gfs)
-            .filter(|(c, g)| match sign {
+            .zip(&ratios)
+            .filter(|((c, g), _)| match sign {
                 1 => g < c,
                 -1 => g > c,
                 _ => g.partial_cmp(c) == Some(Ordering::Equal),
             })
-            .map(|(&c, &g)| (axis.clamp(c), axis.clamp(g)))
+            .map(|((&c, _), &r)| (x_axis.clamp(c), y_axis.clamp(r)))
             .collect();
         if points.is_empty() {
             continue;
