@@ -22,7 +22,15 @@ if [ "$(cat "$stamp" 2>/dev/null || true)" != "$want" ]; then
   "${pip[@]}" install -q -r "$reqs"
   echo "$want" >"$stamp"
 fi
-echo "== installing gfsclik from python_bindings/ (pip install, release build)"
+echo "== installing gfsclik from python_bindings/ (pip install: maturin's release build of the native module, in target/release beside the CLI's, whose artifacts it reuses: scripts/check_features.sh)"
 # maturin comes from the venv (installed above), so no isolated build environment is needed.
-"${pip[@]}" install -q --no-build-isolation --no-deps --force-reinstall ./python_bindings
+# pip -v shows the build; cargo's lines are echoed as they come, the whole log is kept.
+mkdir -p target
+log=target/pip-install-gfsclik.log
+if ! "${pip[@]}" install -v --no-build-isolation --no-deps --force-reinstall ./python_bindings 2>&1 \
+    | tee "$log" | awk '/(Compiling|Finished|Fresh) |Successfully installed/ {print "   " $0; fflush()}'; then
+  echo "pip install of ./python_bindings failed; the end of its log ($log):" >&2
+  tail -n 60 "$log" >&2
+  exit 1
+fi
 "$venv/bin/python" -c "import gfsclik; print('gfsclik', gfsclik.__version__, 'installed in $venv')"

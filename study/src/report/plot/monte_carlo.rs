@@ -171,7 +171,7 @@ where
     let ratio = |c: f64, g: f64| {
         if c > 0.0 {
             g / c
-        } else if g == c {
+        } else if g.partial_cmp(&c) == Some(Ordering::Equal) {
             1.0
         } else {
             f64::NAN
