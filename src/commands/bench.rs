@@ -301,6 +301,7 @@ pub fn run(args: &BenchArgs) -> Result<String> {
             "interrupted: the current run stops and is not recorded (finished runs are); the \
              board is written, and the same command resumes (Ctrl-C again to abort)",
         );
+        let started = std::time::Instant::now();
         for (i, p) in plugin_runs.iter().enumerate() {
             let entry = study
                 .entry(&p.optimizer)
@@ -315,6 +316,7 @@ pub fn run(args: &BenchArgs) -> Result<String> {
                     p.seed
                 );
             }
+            let run_started = std::time::Instant::now();
             // A plugin library runs in a process of its own; a bundled optimizer (this
             // binary's own code) here.
             let outcome = if entry.plugin_identity.is_some() {
@@ -326,6 +328,18 @@ pub fn run(args: &BenchArgs) -> Result<String> {
                 Outcome::Done(record) => {
                     file.append(*record)?;
                     ran += 1;
+                    if progress {
+                        eprintln!(
+                            "{}",
+                            gfsclik_study::progress::run_done_line(
+                                i + 1,
+                                plugin_runs.len(),
+                                &format!("{} on {} seed {}", p.optimizer, p.scenario, p.seed),
+                                run_started.elapsed().as_secs_f64(),
+                                started.elapsed().as_secs_f64(),
+                            )
+                        );
+                    }
                 }
                 Outcome::Failed(error) => {
                     eprintln!(
