@@ -412,10 +412,13 @@ fn help_explains_the_study_file() {
     for line in gfsclik_study::spec::STUDY_FILE_EXAMPLE.lines() {
         assert!(out.contains(&format!("  {line}")), "--help lacks {line:?}");
     }
-    let docs = fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/STUDIES.md"))
-        .unwrap();
+    let docs =
+        fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/STUDIES.md")).unwrap();
     assert!(
-        docs.contains(&format!("```toml\n{}```", gfsclik_study::spec::STUDY_FILE_EXAMPLE)),
+        docs.contains(&format!(
+            "```toml\n{}```",
+            gfsclik_study::spec::STUDY_FILE_EXAMPLE
+        )),
         "docs/STUDIES.md must show study/src/study_file.toml verbatim in a ```toml block"
     );
 }
@@ -699,12 +702,28 @@ fn a_logged_study_prints_a_line_per_finished_run_with_an_eta() {
     let out = gfsclik(&["bench", "--config", "study.toml"], dir.path());
     assert!(out.status.success());
     let err = String::from_utf8(out.stderr).unwrap();
-    let lines: Vec<_> = err.lines().filter(|l| l.contains("] done: random on ")).collect();
+    let lines: Vec<_> = err
+        .lines()
+        .filter(|l| l.contains("] done: random on "))
+        .collect();
     assert_eq!(lines.len(), 2, "{err}");
-    assert!(lines[0].starts_with("[1/2] done: random on train seed 1 (run "), "{err}");
-    assert!(lines[0].contains("ETA ") && lines[1].ends_with("ETA 0 ms)"), "{err}");
+    assert!(
+        lines[0].starts_with("[1/2] done: random on train seed 1 (run "),
+        "{err}"
+    );
+    assert!(
+        lines[0].contains("ETA ") && lines[1].ends_with("ETA 0 ms)"),
+        "{err}"
+    );
     let quiet = gfsclik(
-        &["bench", "--config", "study.toml", "--out", "again", "--no-progress"],
+        &[
+            "bench",
+            "--config",
+            "study.toml",
+            "--out",
+            "again",
+            "--no-progress",
+        ],
         dir.path(),
     );
     assert!(!String::from_utf8(quiet.stderr).unwrap().contains("done:"));

@@ -17,7 +17,10 @@ fn read(rel: &str) -> String {
 fn the_board_and_readme_show_the_findings_of_the_committed_board() {
     let board: Leaderboard = serde_json::from_str(&read("leaderboard/leaderboard.json")).unwrap();
     let block = findings::block(&board);
-    assert!(block.lines().count() <= 12, "findings must stay short:\n{block}");
+    assert!(
+        block.lines().count() <= 12,
+        "findings must stay short:\n{block}"
+    );
     assert_eq!(
         findings::extract(&read("leaderboard/LEADERBOARD.md")),
         Some(block.as_str()),
@@ -36,7 +39,10 @@ fn findings_say_when_an_entry_beats_plain_clik_on_every_seed() {
         serde_json::from_str(&read("leaderboard/leaderboard.json")).unwrap();
     let task = board.plain_clik[1].task;
     let text = findings::block(&board);
-    let line = text.lines().find(|l| l.contains(&format!("**`{task}`**"))).unwrap();
+    let line = text
+        .lines()
+        .find(|l| l.contains(&format!("**`{task}`**")))
+        .unwrap();
     let row = board.rows.iter_mut().find(|r| r.task == task).unwrap();
     let id = row.id.clone();
     for s in &mut row.seeds {
@@ -45,8 +51,19 @@ fn findings_say_when_an_entry_beats_plain_clik_on_every_seed() {
         s.heldout_violations = 0;
     }
     let changed = findings::block(&board);
-    let new_line = changed.lines().find(|l| l.contains(&format!("**`{task}`**"))).unwrap();
+    let new_line = changed
+        .lines()
+        .find(|l| l.contains(&format!("**`{task}`**")))
+        .unwrap();
     assert_ne!(line, new_line);
-    assert!(new_line.contains(&format!("on every seed: `{id}`")), "{new_line}");
-    assert!(new_line.contains(&format!("Largest effort saving: `{id}`, effort ratio 0.9000 ")), "{new_line}");
+    assert!(
+        new_line.contains(&format!("on every seed: `{id}`")),
+        "{new_line}"
+    );
+    assert!(
+        new_line.contains(&format!(
+            "Largest effort saving: `{id}`, effort ratio 0.9000 "
+        )),
+        "{new_line}"
+    );
 }

@@ -547,6 +547,9 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rank_sum, m)?)?;
     m.add_function(wrap_pyfunction!(format_number, m)?)?;
     m.add_function(wrap_pyfunction!(run_done_line, m)?)?;
-    m.add("STUDY_FILE_EXAMPLE", gfsclik_study::spec::STUDY_FILE_EXAMPLE)?;
+    m.add(
+        "STUDY_FILE_EXAMPLE",
+        gfsclik_study::spec::STUDY_FILE_EXAMPLE,
+    )?;
     Ok(())
 }

@@ -1150,11 +1150,15 @@ mod tests {
             [EntryKind::Plugin, EntryKind::Sb3, EntryKind::Python]
         );
         let written = |key: &str| {
-            STUDY_FILE_EXAMPLE
-                .lines()
-                .any(|l| l.trim_start().starts_with(&format!("{key} =")) || l.starts_with(&format!("[{key}]")) || l.starts_with(&format!("[[{key}]]")))
+            STUDY_FILE_EXAMPLE.lines().any(|l| {
+                l.trim_start().starts_with(&format!("{key} ="))
+                    || l.starts_with(&format!("[{key}]"))
+                    || l.starts_with(&format!("[[{key}]]"))
+            })
         };
-        let top = toml::from_str::<StudyFile>("__probe__ = 1").unwrap_err().to_string();
+        let top = toml::from_str::<StudyFile>("__probe__ = 1")
+            .unwrap_err()
+            .to_string();
         let mut keys = accepted_keys(&top);
         assert!(keys.len() >= 13, "{keys:?}");
         for kind in ["plugin", "sb3", "python"] {
@@ -1162,12 +1166,18 @@ mod tests {
                 .unwrap_err()
                 .to_string();
             let entry_keys = accepted_keys(&e);
-            assert!(entry_keys.contains(&"id".to_owned()), "{kind}: {entry_keys:?}");
+            assert!(
+                entry_keys.contains(&"id".to_owned()),
+                "{kind}: {entry_keys:?}"
+            );
             keys.extend(entry_keys);
         }
         keys.extend(["kind".to_owned(), "num_cpus".to_owned()]);
         let missing: Vec<_> = keys.iter().filter(|k| !written(k)).collect();
-        assert!(missing.is_empty(), "keys of the parser not in study_file.toml: {missing:?}");
+        assert!(
+            missing.is_empty(),
+            "keys of the parser not in study_file.toml: {missing:?}"
+        );
     }
 
     #[test]

@@ -9,7 +9,8 @@ use crate::leaderboard::{Baseline, Leaderboard, Row};
 use crate::text::num;
 
 /// The line that opens the findings block (an HTML comment: invisible in rendered Markdown).
-pub const BEGIN: &str = "<!-- findings: generated from leaderboard.json with the board; do not edit -->";
+pub const BEGIN: &str =
+    "<!-- findings: generated from leaderboard.json with the board; do not edit -->";
 /// The line that closes it.
 pub const END: &str = "<!-- end of findings -->";
 
@@ -120,7 +121,9 @@ fn task_line(board: &Leaderboard, clik: &Baseline) -> String {
         .map(|r| format!("`{}`", r.id))
         .collect();
     if winners.is_empty() {
-        line.push_str(". No entry lowers effort with RMSE no worse and no extra violation on every seed.");
+        line.push_str(
+            ". No entry lowers effort with RMSE no worse and no extra violation on every seed.",
+        );
     } else {
         line.push_str(&format!(
             ". Lower effort with RMSE no worse and no extra violation on every seed: {}.",
