@@ -9,8 +9,7 @@ use anyhow::{bail, Context, Result};
 use gfsclik_study::limits::{check_run_timeout, DEFAULT_RUN_TIMEOUT_S};
 use gfsclik_study::report::{self as board_report, git_provenance};
 use gfsclik_study::{
-    self as study, leaderboard, EntryKind, Evaluator, FailedRun, PlannedRun, RecordFile, RunRecord,
-    Study,
+    self as study, leaderboard, EntryKind, Evaluator, FailedRun, PlannedRun, RunRecord, Study,
 };
 use serde::{Deserialize, Serialize};
 use std::path::Path;

@@ -433,7 +433,7 @@ impl RecordFile {
                 path.display()
             );
         } else {
-            (Vec::new(), Vec::new())
+            (Vec::new(), Vec::new(), Vec::new())
         };
         Ok(Self {
             path,
