@@ -1112,6 +1112,9 @@ pub(crate) fn batch_genomes(genomes: &Bound<'_, PyAny>, normalized: bool) -> Res
             type_name(genomes)
         ))));
     }
+    if let Ok(n) = genomes.len() {
+        cap(n)?;
+    }
     let items = genomes.try_iter().map_err(|_| {
         Error::Py(GenomeError::new_err(format!(
             "invalid argument `genomes`: is a {}; expected an (n, {GENOME_LEN}) array or a \
@@ -1119,9 +1122,6 @@ pub(crate) fn batch_genomes(genomes: &Bound<'_, PyAny>, normalized: bool) -> Res
             type_name(genomes)
         )))
     })?;
-    if let Ok(n) = genomes.len() {
-        cap(n)?;
-    }
     let mut out = Vec::new();
     for (i, item) in items.enumerate() {
         // An iterator has no length: counted as it is read.

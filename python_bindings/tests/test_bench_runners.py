@@ -359,9 +359,9 @@ def test_bad_genome_env_entries_and_arguments():
         _sb3({**PPO_GENOME, "hyperparameters": {"action_noise": 0.1}})
     with pytest.raises(ConfigError, match="hyperparameter `action_noise` = 'big'"):
         _sb3({**SAC_GENOME, "hyperparameters": {"action_noise": "big"}})
-    with pytest.raises(ConfigError, match="invalid budget = 0"):
+    with pytest.raises(ConfigError, match="invalid argument `budget` = 0: expected an integer in 1"):
         _sb3(PPO_GENOME, budget=0)
-    with pytest.raises(ConfigError, match="invalid seed = -1"):
+    with pytest.raises(ConfigError, match="invalid argument `seed` = -1: expected an integer in 0"):
         _sb3(PPO_GENOME, seed=-1)
     with pytest.raises(ConfigError, match="has no `id`"):
         _sb3({k: v for k, v in PPO_GENOME.items() if k != "id"})
@@ -386,7 +386,7 @@ def not_an_optimizer(lower, upper, integer, seed, config):
     "change, match",
     [
         ({"config": {"sigma": 0.3}}, r"unknown PyCma config key\(s\) \['sigma'\]"),
-        ({"config": {"popsize": 1}}, "`popsize` = 1: expected an integer >= 2"),
+        ({"config": {"popsize": 1}}, r"`popsize` = 1: expected an integer in 2\.\.="),
         ({"config": {"sigma0": -1.0}}, "`sigma0` = -1.0"),
         ({"config": [1]}, r"`config` = \[1\]: expected a table"),
         ({"factory": "gfsclik.bench.optimizers.PyCma"}, "expected \"module:attribute\""),

@@ -180,7 +180,7 @@ TOO_BIG = str(2**64)
         (lambda: GfsClikScheduleVectorEnv(2, decision_interval=2**64), ConfigError,
          f"`decision_interval` = {TOO_BIG}: expected"),
         (lambda: GfsClikVectorEnv(num_envs=2**64), ConfigError,
-         f"`num_envs` = {TOO_BIG} \\(about .* GiB.*expected an integer in 1..=4096"),
+         f"`num_envs` = {TOO_BIG}: expected an integer in 1..=4096"),
         (lambda: GfsClikVectorEnv(num_envs=2**200), ConfigError,
          f"`num_envs` = {2**200}: expected an integer in 1..=4096"),
         (lambda: GfsClikVectorEnv(num_envs=2.0), ConfigError,

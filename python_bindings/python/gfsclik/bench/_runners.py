@@ -26,7 +26,6 @@ import importlib
 import inspect
 import json
 import math
-import operator
 import os
 import re
 import sys
@@ -44,6 +43,7 @@ from gfsclik._core import (
     ConfigError,
     Genome,
     check_entry,
+    check_integer,
     evaluate_batch,
     evaluate_task,
     tasks,
@@ -110,20 +110,8 @@ class RunOutput:
 
 
 def _check_int(value: Any, what: str, minimum: int, maximum: Optional[int] = None) -> int:
-    expected = f"an integer >= {minimum}" if maximum is None else (
-        f"an integer in {minimum}..={maximum}"
-    )
-    if isinstance(value, bool):
-        raise ConfigError(f"invalid {what} = {value!r}: expected {expected}")
-    try:
-        v = operator.index(value)
-    except TypeError:
-        raise ConfigError(
-            f"invalid {what} = {value!r} (a {type(value).__name__}): expected {expected}"
-        ) from None
-    if v < minimum or (maximum is not None and v > maximum):
-        raise ConfigError(f"invalid {what} = {v}: expected {expected}")
-    return v
+    # The package's one integer rule (`_core.check_integer`); no maximum: any 64-bit count.
+    return check_integer(what, value, minimum, 2**64 - 1 if maximum is None else maximum)
 
 
 def _checked_spec(entry: Any, kind: str) -> Dict[str, Any]:

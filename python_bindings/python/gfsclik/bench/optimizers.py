@@ -44,28 +44,20 @@ encoding for every optimizer makes the board compare optimizers, not encodings.
 from __future__ import annotations
 
 import math
-import operator
 from typing import Any, Dict, List, Mapping, Optional
 
 import numpy as np
 import numpy.typing as npt
 
-from gfsclik._core import GENOME_LEN, ConfigError, Genome
+from gfsclik._core import GENOME_LEN, ConfigError, Genome, check_integer
 
 __all__ = ["Nevergrad", "Optuna", "PyCma"]
 
 
 def _check_seed(seed: Any) -> int:
-    """The run seed as an int >= 0 (ConfigError otherwise)."""
-    if isinstance(seed, bool):
-        raise ConfigError(f"invalid seed {seed!r}: expected an integer >= 0")
-    try:
-        seed = operator.index(seed)
-    except TypeError:
-        raise ConfigError(f"invalid seed {seed!r}: expected an integer >= 0") from None
-    if seed < 0:
-        raise ConfigError(f"invalid seed {seed!r}: expected an integer >= 0")
-    return int(seed)
+    """The run seed as an int in 0..=2⁶⁴−1 (ConfigError otherwise: the package's one integer
+    rule, ``_core.check_integer``)."""
+    return check_integer("seed", seed, 0, 2**64 - 1)
 
 
 def _check_space(name: str, lower: Any, upper: Any, integer: Any) -> None:
@@ -89,11 +81,8 @@ def _config(name: str, defaults: Mapping[str, Any], config: Optional[Mapping[str
 
 
 def _positive_int(name: str, key: str, value: Any, minimum: int = 1) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-        raise ConfigError(
-            f"invalid {name} config `{key}` = {value!r}: expected an integer >= {minimum}"
-        )
-    return value
+    # `name` (the optimizer) is in the caller's context; the message names the key.
+    return check_integer(key, value, minimum, 2**64 - 1)
 
 
 def _decode(z: Any) -> npt.NDArray[np.float64]:
