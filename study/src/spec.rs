@@ -1002,7 +1002,17 @@ fn parse_entry(
                 .contains_key("config")
                 .then(|| Value::Object(config.clone()));
             let (resolved, found) = optimizers::resolve(&plugin_reference(plugin, dir), &[])
-                .with_context(|| format!("{what}: cannot find plugin `{plugin}`"))?;
+                .with_context(|| {
+                    let path = std::env::var("GFSCLIK_PLUGIN_PATH")
+                        .map_or_else(|_| "unset".to_owned(), |p| format!("`{p}`"));
+                    format!(
+                        "{what}: cannot find plugin `{plugin}` (not bundled, no such library file \
+                         relative to the study file, and not on GFSCLIK_PLUGIN_PATH, which is \
+                         {path}; every command on a study needs its plugin libraries, \
+                         `--report-only` and `--check` too: a library's content hash is part of \
+                         its run keys)"
+                    )
+                })?;
             warnings.extend(found.iter().map(ToString::to_string));
             let effective =
                 optimizers::effective_config(&resolved.default_config_json()?, given.as_ref())?;
