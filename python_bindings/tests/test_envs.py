@@ -363,7 +363,7 @@ def test_schedule_info_is_small_per_step_and_complete_at_the_end():
     env.reset(seed=0)
     _, r, term, trunc, info = env.step(np.array([1.5, 0.5], np.float32))
     assert not term and trunc is False
-    assert set(info) == {"effort", "penalty", "time_s", "kp", "kd"}
+    assert set(info) == {"effort", "penalty", "time_s", "kp", "kd", "scenario"}
     assert info["kp"] == 1.5 and info["kd"] == 0.5 and info["time_s"] == pytest.approx(1.0)
     assert r == -(info["effort"] + info["penalty"])
 

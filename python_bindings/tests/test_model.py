@@ -624,4 +624,4 @@ def test_a_bad_config_file_fails_with_the_clis_message(cli, tmp_path, name):
     assert name in messages[0]
     if name == "z.toml":
         assert gfsclik._core.MAX_DOCUMENT_BYTES == 4 << 20
-        assert f"at most {4 << 20} bytes" in messages[0]
+        assert "is a character device: expected a regular file" in messages[0]

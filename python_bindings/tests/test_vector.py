@@ -47,7 +47,7 @@ class _LocalEnv(gymnasium.Env):
         super().reset(seed=seed)
         native = None if seed is None else native_seed(self.np_random)
         obs = self._core.reset([native])
-        return obs[0], {}
+        return obs[0], {"scenario": self._core.scenarios()[0]}
 
     def step(self, action):
         obs, rew, term, trunc, info, finished = self._core.step(np.asarray(action)[None, :])
@@ -59,6 +59,7 @@ class _LocalEnv(gymnasium.Env):
             else:
                 single["fitness"] = episode["fitness"]
                 single["episode_result"] = episode
+        single["scenario"] = self._core.scenarios()[0]  # as the single envs' info
         return obs[0], float(rew[0]), bool(term[0]), bool(trunc[0]), single
 
 

@@ -169,7 +169,7 @@ class _NativeVectorEnv(VectorEnv):
                     "only `reset_mask`"
                 )
         obs = self._core.reset(seeds, mask)
-        return obs, {}
+        return obs, self._scenario_info({}, mask)
 
     def step(
         self, actions: np.ndarray
@@ -178,7 +178,22 @@ class _NativeVectorEnv(VectorEnv):
         obs, rewards, terminated, truncated, info, finished = self._core.step(actions)
         for index, episode, _ in finished:
             self._add_info(info, self._episode_info(episode), index)
-        return obs, rewards, terminated, truncated, info
+        return obs, rewards, terminated, truncated, self._scenario_info(info, None)
+
+    def _scenario_info(
+        self, info: Dict[str, Any], reset: Optional[List[bool]]
+    ) -> Dict[str, Any]:
+        """``info`` with ``scenario`` (and its ``_scenario`` mask), as a ``SyncVectorEnv`` of the
+        single envs gives it: every sub-env's info names its episode's scenario at reset and on
+        every step (the new episode's on an autoreset step); after a masked reset, only the
+        reset sub-envs'."""
+        names = self._core.scenarios()
+        present = [True] * self.num_envs if reset is None else list(reset)
+        info["scenario"] = np.array(
+            [n if p else None for n, p in zip(names, present)], dtype=object
+        )
+        info["_scenario"] = np.array(present, dtype=np.bool_)
+        return info
 
     def _episode_info(self, episode: Dict[str, Any]) -> Dict[str, Any]:
         raise NotImplementedError
