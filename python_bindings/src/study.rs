@@ -83,77 +83,185 @@ impl StudyCore {
             .ok_or_else(|| StudyError::new_err("plan names no entry (a bug)"))?;
         Ok((run, entry))
     }
+}
 
-    /// The planned run `run_key`, which must be of a plugin entry.
-    fn plugin_run(&self, run_key: &str) -> PyResult<(PlannedRun, &study::Entry)> {
-        let (run, entry) = self.planned(run_key)?;
-        if run.kind != EntryKind::Plugin {
-            return Err(StudyError::new_err(format!(
-                "run {run_key} is of a {} entry, not a plugin",
-                run.kind.name()
-            )));
+/// An entry as `StudyCore.entries()` lists it (and a Python runner receives it).
+fn entry_json(e: &study::Entry) -> Result<Value, gfsclik_study::StudyError> {
+    Ok(json!({
+        "id": e.id,
+        "kind": e.kind().name(),
+        "description": e.describe(),
+        "table": e.table,
+        "effective_config": e.effective_config,
+        "spec": serde_json::to_value(&e.spec)?,
+        "num_cpus": e.num_cpus,
+    }))
+}
+
+/// A planned run as `StudyCore.plan()` lists it (and a Python runner or executor receives it).
+fn run_json(p: &PlannedRun, done: bool) -> Value {
+    json!({
+        "run_key": p.run_key,
+        "optimizer": p.optimizer,
+        "kind": p.kind.name(),
+        "task": p.task,
+        "scenario": p.scenario,
+        "seed": p.seed,
+        "train_instances": p.train_instances,
+        "heldout_instances": p.heldout_instances,
+        "done": done,
+    })
+}
+
+/// The runner of `sb3` and `python` entries: a Python callable `train(entry, run)` (an element
+/// of `entries()` and one of `plan()`) returning the run's output as JSON text
+/// (`RunOutput`). What it raises is kept, and re-raised as is by the call that ran it.
+struct PyRunner<'a> {
+    train: &'a Py<PyAny>,
+    raised: &'a std::sync::Mutex<Option<PyErr>>,
+}
+
+impl study::Runner for PyRunner<'_> {
+    fn train(
+        &self,
+        entry: &study::Entry,
+        run: &PlannedRun,
+    ) -> gfsclik_study::Result<Option<study::RunOutput>> {
+        let text = Python::attach(|py| -> PyResult<String> {
+            let e = json_to_py(py, &entry_json(entry).map_err(err)?)?;
+            let r = json_to_py(py, &run_json(run, false))?;
+            self.train.call1(py, (e, r))?.extract::<String>(py)
+        });
+        match text {
+            Ok(text) => serde_json::from_str(&text).map(Some).map_err(|e| {
+                gfsclik_study::StudyError::invalid(format!(
+                    "the output of run {} is invalid: {e}",
+                    run.run_key
+                ))
+            }),
+            Err(e) => {
+                let message = Python::attach(|py| e.value(py).to_string());
+                *self
+                    .raised
+                    .lock()
+                    .unwrap_or_else(std::sync::PoisonError::into_inner) = Some(e);
+                Err(gfsclik_study::StudyError::invalid(format!(
+                    "the runner of run {} raised: {message}",
+                    run.run_key
+                )))
+            }
         }
-        Ok((run, entry))
-    }
-
-    /// Trains and evaluates plugin run `run` (call it with the interpreter released); records
-    /// nothing.
-    fn plugin_record(
-        &self,
-        run: &PlannedRun,
-        entry: &study::Entry,
-        progress: bool,
-    ) -> Result<RunRecord, gfsclik_study::StudyError> {
-        let evaluator = Evaluator::new(&self.study);
-        let stop = AtomicBool::new(false);
-        let sink = progress_sink(progress);
-        self.study
-            .run_plugin(
-                &evaluator,
-                entry,
-                &run.target,
-                run.seed,
-                sink.as_ref(),
-                &stop,
-            )?
-            .ok_or(gfsclik_study::StudyError::Interrupted)
-    }
-
-    /// Evaluates a runner's output for run `run` into its record (call it with the interpreter
-    /// released); records nothing.
-    fn evaluated(
-        &self,
-        run: &PlannedRun,
-        entry: &study::Entry,
-        output: study::RunOutput,
-        progress: bool,
-    ) -> Result<RunRecord, gfsclik_study::StudyError> {
-        let evaluator = Evaluator::new(&self.study);
-        let sink = progress_sink(progress);
-        self.study.finish_run(
-            &evaluator,
-            entry,
-            &run.target,
-            run.seed,
-            output,
-            sink.as_ref(),
-        )
-    }
-
-    /// Appends `record` to the output directory's `runs.jsonl` (atomically); returns it as JSON.
-    /// Call it inside [`Self::writing`].
-    fn append(&self, record: RunRecord) -> Result<String, gfsclik_study::StudyError> {
-        let mut file = self.study.open_records()?;
-        let text = serde_json::to_string(&record)?;
-        file.append(record)?;
-        Ok(text)
     }
 }
 
-/// A Python runner's output (JSON of `RunOutput`) for run `run_key`.
-fn parse_output(run_key: &str, output_json: &str) -> PyResult<study::RunOutput> {
-    serde_json::from_str(output_json)
-        .map_err(|e| StudyError::new_err(format!("the output of run {run_key} is invalid: {e}")))
+/// An executor written in Python: `executor(runs)` with `runs` the pending runs (as `plan()`
+/// lists them) returns an iterator of `(run_key, "done", record_json, files, seconds)` or
+/// `(run_key, "failed", message, {}, seconds)` tuples, one per run as it ends (`files`: paths
+/// relative to the output directory → bytes). `KeyboardInterrupt` from it stops the loop as an
+/// interrupt; any other exception is kept and re-raised once the loop has stopped.
+struct PyExecutor<'py> {
+    py: Python<'py>,
+    factory: Bound<'py, PyAny>,
+    iter: Option<Bound<'py, pyo3::types::PyIterator>>,
+    raised: Option<PyErr>,
+}
+
+impl PyExecutor<'_> {
+    fn keep(&mut self, e: PyErr) -> gfsclik_study::StudyError {
+        let message = e.value(self.py).to_string();
+        self.raised = Some(e);
+        gfsclik_study::StudyError::invalid(format!("the study's executor raised: {message}"))
+    }
+
+    fn finished(
+        &self,
+        item: &Bound<'_, PyAny>,
+    ) -> PyResult<Result<study::Finished, gfsclik_study::StudyError>> {
+        let (run_key, how, payload, files, seconds): (
+            String,
+            String,
+            String,
+            Bound<'_, pyo3::types::PyDict>,
+            f64,
+        ) = item.extract()?;
+        let end = match how.as_str() {
+            "done" => {
+                let record: RunRecord = match serde_json::from_str(&payload) {
+                    Ok(r) => r,
+                    Err(e) => {
+                        return Ok(Err(gfsclik_study::StudyError::invalid(format!(
+                            "the record of run {run_key} is invalid: {e}"
+                        ))))
+                    }
+                };
+                let mut made = Vec::new();
+                for (path, bytes) in files.iter() {
+                    made.push(study::RunFile {
+                        path: PathBuf::from(path.extract::<String>()?),
+                        bytes: bytes.cast::<pyo3::types::PyBytes>()?.as_bytes().to_vec(),
+                    });
+                }
+                study::RunEnd::Done {
+                    record: Box::new(record),
+                    files: made,
+                }
+            }
+            "failed" => study::RunEnd::Failed(payload),
+            other => return Ok(Err(gfsclik_study::StudyError::invalid(format!(
+                "the executor said run {run_key} ended {other:?}: expected \"done\" or \"failed\""
+            )))),
+        };
+        Ok(Ok(study::Finished {
+            run_key,
+            end,
+            seconds,
+        }))
+    }
+}
+
+impl study::Executor for PyExecutor<'_> {
+    fn start(&mut self, runs: &[PlannedRun]) -> gfsclik_study::Result<()> {
+        let list = PyList::empty(self.py);
+        let made = (|| -> PyResult<Bound<'_, pyo3::types::PyIterator>> {
+            for p in runs {
+                list.append(json_to_py(self.py, &run_json(p, false))?)?;
+            }
+            self.factory.call1((list,))?.try_iter()
+        })();
+        match made {
+            Ok(iter) => {
+                self.iter = Some(iter);
+                Ok(())
+            }
+            Err(e) => Err(self.keep(e)),
+        }
+    }
+
+    fn next(&mut self) -> gfsclik_study::Result<Option<study::Finished>> {
+        let Some(iter) = self.iter.as_mut() else {
+            return Ok(None);
+        };
+        let item = match iter.next() {
+            None => return Ok(None),
+            Some(item) => item,
+        };
+        let item = match item {
+            Ok(item) => item,
+            Err(e) if e.is_instance_of::<pyo3::exceptions::PyKeyboardInterrupt>(self.py) => {
+                return Ok(Some(study::Finished {
+                    run_key: String::new(),
+                    end: study::RunEnd::Interrupted,
+                    seconds: 0.0,
+                }))
+            }
+            Err(e) => return Err(self.keep(e)),
+        };
+        match self.finished(&item) {
+            Ok(Ok(f)) => Ok(Some(f)),
+            Ok(Err(e)) => Err(e),
+            Err(e) => Err(self.keep(e)),
+        }
+    }
 }
 
 #[pymethods]
@@ -250,17 +358,7 @@ impl StudyCore {
     fn entries<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let list = PyList::empty(py);
         for e in &self.study.entries {
-            let spec = serde_json::to_value(&e.spec).map_err(|e| err(e.into()))?;
-            let v = json!({
-                "id": e.id,
-                "kind": e.kind().name(),
-                "description": e.describe(),
-                "table": e.table,
-                "effective_config": e.effective_config,
-                "spec": spec,
-                "num_cpus": e.num_cpus,
-            });
-            list.append(json_to_py(py, &v)?)?;
+            list.append(json_to_py(py, &entry_json(e).map_err(err)?)?)?;
         }
         Ok(list)
     }
@@ -274,18 +372,8 @@ impl StudyCore {
         let file = self.study.open_records().map_err(err)?;
         let list = PyList::empty(py);
         for p in self.study.plan().map_err(err)? {
-            let v = json!({
-                "run_key": p.run_key,
-                "optimizer": p.optimizer,
-                "kind": p.kind.name(),
-                "task": p.task,
-                "scenario": p.scenario,
-                "seed": p.seed,
-                "train_instances": p.train_instances,
-                "heldout_instances": p.heldout_instances,
-                "done": file.get(&p.run_key).is_some(),
-            });
-            list.append(json_to_py(py, &v)?)?;
+            let done = file.get(&p.run_key).is_some();
+            list.append(json_to_py(py, &run_json(&p, done))?)?;
         }
         Ok(list)
     }
@@ -296,18 +384,125 @@ impl StudyCore {
         study::foreign_records(&self.study, &file).map_err(err)
     }
 
-    /// Runs plugin run `run_key` (the interpreter is released) and records it. Returns the
-    /// record as JSON text.
-    #[pyo3(signature = (run_key, progress=false))]
-    fn run_plugin(&self, py: Python<'_>, run_key: &str, progress: bool) -> PyResult<String> {
-        let (run, entry) = self.plugin_run(run_key)?;
-        py.detach(|| {
-            self.writing(|| {
-                let record = self.plugin_record(&run, entry, progress)?;
-                self.append(record)
+    /// Executes planned run `run_key` and records nothing: its entry's runner trains it (a
+    /// plugin entry in Rust, the interpreter released and Ctrl-C seen within about an
+    /// episode; an `sb3` or `python` entry by `train(entry, run)`, which returns the run's
+    /// output as JSON text), then its solution is evaluated. Returns the record as JSON text:
+    /// the unit every executor of `python -m gfsclik.bench` runs, here or on a worker. What
+    /// `train` raises is raised as is.
+    #[pyo3(signature = (run_key, train=None, progress=false))]
+    fn execute_run(
+        &self,
+        py: Python<'_>,
+        run_key: &str,
+        train: Option<Py<PyAny>>,
+        progress: bool,
+    ) -> PyResult<String> {
+        let (run, entry) = self.planned(run_key)?;
+        let study = &self.study;
+        if entry.kind() == EntryKind::Plugin {
+            let record = crate::signals::interruptible(py, |stop| {
+                let evaluator = Evaluator::new(study);
+                let sink = progress_sink(progress);
+                match study.execute_run(&evaluator, &run, None, sink.as_ref(), stop) {
+                    Ok(None) => None,
+                    other => Some(other),
+                }
+            })?
+            .map_err(err)?
+            .ok_or_else(|| err(gfsclik_study::StudyError::Interrupted))?;
+            return serde_json::to_string(&record).map_err(|e| err(e.into()));
+        }
+        let Some(train) = train else {
+            return Err(StudyError::new_err(format!(
+                "run {run_key} is of a {} entry: expected its runner `train`",
+                run.kind.name()
+            )));
+        };
+        let raised = std::sync::Mutex::new(None);
+        let runner = PyRunner {
+            train: &train,
+            raised: &raised,
+        };
+        let evaluator = Evaluator::new(study);
+        let sink = progress_sink(progress);
+        let stop = AtomicBool::new(false);
+        let result = study.execute_run(&evaluator, &run, Some(&runner), sink.as_ref(), &stop);
+        if let Some(e) = raised
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner)
+            .take()
+        {
+            return Err(e);
+        }
+        let record = result
+            .map_err(err)?
+            .ok_or_else(|| err(gfsclik_study::StudyError::Interrupted))?;
+        serde_json::to_string(&record).map_err(|e| err(e.into()))
+    }
+
+    /// **The study loop** (`Study::run_pending`, the one `gfsclik bench` runs): the pending runs
+    /// of the entries `only` (every entry when empty) go to `executor` (see below), and each
+    /// record it hands back is checked and appended to `runs.jsonl` here, the one writer; a
+    /// failed run becomes a failure line; `log(line)` gets a line per finished run.
+    ///
+    /// `executor(runs)`, with `runs` the pending runs as `plan()` lists them, returns an
+    /// iterator of `(run_key, "done", record_json, files, seconds)` or `(run_key, "failed",
+    /// message, {}, seconds)`, one per run as it ends (`files`: paths relative to the output
+    /// directory → bytes, written atomically before the record). `KeyboardInterrupt` stops
+    /// the loop; any other exception is raised once it has stopped.
+    ///
+    /// Returns `{"ran": n, "interrupted": bool, "failed": [{"run_key", "optimizer",
+    /// "scenario", "seed", "error"}, ...]}`. The board is not written (`report()`).
+    #[pyo3(signature = (executor, only=Vec::new(), log=None))]
+    fn run<'py>(
+        &self,
+        py: Python<'py>,
+        executor: Bound<'py, PyAny>,
+        only: Vec<String>,
+        log: Option<Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let mut ex = PyExecutor {
+            py,
+            factory: executor,
+            iter: None,
+            raised: None,
+        };
+        let mut log_error: Option<PyErr> = None;
+        let result = self.writing(|| {
+            let mut file = self.study.open_records()?;
+            let selected = |id: &str| only.is_empty() || only.iter().any(|o| o == id);
+            let todo = self.study.pending(&file, &selected)?;
+            let mut line = |text: &str| {
+                if let Some(log) = &log {
+                    if let Err(e) = log.call1((text,)) {
+                        log_error.get_or_insert(e);
+                    }
+                }
+            };
+            self.study.run_pending(&mut file, &todo, &mut ex, &mut line)
+        });
+        if let Some(e) = ex.raised.take().or(log_error) {
+            return Err(e);
+        }
+        let report = result.map_err(err)?;
+        let failed: Vec<Value> = report
+            .failed
+            .iter()
+            .map(|f| {
+                json!({
+                    "run_key": f.run_key,
+                    "optimizer": f.optimizer,
+                    "scenario": f.scenario,
+                    "seed": f.seed,
+                    "error": f.error,
+                })
             })
-        })
-        .map_err(err)
+            .collect();
+        json_to_py(
+            py,
+            &json!({"ran": report.ran, "interrupted": report.interrupted, "failed": failed}),
+        )
     }
 
     /// Completes the records of the entries `only` (every entry when empty) with the
@@ -332,94 +527,6 @@ impl StudyCore {
             })
         })
         .map_err(err)
-    }
-
-    /// Runs plugin run `run_key` and evaluates it like [`Self::run_plugin`], but records
-    /// nothing: returns the record as JSON text, for the process that keeps the record file
-    /// ([`Self::record_run`]; a cluster worker runs this).
-    #[pyo3(signature = (run_key, progress=false))]
-    fn plugin_run_record(&self, py: Python<'_>, run_key: &str, progress: bool) -> PyResult<String> {
-        let (run, entry) = self.plugin_run(run_key)?;
-        py.detach(|| {
-            Ok(serde_json::to_string(
-                &self.plugin_record(&run, entry, progress)?,
-            )?)
-        })
-        .map_err(err)
-    }
-
-    /// Evaluates a Python runner's output (JSON of `RunOutput`, see docs/STUDIES.md) for run
-    /// `run_key` and records it. Returns the record as JSON text.
-    #[pyo3(signature = (run_key, output_json, progress=false))]
-    fn finish_run(
-        &self,
-        py: Python<'_>,
-        run_key: &str,
-        output_json: &str,
-        progress: bool,
-    ) -> PyResult<String> {
-        let (run, entry) = self.planned(run_key)?;
-        let output = parse_output(run_key, output_json)?;
-        py.detach(|| {
-            self.writing(|| {
-                let record = self.evaluated(&run, entry, output, progress)?;
-                self.append(record)
-            })
-        })
-        .map_err(err)
-    }
-
-    /// Evaluates a Python runner's output like [`Self::finish_run`], but records nothing:
-    /// returns the record as JSON text (for [`Self::record_run`] in the recording process).
-    #[pyo3(signature = (run_key, output_json, progress=false))]
-    fn evaluate_run(
-        &self,
-        py: Python<'_>,
-        run_key: &str,
-        output_json: &str,
-        progress: bool,
-    ) -> PyResult<String> {
-        let (run, entry) = self.planned(run_key)?;
-        let output = parse_output(run_key, output_json)?;
-        py.detach(|| {
-            Ok(serde_json::to_string(
-                &self.evaluated(&run, entry, output, progress)?,
-            )?)
-        })
-        .map_err(err)
-    }
-
-    /// Appends a record made elsewhere (by [`Self::plugin_run_record`] or
-    /// [`Self::evaluate_run`], possibly on another machine) to `runs.jsonl`, atomically, after
-    /// checking it: it must be a valid record of a planned run of this study (its key, entry,
-    /// scenario and seed), made by this gfsclik, env and fitness version. Returns the record
-    /// as JSON text.
-    fn record_run(&self, py: Python<'_>, record_json: &str) -> PyResult<String> {
-        let record: RunRecord = serde_json::from_str(record_json)
-            .map_err(|e| StudyError::new_err(format!("a run record is invalid: {e}")))?;
-        let (run, entry) = self.planned(&record.run_key)?;
-        // What the run key stands for, as the study gives it (the same check every reader of
-        // `runs.jsonl` makes); then who made it: this study file and this gfsclik.
-        self.study.check_record(&run, entry, &record).map_err(err)?;
-        let expected = [
-            ("study", self.study.name.as_str(), record.study.as_str()),
-            (
-                "gfsclik_version",
-                gfsclik_study::GFSCLIK_VERSION,
-                record.gfsclik_version.as_str(),
-            ),
-        ];
-        for (field, want, got) in expected {
-            if want != got {
-                return Err(StudyError::new_err(format!(
-                    "the record of run {} has `{field}` = {got:?}: expected {want:?} (was it made by another version of gfsclik or of the study file?)",
-                    record.run_key
-                )));
-            }
-        }
-        record.check().map_err(err)?;
-        py.detach(|| self.writing(|| self.append(record)))
-            .map_err(err)
     }
 
     /// Builds the leaderboard from the records, writes `leaderboard.json`, `LEADERBOARD.md` and

@@ -191,29 +191,47 @@ def test_backend_arguments_are_checked(tmp_path: Path) -> None:
         run_study(study, out=tmp_path / "o", backend="ray", jobs=2)
 
 
-def test_records_made_elsewhere_are_checked_before_the_driver_appends_them(tmp_path: Path) -> None:
+def test_records_made_elsewhere_are_checked_before_the_loop_appends_them(tmp_path: Path) -> None:
     study = _write_study(tmp_path / "s.toml", [{"id": "ga", "kind": "plugin", "plugin": "ga"}])
     core = StudyCore(str(study), str(tmp_path / "o"))
     plan = core.plan()
     # A worker's record: made from the study file's text alone, nothing written.
     worker = StudyCore.from_text("/nowhere/s.toml", study.read_text())
-    text = worker.plugin_run_record(plan[0]["run_key"])
+    text = worker.execute_run(plan[0]["run_key"])
     assert not (tmp_path / "o" / "runs.jsonl").exists()
     record = json.loads(text)
+
+    def handing_back(payload: str) -> Any:
+        """An executor that hands back `payload` as the first run's record."""
+        def executor(runs: List[Dict[str, Any]]) -> Iterator[Any]:
+            yield (plan[0]["run_key"], "done", payload, {}, 0.0)
+        return executor
+
     for field, value, match in [
         ("gfsclik_version", "0.0.0-other", r"`gfsclik_version` = \"0.0.0-other\""),
         ("env_version", "other", r"`env_version` = \"other\""),
         ("seed", 99, r"`seed` = 99: expected 1"),
-        ("run_key", "0123456789abcdef", r"not a run of this study"),
+        ("study", "another", r"`study` = \"another\""),
     ]:
         with pytest.raises(StudyError, match=match):
-            core.record_run(json.dumps({**record, field: value}))
+            core.run(handing_back(json.dumps({**record, field: value})))
     assert not (tmp_path / "o" / "runs.jsonl").exists()
-    core.record_run(text)
+
+    def unknown(runs: List[Dict[str, Any]]) -> Iterator[Any]:
+        yield ("0123456789abcdef", "done", text, {}, 0.0)
+
+    with pytest.raises(StudyError, match="not a pending run of this study"):
+        core.run(unknown)
+    for path in ["../escape.zip", "/abs.zip"]:
+        def escaping(runs: List[Dict[str, Any]], path: str = path) -> Iterator[Any]:
+            yield (plan[0]["run_key"], "done", text, {path: b"x"}, 0.0)
+        with pytest.raises(StudyError, match="expected a path relative to the output directory"):
+            core.run(escaping)
+    assert not (tmp_path / "o" / "runs.jsonl").exists()
+    assert core.run(handing_back(text))["ran"] == 1
     assert [p["done"] for p in core.plan()] == [True, False]
-    # The record equals the one the serial runner makes.
-    serial = StudyCore(str(study), str(tmp_path / "serial"))
-    serial.run_plugin(plan[0]["run_key"])
-    core.report()
-    serial.report()
-    assert "identical: 1 records" in compare_studies(study, tmp_path / "o", tmp_path / "serial")
+    # The worker's record equals the one the serial runner makes (the resumed study adds the
+    # second run).
+    run_study(study, out=tmp_path / "o", progress=False)
+    run_study(study, out=tmp_path / "serial", progress=False)
+    assert "identical: 2 records" in compare_studies(study, tmp_path / "o", tmp_path / "serial")

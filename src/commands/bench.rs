@@ -9,23 +9,14 @@ use anyhow::{bail, Context, Result};
 use gfsclik_study::limits::{check_run_timeout, DEFAULT_RUN_TIMEOUT_S};
 use gfsclik_study::report::{self as board_report, git_provenance};
 use gfsclik_study::{
-    self as study, leaderboard, EntryKind, Evaluator, FailedRun, PlannedRun, RunRecord, Study,
+    self as study, leaderboard, EntryKind, Evaluator, Executor, Finished, LoopReport, PlannedRun,
+    RunEnd, RunRecord, Study,
 };
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
-
-/// How one planned run ended.
-enum Outcome {
-    /// Its record.
-    Done(Box<RunRecord>),
-    /// It failed: why.
-    Failed(String),
-    /// Ctrl-C: not recorded.
-    Interrupted,
-}
 
 /// What the process of an isolated run writes to `--run-output` (one JSON object).
 #[derive(Serialize, Deserialize)]
@@ -39,22 +30,15 @@ enum ChildOutcome {
 
 /// Runs one planned run in this process (the plugin entry's optimizer driven by the study):
 /// a bundled optimizer's run, or, in the process of an isolated run, a plugin library's.
-fn run_here(
-    study: &Study,
-    evaluator: &Evaluator<'_>,
-    p: &PlannedRun,
-    bars: &Bars,
-) -> Result<Outcome> {
-    let entry = study
-        .entry(&p.optimizer)
-        .context("plan names no entry (a bug)")?;
-    Ok(
-        match study.run_plugin(evaluator, entry, &p.target, p.seed, bars, &STOP) {
-            Ok(Some(record)) => Outcome::Done(Box::new(record)),
-            Ok(None) => Outcome::Interrupted,
-            Err(e) => Outcome::Failed(e.chain()),
+fn run_here(study: &Study, evaluator: &Evaluator<'_>, p: &PlannedRun, bars: &Bars) -> RunEnd {
+    match study.execute_run(evaluator, p, None, bars, &STOP) {
+        Ok(Some(record)) => RunEnd::Done {
+            record: Box::new(record),
+            files: Vec::new(),
         },
-    )
+        Ok(None) => RunEnd::Interrupted,
+        Err(e) => RunEnd::Failed(e.chain()),
+    }
 }
 
 /// `--run-one KEY --run-output FILE`: the process of an isolated run. Runs the planned run
@@ -70,10 +54,10 @@ fn run_one(args: &BenchArgs, study: &Study, key: &str, output: &Path) -> Result<
     };
     let evaluator = Evaluator::new(study);
     let bars = Bars::new(!args.no_progress);
-    let outcome = match run_here(study, &evaluator, p, &bars)? {
-        Outcome::Done(record) => ChildOutcome::Record(record),
-        Outcome::Failed(error) => ChildOutcome::Error(error),
-        Outcome::Interrupted => {
+    let outcome = match run_here(study, &evaluator, p, &bars) {
+        RunEnd::Done { record, .. } => ChildOutcome::Record(record),
+        RunEnd::Failed(error) => ChildOutcome::Error(error),
+        RunEnd::Interrupted => {
             return Err(Interrupted {
                 output: String::new(),
             }
@@ -109,7 +93,7 @@ fn run_isolated(
     study: &Study,
     p: &PlannedRun,
     timeout: Duration,
-) -> Result<Outcome> {
+) -> Result<RunEnd> {
     let output = study.out.join(format!(".run-{}.json", p.run_key));
     let _ = std::fs::remove_file(&output);
     let exe = std::env::current_exe().context("cannot find this program to run a plugin run")?;
@@ -143,7 +127,7 @@ fn run_isolated(
             let _ = child.kill();
             let _ = child.wait();
             let _ = std::fs::remove_file(&output);
-            return Ok(Outcome::Interrupted);
+            return Ok(RunEnd::Interrupted);
         }
         if started.elapsed() >= timeout {
             let _ = child.kill();
@@ -164,13 +148,13 @@ fn run_isolated(
         .transpose();
     let _ = std::fs::remove_file(&output);
     let Some(status) = status else {
-        return Ok(Outcome::Failed(format!(
+        return Ok(RunEnd::Failed(format!(
             "the run exceeded the per-run time limit of {} s (--run-timeout; docs/LIMITS.md): its process was ended",
             timeout.as_secs()
         )));
     };
     if status.code() == Some(130) || STOP.load(Ordering::SeqCst) {
-        return Ok(Outcome::Interrupted);
+        return Ok(RunEnd::Interrupted);
     }
     let failed_process = || {
         use std::os::unix::process::ExitStatusExt;
@@ -184,9 +168,9 @@ fn run_isolated(
     };
     let text = match written {
         Ok(Some(text)) if status.success() => text,
-        Ok(_) => return Ok(Outcome::Failed(failed_process())),
+        Ok(_) => return Ok(RunEnd::Failed(failed_process())),
         Err(e) => {
-            return Ok(Outcome::Failed(format!(
+            return Ok(RunEnd::Failed(format!(
                 "{}: {}",
                 failed_process(),
                 e.chain()
@@ -194,17 +178,75 @@ fn run_isolated(
         }
     };
     match serde_json::from_str::<ChildOutcome>(&text) {
-        Ok(ChildOutcome::Record(record)) if record.run_key == p.run_key => {
-            Ok(Outcome::Done(record))
-        }
-        Ok(ChildOutcome::Record(record)) => Ok(Outcome::Failed(format!(
+        Ok(ChildOutcome::Record(record)) if record.run_key == p.run_key => Ok(RunEnd::Done {
+            record,
+            files: Vec::new(),
+        }),
+        Ok(ChildOutcome::Record(record)) => Ok(RunEnd::Failed(format!(
             "the run's process returned the record of run {} (a bug)",
             record.run_key
         ))),
-        Ok(ChildOutcome::Error(error)) => Ok(Outcome::Failed(error)),
-        Err(e) => Ok(Outcome::Failed(format!(
+        Ok(ChildOutcome::Error(error)) => Ok(RunEnd::Failed(error)),
+        Err(e) => Ok(RunEnd::Failed(format!(
             "the run's process wrote an unreadable outcome: {e}"
         ))),
+    }
+}
+
+/// Where `gfsclik bench` executes a run: a bundled optimizer's in this process, a plugin
+/// library's in a process of its own ([`run_isolated`]), one after the other.
+struct CliExecutor<'a> {
+    args: &'a BenchArgs,
+    study: &'a Study,
+    evaluator: &'a Evaluator<'a>,
+    bars: &'a Bars,
+    timeout: Duration,
+    queue: std::collections::VecDeque<PlannedRun>,
+    total: usize,
+    started: usize,
+}
+
+impl Executor for CliExecutor<'_> {
+    fn start(&mut self, runs: &[PlannedRun]) -> study::Result<()> {
+        self.queue = runs.iter().cloned().collect();
+        self.total = runs.len();
+        Ok(())
+    }
+
+    fn next(&mut self) -> study::Result<Option<Finished>> {
+        if STOP.load(Ordering::SeqCst) {
+            return Ok(self.queue.pop_front().map(|p| Finished {
+                run_key: p.run_key,
+                end: RunEnd::Interrupted,
+                seconds: 0.0,
+            }));
+        }
+        let Some(p) = self.queue.pop_front() else {
+            return Ok(None);
+        };
+        self.started += 1;
+        if !self.args.no_progress {
+            eprintln!(
+                "[{}/{}] {} on {} seed {}",
+                self.started, self.total, p.optimizer, p.scenario, p.seed
+            );
+        }
+        let entry = self
+            .study
+            .entry(&p.optimizer)
+            .ok_or_else(|| study::StudyError::invalid("the plan names no entry (a bug)"))?;
+        let began = Instant::now();
+        let end = if entry.plugin_identity.is_some() {
+            run_isolated(self.args, self.study, &p, self.timeout)
+                .map_err(|e| study::StudyError::invalid(format!("{e:#}")))?
+        } else {
+            run_here(self.study, self.evaluator, &p, self.bars)
+        };
+        Ok(Some(Finished {
+            run_key: p.run_key,
+            end,
+            seconds: began.elapsed().as_secs_f64(),
+        }))
     }
 }
 
@@ -267,16 +309,10 @@ pub fn run(args: &BenchArgs) -> Result<String> {
     let evaluator = Evaluator::new(&study);
     let plan = study.plan()?;
     let selected = |id: &str| args.only.is_empty() || args.only.iter().any(|o| o == id);
-    let mut interrupted = false;
-    let mut ran = 0usize;
-    let mut failed: Vec<FailedRun> = Vec::new();
+    let mut report = LoopReport::default();
     let mut skipped_python = 0usize;
     let mut plugin_total = 0usize;
     if !args.report_only {
-        let todo: Vec<_> = plan
-            .iter()
-            .filter(|p| selected(&p.optimizer) && file.get(&p.run_key).is_none())
-            .collect();
         let completed = study.complete_records(&evaluator, &mut file, &selected, &bars)?;
         if completed > 0 {
             eprintln!(
@@ -284,8 +320,11 @@ pub fn run(args: &BenchArgs) -> Result<String> {
                 study.zero_shot.map_or_else(String::new, |t| t.to_string())
             );
         }
-        let (plugin_runs, other): (Vec<_>, Vec<_>) =
-            todo.into_iter().partition(|p| p.kind == EntryKind::Plugin);
+        // This front end runs the plugin entries; the others are left for the Python one.
+        let (plugin_runs, other): (Vec<_>, Vec<_>) = study
+            .pending(&file, &selected)?
+            .into_iter()
+            .partition(|p| p.kind == EntryKind::Plugin);
         plugin_total = plugin_runs.len();
         skipped_python = other.len();
         let done = plan
@@ -300,71 +339,28 @@ pub fn run(args: &BenchArgs) -> Result<String> {
             "interrupted: the current run stops and is not recorded (finished runs are); the \
              board is written, and the same command resumes (Ctrl-C again to abort)",
         );
-        let started = std::time::Instant::now();
-        for (i, p) in plugin_runs.iter().enumerate() {
-            let entry = study
-                .entry(&p.optimizer)
-                .context("plan names no entry (a bug)")?;
-            if progress {
-                eprintln!(
-                    "[{}/{}] {} on {} seed {}",
-                    i + 1,
-                    plugin_runs.len(),
-                    p.optimizer,
-                    p.scenario,
-                    p.seed
-                );
+        let mut executor = CliExecutor {
+            args,
+            study: &study,
+            evaluator: &evaluator,
+            bars: &bars,
+            timeout,
+            queue: Default::default(),
+            total: 0,
+            started: 0,
+        };
+        report = study.run_pending(&mut file, &plugin_runs, &mut executor, &mut |line| {
+            if progress || line.contains("run failed: ") {
+                eprintln!("{line}");
             }
-            let run_started = std::time::Instant::now();
-            // A plugin library runs in a process of its own; a bundled optimizer (this
-            // binary's own code) here.
-            let outcome = if entry.plugin_identity.is_some() {
-                run_isolated(args, &study, p, timeout)?
-            } else {
-                run_here(&study, &evaluator, p, &bars)?
-            };
-            match outcome {
-                Outcome::Done(record) => {
-                    file.append(*record)?;
-                    ran += 1;
-                    if progress {
-                        eprintln!(
-                            "{}",
-                            gfsclik_study::progress::run_done_line(
-                                i + 1,
-                                plugin_runs.len(),
-                                &format!("{} on {} seed {}", p.optimizer, p.scenario, p.seed),
-                                run_started.elapsed().as_secs_f64(),
-                                started.elapsed().as_secs_f64(),
-                            )
-                        );
-                    }
-                }
-                Outcome::Failed(error) => {
-                    eprintln!(
-                        "run failed: {} on {} seed {}: {error}",
-                        p.optimizer, p.scenario, p.seed
-                    );
-                    let failure = FailedRun::new(&study.name, p, error);
-                    file.append_failure(failure.clone())?;
-                    failed.push(failure);
-                }
-                Outcome::Interrupted => {
-                    interrupted = true;
-                    break;
-                }
-            }
-            if STOP.load(Ordering::SeqCst) {
-                interrupted = true;
-                break;
-            }
-        }
+        })?;
     }
     let board = leaderboard::build(&study, &file, &evaluator, git_provenance(&study))?;
     board_report::write(&study, &board)?;
     let mut text = board_report::board_text(&board);
     text.push_str(&format!(
-        "\n{ran} run(s) done now; records, leaderboard.json, LEADERBOARD.md and the figures in `{}`\n",
+        "\n{} run(s) done now; records, leaderboard.json, LEADERBOARD.md and the figures in `{}`\n",
+        report.ran,
         study.out.display()
     ));
     if skipped_python > 0 {
@@ -373,13 +369,13 @@ pub fn run(args: &BenchArgs) -> Result<String> {
             args.config.display()
         ));
     }
-    if interrupted {
+    if report.interrupted {
         return Err(Interrupted { output: text }.into());
     }
-    if !failed.is_empty() {
+    if !report.failed.is_empty() {
         return Err(RunsFailed {
             output: text,
-            failed: failed.len(),
+            failed: report.failed.len(),
             planned: plugin_total,
         }
         .into());

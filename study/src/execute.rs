@@ -362,7 +362,8 @@ impl Study {
     }
 
     /// Runs a plugin entry (the `gfsclik train` driver, budget and fitness) and evaluates its
-    /// best genome. `Ok(None)` when `stop` was raised: interrupted runs are not recorded.
+    /// best genome ([`Study::train_plugin`], then [`Study::finish_run`]). `Ok(None)` when
+    /// `stop` was raised: interrupted runs are not recorded.
     pub fn run_plugin(
         &self,
         evaluator: &Evaluator<'_>,
@@ -372,6 +373,25 @@ impl Study {
         progress: &dyn Progress,
         stop: &AtomicBool,
     ) -> Result<Option<RunRecord>> {
+        let Some(output) = self.train_plugin(evaluator, entry, target, seed, progress, stop)?
+        else {
+            return Ok(None);
+        };
+        self.finish_run(evaluator, entry, target, seed, output, progress)
+            .map(Some)
+    }
+
+    /// Trains a plugin entry on its target's training set (the `gfsclik train` driver, budget
+    /// and fitness): the plugin runner of the study loop. `Ok(None)` when `stop` was raised.
+    pub fn train_plugin(
+        &self,
+        evaluator: &Evaluator<'_>,
+        entry: &Entry,
+        target: &RunTarget,
+        seed: u64,
+        progress: &dyn Progress,
+        stop: &AtomicBool,
+    ) -> Result<Option<RunOutput>> {
         let plugin_name = match &entry.spec {
             crate::spec::EntrySpec::Plugin { plugin, .. } => plugin.as_str(),
             _ => bail!(
@@ -445,7 +465,6 @@ impl Study {
             threads: rayon::current_num_threads(),
             setup_s: None,
         };
-        self.finish_run(evaluator, entry, target, seed, output, progress)
-            .map(Some)
+        Ok(Some(output))
     }
 }

@@ -29,6 +29,7 @@ pub mod progress;
 pub mod record;
 #[cfg(feature = "report")]
 pub mod report;
+pub mod run;
 pub mod spec;
 pub mod stats;
 pub mod task;
@@ -39,6 +40,7 @@ pub use error::{Result, ResultExt, StudyError};
 pub use execute::{Evaluator, RunOutput};
 pub use leaderboard::Leaderboard;
 pub use record::{FailedRun, RecordFile, RunRecord};
+pub use run::{Executor, Finished, InProcess, LoopReport, RunEnd, RunFile, Runner};
 pub use spec::{Entry, EntryKind, EntrySpec, PlannedRun, Study};
 
 use std::path::Path;

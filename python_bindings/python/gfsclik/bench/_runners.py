@@ -1005,3 +1005,40 @@ def _jsonable(value: Any) -> Any:
     if value is None or isinstance(value, (str, int, float, bool)):
         return value
     return str(value)
+
+
+def _training_scenario(run: Mapping[str, Any]) -> str:
+    """The scenario a run trains on: the `paper` task's own; a generated task trains on its
+    training set, named by ``task`` (the runners' ``scenario`` is then unused)."""
+    return str(run["scenario"]) if run["task"] == "paper" else "train"
+
+
+def train(
+    entry: Mapping[str, Any], run: Mapping[str, Any], settings: Mapping[str, Any], progress: bool
+) -> RunOutput:
+    """The runner of ``sb3`` and ``python`` entries: trains planned run ``run`` (an element of
+    ``StudyCore.plan()``) of ``entry`` (one of ``StudyCore.entries()``) with the study's
+    ``settings`` (``budget``, ``config``, ``test_scenario``, ``monte_carlo_count``,
+    ``policy_dir``) and returns its output; the study loop evaluates and records it."""
+    if run["kind"] == "sb3":
+        return run_sb3(
+            entry["spec"],
+            scenario=_training_scenario(run),
+            task=run["task"],
+            seed=run["seed"],
+            progress=progress,
+            **settings,
+        )
+    if run["kind"] == "python":
+        return run_python_optimizer(
+            entry["spec"],
+            scenario=_training_scenario(run),
+            task=run["task"],
+            seed=run["seed"],
+            budget=settings["budget"],
+            config=settings["config"],
+            progress=progress,
+        )
+    raise ConfigError(  # pragma: no cover - the Rust side knows only these kinds
+        f"entry {run['optimizer']!r} has unknown kind {run['kind']!r}: expected \"sb3\" or \"python\""
+    )
