@@ -207,9 +207,11 @@ impl PyExecutor<'_> {
                 }
             }
             "failed" => study::RunEnd::Failed(payload),
-            other => return Ok(Err(gfsclik_study::StudyError::invalid(format!(
+            other => {
+                return Ok(Err(gfsclik_study::StudyError::invalid(format!(
                 "the executor said run {run_key} ended {other:?}: expected \"done\" or \"failed\""
-            )))),
+            ))))
+            }
         };
         Ok(Ok(study::Finished {
             run_key,
