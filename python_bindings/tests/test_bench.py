@@ -16,7 +16,13 @@ import scipy.stats
 
 import gfsclik
 from gfsclik._core import StudyCore, rank_sum
-from gfsclik.bench import StudyInterrupted, check_study, compare_studies, run_study
+from gfsclik.bench import (
+    StudyInterrupted,
+    StudyRunsFailed,
+    check_study,
+    compare_studies,
+    run_study,
+)
 
 STUDY = """
 name = "pytiny"
@@ -96,6 +102,16 @@ class Interrupting(LocalSearch):
         self.asked = getattr(self, "asked", 0) + 1
         if self.asked == 3:
             raise KeyboardInterrupt
+        return super().ask()
+
+
+class Failing(LocalSearch):
+    """Raises an error of its own at its second batch (a run's failure, not a bad entry)."""
+
+    def ask(self) -> Any:
+        self.asked = getattr(self, "asked", 0) + 1
+        if self.asked == 2:
+            raise RuntimeError("the optimizer broke at batch 2")
         return super().ask()
 
 
@@ -259,6 +275,29 @@ def test_bad_python_entries_fail_with_a_clear_error(tmp_path: pathlib.Path) -> N
     path = _study(tmp_path, extra=extra)
     with pytest.raises(gfsclik.ConfigError, match="stpe"):
         run_study(path, only=["bad"], progress=False)
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_a_failing_run_is_recorded_and_the_study_goes_on(tmp_path: pathlib.Path, jobs: int) -> None:
+    # The same loop as `gfsclik bench`: the failing runs become failure lines (retried on
+    # resume), the others are recorded, the board is written, and StudyRunsFailed names them.
+    extra = '\n[[optimizers]]\nid = "broken"\nkind = "python"\nfactory = "test_bench:Failing"\n'
+    path = _study(tmp_path, extra=extra)
+    out = tmp_path / "out"
+    with pytest.raises(StudyRunsFailed, match=r"2 run\(s\) failed") as e:
+        run_study(path, out=out, only=["ga", "broken"], progress=False, jobs=jobs)
+    assert "the optimizer broke at batch 2" in str(e.value)
+    assert sorted(f[0]["optimizer"] for f in e.value.failed) == ["broken", "broken"]
+    lines = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    failures = [l for l in lines if l["schema"].startswith("gfsclik.study.failed/")]
+    records = [l for l in lines if not l["schema"].startswith("gfsclik.study.failed/")]
+    assert sorted(r["optimizer"] for r in records) == ["ga", "ga"]
+    assert sorted(f["optimizer"] for f in failures) == ["broken", "broken"]
+    assert "the optimizer broke at batch 2" in failures[0]["error"]
+    assert (out / "leaderboard.json").is_file()
+    plan = StudyCore(str(path), str(out)).plan()
+    pending = [p["optimizer"] for p in plan if not p["done"] and p["optimizer"] in ("ga", "broken")]
+    assert pending == ["broken", "broken"]
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -148,11 +148,12 @@ def test_a_worker_killed_mid_run_is_retried_and_every_run_recorded_once(
     assert "identical" in compare_studies(serial["study"], out, serial["out"])
 
 
-def test_a_failing_run_is_reported_and_the_study_goes_on(
+def test_a_bad_entry_found_on_a_worker_stops_the_study_as_it_does_serially(
     cluster: LocalCluster, tmp_path: Path
 ) -> None:
-    # pycma refuses popsize = 1 when its run starts (on the worker): both of its runs fail,
-    # the GA's are recorded, the board is written, the exit status is 1.
+    # pycma refuses popsize = 1 when its run starts (on the worker): a ConfigError, which every
+    # run of the entry would hit, stops the study as in a serial run (a run's own error is a
+    # failed run instead: test_bench.py), naming the key; no run of the bad entry is recorded.
     study = _write_study(
         tmp_path / "failing.toml",
         [
@@ -166,11 +167,10 @@ def test_a_failing_run_is_reported_and_the_study_goes_on(
         cluster.bench("--config", str(study), "--out", str(out), "--ray-retries", "0")
     )
     assert rc == 1, stderr[-3000:]
-    assert "2 run(s) failed" in stderr and "bad on train seed 1" in stderr, stderr[-3000:]
-    assert "popsize" in stderr
-    records = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
-    assert sorted((r["optimizer"], r["seed"]) for r in records) == [("ga", 1), ("ga", 2)]
-    assert (out / "leaderboard.json").is_file()
+    assert "`popsize` = 1" in stderr, stderr[-3000:]
+    assert "Traceback" not in stderr, stderr[-3000:]
+    lines = (out / "runs.jsonl").read_text().splitlines() if (out / "runs.jsonl").exists() else []
+    assert all(json.loads(line)["optimizer"] == "ga" for line in lines)
 
 
 def test_without_ray_the_backend_says_how_to_install_it(

@@ -277,8 +277,12 @@ def ray(
                     p = pending.pop(ref)
                     try:
                         key, how, payload, files, _ = ray_module.get(ref)
-                    except ConfigError:
-                        raise
+                    except ConfigError as e:
+                        # Ray's error is also a ConfigError; its text is the worker's traceback.
+                        message = _first_line(e)
+                        if message.startswith("gfsclik.ConfigError: "):
+                            message = message[len("gfsclik.ConfigError: "):]
+                        raise ConfigError(message) from None
                     except ray_module.exceptions.RayError as e:
                         yield (p["run_key"], "failed", _first_line(e), {}, 0.0)
                         continue
