@@ -9,7 +9,6 @@ import sys
 from typing import Any, Mapping
 
 
-
 def say(enabled: bool, text: str) -> None:
     """Writes ``text`` as a line on stderr when ``enabled``."""
     if enabled:

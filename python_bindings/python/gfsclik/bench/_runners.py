@@ -1040,5 +1040,6 @@ def train(
             progress=progress,
         )
     raise ConfigError(  # pragma: no cover - the Rust side knows only these kinds
-        f"entry {run['optimizer']!r} has unknown kind {run['kind']!r}: expected \"sb3\" or \"python\""
+        f"entry {run['optimizer']!r} has unknown kind {run['kind']!r}: "
+        'expected "sb3" or "python"'
     )

@@ -178,7 +178,9 @@ def _run_locked(
     return board
 
 
-def check_study(config: "os.PathLike[str] | str", out: "Optional[os.PathLike[str] | str]" = None) -> str:
+def check_study(
+    config: "os.PathLike[str] | str", out: "Optional[os.PathLike[str] | str]" = None
+) -> str:
     """Fails with StudyError unless the board in the output directory is current."""
     core = StudyCore(os.fspath(config), None if out is None else os.fspath(out))
     return str(core.check())
