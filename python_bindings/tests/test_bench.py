@@ -135,7 +135,11 @@ def test_every_kind_runs_into_one_board_and_resumes(tmp_path: pathlib.Path) -> N
             # The recorded training J is that genome's J, exactly.
             j = gfsclik.evaluate_batch(raw[None, :], "train")[0]
             assert j == r["evaluation"]["train"]["fitness"]
-            assert j == r["curve"][-1][1]
+            if r["kind"] == "sb3":
+                # An agent's genome is its best episode's; its curve scores its policy.
+                assert j == r["extra"]["best_training_fitness"]
+            else:
+                assert j == r["curve"][-1][1]
     assert [row["runs"] for row in board["rows"]] == [2] * 5
     assert board["config_hash"] == StudyCore(str(path)).config_hash
     assert "LEADERBOARD.md" in {p.name for p in out.iterdir()}
@@ -238,7 +242,7 @@ def test_the_command_line(tmp_path: pathlib.Path) -> None:
     # finished run with the count and an ETA.
     logged = run("--config", str(path), "--only", "ga", "--out", "logged")
     assert logged.returncode == 0, logged.stderr
-    lines = [l for l in logged.stderr.splitlines() if "] done: ga on " in l]
+    lines = [line for line in logged.stderr.splitlines() if "] done: ga on " in line]
     assert len(lines) == 2 and lines[0].startswith("[1/2] done: ga on ") and "ETA" in lines[0]
     assert lines[1].startswith("[2/2]") and lines[1].endswith("ETA 0 ms)"), lines
     bad = tmp_path / "bad.toml"

@@ -160,7 +160,7 @@ def test_a_genome_env_agent_on_the_vector_env_keeps_the_best_episodes_action():
     o = _sb3(entry, budget=18)
     assert o.episodes == 18 and o.extra["env_steps"] >= 18
     genome = np.asarray(o.solution["genome_raw"])
-    assert gfsclik.evaluate_batch(genome[None, :], "train")[0] == o.curve[-1][1]
+    assert gfsclik.evaluate_batch(genome[None, :], "train")[0] == o.extra["best_training_fitness"]
 
 
 def test_episodic_training_on_several_envs_is_a_config_error():

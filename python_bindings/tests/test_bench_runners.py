@@ -3,6 +3,7 @@ object: exact episode budgets, curves, determinism, solutions, policy evaluation
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -136,21 +137,37 @@ def _comparable(o: RunOutput):
     return d
 
 
+def _scoring_points(budget):
+    """Where an agent's current policy is scored: every budget/10 episodes, and at the end."""
+    return sorted({-(-i * budget // 10) for i in range(1, 11)})
+
+
 @pytest.mark.parametrize("name", list(CASES))
 def test_the_budget_is_spent_exactly_and_the_curve_is_well_formed(runs, name):
-    _, budget = CASES[name]
+    entry, budget = CASES[name]
     o = runs[name]["a"]
     assert o.episodes == budget
     assert o.stop_reason == "budget_exhausted"
-    assert o.curve[0][0] == 1
     assert o.curve[-1][0] == o.episodes
     episodes = [e for e, _ in o.curve]
     values = [j for _, j in o.curve]
     assert episodes == sorted(set(episodes))
     assert all(a >= b for a, b in zip(values, values[1:]))
-    # A point at every improvement (strictly lower), plus the final point.
-    assert all(a > b for a, b in zip(values[:-2], values[1:-1]))
     assert all(math.isfinite(j) and j > 0 for j in values)
+    if entry["kind"] == "python":
+        # The driver's curve, as for a plugin: a point after every batch (popsize 8; the
+        # budget cuts the last one).
+        assert episodes == [min(8 * k, budget) for k in range(1, -(-budget // 8) + 1)]
+    else:
+        # The current deterministic policy scored on the training set ([train]: one episode,
+        # not counted in the budget) every budget/10 episodes and at the end; best so far.
+        scores = o.extra["curve_scores"]
+        assert [e for e, _ in scores] == episodes
+        assert values == list(itertools.accumulate((j for _, j in scores), min))
+        assert scores[-1][1] == o.extra["final_policy_fitness"]
+        assert o.extra["curve_scoring_episodes"] == len(scores) - 1
+        if entry.get("n_envs", 1 if entry["env"] == "GfsClik-v0" else 8) == 1:
+            assert episodes == _scoring_points(budget)
     assert o.wall_s > 0
     json.dumps(o.to_dict())  # JSON-able
 
@@ -165,6 +182,8 @@ def test_the_same_seed_gives_the_same_run_and_another_seed_differs(runs, name):
 
 @pytest.mark.parametrize("name", ["ppo-genome", "sac-genome", "pycma"])
 def test_a_genome_solution_re_evaluates_to_the_best_j(runs, name):
+    # An optimizer's solution is the curve's best candidate; an agent's (on the paper task)
+    # is its best episode, whose J the curve of its deterministic policy need not reach.
     o = runs[name]["a"]
     assert o.solution["kind"] == "genome" and o.evaluation is None
     raw = np.array(o.solution["genome_raw"])
@@ -173,7 +192,10 @@ def test_a_genome_solution_re_evaluates_to_the_best_j(runs, name):
     assert np.all(raw >= lower) and np.all(raw <= upper)
     assert np.all(raw[integer] == np.round(raw[integer]))
     j = gfsclik.evaluate_batch(raw[None, :], "train")[0]
-    assert j == o.curve[-1][1] == min(v for _, v in o.curve)
+    if name == "pycma":
+        assert j == o.curve[-1][1] == min(v for _, v in o.curve)
+    else:
+        assert j == o.extra["best_training_fitness"]
 
 
 @pytest.mark.parametrize("name", ["ppo-genome", "sac-genome"])
@@ -279,7 +301,7 @@ def test_torch_threads_are_restored_and_progress_goes_to_stderr(capsys):
         torch.set_num_threads(old)
     captured = capsys.readouterr()
     assert captured.out == ""
-    assert "ppo-genome" in captured.err and "best J" in captured.err
+    assert "ppo-genome" in captured.err and "best episode J" in captured.err
     assert o.episodes == 5
 
 
@@ -297,6 +319,120 @@ def test_a_config_is_passed_to_every_env():
                              progress=False)
     raw = np.array(o.solution["genome_raw"])
     assert gfsclik.evaluate_batch(raw[None, :], "train", config=cfg)[0] == o.curve[-1][1]
+
+
+@pytest.mark.parametrize("name", ["ppo-genome", "td3-schedule"])
+def test_scoring_the_curve_changes_nothing_the_agent_learns(runs, name, monkeypatch):
+    # Scored once (at the end) instead of ten times: the same training, solution and
+    # evaluation; only the curve and its scoring count differ.
+    from gfsclik.bench import _sb3
+
+    entry, budget = CASES[name]
+    monkeypatch.setattr(_sb3, "CURVE_POINTS", 1)
+    once = _run(entry, 3, budget)
+    ten = runs[name]["a"]
+    solution = dict(ten.solution)
+    if "path" in solution:
+        solution["path"] = None  # saved in the fixture's run only
+    assert once.solution == solution
+    assert once.evaluation == ten.evaluation and once.episodes == ten.episodes
+    assert once.extra["env_steps"] == ten.extra["env_steps"]
+    assert once.extra["final_policy_fitness"] == ten.extra["final_policy_fitness"]
+    assert once.curve == [(budget, once.extra["final_policy_fitness"])]
+    assert once.extra["curve_scoring_episodes"] == 0
+    assert ten.extra["curve_scoring_episodes"] == len(_scoring_points(budget)) - 1
+
+
+PLANNED = """
+name = "planned"
+seeds = 1
+budget = 6
+monte_carlo = 2
+tasks = ["paper", "paths"]
+
+[config.tasks.paths]
+train_count = 2
+heldout_count = 2
+
+[[optimizers]]
+id = "ga"
+kind = "plugin"
+plugin = "ga"
+
+[[optimizers]]
+id = "pycma"
+kind = "python"
+factory = "gfsclik.bench.optimizers:PyCma"
+config = { popsize = 2 }
+
+[[optimizers]]
+id = "ppo-schedule"
+kind = "sb3"
+algorithm = "PPO"
+env = "GfsClikSchedule-v0"
+decision_interval_ms = 500
+n_envs = 1
+hyperparameters = { n_steps = 16, batch_size = 16, n_epochs = 1 }
+"""
+
+
+@pytest.fixture(scope="module")
+def planned(tmp_path_factory):
+    from gfsclik._core import StudyCore
+
+    out = tmp_path_factory.mktemp("planned")
+    core = StudyCore.from_text(str(out / "study.toml"), PLANNED, str(out))
+    entries = {e["id"]: e for e in core.entries()}
+    settings = {
+        "budget": core.budget,
+        "config": json.loads(core.config_json),
+        "test_scenario": core.test_scenario,
+        "monte_carlo_count": core.monte_carlo,
+        "policy_dir": None,
+    }
+    return entries, core.plan(), settings
+
+
+def test_train_runs_a_planned_run_as_the_direct_call_does(planned):
+    entries, plan, settings = planned
+    cfg = settings["config"]
+    for run in plan:
+        if run["kind"] == "plugin":
+            continue
+        o = _runners.train(entries[run["optimizer"]], run, settings, False)
+        assert o.episodes <= settings["budget"]
+        spec = entries[run["optimizer"]]["spec"]
+        if run["kind"] == "python":
+            direct = run_python_optimizer(spec, scenario="train", seed=run["seed"],
+                                          budget=settings["budget"], config=cfg,
+                                          task=run["task"])
+        else:
+            direct = run_sb3(spec, scenario="train", seed=run["seed"], budget=settings["budget"],
+                             config=cfg, monte_carlo_count=settings["monte_carlo_count"],
+                             task=run["task"])
+            ev = o.evaluation
+            assert len(ev["train_set"]) == len(run["train_instances"])
+            assert len(ev["heldout"]) == len(run["heldout_instances"])
+        assert _comparable(o) == _comparable(direct)
+
+
+def test_train_takes_the_sets_from_the_plan_and_refuses_plugin_runs(planned):
+    entries, plan, settings = planned
+    run = next(p for p in plan if p["optimizer"] == "ppo-schedule" and p["task"] == "paper")
+    # A plan whose held-out set is one scenario: the policy is evaluated on that one only.
+    o = _runners.train(entries["ppo-schedule"], {**run, "heldout_instances": ["mc:1"]},
+                       settings, False)
+    full = _runners.train(entries["ppo-schedule"], run, settings, False)
+    assert run["heldout_instances"] == ["test", "mc:0", "mc:1"]
+    assert o.evaluation["heldout"] == full.evaluation["heldout"][2:]
+    # The python entry on `paths`: one evaluation costs the plan's training-set size.
+    run = next(p for p in plan if p["optimizer"] == "pycma" and p["task"] == "paths")
+    o = _runners.train(entries["pycma"], run, settings, False)
+    assert o.extra["episodes_per_evaluation"] == len(run["train_instances"]) == 2
+    assert [e for e, _ in o.curve] == [4, 6]  # batches of 2 evaluations (4 episodes), the last cut
+    ga = next(p for p in plan if p["kind"] == "plugin")
+    with pytest.raises(gfsclik.StudyError, match="has kind 'plugin': expected 'sb3' or 'python'"):
+        _runners.train(entries["ga"], ga, settings, False)
 
 
 # --- bad entries ------------------------------------------------------------------------------

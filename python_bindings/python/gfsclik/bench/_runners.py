@@ -1,23 +1,28 @@
 """The Python side of the study runner: ``kind = "sb3"`` and ``kind = "python"`` entries.
 
-Every run has a budget in closed-loop **episodes**: one genome evaluation (a step of
-``GfsClik-v0``, a candidate of an ask/tell optimizer) is one episode, and so is one whole episode
-of ``GfsClikSchedule-v0`` (ended early by a violation or not). :func:`run_sb3` trains a
-stable-baselines3 agent and :func:`run_python_optimizer` drives a Python ask/tell optimizer, each
-for exactly ``budget`` episodes (fewer only if the optimizer finishes or the run is
-interrupted), and returns a :class:`RunOutput`: the best-so-far curve of the TRUE fitness J
-(``info["fitness"]``, whatever reward the agent is trained on), the solution (a genome, or the
-trained policy) and, for a policy, its deterministic evaluation on every instance of the
-task's training set and held-out set.
+A runner implements one thing, :func:`train`: it trains a planned run (an element of
+``StudyCore.plan()``) on the sets, seed and budget the plan gives, and returns a
+:class:`RunOutput`. It builds no set, writes no record and computes no metric: the study
+crate evaluates the output and records it.
 
-``task`` (default ``"paper"``): the benchmark task of the run. On ``paper`` the runners train
-on the run's ``scenario`` and a policy is evaluated on ``[scenario]`` and ``[test_scenario,
-mc:0, …]``, as the paper does; on another task (``paths``, ``paths-accurate``, ``payload``,
-``conveyor``)
-they train on the task's training set (:func:`gfsclik.tasks`) and a policy is evaluated on its
-training and held-out sets. A Python optimizer's evaluation of a genome on an N-instance set
-costs N episodes (:func:`gfsclik.evaluate_task`), so its budget buys ``budget // N``
-evaluations.
+Every run has a budget in closed-loop **episodes**: one genome evaluation on one scenario (a
+step of ``GfsClik-v0``, a candidate of an ask/tell optimizer) is one episode, and so is one
+whole episode of ``GfsClikSchedule-v0`` (ended early by a violation or not); a genome
+evaluation on an N-instance training set costs N. An ``sb3`` entry trains a
+stable-baselines3 agent (:mod:`gfsclik.bench._sb3`), a ``python`` entry drives an ask/tell
+optimizer through :func:`gfsclik.optimize.run`, each for exactly ``budget`` episodes (fewer
+only if the optimizer finishes or the run is interrupted).
+
+**The curve** is the same quantity for every entry kind (and for plugin runs): the best
+training-set J of a candidate so far (the TRUE fitness J, whatever reward an agent is trained
+on) against the training episodes spent. A Python optimizer's candidates are scored as it is
+told them, the driver's curve (one point per evaluated batch), so its curve costs nothing; an
+agent's candidate is its current deterministic policy, scored on the training set every
+``budget / 10`` episodes and at the end, in episodes that are not learned from and not counted
+in the budget (docs/STUDIES.md, *The curve*).
+
+:func:`run_sb3` and :func:`run_python_optimizer` are the same runners called without a study
+(the sets then come from :func:`gfsclik.tasks`, or the paper's layout).
 """
 
 from __future__ import annotations
@@ -25,12 +30,8 @@ from __future__ import annotations
 import importlib
 import inspect
 import json
-import math
 import os
-import re
 import sys
-import tempfile
-import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Dict, List, Mapping, Optional, Tuple
@@ -40,8 +41,9 @@ import numpy.typing as npt
 
 from gfsclik._config import ConfigLike
 from gfsclik._core import (
+    MAX_BUDGET,
     ConfigError,
-    Genome,
+    StudyError,
     check_entry,
     check_integer,
     evaluate_batch,
@@ -51,16 +53,16 @@ from gfsclik._core import (
 
 __all__ = [
     "RunOutput",
+    "Target",
     "policy_set_metrics",
-    "run_sb3",
     "run_python_optimizer",
+    "run_sb3",
+    "train",
 ]
 
-#: The ``GfsClikSchedule-v0`` ``reward=`` (the core's transform) of each ``reward`` of an sb3
-#: entry: ``raw`` is the env's untransformed ``neg_j``.
-_SCHEDULE_ENV_REWARDS: Dict[str, str] = {"signed_log": "signed_log", "raw": "neg_j"}
-#: Constructor arguments the runner sets itself.
-_RESERVED_HYPERPARAMETERS = ("policy", "env", "seed", "device", "verbose", "_init_setup_model")
+#: Seeds of a Python optimizer: any 64-bit integer; of an SB3 agent: 32 bits (SB3's seeding).
+_SEED_MAX = 2**64 - 1
+_SB3_SEED_MAX = 2**32 - 1
 
 
 @dataclass
@@ -68,20 +70,22 @@ class RunOutput:
     """What one (entry, seed) run produced.
 
     Attributes:
-        episodes: closed-loop episodes spent (``<= budget``).
+        episodes: closed-loop training episodes spent (``<= budget``).
         stop_reason: ``"budget_exhausted"``, ``"optimizer_finished"`` or ``"interrupted"``.
-        curve: ``(episodes so far, best training J so far)``: a point at every improvement
-            (the first episode is one), plus the final point at ``episodes``.
+        curve: ``(training episodes so far, best training-set J of a candidate so far)``: a
+            Python optimizer's after every evaluated batch (the driver's curve), an agent's
+            after every scoring of its current deterministic policy (every ``budget / 10``
+            episodes and at the end); the last point is at ``episodes``.
         solution: ``{"kind": "genome", "genome_raw": [62 floats]}`` or ``{"kind": "policy",
             "algorithm", "env", "decision_interval_steps", "path"}``.
         evaluation: policies only: ``{"train_set": [m, ...], "heldout": [m, ...]}``, one ``m =
             {"fitness", "effort", "rmse", "joint_limit_violated", "tracking_limit_exceeded"}``
-            per instance of the task's training and held-out sets, in set order (whole
-            trajectories, ``end_on_violation=False``; on ``paper`` the sets are
-            ``[scenario]`` and ``[test_scenario, mc:0, …, mc:<monte_carlo_count − 1>]``).
-            ``None`` for genomes.
-        extra: JSON-able details (env steps, versions, the final deterministic policy's J...).
-        wall_s: wall time of the training (not of the evaluation), s.
+            per instance of the run's training and held-out sets, in set order (whole
+            trajectories, ``end_on_violation=False``). ``None`` for genomes.
+        extra: JSON-able details (env steps, versions, the final deterministic policy's J, an
+            agent's ``curve_scores`` and the scoring episodes the budget does not count...).
+        wall_s: wall time of the training (not of the evaluation, nor of an agent's curve
+            scoring), s.
         setup_s: wall time of building the agent or optimizer (torch's one-off imports land
             here, not in ``wall_s``), s.
         threads: worker threads of the training: 1 for SB3 on one env (one torch thread); the
@@ -106,12 +110,102 @@ class RunOutput:
         return d
 
 
+@dataclass(frozen=True)
+class Target:
+    """What a run trains on and is evaluated on, as the plan gives it.
+
+    Attributes:
+        task: the task's name (``"paper"``, ``"paths"``, ...).
+        scenario: the ``paper`` task's training scenario (``"train"`` on another task, whose
+            training set the envs and ``evaluate_task`` take by the task's name).
+        train: the training set's instance names, in order.
+        heldout: the held-out set's instance names, in order (a policy is evaluated on both).
+    """
+
+    task: str
+    scenario: str
+    train: Tuple[str, ...]
+    heldout: Tuple[str, ...]
+
+    @property
+    def is_paper(self) -> bool:
+        return self.task == "paper"
+
+    @property
+    def label(self) -> str:
+        """The run's training target in a file name: the paper's scenario, or the task."""
+        return self.scenario if self.is_paper else self.task
+
+    @staticmethod
+    def of_run(run: Mapping[str, Any]) -> "Target":
+        """The target of a planned run (an element of ``StudyCore.plan()``)."""
+        task = str(run["task"])
+        return Target(
+            task=task,
+            scenario=str(run["scenario"]) if task == "paper" else "train",
+            train=tuple(run["train_instances"]),
+            heldout=tuple(run["heldout_instances"]),
+        )
+
+
+def _direct_target(
+    task: Any, scenario: str, test_scenario: str, monte_carlo_count: Any, config: ConfigLike
+) -> Target:
+    """The target of a direct call (no plan): the task's sets from :func:`gfsclik.tasks`; on
+    ``paper``, the layout a study gives it (``[scenario]`` and ``[test_scenario, mc:0, …]``)."""
+    count = check_integer("monte_carlo_count", monte_carlo_count, 0, _SEED_MAX)
+    if task == "paper":
+        heldout = [test_scenario] + [f"mc:{i}" for i in range(count)]
+        return Target("paper", scenario, (scenario,), tuple(heldout))
+    listed = tasks(config)
+    for t in listed:
+        if t["task"] == task:
+            return Target(str(task), "train", tuple(t["train"]), tuple(t["heldout"]))
+    raise ConfigError(
+        f"invalid parameter `task` = {task!r}: expected one of "
+        f"{', '.join(repr(t['task']) for t in listed)}"
+    )
+
+
+def train(
+    entry: Mapping[str, Any], run: Mapping[str, Any], settings: Mapping[str, Any], progress: bool
+) -> RunOutput:
+    """Trains one planned ``sb3`` or ``python`` run.
+
+    Args:
+        entry: the run's entry, an element of ``StudyCore.entries()`` (its ``spec`` is the
+            entry typed and checked by the study crate).
+        run: the planned run, an element of ``StudyCore.plan()``: ``kind``, ``task``,
+            ``scenario``, ``seed``, ``train_instances``, ``heldout_instances``, ...
+        settings: the study's ``budget`` and env ``config``, and ``policy_dir`` (where an
+            agent on the per-step env is saved, or None).
+        progress: progress bars on stderr.
+
+    Raises:
+        ConfigError: what only Python can see of the entry (see :func:`run_sb3`,
+            :func:`run_python_optimizer`).
+        StudyError: a run of another kind (plugin runs are the Rust runner's).
+    """
+    target = Target.of_run(run)
+    kind = run["kind"]
+    if kind == "sb3":
+        return _train_sb3(
+            entry["spec"], target, seed=run["seed"], budget=settings["budget"],
+            config=settings["config"], progress=progress,
+            policy_dir=settings.get("policy_dir"),
+        )
+    if kind == "python":
+        return _train_python(
+            entry["spec"], target, seed=run["seed"], budget=settings["budget"],
+            config=settings["config"], progress=progress,
+        )
+    raise StudyError(
+        f"entry {run['optimizer']!r} has kind {kind!r}: expected 'sb3' or 'python' (plugin runs "
+        "are trained by the Rust runner)"
+    )
+
+
 # --- shared helpers --------------------------------------------------------------------------
-
-
-def _check_int(value: Any, what: str, minimum: int, maximum: Optional[int] = None) -> int:
-    # The package's one integer rule (`_core.check_integer`); no maximum: any 64-bit count.
-    return check_integer(what, value, minimum, 2**64 - 1 if maximum is None else maximum)
 
 
 def _checked_spec(entry: Any, kind: str) -> Dict[str, Any]:
@@ -167,31 +261,6 @@ class _Progress:
             self.text.close()
 
 
-class _Curve:
-    """The best-so-far curve of the true J, one point per improvement; each value recorded
-    costs ``per_value`` episodes (an evaluation on an N-instance set costs N)."""
-
-    def __init__(self, per_value: int = 1) -> None:
-        self.per_value = per_value
-        self.episodes = 0
-        self.best = math.inf
-        self.points: List[Tuple[int, float]] = []
-
-    def record(self, j: float) -> bool:
-        self.episodes += self.per_value
-        if not self.points or j < self.best:
-            self.best = j
-            self.points.append((self.episodes, j))
-            return True
-        return False
-
-    def final(self) -> List[Tuple[int, float]]:
-        out = list(self.points)
-        if out and out[-1][0] != self.episodes:
-            out.append((self.episodes, self.best))
-        return out
-
-
 #: The metrics a study records of an episode (the record's ``EpisodeMetrics``), taken from the
 #: core's episode summary in the env's ``episode_result`` info.
 _RECORDED_METRICS = ("fitness", "effort", "rmse", "joint_limit_violated", "tracking_limit_exceeded")
@@ -202,27 +271,7 @@ def _metrics(result: Mapping[str, Any]) -> Dict[str, Any]:
     return {key: result[key] for key in _RECORDED_METRICS}
 
 
-# --- tasks -----------------------------------------------------------------------------------
-
-
-def _task_sets(task: Any, config: ConfigLike) -> Tuple[List[str], List[str]]:
-    """The instance names of ``task``'s training and held-out sets under ``config``."""
-    listed = tasks(config)
-    for t in listed:
-        if t["task"] == task:
-            return list(t["train"]), list(t["heldout"])
-    raise ConfigError(
-        f"invalid parameter `task` = {task!r}: expected one of "
-        f"{', '.join(repr(t['task']) for t in listed)}"
-    )
-
-
-def _paper_sets(
-    scenario: str, test_scenario: str, monte_carlo_count: int
-) -> Tuple[List[str], List[str]]:
-    """The ``paper`` task's sets as a study lays them out: its own training and testing
-    scenarios and Monte Carlo count."""
-    return [scenario], [test_scenario] + [f"mc:{i}" for i in range(monte_carlo_count)]
+# --- policies --------------------------------------------------------------------------------
 
 
 def policy_set_metrics(
@@ -281,266 +330,23 @@ def policy_set_metrics(
 # --- sb3 entries -----------------------------------------------------------------------------
 
 
-@dataclass
-class _Sb3Spec:
-    eid: str
-    algorithm: str
-    env: str
-    reward: str
-    policy: str
-    decision_interval_ms: Optional[float]
-    hyperparameters: Dict[str, Any]
-    #: Sub-envs of the native vector env (``gfsclik.sb3``); None: one gymnasium env.
-    n_envs: Optional[int] = None
-
-
-def _sb3_spec(entry: Any) -> _Sb3Spec:
-    spec = _checked_spec(entry, "sb3")
-    interval = spec.get("decision_interval_ms")
-    n_envs = spec.get("n_envs")
-    return _Sb3Spec(
-        n_envs=None if n_envs is None else int(n_envs),
-        eid=spec["id"],
-        algorithm=spec["algorithm"],
-        env=spec["env"],
-        reward=spec["reward"],
-        policy=spec["policy"],
-        decision_interval_ms=None if interval is None else float(interval),
-        hyperparameters=dict(spec["hyperparameters"]),
-    )
-
-
-def _control_dt(config: ConfigLike) -> float:
-    """The control step dt (s) of this configuration, read from the env itself."""
-    import gymnasium as gym
-
-    env = gym.make(
-        "GfsClikSchedule-v0", decision_interval=1, config=config, disable_env_checker=True
-    )
-    try:
-        env.reset(seed=0)
-        _, _, _, _, info = env.step(np.zeros(2, dtype=np.float32))
-        return float(info["time_s"])
-    finally:
-        env.close()
-
-
-def _decision_interval_steps(spec: _Sb3Spec, config: ConfigLike) -> int:
-    assert spec.decision_interval_ms is not None
-    dt = _control_dt(config)
-    steps = spec.decision_interval_ms * 1e-3 / dt
-    k = int(round(steps))
-    if k < 1 or abs(steps - k) > 1e-6 * max(1.0, steps):
-        raise ConfigError(
-            f"optimizer {spec.eid!r}: key `decision_interval_ms` = {spec.decision_interval_ms!r} "
-            f"is not a whole number of control steps of dt = {dt * 1e3:g} ms: expected a "
-            f"positive multiple of {dt * 1e3:g}"
-        )
-    return k
-
-
-def _torch_module_attr(value: Any, module: Any, what: str, eid: str) -> Any:
-    if not isinstance(value, str):
-        return value
-    obj = getattr(module, value, None)
-    if obj is None or not inspect.isclass(obj):
-        raise ConfigError(
-            f"optimizer {eid!r}: hyperparameter `policy_kwargs.{what}` = {value!r} is unknown: "
-            f"expected a class name of {module.__name__} (e.g. 'ReLU', 'Tanh' or 'Adam')"
-        )
-    return obj
-
-
-def _sb3_kwargs(spec: _Sb3Spec, algo_cls: Any, action_dim: int) -> Dict[str, Any]:
-    """The entry's hyperparameters as constructor arguments (TOML values converted)."""
-    import torch
-
-    where = f"optimizer {spec.eid!r}"
-    params = inspect.signature(algo_cls.__init__).parameters
-    valid = [p for p in params if p not in ("self",) + _RESERVED_HYPERPARAMETERS]
-    kwargs: Dict[str, Any] = {}
-    for key, value in spec.hyperparameters.items():
-        if key in _RESERVED_HYPERPARAMETERS:
-            raise ConfigError(
-                f"{where}: hyperparameter `{key}` = {value!r} is set by the runner: remove it "
-                "(the seed comes from the study, the device is the CPU)"
-            )
-        if key not in params:
-            raise ConfigError(
-                f"{where}: hyperparameter `{key}` = {value!r} is unknown for "
-                f"stable_baselines3.{spec.algorithm}: expected one of {valid}"
-            )
-        if key == "policy_kwargs":
-            if not isinstance(value, Mapping):
-                raise ConfigError(
-                    f"{where}: hyperparameter `policy_kwargs` = {value!r}: expected a table"
-                )
-            pk = dict(value)
-            if "activation_fn" in pk:
-                pk["activation_fn"] = _torch_module_attr(
-                    pk["activation_fn"], torch.nn, "activation_fn", spec.eid
-                )
-            if "optimizer_class" in pk:
-                pk["optimizer_class"] = _torch_module_attr(
-                    pk["optimizer_class"], torch.optim, "optimizer_class", spec.eid
-                )
-            value = pk
-        elif key == "train_freq" and isinstance(value, list):
-            value = tuple(value)
-            if (spec.n_envs or 1) > 1 and len(value) == 2 and value[1] == "episode":
-                raise ConfigError(
-                    f"{where}: hyperparameter `train_freq` = {list(value)!r} counts episodes, "
-                    f"which SB3 allows on one env only, but `n_envs` = {spec.n_envs}: expected "
-                    "a number of vector steps (e.g. 15: 120 transitions of 8 sub-envs, one "
-                    "episode's worth at a decision every 50 ms) or n_envs = 1"
-                )
-        elif key == "action_noise" and value is not None:
-            value = _action_noise(value, action_dim, spec.eid)
-        kwargs[key] = value
-    return kwargs
-
-
-def _action_noise(value: Any, dim: int, eid: str) -> Any:
-    """``action_noise = {type = "normal" | "ornstein_uhlenbeck", sigma = 0.1}`` (or a sigma)."""
-    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
-
-    kinds = {"normal": NormalActionNoise, "ornstein_uhlenbeck": OrnsteinUhlenbeckActionNoise}
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        value = {"type": "normal", "sigma": value}
-    ok = isinstance(value, Mapping) and set(value) <= {"type", "sigma"}
-    kind = value.get("type", "normal") if ok else None
-    sigma = value.get("sigma", 0.1) if ok else None
-    if (
-        not ok
-        or kind not in kinds
-        or isinstance(sigma, bool)
-        or not isinstance(sigma, (int, float))
-        or not sigma >= 0
-    ):
-        raise ConfigError(
-            f"optimizer {eid!r}: hyperparameter `action_noise` = {value!r}: expected a sigma "
-            f">= 0 or a table {{ type = {' | '.join(repr(k) for k in kinds)}, sigma = <float> }}"
-        )
-    return kinds[kind](mean=np.zeros(dim), sigma=float(sigma) * np.ones(dim))
-
-
-def _policy_file_name(eid: str, scenario: str, seed: int) -> str:
-    safe = re.sub(r"[^A-Za-z0-9._-]", "_", f"{eid}-{scenario}-seed{seed}")
-    return safe + ".zip"
-
-
-def _save_model_atomically(model: Any, directory: Path, name: str) -> str:
-    directory.mkdir(parents=True, exist_ok=True)
-    final = directory / name
-    fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".tmp.zip", dir=directory)
-    os.close(fd)
-    try:
-        model.save(tmp)
-        os.replace(tmp, final)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return str(final)
-
-
-def _make_env(
-    env_id: str,
+def _train_sb3(
+    entry: Mapping[str, Any],
+    target: Target,
     *,
-    scenario: str,
+    seed: Any,
+    budget: Any,
     config: ConfigLike,
-    reward: str,
-    decision_interval: Optional[int] = None,
-    end_on_violation: bool = True,
-    task: str = "paper",
-) -> Any:
-    """The training env: on ``scenario`` for the paper task, else on ``task``'s training set."""
-    import gymnasium as gym
+    progress: bool,
+    policy_dir: Optional[Path],
+) -> RunOutput:
+    budget = check_integer("budget", budget, 1, MAX_BUDGET)
+    seed = check_integer("seed", seed, 0, _SB3_SEED_MAX)
+    from ._sb3 import train_sb3
 
-    where: Dict[str, Any] = (
-        {"scenario": scenario} if task == "paper" else {"task": task, "split": "train"}
-    )
-    if env_id == "GfsClik-v0":
-        return gym.make(
-            env_id, reward=reward, config=config, disable_env_checker=True, **where
-        )
-    return gym.make(
-        env_id,
-        **where,
-        decision_interval=decision_interval,
-        end_on_violation=end_on_violation,
-        config=config,
-        reward=_SCHEDULE_ENV_REWARDS[reward],
-        disable_env_checker=True,
-    )
-
-
-def _action_recorder() -> Any:
-    """The small gymnasium wrapper recording actions (built lazily: gymnasium is imported on
-    demand)."""
-    import gymnasium as gym
-
-    class ActionRecorder(gym.Wrapper):  # type: ignore[type-arg]
-        """Remembers the action actually passed to ``step`` (after SB3's clipping/scaling)."""
-
-        last_action: Optional[npt.NDArray[Any]] = None
-
-        def step(self, action: Any) -> Any:
-            self.last_action = np.array(action, copy=True)
-            return self.env.step(action)
-
-    return ActionRecorder
-
-
-def _vec_action_recorder(venv: Any) -> Any:
-    """``venv`` wrapped to remember the actions passed to ``step_async`` (SB3's clipped or
-    rescaled actions, one row per sub-env)."""
-    from stable_baselines3.common.vec_env import VecEnvWrapper
-
-    class VecActionRecorder(VecEnvWrapper):  # type: ignore[misc]
-        """Remembers the last actions stepped."""
-
-        last_actions: Optional[npt.NDArray[Any]] = None
-
-        def reset(self) -> Any:
-            return self.venv.reset()
-
-        def step_async(self, actions: Any) -> None:
-            self.last_actions = np.array(actions, copy=True)
-            self.venv.step_async(actions)
-
-        def step_wait(self) -> Any:
-            return self.venv.step_wait()
-
-    return VecActionRecorder(venv)
-
-
-def _make_vec_env(
-    spec: _Sb3Spec,
-    n_envs: int,
-    *,
-    scenario: str,
-    config: ConfigLike,
-    k: Optional[int],
-    task: str = "paper",
-) -> Any:
-    """The native SB3 vector env of ``n_envs`` sub-envs the entry trains on (on ``task``'s
-    training set unless the task is ``paper``)."""
-    from gfsclik.sb3 import GfsClikSb3VecEnv
-
-    where: Dict[str, Any] = {"scenario": scenario} if task == "paper" else {"task": task}
-    if spec.env == "GfsClik-v0":
-        return GfsClikSb3VecEnv(
-            spec.env, n_envs=n_envs, reward=spec.reward, config=config, **where
-        )
-    return GfsClikSb3VecEnv(
-        spec.env,
-        n_envs=n_envs,
-        **where,
-        decision_interval=k,
-        end_on_violation=True,
-        config=config,
-        reward=_SCHEDULE_ENV_REWARDS[spec.reward],
+    return train_sb3(
+        entry, target, seed=seed, budget=budget, config=config, progress=progress,
+        policy_dir=policy_dir,
     )
 
 
@@ -559,7 +365,8 @@ def run_sb3(
 ) -> RunOutput:
     """Train the ``kind = "sb3"`` entry for exactly ``budget`` episodes on ``scenario`` (task
     ``paper``) or on ``task``'s training set (the env with ``task=``: each episode on an
-    instance drawn from the env's seeded stream).
+    instance drawn from the env's seeded stream). A study calls :func:`train` instead, with
+    its plan's sets.
 
     With ``n_envs`` (the default on ``GfsClikSchedule-v0``: 8) the agent trains on the native
     vector env (:class:`gfsclik.sb3.GfsClikSb3VecEnv`, the sub-envs stepped in Rust), so one
@@ -567,10 +374,11 @@ def run_sb3(
     ``seed=seed`` on the model (sub-env ``i`` seeded ``seed + i``) and one torch thread for the
     run (restored after), so the same seed and ``n_envs`` give bit-identical results. A callback
     counts finished episodes across all sub-envs (every step of ``GfsClik-v0``; every ended
-    episode of ``GfsClikSchedule-v0``), records each one's true J (``info["fitness"]``) and stops
-    training exactly at ``budget``: episodes that end in the same vector step after the
-    budget's last one are not counted (nor the unfinished episodes of the other sub-envs, whose
-    steps the agent may already have learned from: fewer than ``n_envs`` episodes).
+    episode of ``GfsClikSchedule-v0``) and stops training exactly at ``budget``: episodes that
+    end in the same vector step after the budget's last one are not counted (nor the unfinished
+    episodes of the other sub-envs, whose steps the agent may already have learned from: fewer
+    than ``n_envs`` episodes). Every ``budget / 10`` episodes it scores the current
+    deterministic policy on the training set for the curve (episodes the budget does not count).
 
     ``GfsClik-v0``: the solution is the genome of the best episode (the action actually passed
     to the env, decoded by ``Genome.from_normalized``); ``extra`` has the final deterministic
@@ -590,249 +398,14 @@ def run_sb3(
             missing, misplaced or non-multiple-of-dt ``decision_interval_ms``; an algorithm that
             cannot handle the action space), budget, seed, Monte Carlo count or task.
     """
-    spec = _sb3_spec(entry)
-    budget = _check_int(budget, "budget", 1)
-    seed = _check_int(seed, "seed", 0, 2**32 - 1)
-    monte_carlo_count = _check_int(monte_carlo_count, "monte_carlo_count", 0)
-    if task == "paper":
-        train_set, heldout = _paper_sets(scenario, test_scenario, monte_carlo_count)
-    else:
-        train_set, heldout = _task_sets(task, config)
-
-    import stable_baselines3 as sb3
-    import torch
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    k = _decision_interval_steps(spec, config) if spec.env == "GfsClikSchedule-v0" else None
-    algo_cls = getattr(sb3, spec.algorithm)
-    ActionRecorder = _action_recorder()
-
-    base = _make_env(
-        spec.env,
-        scenario=scenario,
-        config=config,
-        reward=spec.reward,
-        decision_interval=k,
-        task=task,
+    _checked_spec(entry, "sb3")
+    check_integer("budget", budget, 1, MAX_BUDGET)
+    check_integer("seed", seed, 0, _SB3_SEED_MAX)
+    target = _direct_target(task, scenario, test_scenario, monte_carlo_count, config)
+    return _train_sb3(
+        entry, target, seed=seed, budget=budget, config=config, progress=progress,
+        policy_dir=policy_dir,
     )
-    recorder: Any = None
-    n_envs = spec.n_envs
-    if spec.env == "GfsClik-v0":
-        total_timesteps = budget + (n_envs or 0)
-    else:
-        base.reset(seed=seed)
-        # On a task the instances differ in length: the longest bounds every episode.
-        decisions = int(
-            base.unwrapped.episode_decisions
-            if task == "paper"
-            else base.unwrapped.max_episode_decisions
-        )
-        total_timesteps = (budget + (n_envs or 0)) * decisions
-    if n_envs is not None:
-        base.close()
-        env: Any = _make_vec_env(
-            spec, n_envs, scenario=scenario, config=config, k=k, task=task
-        )
-        if spec.env == "GfsClik-v0":
-            env = recorder = _vec_action_recorder(env)
-    elif spec.env == "GfsClik-v0":
-        env = recorder = ActionRecorder(base)
-    else:
-        # The env's own reward transform (the core's `signed_log` or `neg_j`).
-        env = base
-    action_dim = int(np.prod(env.action_space.shape))
-    kwargs = _sb3_kwargs(spec, algo_cls, action_dim)
-
-    curve = _Curve()
-    best_action: List[Optional[npt.NDArray[Any]]] = [None]
-    bar: _Progress
-
-    class EpisodeBudget(BaseCallback):  # type: ignore[misc]
-        def _on_step(self) -> bool:
-            infos = self.locals["infos"]
-            dones = self.locals["dones"]
-            for i, (done, info) in enumerate(zip(dones, infos)):
-                if not done or curve.episodes >= budget:
-                    continue
-                improved = curve.record(float(info["fitness"]))
-                if improved and recorder is not None:
-                    if n_envs is None:
-                        assert recorder.last_action is not None
-                        best_action[0] = recorder.last_action.copy()
-                    else:
-                        assert recorder.last_actions is not None
-                        best_action[0] = recorder.last_actions[i].copy()
-                bar.update(1, curve.best)
-            return curve.episodes < budget
-
-    old_threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    stop_reason = "budget_exhausted"
-    try:
-        setup_start = time.perf_counter()
-        try:
-            model = algo_cls(
-                spec.policy, env, seed=seed, device="cpu", verbose=0, **kwargs
-            )
-        except AssertionError as e:
-            if "action space" in str(e):
-                raise ConfigError(
-                    f"optimizer {spec.eid!r}: key `algorithm` = {spec.algorithm!r} cannot handle "
-                    f"the action space {env.action_space} of {spec.env}: {e}"
-                ) from None
-            raise ConfigError(
-                f"optimizer {spec.eid!r}: invalid hyperparameters {spec.hyperparameters!r} "
-                f"for stable_baselines3.{spec.algorithm}: {e}"
-            ) from None
-        except (TypeError, ValueError, KeyError) as e:
-            raise ConfigError(
-                f"optimizer {spec.eid!r}: invalid `policy` = {spec.policy!r} or hyperparameters "
-                f"{spec.hyperparameters!r} for stable_baselines3.{spec.algorithm}: {e}"
-            ) from None
-        setup_s = time.perf_counter() - setup_start
-        bar = _Progress(progress, budget, f"{spec.eid} seed {seed}")
-        # The training time: model.learn only (building the model costs little, except for
-        # torch's one-off imports on the first model of a process, kept out of wall_s).
-        start = time.perf_counter()
-        try:
-            model.learn(total_timesteps=total_timesteps, callback=EpisodeBudget())
-        except KeyboardInterrupt:
-            if curve.episodes == 0:
-                raise
-            stop_reason = "interrupted"
-        finally:
-            bar.close()
-        wall_s = time.perf_counter() - start
-        if stop_reason != "interrupted" and curve.episodes != budget:
-            raise RuntimeError(  # pragma: no cover - total_timesteps always covers the budget
-                f"training ended after {curve.episodes} of {budget} episodes"
-            )
-
-        extra: Dict[str, Any] = {
-            "env_steps": int(model.num_timesteps),
-            "algorithm": spec.algorithm,
-            "policy": spec.policy,
-            "reward": spec.reward,
-            "hyperparameters": spec.hyperparameters,
-            "n_envs": 1 if n_envs is None else n_envs,
-            "sb3_version": str(sb3.__version__),
-            "torch_version": str(torch.__version__),
-            "best_training_fitness": curve.best,
-        }
-        if task != "paper":
-            extra["task"] = task
-        evaluation: Optional[Dict[str, Any]]
-        if spec.env == "GfsClik-v0":
-            assert best_action[0] is not None
-            single = base if n_envs is None else _make_env(
-                spec.env, scenario=scenario, config=config, reward=spec.reward, task=task
-            )
-            options = None if task == "paper" else {"scenario": train_set[0]}
-            obs, _ = single.reset(seed=seed, options=options)
-            action, _ = model.predict(obs, deterministic=True)
-            if single is not base:
-                single.close()
-            z = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-            final = Genome.from_normalized(z).to_vector()
-            extra["final_policy_genome_raw"] = [float(v) for v in final]
-            if task == "paper":
-                genome = Genome.from_normalized(best_action[0].astype(np.float64)).to_vector()
-                extra["final_policy_fitness"] = float(
-                    evaluate_batch(final[None, :], scenario, config=config)[0]
-                )
-            else:
-                genome = final
-                extra["final_policy_fitness"] = float(
-                    evaluate_task(final[None, :], task, "train", config=config)[0]
-                )
-            solution: Dict[str, Any] = {
-                "kind": "genome",
-                "genome_raw": [float(v) for v in genome],
-            }
-            evaluation = None
-        else:
-            assert k is not None
-            path = None
-            if policy_dir is not None:
-                path = _save_model_atomically(
-                    model,
-                    Path(policy_dir),
-                    _policy_file_name(spec.eid, scenario if task == "paper" else task, seed),
-                )
-            solution = {
-                "kind": "policy",
-                "algorithm": spec.algorithm,
-                "env": spec.env,
-                "decision_interval_steps": k,
-                "path": path,
-            }
-            extra["decision_interval_steps"] = k
-            evaluation = _evaluate_policy(
-                model,
-                spec=spec,
-                k=k,
-                task=task,
-                sets=(train_set, heldout),
-                config=config,
-                seed=seed,
-                progress=progress,
-            )
-            train_js = [m["fitness"] for m in evaluation["train_set"]]
-            extra["final_policy_fitness"] = float(sum(train_js) / len(train_js))
-    finally:
-        torch.set_num_threads(old_threads)
-        env.close()
-
-    return RunOutput(
-        episodes=curve.episodes,
-        stop_reason=stop_reason,
-        curve=curve.final(),
-        solution=solution,
-        evaluation=evaluation,
-        extra=extra,
-        wall_s=wall_s,
-        setup_s=setup_s,
-        threads=1 if n_envs is None else _rayon_threads(),
-    )
-
-
-def _evaluate_policy(
-    model: Any,
-    *,
-    spec: _Sb3Spec,
-    k: int,
-    task: str,
-    sets: Tuple[List[str], List[str]],
-    config: ConfigLike,
-    seed: int,
-    progress: bool,
-) -> Dict[str, Any]:
-    """The deterministic policy on whole trajectories (``end_on_violation=False``) of every
-    instance of the training set and the held-out set, in set order."""
-    bar = _Progress(
-        progress, len(sets[0]) + len(sets[1]), f"{spec.eid} seed {seed} evaluation",
-        "scenario", "J",
-    )
-
-    def predict(obs: npt.NDArray[np.float32]) -> Any:
-        return model.predict(obs, deterministic=True)[0]
-
-    out: Dict[str, Any] = {}
-    try:
-        for key, split, names in (("train_set", "train", sets[0]), ("heldout", "heldout", sets[1])):
-            out[key] = policy_set_metrics(
-                predict,
-                names,
-                task=None if task == "paper" else task,
-                split=split,
-                decision_interval=k,
-                config=config,
-                seed=seed,
-                progress=lambda m: bar.update(1, m["fitness"]),
-            )
-    finally:
-        bar.close()
-    return out
 
 
 # --- python entries --------------------------------------------------------------------------
@@ -874,21 +447,23 @@ def run_python_optimizer(
     progress: bool = False,
     task: str = "paper",
 ) -> RunOutput:
-    """Drive the ``kind = "python"`` entry's ask/tell optimizer for at most ``budget`` episodes.
+    """Drive the ``kind = "python"`` entry's ask/tell optimizer for at most ``budget`` episodes
+    on ``scenario`` (task ``paper``) or ``task``'s training set. A study calls :func:`train`
+    instead, with its plan's sets.
 
     The factory is called as ``factory(lower, upper, integer, seed, config)`` with the raw
     genome space of :func:`gfsclik.optimize.genome_space` (and ``budget=budget`` when it has a
     parameter named ``budget``: some optimizers, e.g. Nevergrad's NGOpt, plan for it); the
-    optimizer is driven by
-    :func:`gfsclik.optimize.run` with ``batch=True`` and the objective
-    ``evaluate_batch(X, scenario, config=config)``, the Rust driver's budget semantics (a batch
-    the budget cuts is evaluated in part and not told). The curve has a point at every
-    improving episode (candidates count in batch order) plus the final point.
+    optimizer is driven by :func:`gfsclik.optimize.run` (the Rust driver) with ``batch=True``
+    and the objective ``evaluate_batch(X, scenario, config=config)``, the driver's budget
+    semantics (a batch the budget cuts is evaluated in part and not told). The curve is the
+    driver's: a point after every evaluated batch (episodes so far, best J so far), as for a
+    plugin run.
 
     On a task other than ``paper`` the objective is the training-set fitness
     ``evaluate_task(X, task, "train", config=config)`` (``scenario`` is not used): one
     evaluation costs N episodes (N the training set's size), so the optimizer gets
-    ``budget // N`` evaluations, the curve's points are at ``k·N`` episodes (k the evaluation)
+    ``budget // N`` evaluations, the curve's points are at ``k·N`` episodes (k evaluations)
     and ``episodes`` is ``evaluations·N``.
 
     Raises:
@@ -896,26 +471,25 @@ def run_python_optimizer(
             callable, not returning an ask/tell object; a config the optimizer refuses), an
             unknown task, a budget below one evaluation.
     """
-    from gfsclik.optimize import genome_space, run
+    _checked_spec(entry, "python")
+    target = _direct_target(task, scenario, "test", 0, config)
+    return _train_python(
+        entry, target, seed=seed, budget=budget, config=config, progress=progress
+    )
 
-    spec = _checked_spec(entry, "python")
+
+def _ask_tell_optimizer(
+    spec: Mapping[str, Any], seed: int, budget: int
+) -> Any:
+    """The entry's factory called on the genome space: an object with ``ask`` and ``tell``."""
+    from gfsclik.optimize import genome_space
+
     eid = spec["id"]
-    budget = _check_int(budget, "budget", 1)
-    seed = _check_int(seed, "seed", 0)
-    per_eval = 1
-    if task != "paper":
-        per_eval = len(_task_sets(task, config)[0])
-        if budget < per_eval:
-            raise ConfigError(
-                f"invalid budget = {budget}: expected at least {per_eval} closed-loop episodes: "
-                f"one evaluation on the training set of {task!r} costs {per_eval}"
-            )
     factory = _load_factory(spec["factory"], eid)
-    opt_config = spec["config"]
     lower, upper, integer = genome_space()
     extra_args = {"budget": budget} if _takes_budget(factory) else {}
     try:
-        optimizer = factory(lower, upper, integer, seed, dict(opt_config), **extra_args)
+        optimizer = factory(lower, upper, integer, seed, dict(spec["config"]), **extra_args)
     except TypeError as e:
         raise ConfigError(
             f"optimizer {eid!r}: key `factory` = {spec['factory']!r} cannot be called as "
@@ -926,31 +500,47 @@ def run_python_optimizer(
             f"optimizer {eid!r}: factory {spec['factory']!r} returned a "
             f"{type(optimizer).__name__}: expected an object with ask() and tell(fitness)"
         )
+    return optimizer
 
-    values: List[float] = []
+
+def _train_python(
+    entry: Mapping[str, Any],
+    target: Target,
+    *,
+    seed: Any,
+    budget: Any,
+    config: ConfigLike,
+    progress: bool,
+) -> RunOutput:
+    """Drives the ``python`` entry (see :func:`run_python_optimizer`) on ``target``."""
+    from gfsclik.optimize import run
+
+    spec = _checked_spec(entry, "python")
+    budget = check_integer("budget", budget, 1, MAX_BUDGET)
+    seed = check_integer("seed", seed, 0, _SEED_MAX)
+    per_eval = len(target.train)
+    if budget < per_eval:
+        raise ConfigError(
+            f"invalid budget = {budget}: expected at least {per_eval} closed-loop episodes: "
+            f"one evaluation on the training set of {target.task!r} costs {per_eval}"
+        )
+    optimizer = _ask_tell_optimizer(spec, seed, budget)
 
     def objective(X: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
-        if task == "paper":
-            j = evaluate_batch(X, scenario, config=config)
-        else:
-            j = evaluate_task(X, task, "train", config=config)
-        values.extend(float(v) for v in j)
-        return j
+        if target.is_paper:
+            return evaluate_batch(X, target.scenario, config=config)
+        return evaluate_task(X, target.task, "train", config=config)
 
     result = run(optimizer, objective, budget // per_eval, batch=True, progress=progress)
-    curve = _Curve(per_eval)
-    for j in values[: result.evaluations]:
-        curve.record(j)
-    assert curve.best == result.best_fitness
     extra: Dict[str, Any] = {
         "optimizer": result.optimizer,
         "generations": result.generations,
         "factory": spec["factory"],
-        "config": dict(opt_config),
+        "config": dict(spec["config"]),
     }
-    if task != "paper":
+    if not target.is_paper:
         extra.update(
-            task=task, evaluations=result.evaluations, episodes_per_evaluation=per_eval
+            task=target.task, evaluations=result.evaluations, episodes_per_evaluation=per_eval
         )
     status = getattr(optimizer, "status", None)
     if callable(status):
@@ -961,7 +551,8 @@ def run_python_optimizer(
     return RunOutput(
         episodes=result.evaluations * per_eval,
         stop_reason=result.stop_reason,
-        curve=curve.final(),
+        # The driver's curve, in evaluations: each costs `per_eval` episodes.
+        curve=[(int(e) * per_eval, float(j)) for e, j in result.curve],
         solution={"kind": "genome", "genome_raw": [float(v) for v in result.best_x]},
         evaluation=None,
         extra=extra,
