@@ -54,10 +54,9 @@ from gfsclik._core import GENOME_LEN, ConfigError, Genome, check_integer
 __all__ = ["Nevergrad", "Optuna", "PyCma"]
 
 
-def _check_seed(seed: Any) -> int:
-    """The run seed as an int in 0..=2⁶⁴−1 (ConfigError otherwise: the package's one integer
-    rule, ``_core.check_integer``)."""
-    return check_integer("seed", seed, 0, 2**64 - 1)
+#: Seeds and counts of these adapters: any 64-bit integer (``_core.check_integer``, the
+#: package's one integer rule, raises ConfigError naming the key otherwise).
+_U64_MAX = 2**64 - 1
 
 
 def _check_space(name: str, lower: Any, upper: Any, integer: Any) -> None:
@@ -78,11 +77,6 @@ def _config(name: str, defaults: Mapping[str, Any], config: Optional[Mapping[str
             f"unknown {name} config key(s) {unknown}: expected only {sorted(defaults)}"
         )
     return {**defaults, **given}
-
-
-def _positive_int(name: str, key: str, value: Any, minimum: int = 1) -> int:
-    # `name` (the optimizer) is in the caller's context; the message names the key.
-    return check_integer(key, value, minimum, 2**64 - 1)
 
 
 def _decode(z: Any) -> npt.NDArray[np.float64]:
@@ -156,8 +150,8 @@ class PyCma:
                 f"invalid PyCma config `sigma0` = {sigma0!r}: expected a number in (0, 2] "
                 "(step size in normalized genome units)"
             )
-        popsize = _positive_int("PyCma", "popsize", cfg["popsize"], 2)
-        seed = _check_seed(seed)
+        popsize = check_integer("popsize", cfg["popsize"], 2, _U64_MAX)
+        seed = check_integer("seed", seed, 0, _U64_MAX)
         _check_space("PyCma", lower, upper, integer)
         self.seed = seed
         self.sigma0 = float(sigma0)
@@ -296,7 +290,7 @@ class Nevergrad(_Batched):
         import nevergrad as ng  # type: ignore[import-untyped]
 
         cfg = _config("Nevergrad", self.DEFAULTS, config)
-        self.batch = _positive_int("Nevergrad", "batch", cfg["batch"])
+        self.batch = check_integer("batch", cfg["batch"], 1, _U64_MAX)
         name = cfg["optimizer"]
         if not isinstance(name, str) or name not in ng.optimizers.registry:
             raise ConfigError(
@@ -304,8 +298,8 @@ class Nevergrad(_Batched):
                 "nevergrad.optimizers.registry, e.g. 'NGOpt', 'TwoPointsDE', 'CMA', 'PSO'"
             )
         if budget is not None:
-            budget = _positive_int("Nevergrad", "budget", budget)
-        self.seed = _check_seed(seed)
+            budget = check_integer("budget", budget, 1, _U64_MAX)
+        self.seed = check_integer("seed", seed, 0, _U64_MAX)
         _check_space("Nevergrad", lower, upper, integer)
         self.optimizer_name = name
         self.nevergrad_version = str(getattr(ng, "__version__", "unknown"))
@@ -382,18 +376,18 @@ class Optuna(_Batched):
                 f"{sorted(self.SAMPLERS)}"
             )
         cfg = _config(f"Optuna {sampler_name}", self.SAMPLERS[sampler_name], given)
-        self.seed = _check_seed(seed)
+        self.seed = check_integer("seed", seed, 0, _U64_MAX)
         _check_space("Optuna", lower, upper, integer)
         optuna.logging.set_verbosity(optuna.logging.WARNING)
         sampler: Any
         if sampler_name == "TPESampler":
-            self.batch = _positive_int("Optuna", "batch", cfg["batch"])
-            startup = _positive_int("Optuna", "n_startup_trials", cfg["n_startup_trials"], 0)
+            self.batch = check_integer("batch", cfg["batch"], 1, _U64_MAX)
+            startup = check_integer("n_startup_trials", cfg["n_startup_trials"], 0, _U64_MAX)
             sampler = optuna.samplers.TPESampler(
                 seed=self.seed % 2**32, n_startup_trials=startup
             )
         else:
-            self.batch = _positive_int("Optuna", "popsize", cfg["popsize"], 2)
+            self.batch = check_integer("popsize", cfg["popsize"], 2, _U64_MAX)
             sampler = optuna.samplers.CmaEsSampler(seed=self.seed % 2**32, popsize=self.batch)
         self.sampler_name = sampler_name
         self.optuna_version = str(optuna.__version__)
