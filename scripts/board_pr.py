@@ -116,6 +116,134 @@ def board_rows(markdown: str, ids: List[str]) -> str:
     return "\n".join(out).strip("\n")
 
 
+def _base_keys(
+    root: pathlib.Path, base: str, study: pathlib.Path, rel: str
+) -> Dict[str, Set[str]]:
+    """The run keys of each entry of the study file as it was at ``base`` (none if it did not
+    exist or does not load)."""
+    base_text = _git(root, "show", f"{base}:{rel}")
+    if base_text.returncode != 0:
+        print(f"note: {rel} does not exist at {base}: every entry is new")
+        return {}
+    try:
+        return _keys(StudyCore.from_text(str(study), base_text.stdout))
+    except GfsClikError as e:
+        print(f"note: {rel} at {base} does not load ({e}): every entry counts as changed")
+        return {}
+
+
+def _reasons(
+    entries: Dict[str, dict],  # type: ignore[type-arg]
+    head_keys: Dict[str, Set[str]],
+    base_keys: Dict[str, Set[str]],
+    study: pathlib.Path,
+    root: pathlib.Path,
+    changed_files: Set[str],
+) -> Tuple[Dict[str, str], Dict[str, List[str]]]:
+    """Why each new or changed entry runs, and the entries whose code alone changed (their
+    records are dropped and run again) with the changed files."""
+    reasons: Dict[str, str] = {}
+    rerun: Dict[str, List[str]] = {}
+    for id_, keys in head_keys.items():
+        if id_ not in base_keys:
+            reasons[id_] = "new entry"
+        elif keys - base_keys[id_]:
+            reasons[id_] = f"changed: {len(keys - base_keys[id_])} of its {len(keys)} runs have new run keys"
+        else:
+            touched = _touched(_code_paths(entries[id_], study.parent, root), changed_files)
+            if touched:
+                reasons[id_] = "its optimizer's code changed (" + ", ".join(touched[:3]) + ")"
+                rerun[id_] = touched
+    return reasons, rerun
+
+
+def _drop_rerun_records(
+    scratch: pathlib.Path, committed: Dict[str, dict], rerun: Dict[str, List[str]],  # type: ignore[type-arg]
+    head_keys: Dict[str, Set[str]],
+) -> None:
+    """Drops the records of the entries in ``rerun`` (their keys did not change) so they run
+    again."""
+    keep = [r for r in committed.values()
+            if not (r["optimizer"] in rerun and r["run_key"] in head_keys[r["optimizer"]])]
+    (scratch / "runs.jsonl").write_text(
+        "".join(json.dumps(r) + "\n" for r in keep), encoding="utf-8")
+
+
+def _differing_records(
+    after: List[dict], committed: Dict[str, dict], rerun: Dict[str, List[str]],  # type: ignore[type-arg]
+) -> List[str]:
+    """An error line per rerun entry whose fresh records differ from the committed ones."""
+    lines = []
+    for i in rerun:
+        fresh = {r["run_key"]: r for r in after if r["optimizer"] == i}
+        differ = sorted(
+            k for k, r in fresh.items()
+            if k in committed and any(r.get(f) != committed[k].get(f) for f in RESULT_FIELDS)
+        )
+        if differ:
+            lines.append(f"`{i}`: {len(differ)} committed record(s) differ from a fresh run of "
+                         "the changed code: delete its records, run it again and commit them")
+    return lines
+
+
+def _run_entries(
+    root: pathlib.Path,
+    study: pathlib.Path,
+    out_dir: pathlib.Path,
+    jobs: int,
+    ids: List[str],
+    reasons: Dict[str, str],
+    rerun: Dict[str, List[str]],
+    head_keys: Dict[str, Set[str]],
+) -> Tuple[Optional[int], int, List[str]]:
+    """Runs the entries ``ids`` alone into a scratch copy of the output directory. Returns the
+    exit status when the study run failed (else None), the check's status and the summary's
+    lines."""
+    summary: List[str] = []
+    status = 0
+    with tempfile.TemporaryDirectory(prefix="board-pr-") as tmp:
+        scratch = pathlib.Path(tmp) / "out"
+        if out_dir.is_dir():
+            shutil.copytree(out_dir, scratch, ignore=shutil.ignore_patterns(".lock", "policies"))
+        else:
+            scratch.mkdir()
+        committed = {r["run_key"]: r for r in _records(scratch / "runs.jsonl")}
+        if rerun:
+            _drop_rerun_records(scratch, committed, rerun, head_keys)
+        before = {r["run_key"] for r in _records(scratch / "runs.jsonl")}
+        cmd = [sys.executable, "-m", "gfsclik.bench", "--config", str(study), "--out",
+               str(scratch), "--no-progress", "--no-policies", "--jobs", str(jobs)]
+        for i in ids:
+            cmd += ["--only", i]
+        print("running: python", " ".join(cmd[1:]), flush=True)
+        run = subprocess.run(cmd, cwd=root, capture_output=True, text=True)
+        sys.stderr.write(run.stderr)
+        after = _records(scratch / "runs.jsonl")
+        done: Dict[str, int] = {}
+        for r in after:
+            if r["run_key"] not in before:
+                done[r["optimizer"]] = done.get(r["optimizer"], 0) + 1
+        summary += ["| entry | why | runs | run now | recorded before |", "|---|---|---|---|---|"]
+        for i in ids:
+            n = len(head_keys[i])
+            summary.append(
+                f"| `{i}` | {reasons[i]} | {n} | {done.get(i, 0)} | {n - done.get(i, 0)} |")
+        ran = ", ".join(f"{k}: {v}" for k, v in sorted(done.items())) or "none"
+        print(f"runs done now: {ran}")
+        if run.returncode != 0:
+            print(run.stdout)
+            print(f"error: the study run failed (exit status {run.returncode})", file=sys.stderr)
+            return run.returncode, status, summary
+        for line in _differing_records(after, committed, rerun):
+            status = 1
+            print("error: " + line.replace("`", ""), file=sys.stderr)
+            summary += ["", "**" + line + "**"]
+        rows = board_rows((scratch / "LEADERBOARD.md").read_text(encoding="utf-8"), ids)
+        summary += ["", "### Their rows (from a board of the committed records and these runs)",
+                    rows or "(no rows)"]
+    return None, status, summary
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     ap = argparse.ArgumentParser(prog="scripts/board_pr.sh", description=__doc__.split("\n\n")[0])
     ap.add_argument("base", metavar="BASE", help="the git revision to compare with (a PR's base)")
@@ -142,33 +270,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     entries = {e["id"]: e for e in head.entries()}
     head_keys = _keys(head)
 
-    base_text = _git(root, "show", f"{args.base}:{rel}")
-    base_keys: Dict[str, Set[str]] = {}
-    if base_text.returncode == 0:
-        try:
-            base_keys = _keys(StudyCore.from_text(str(study), base_text.stdout))
-        except GfsClikError as e:
-            print(f"note: {rel} at {args.base} does not load ({e}): every entry counts as changed")
-    else:
-        print(f"note: {rel} does not exist at {args.base}: every entry is new")
-
+    base_keys = _base_keys(root, args.base, study, rel)
     diff = _git(root, "diff", "--name-only", args.base, "--")
-    changed_files = set(diff.stdout.split())
-    reasons: Dict[str, str] = {}
-    rerun: Dict[str, List[str]] = {}
-    for id_, keys in head_keys.items():
-        if id_ not in base_keys:
-            reasons[id_] = "new entry"
-        elif keys - base_keys[id_]:
-            reasons[id_] = f"changed: {len(keys - base_keys[id_])} of its {len(keys)} runs have new run keys"
-        else:
-            touched = _touched(_code_paths(entries[id_], study.parent, root), changed_files)
-            if touched:
-                reasons[id_] = "its optimizer's code changed (" + ", ".join(touched[:3]) + ")"
-                rerun[id_] = touched
+    reasons, rerun = _reasons(entries, head_keys, base_keys, study, root, set(diff.stdout.split()))
     ids = [i for i in entries if i in reasons]
 
-    out_dir = pathlib.Path(head.out)
     summary: List[str] = [f"## Board check of `{rel}` against `{args.base}`", ""]
     status = 0
     if not ids:
@@ -177,57 +283,12 @@ def main(argv: Optional[List[str]] = None) -> int:
         summary.append(message + ".")
     else:
         print(f"new or changed entries in {rel} against {args.base}: {', '.join(ids)}")
-        with tempfile.TemporaryDirectory(prefix="board-pr-") as tmp:
-            scratch = pathlib.Path(tmp) / "out"
-            if out_dir.is_dir():
-                shutil.copytree(out_dir, scratch, ignore=shutil.ignore_patterns(".lock", "policies"))
-            else:
-                scratch.mkdir()
-            committed = {r["run_key"]: r for r in _records(scratch / "runs.jsonl")}
-            if rerun:  # their keys did not change: drop their records so they run again
-                keep = [r for r in committed.values()
-                        if not (r["optimizer"] in rerun and r["run_key"] in head_keys[r["optimizer"]])]
-                (scratch / "runs.jsonl").write_text(
-                    "".join(json.dumps(r) + "\n" for r in keep), encoding="utf-8")
-            before = {r["run_key"] for r in _records(scratch / "runs.jsonl")}
-            cmd = [sys.executable, "-m", "gfsclik.bench", "--config", str(study), "--out",
-                   str(scratch), "--no-progress", "--no-policies", "--jobs", str(args.jobs)]
-            for i in ids:
-                cmd += ["--only", i]
-            print("running: python", " ".join(cmd[1:]), flush=True)
-            run = subprocess.run(cmd, cwd=root, capture_output=True, text=True)
-            sys.stderr.write(run.stderr)
-            after = _records(scratch / "runs.jsonl")
-            done: Dict[str, int] = {}
-            for r in after:
-                if r["run_key"] not in before:
-                    done[r["optimizer"]] = done.get(r["optimizer"], 0) + 1
-            summary += ["| entry | why | runs | run now | recorded before |", "|---|---|---|---|---|"]
-            for i in ids:
-                n = len(head_keys[i])
-                summary.append(
-                    f"| `{i}` | {reasons[i]} | {n} | {done.get(i, 0)} | {n - done.get(i, 0)} |")
-            ran = ", ".join(f"{k}: {v}" for k, v in sorted(done.items())) or "none"
-            print(f"runs done now: {ran}")
-            if run.returncode != 0:
-                print(run.stdout)
-                print(f"error: the study run failed (exit status {run.returncode})", file=sys.stderr)
-                return run.returncode
-            for i in rerun:
-                fresh = {r["run_key"]: r for r in after if r["optimizer"] == i}
-                differ = sorted(
-                    k for k, r in fresh.items()
-                    if k in committed and any(r.get(f) != committed[k].get(f) for f in RESULT_FIELDS)
-                )
-                if differ:
-                    status = 1
-                    line = (f"`{i}`: {len(differ)} committed record(s) differ from a fresh run of "
-                            "the changed code: delete its records, run it again and commit them")
-                    print("error: " + line.replace("`", ""), file=sys.stderr)
-                    summary += ["", "**" + line + "**"]
-            rows = board_rows((scratch / "LEADERBOARD.md").read_text(encoding="utf-8"), ids)
-            summary += ["", "### Their rows (from a board of the committed records and these runs)",
-                        rows or "(no rows)"]
+        failed, status, lines = _run_entries(
+            root, study, pathlib.Path(head.out), args.jobs, ids, reasons, rerun, head_keys
+        )
+        if failed is not None:
+            return failed
+        summary += lines
     check = subprocess.run(
         [sys.executable, "-m", "gfsclik.bench", "--config", str(study), "--check"],
         cwd=root, capture_output=True, text=True,

@@ -15,7 +15,6 @@ import gymnasium
 import numpy as np
 import pytest
 
-import gfsclik
 from gfsclik import ActionError, ConfigError, GfsClikEnv, GfsClikScheduleEnv, ResetNeeded
 
 NEUTRAL = np.zeros(62, dtype=np.float32)  # the neutral genome: plain CLIK

@@ -23,8 +23,8 @@ from gfsclik import (
     GfsClikScheduleVectorEnv,
     GfsClikVectorEnv,
     OptimizerError,
+    _core,
 )
-from gfsclik import _core
 
 SMALL = {"tasks": {"paths": {"train_count": 3, "heldout_count": 2}}}
 

@@ -607,7 +607,9 @@ def test_objective_exceptions_propagate_unchanged():
 
 
 def test_keyboard_interrupt_returns_the_partial_result():
-    def objective(x, state={"n": 0}):
+    state = {"n": 0}
+
+    def objective(x):
         state["n"] += 1
         if state["n"] == 50:  # inside the third batch (20 + 18 + ...)
             raise KeyboardInterrupt

@@ -22,8 +22,8 @@ from typing import Any, Dict, Iterator, List, Optional
 import pytest
 
 from gfsclik import StudyError
-from gfsclik.bench import compare_studies, run_study
 from gfsclik._core import StudyCore
+from gfsclik.bench import compare_studies, run_study
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from ray_cluster import LocalCluster, RayStartError  # noqa: E402

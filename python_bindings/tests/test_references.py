@@ -16,7 +16,6 @@ import subprocess
 import numpy as np
 import pytest
 
-import gfsclik
 from gfsclik import Arm, Genome
 
 LABELS = ("VS", "S", "M", "L", "VL")
@@ -42,19 +41,19 @@ EPS_INERTIA = 1e-12
 def arm_mjcf(params: dict) -> str:
     """The MJCF of the arm: three hinges about z in the x-y plane, gravity along -y, a point
     mass at each link's far end, and a site at the end effector."""
-    l, m, g = params["link_lengths_m"], params["masses_kg"], params["gravity_mps2"]
+    lengths, m, g = params["link_lengths_m"], params["masses_kg"], params["gravity_mps2"]
     eps = f"{EPS_INERTIA!r} {EPS_INERTIA!r} {EPS_INERTIA!r}"
 
     def link(i: int, inner: str) -> str:
-        pos = "0 0 0" if i == 0 else f"{l[i - 1]!r} 0 0"
+        pos = "0 0 0" if i == 0 else f"{lengths[i - 1]!r} 0 0"
         return (
             f'<body name="link{i + 1}" pos="{pos}">'
             f'<joint name="q{i + 1}" type="hinge" axis="0 0 1" damping="0" armature="0"/>'
-            f'<inertial pos="{l[i]!r} 0 0" mass="{m[i]!r}" diaginertia="{eps}"/>'
+            f'<inertial pos="{lengths[i]!r} 0 0" mass="{m[i]!r}" diaginertia="{eps}"/>'
             f"{inner}</body>"
         )
 
-    site = f'<site name="ee" pos="{l[2]!r} 0 0"/>'
+    site = f'<site name="ee" pos="{lengths[2]!r} 0 0"/>'
     body = link(0, link(1, link(2, site)))
     return (
         '<mujoco model="gfsclik_arm"><compiler angle="radian"/>'

@@ -303,7 +303,9 @@ def test_native_vector_envs_on_a_task_equal_sync_vector_envs_of_the_single_envs(
         native = gymnasium.make_vec(env_id, num_envs=3, vectorization_mode="vector_entry_point",
                                     **kwargs)
         sync = gymnasium.vector.SyncVectorEnv(
-            [lambda: gymnasium.make(env_id, disable_env_checker=True, **kwargs)] * 3
+            [lambda env_id=env_id, kwargs=kwargs: gymnasium.make(
+                env_id, disable_env_checker=True, **kwargs
+            )] * 3
         )
         a, _ = native.reset(seed=5)
         b, _ = sync.reset(seed=5)
@@ -404,6 +406,7 @@ def test_a_python_optimizer_trains_on_the_training_set_with_the_budget_in_episod
 def test_an_sb3_policy_trains_on_a_task_and_is_evaluated_on_both_sets(tmp_path):
     pytest.importorskip("stable_baselines3")
     import stable_baselines3
+
     from gfsclik.bench import run_sb3
 
     o = run_sb3(PPO_SCHEDULE, scenario="train", seed=1, budget=4, config=SMALL, task="payload",

@@ -9,11 +9,10 @@ comparison is meaningful on its own; and the real `gymnasium.make(id)` envs.
 from __future__ import annotations
 
 import importlib
-import json
 import os
 import subprocess
 import sys
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, Optional
 
 import gymnasium
 import numpy as np

@@ -50,10 +50,10 @@ from typing import (
 import numpy as np
 import numpy.typing as npt
 
-from gfsclik._core import MAX_BUDGET, OptimizerCore, OptimizerError
-from gfsclik._core import check_integer as _check_integer
 from gfsclik._config import plain_json
+from gfsclik._core import MAX_BUDGET, OptimizerCore, OptimizerError
 from gfsclik._core import available_optimizers as _available_optimizers
+from gfsclik._core import check_integer as _check_integer
 from gfsclik._core import drive as _drive
 from gfsclik._core import genome_space as _genome_space
 from gfsclik._core import read_document as _read_document
