@@ -293,8 +293,8 @@ def test_a_failing_run_is_recorded_and_the_study_goes_on(tmp_path: pathlib.Path,
     assert "the optimizer broke at batch 2" in str(e.value)
     assert sorted(f[0]["optimizer"] for f in e.value.failed) == ["broken", "broken"]
     lines = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
-    failures = [l for l in lines if l["schema"].startswith("gfsclik.study.failed/")]
-    records = [l for l in lines if not l["schema"].startswith("gfsclik.study.failed/")]
+    failures = [x for x in lines if x["schema"].startswith("gfsclik.study.failed/")]
+    records = [x for x in lines if not x["schema"].startswith("gfsclik.study.failed/")]
     assert sorted(r["optimizer"] for r in records) == ["ga", "ga"]
     assert sorted(f["optimizer"] for f in failures) == ["broken", "broken"]
     assert "the optimizer broke at batch 2" in failures[0]["error"]
