@@ -61,6 +61,18 @@ fn done(run_key: &str, record: RunRecord, files: Vec<RunFile>) -> Finished {
     }
 }
 
+/// The plan, and the record of its first run executed here (nothing recorded).
+fn first_record(study: &Study) -> (Vec<PlannedRun>, RunRecord) {
+    let evaluator = Evaluator::new(study);
+    let stop = AtomicBool::new(false);
+    let plan = study.plan().unwrap();
+    let record = study
+        .execute_run(&evaluator, &plan[0], None, &Silent, &stop)
+        .unwrap()
+        .unwrap();
+    (plan, record)
+}
+
 /// Every run of the study executed in this process, in plan order: the records.
 fn in_process(study: &Study) -> Vec<RunRecord> {
     let evaluator = Evaluator::new(study);
@@ -129,13 +141,7 @@ fn records_do_not_depend_on_the_executor_or_its_order() {
 fn what_an_executor_hands_back_is_checked_before_anything_is_written() {
     let dir = tempfile::tempdir().unwrap();
     let s = study(dir.path());
-    let evaluator = Evaluator::new(&s);
-    let stop = AtomicBool::new(false);
-    let plan = s.plan().unwrap();
-    let good = s
-        .execute_run(&evaluator, &plan[0], None, &Silent, &stop)
-        .unwrap()
-        .unwrap();
+    let (plan, good) = first_record(&s);
     let tamper = |f: &dyn Fn(&mut RunRecord)| {
         let mut r = good.clone();
         f(&mut r);
@@ -239,13 +245,7 @@ fn what_an_executor_hands_back_is_checked_before_anything_is_written() {
 fn failures_are_recorded_and_an_interrupt_stops_the_loop() {
     let dir = tempfile::tempdir().unwrap();
     let s = study(dir.path());
-    let evaluator = Evaluator::new(&s);
-    let stop = AtomicBool::new(false);
-    let plan = s.plan().unwrap();
-    let good = s
-        .execute_run(&evaluator, &plan[0], None, &Silent, &stop)
-        .unwrap()
-        .unwrap();
+    let (plan, good) = first_record(&s);
     let ends = vec![
         done(&plan[0].run_key, good, Vec::new()),
         Finished {
