@@ -21,7 +21,7 @@ from gfsclik import ConfigError, OptimizerError
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("cma")
 
-from gfsclik.bench import _runners  # noqa: E402
+from gfsclik.bench import _common, _runners  # noqa: E402
 from gfsclik.bench._runners import RunOutput, run_python_optimizer, run_sb3  # noqa: E402
 from gfsclik.bench.optimizers import PyCma  # noqa: E402
 
@@ -506,9 +506,9 @@ def test_bad_genome_env_entries_and_arguments():
 def test_an_algorithm_that_cannot_handle_the_action_space_is_a_config_error(monkeypatch):
     # Every algorithm offered handles Box actions (the study crate accepts no other); DQN
     # (Discrete only) stands in for one that cannot, past the entry check.
-    checked = _runners.check_entry
+    checked = _common.check_entry
     monkeypatch.setattr(
-        _runners, "check_entry", lambda text: {**checked(text), "algorithm": "DQN"}
+        _common, "check_entry", lambda text: {**checked(text), "algorithm": "DQN"}
     )
     with pytest.raises(ConfigError, match="`algorithm` = 'DQN' cannot handle the action space"):
         _sb3({**PPO_GENOME, "hyperparameters": {}})

@@ -45,7 +45,7 @@ from stable_baselines3.common.vec_env import VecEnvWrapper
 from gfsclik._config import ConfigLike
 from gfsclik._core import ConfigError, Genome, evaluate_batch, evaluate_task
 
-from ._runners import (
+from ._common import (
     RunOutput,
     Target,
     _checked_spec,
