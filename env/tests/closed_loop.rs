@@ -287,7 +287,7 @@ fn genome_env_runs_one_episode_per_step() {
     assert_eq!(obs.len(), GENOME_OBS_DIM);
     assert_eq!(&obs[..3], &[0.1311, -0.5174, 1.5273]);
     let neutral = Genome::neutral().to_normalized();
-    let out = env.step(&neutral).unwrap();
+    let (_, out) = env.step(&neutral).unwrap();
     assert!(out.terminated && !out.truncated);
     let clik = episode::run(
         &prepared(&cfg, ScenarioId::Train),
@@ -343,7 +343,7 @@ fn genome_env_random_scenarios_follow_the_seed() {
         .collect();
     assert_eq!(oa, ob);
     assert_ne!(oa[0], oa[1]);
-    let out = a.step(&Genome::neutral().to_normalized()).unwrap();
+    let (_, out) = a.step(&Genome::neutral().to_normalized()).unwrap();
     assert!((out.reward + out.info.fitness.ln()).abs() < 1e-12);
 }
 
@@ -366,7 +366,7 @@ fn schedule_env_return_is_minus_j() {
         let mut ret = 0.0;
         let mut steps = 0;
         loop {
-            let out = env.step(&[1.0, 1.0]).unwrap();
+            let (_, out) = env.step(&[1.0, 1.0]).unwrap();
             ret += out.reward;
             steps += 1;
             if out.terminated {
@@ -395,7 +395,7 @@ fn schedule_env_ends_at_a_violation_with_its_penalty() {
     )
     .unwrap();
     env.reset(None).unwrap();
-    let out = env.step(&[1.0, 1.0]).unwrap();
+    let (_, out) = env.step(&[1.0, 1.0]).unwrap();
     assert!(out.terminated);
     assert!((out.info.penalty - cfg.fitness.position_penalty).abs() < 1.0);
     assert!(matches!(
@@ -415,7 +415,7 @@ fn schedule_env_pays_a_violation_present_at_the_start() {
     )
     .unwrap();
     env.reset(None).unwrap();
-    let out = env.step(&[1.0, 1.0]).unwrap();
+    let (_, out) = env.step(&[1.0, 1.0]).unwrap();
     assert!(out.terminated, "end_on_violation ends at once");
     assert!((out.info.penalty - cfg.fitness.joint_limit_penalty).abs() < 1.0);
     let result = out.info.result.unwrap();

@@ -5,11 +5,12 @@
 use gfsclik_env::config::Config;
 use gfsclik_env::genome::Genome;
 use gfsclik_env::gym::vector::{
-    check_num_envs, Autoreset, GenomeVectorEnv, Outcome, ScheduleStepInfo, ScheduleVectorEnv,
-    SubEnvInfo, VectorEnv, MAX_ENVS, WARM_SPIN,
+    check_num_envs, Autoreset, GenomeVectorEnv, Outcome, ScheduleVectorEnv, SubEnvInfo, VectorEnv,
+    MAX_ENVS, WARM_SPIN,
 };
 use gfsclik_env::gym::{
-    GenomeEnv, RewardTransform, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, SCHEDULE_OBS_DIM,
+    GenomeEnv, RewardTransform, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, ScheduleInfo,
+    SCHEDULE_OBS_DIM,
 };
 use gfsclik_env::scenario::ScenarioId;
 use gfsclik_env::EnvError;
@@ -45,7 +46,7 @@ fn bits(v: &[f64]) -> Vec<u64> {
 }
 
 /// Everything a schedule step reports, as bits (so equal means bit-identical).
-fn schedule_digest(env: &ScheduleVectorEnv, outcomes: &[Outcome<ScheduleStepInfo>]) -> Vec<u64> {
+fn schedule_digest(env: &ScheduleVectorEnv, outcomes: &[Outcome<ScheduleInfo>]) -> Vec<u64> {
     let mut d: Vec<u64> = env.observations().flat_map(bits).collect();
     for o in outcomes {
         d.extend([
@@ -54,7 +55,13 @@ fn schedule_digest(env: &ScheduleVectorEnv, outcomes: &[Outcome<ScheduleStepInfo
             u64::from(o.truncated),
         ]);
         if let Some(i) = &o.info {
-            d.extend(bits(&[i.effort, i.penalty, i.time_s, i.kp, i.kd]));
+            d.extend(bits(&[
+                i.effort,
+                i.penalty,
+                i.time_s,
+                i.gains.kp_scale,
+                i.gains.kd_scale,
+            ]));
         }
         if let Some(r) = o.episode_result() {
             d.extend(bits(&[r.fitness, r.effort, r.rmse, r.duration_s]));
@@ -126,14 +133,14 @@ fn next_step_resets_after_the_end_ignoring_the_action() {
     let mut steps = 0;
     loop {
         let out = env.step(&[[1.0, 1.0], [1.0, 1.0]]).unwrap();
-        let alone = single.step(&[1.0, 1.0]).unwrap();
+        let (alone_obs, alone) = single.step(&[1.0, 1.0]).unwrap();
         steps += 1;
         assert_eq!(out[0].reward.to_bits(), alone.reward.to_bits());
-        assert_eq!(bits(env.observation(0).unwrap()), bits(&alone.observation));
+        assert_eq!(bits(env.observation(0).unwrap()), bits(&alone_obs));
         assert!(out[0].final_observation.is_none());
         if out[0].terminated {
             let result = out[0].episode_result().unwrap();
-            assert_eq!(Some(result), alone.info.result.as_ref());
+            assert_eq!(Some(result), alone.info.result.as_deref());
             break;
         }
         assert!(out[0].episode_result().is_none());
@@ -151,7 +158,7 @@ fn next_step_resets_after_the_end_ignoring_the_action() {
     );
     // Then it steps again.
     let out = env.step(&[[1.0, 1.0], [1.0, 1.0]]).unwrap();
-    let alone = single.step(&[1.0, 1.0]).unwrap();
+    let (_, alone) = single.step(&[1.0, 1.0]).unwrap();
     assert_eq!(out[0].reward.to_bits(), alone.reward.to_bits());
     assert!(out[0].info.is_some());
 }
@@ -169,7 +176,7 @@ fn same_step_resets_at_once_and_returns_the_terminal_observation() {
     let mut ends = 0;
     for step in 0..8 {
         let out = env.step(&[[1.0, 1.0], [1.0, 1.0]]).unwrap();
-        let alone = single.step(&[1.0, 1.0]).unwrap();
+        let (alone_obs, alone) = single.step(&[1.0, 1.0]).unwrap();
         assert_eq!(
             out[0].reward.to_bits(),
             alone.reward.to_bits(),
@@ -181,8 +188,8 @@ fn same_step_resets_at_once_and_returns_the_terminal_observation() {
             // The terminal observation comes separately; the row holds the next episode's
             // first observation, from the continued stream.
             let terminal = out[0].final_observation.as_ref().unwrap();
-            assert_eq!(bits(terminal), bits(&alone.observation));
-            assert_eq!(out[0].episode_result(), alone.info.result.as_ref());
+            assert_eq!(bits(terminal), bits(&alone_obs));
+            assert_eq!(out[0].episode_result(), alone.info.result.as_deref());
             assert_eq!(
                 bits(env.observation(0).unwrap()),
                 bits(&single.reset(None).unwrap())
@@ -190,7 +197,7 @@ fn same_step_resets_at_once_and_returns_the_terminal_observation() {
             assert_ne!(env.scenario_names()[0].as_ref(), Some(&first_scenario));
         } else {
             assert!(out[0].final_observation.is_none());
-            assert_eq!(bits(env.observation(0).unwrap()), bits(&alone.observation));
+            assert_eq!(bits(env.observation(0).unwrap()), bits(&alone_obs));
         }
     }
     assert!(ends >= 1, "no episode ended");
@@ -231,13 +238,19 @@ fn a_schedule_vector_equals_single_envs_stepped_alone() {
                 autoresets += 1;
                 continue;
             }
-            let alone = single.step(&actions[i]).unwrap();
-            assert_eq!(bits(env.observation(i).unwrap()), bits(&alone.observation));
+            let (alone_obs, alone) = single.step(&actions[i]).unwrap();
+            assert_eq!(bits(env.observation(i).unwrap()), bits(&alone_obs));
             assert_eq!(out[i].reward.to_bits(), alone.reward.to_bits());
             assert_eq!(out[i].terminated, alone.terminated);
             let info = out[i].info.as_ref().unwrap();
             assert_eq!(
-                bits(&[info.effort, info.penalty, info.time_s, info.kp, info.kd]),
+                bits(&[
+                    info.effort,
+                    info.penalty,
+                    info.time_s,
+                    info.gains.kp_scale,
+                    info.gains.kd_scale,
+                ]),
                 bits(&[
                     alone.info.effort,
                     alone.info.penalty,
@@ -246,7 +259,7 @@ fn a_schedule_vector_equals_single_envs_stepped_alone() {
                     alone.info.gains.kd_scale
                 ])
             );
-            assert_eq!(info.episode_result(), alone.info.result.as_ref());
+            assert_eq!(info.episode_result(), alone.info.result.as_deref());
             ended[i] = alone.terminated;
         }
     }
@@ -291,8 +304,8 @@ fn a_genome_vector_equals_single_envs_stepped_alone() {
                 assert!(out[i].info.is_none() && !out[i].terminated);
                 continue;
             }
-            let alone = single.step(&actions[i]).unwrap();
-            assert_eq!(bits(env.observation(i).unwrap()), bits(&alone.observation));
+            let (alone_obs, alone) = single.step(&actions[i]).unwrap();
+            assert_eq!(bits(env.observation(i).unwrap()), bits(&alone_obs));
             assert_eq!(out[i].reward.to_bits(), alone.reward.to_bits());
             assert!(out[i].terminated);
             assert_eq!(out[i].episode_result(), Some(&alone.info));

@@ -11,8 +11,8 @@ use crate::convert::{self, IntArg};
 use crate::errors::{action_error, Error, Result};
 use gfsclik_env::episode::{EpisodeResult, PreparedScenario};
 use gfsclik_env::gym::{
-    Bounds, GenomeEnv, RewardTransform, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, StepCore,
-    GENOME_OBS_DIM, SCHEDULE_BELT_OBS_DIM,
+    Bounds, GenomeEnv, RewardTransform, ScenarioSource, ScheduleEnv, ScheduleEnvConfig,
+    ScheduleInfo, StepResult, GENOME_OBS_DIM, SCHEDULE_BELT_OBS_DIM,
 };
 use gfsclik_env::plant::PlantState;
 use gfsclik_env::scenario::ScenarioId;
@@ -233,7 +233,8 @@ impl PyGenomeEnvCore {
         let cfg = convert::config(config_json)?;
         let source = env_source(scenario, task, split)?;
         let transform = reward_transform(reward)?;
-        let mut env = py.detach(|| GenomeEnv::new(cfg, source, transform))?;
+        let mut env =
+            py.detach(|| GenomeEnv::with_sets(cfg, source, transform, crate::task::sets()))?;
         env.set_record_trace(record_trace);
         let bounds = env.observation_bounds().clone();
         Ok(Self {
@@ -340,7 +341,7 @@ impl PyGenomeEnvCore {
         let this = &mut *guard;
         const EXPECTED: &str = "a float32/float64 array of shape (62,) in [-1, 1]";
         let action = convert::float_vector(action, GenomeEnv::ACTION_DIM, "action", EXPECTED)?;
-        let out = py.detach(|| this.env.step(&action)).map_err(|e| match e {
+        let (obs, out) = py.detach(|| this.env.step(&action)).map_err(|e| match e {
             EnvError::InvalidGene { sigma, .. } => {
                 action_error(format!("action[{}]: {e}", sigma - 1), EXPECTED)
             }
@@ -357,7 +358,7 @@ impl PyGenomeEnvCore {
         }
         let info = convert::episode_info(py, &result)?;
         Ok((
-            observation(py, &out.observation),
+            observation(py, &obs),
             out.reward,
             out.terminated,
             out.truncated,
@@ -414,7 +415,7 @@ impl PyScheduleEnvCore {
     /// info; not `episode`, which gymnasium's RecordEpisodeStatistics and SB3's Monitor write).
     fn info<'py>(
         py: Python<'py>,
-        out: &StepCore,
+        out: &StepResult<ScheduleInfo>,
         scenario: Option<&Py<PyString>>,
     ) -> Result<Bound<'py, PyDict>> {
         let info = PyDict::new(py);
@@ -496,7 +497,8 @@ impl PyScheduleEnvCore {
             normalize_actions,
             reward: reward_transform(reward)?,
         };
-        let mut env = py.detach(|| ScheduleEnv::new(cfg, source, opts))?;
+        let mut env =
+            py.detach(|| ScheduleEnv::with_sets(cfg, source, opts, crate::task::sets()))?;
         env.set_record_path(record_path);
         let bounds = env.observation_bounds().clone();
         Ok(Self {

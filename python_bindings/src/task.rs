@@ -5,8 +5,9 @@
 //! study crate's `task::evaluate_set`, the evaluation every genome gets).
 //!
 //! A set costs one plain-CLIK episode per instance (more with rejections) to build, so the last
-//! [`MAX_CACHED_SETS`] sets built are kept (keyed by the whole config), and an optimizer calling
-//! `evaluate_task` every generation builds its training set once.
+//! [`MAX_CACHED_SETS`] sets built are kept (keyed by the whole config) in the module's one cache,
+//! [`sets`], which the envs share: an optimizer calling `evaluate_task` every generation builds
+//! its training set once.
 
 use crate::convert;
 use crate::errors::{Error, GfsClikError, Result};
@@ -15,23 +16,24 @@ use gfsclik_env::config::Config;
 use gfsclik_env::control::FuzzyScheduler;
 use gfsclik_env::episode;
 use gfsclik_env::genome::Genome;
+use gfsclik_env::gym::{SharedSets, MAX_SHARED_SETS};
 use gfsclik_env::task::{self, Split, TaskName, TaskSet};
 use gfsclik_study::record::EpisodeMetrics;
 use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::{Arc, OnceLock};
 
-/// Most task sets kept between calls (a held-out set of 201 instances holds ~40 MB of
-/// prepared references).
-pub const MAX_CACHED_SETS: usize = 8;
+/// Most task sets kept between calls: the core's [`MAX_SHARED_SETS`] (a held-out set of 201
+/// instances holds ~40 MB of prepared references).
+pub const MAX_CACHED_SETS: usize = MAX_SHARED_SETS;
 
-type CacheEntry = (String, TaskName, Split, Arc<TaskSet>);
-
-fn cache() -> &'static Mutex<Vec<CacheEntry>> {
-    static CACHE: OnceLock<Mutex<Vec<CacheEntry>>> = OnceLock::new();
-    CACHE.get_or_init(|| Mutex::new(Vec::new()))
+/// The module's one cache of task sets, shared by these functions and the envs
+/// (`GenomeEnvCore`, `ScheduleEnvCore`): the core's [`SharedSets`].
+pub(crate) fn sets() -> &'static SharedSets {
+    static SETS: OnceLock<SharedSets> = OnceLock::new();
+    SETS.get_or_init(|| SharedSets::with_capacity(MAX_CACHED_SETS))
 }
 
 /// Split `split` of `task` under `cfg`, built without the interpreter, or the cached one.
@@ -41,32 +43,14 @@ pub(crate) fn task_set(
     task: TaskName,
     split: Split,
 ) -> Result<Arc<TaskSet>> {
-    let key = serde_json::to_string(cfg).map_err(|e| {
-        Error::Py(GfsClikError::new_err(format!(
-            "cannot serialize a config (a bug): {e}"
-        )))
-    })?;
-    let lock = || cache().lock().unwrap_or_else(|e| e.into_inner());
-    if let Some((_, _, _, set)) = lock()
-        .iter()
-        .find(|(k, t, s, _)| *t == task && *s == split && *k == key)
-    {
-        return Ok(Arc::clone(set));
-    }
     // Interruptible: a large set takes a minute to build.
-    let built = crate::signals::interruptible(py, |stop| {
-        match TaskSet::build_until(cfg, task, split, stop) {
+    let set = crate::signals::interruptible(py, |stop| {
+        match sets().get_or_build_until(cfg, task, split, stop) {
             Err(gfsclik_env::EnvError::Stopped) => None,
             other => Some(other),
         }
     })?;
-    let set = Arc::new(built?);
-    let mut cached = lock();
-    if cached.len() >= MAX_CACHED_SETS {
-        cached.remove(0);
-    }
-    cached.push((key, task, split, Arc::clone(&set)));
-    Ok(set)
+    Ok(set?)
 }
 
 /// Parses the `task` and `split` arguments (errors name the value and the accepted forms).

@@ -563,7 +563,16 @@ impl PyScheduleVectorCore {
             let mut mask = Vec::with_capacity(n);
             for o in &outcomes {
                 let (v, present) = match &o.info {
-                    Some(i) => ([i.effort, i.penalty, i.time_s, i.kp, i.kd], true),
+                    Some(i) => (
+                        [
+                            i.effort,
+                            i.penalty,
+                            i.time_s,
+                            i.gains.kp_scale,
+                            i.gains.kd_scale,
+                        ],
+                        true,
+                    ),
                     None => ([0.0; 5], false),
                 };
                 for (col, x) in cols.iter_mut().zip(v) {

@@ -10,8 +10,6 @@ use gfsclik_env::config::Config;
 use gfsclik_env::genome::Genome;
 use gfsclik_env::task::{self, Split, TaskName, TaskSet};
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
-use std::sync::{Arc, Mutex};
 
 /// A solution on one set of a task, against plain CLIK on the same instances.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -120,45 +118,6 @@ pub fn evaluate_genome(
     Ok((runs, eval))
 }
 
-/// The sets of one config, each built once on first use and shared (a held-out set costs
-/// one plain-CLIK episode per instance to build).
-#[derive(Debug)]
-pub struct TaskSets {
-    cfg: Config,
-    built: Mutex<BTreeMap<(TaskName, &'static str), Arc<TaskSet>>>,
-}
-
-impl TaskSets {
-    /// No set built yet, under `cfg`.
-    pub fn new(cfg: &Config) -> Self {
-        Self {
-            cfg: cfg.clone(),
-            built: Mutex::new(BTreeMap::new()),
-        }
-    }
-
-    /// The config the sets are built under.
-    pub fn config(&self) -> &Config {
-        &self.cfg
-    }
-
-    /// Split `split` of `task`.
-    pub fn get(&self, task: TaskName, split: Split) -> Result<Arc<TaskSet>> {
-        let key = (task, split.as_str());
-        if let Some(set) = self.lock().get(&key) {
-            return Ok(set.clone());
-        }
-        // Built outside the lock: two threads may both build it, with the same result.
-        let set = Arc::new(TaskSet::build(&self.cfg, task, split)?);
-        Ok(self.lock().entry(key).or_insert(set).clone())
-    }
-
-    fn lock(&self) -> std::sync::MutexGuard<'_, BTreeMap<(TaskName, &'static str), Arc<TaskSet>>> {
-        // A panic while holding the lock cannot leave the map half-updated (one insert).
-        self.built.lock().unwrap_or_else(|e| e.into_inner())
-    }
-}
-
 /// The hash of a task's definition under `cfg` (16 hex digits), kept in every record.
 pub fn definition_hash(cfg: &Config, task: TaskName) -> Result<String> {
     let json = serde_json::to_string(&task::definition(cfg, task))?;
@@ -198,12 +157,8 @@ mod tests {
     }
 
     #[test]
-    fn sets_are_built_once_and_hashes_follow_the_definition() {
+    fn hashes_follow_the_definition() {
         let cfg = cfg();
-        let sets = TaskSets::new(&cfg);
-        let a = sets.get(TaskName::Paths, Split::Train).unwrap();
-        let b = sets.get(TaskName::Paths, Split::Train).unwrap();
-        assert!(Arc::ptr_eq(&a, &b));
         let h = definition_hash(&cfg, TaskName::Paths).unwrap();
         assert_eq!(h, definition_hash(&cfg, TaskName::Paths).unwrap());
         assert_ne!(h, definition_hash(&cfg, TaskName::Payload).unwrap());

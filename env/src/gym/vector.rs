@@ -18,9 +18,9 @@
 //! allocated); after a parallel step of cheap control steps the pool's workers spin for at most
 //! [`WARM_SPIN`] waiting for the next step.
 
-use super::GENOME_OBS_DIM;
 use super::{
-    GenomeEnv, RewardTransform, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, SharedSets,
+    GenomeEnv, RewardTransform, ScenarioSource, ScheduleEnv, ScheduleEnvConfig, ScheduleInfo,
+    SharedSets, StepResult, GENOME_OBS_DIM,
 };
 use crate::config::Config;
 use crate::episode::EpisodeResult;
@@ -120,10 +120,17 @@ pub trait SubEnvInfo: Send {
     fn episode_result(&self) -> Option<&EpisodeResult>;
 }
 
-impl SubEnvInfo for Box<EpisodeResult> {
+impl SubEnvInfo for EpisodeResult {
     #[inline]
     fn episode_result(&self) -> Option<&EpisodeResult> {
         Some(self)
+    }
+}
+
+impl SubEnvInfo for ScheduleInfo {
+    #[inline]
+    fn episode_result(&self) -> Option<&EpisodeResult> {
+        self.result.as_deref()
     }
 }
 
@@ -145,13 +152,8 @@ pub trait SubEnv: Send {
     const MIN_TASK: usize;
     /// Starts an episode (`seed` reseeds the env's stream); returns the observation.
     fn reset(&mut self, seed: Option<u64>) -> Result<Vec<f64>>;
-    /// Steps, writing the observation into `obs` (reused: no allocation per step); returns
-    /// (reward, terminated, truncated, info).
-    fn step_into(
-        &mut self,
-        action: &[f64],
-        obs: &mut Vec<f64>,
-    ) -> Result<(f64, bool, bool, Self::Info)>;
+    /// Steps, writing the observation into `obs` (reused: no allocation per step).
+    fn step_into(&mut self, action: &[f64], obs: &mut Vec<f64>) -> Result<StepResult<Self::Info>>;
     /// Checks an action exactly as `step_into` would, without stepping.
     fn check_action(&self, action: &[f64]) -> Result<()>;
     /// Bounds (low, high) of every action entry.
@@ -161,7 +163,7 @@ pub trait SubEnv: Send {
 }
 
 impl SubEnv for GenomeEnv {
-    type Info = Box<EpisodeResult>;
+    type Info = EpisodeResult;
     const ACTION_DIM: usize = GenomeEnv::ACTION_DIM;
     const MIN_TASK: usize = 1;
 
@@ -180,11 +182,8 @@ impl SubEnv for GenomeEnv {
         &mut self,
         action: &[f64],
         obs: &mut Vec<f64>,
-    ) -> Result<(f64, bool, bool, Box<EpisodeResult>)> {
-        let r = GenomeEnv::step(self, action)?;
-        obs.clear();
-        obs.extend_from_slice(&r.observation);
-        Ok((r.reward, r.terminated, r.truncated, Box::new(r.info)))
+    ) -> Result<StepResult<EpisodeResult>> {
+        GenomeEnv::step_into(self, action, obs)
     }
 
     #[inline]
@@ -202,34 +201,8 @@ impl SubEnv for GenomeEnv {
     }
 }
 
-/// A [`ScheduleEnv`] step's information, compact (the episode result boxed): the outcomes
-/// cross from the stepping threads to the calling thread every step, so they should span few
-/// cache lines.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ScheduleStepInfo {
-    /// Σ τᵀτ·dt over the decision interval.
-    pub effort: f64,
-    /// Penalties first incurred in the interval.
-    pub penalty: f64,
-    /// Simulated time after the step (s).
-    pub time_s: f64,
-    /// K_p multiplier applied.
-    pub kp: f64,
-    /// K_d multiplier applied.
-    pub kd: f64,
-    /// The episode's result, on its last step.
-    pub result: Option<Box<EpisodeResult>>,
-}
-
-impl SubEnvInfo for ScheduleStepInfo {
-    #[inline]
-    fn episode_result(&self) -> Option<&EpisodeResult> {
-        self.result.as_deref()
-    }
-}
-
 impl SubEnv for ScheduleEnv {
-    type Info = ScheduleStepInfo;
+    type Info = ScheduleInfo;
     const ACTION_DIM: usize = ScheduleEnv::ACTION_DIM;
     const MIN_TASK: usize = 8;
 
@@ -248,18 +221,8 @@ impl SubEnv for ScheduleEnv {
         &mut self,
         action: &[f64],
         obs: &mut Vec<f64>,
-    ) -> Result<(f64, bool, bool, ScheduleStepInfo)> {
-        let c = ScheduleEnv::step_into(self, action, obs)?;
-        let i = c.info;
-        let info = ScheduleStepInfo {
-            effort: i.effort,
-            penalty: i.penalty,
-            time_s: i.time_s,
-            kp: i.gains.kp_scale,
-            kd: i.gains.kd_scale,
-            result: i.result.map(Box::new),
-        };
-        Ok((c.reward, c.terminated, false, info))
+    ) -> Result<StepResult<ScheduleInfo>> {
+        ScheduleEnv::step_into(self, action, obs)
     }
 
     #[inline]
@@ -356,7 +319,12 @@ fn step_slot<E: SubEnv>(
             next: State::Running,
         });
     }
-    let (reward, terminated, truncated, info) = slot.env.step_into(action, &mut slot.obs)?;
+    let StepResult {
+        reward,
+        terminated,
+        truncated,
+        info,
+    } = slot.env.step_into(action, &mut slot.obs)?;
     let mut final_observation = None;
     let mut next = State::Running;
     if terminated || truncated {
@@ -457,7 +425,7 @@ impl<E: SubEnv> VectorEnv<E> {
                         name: format!("scenario of sub-env {i}"),
                         value: format!(
                             "{} (a {dim}-entry observation)",
-                            super::describe_source(source)
+                            super::source::describe_source(source)
                         ),
                         expected: format!(
                             "a source with the {first}-entry observation of sub-env 0: every \
@@ -801,5 +769,58 @@ mod tests {
             // Every chunked step moves the epoch on once, which frees the spinning workers.
             assert_eq!(env.epoch.load(Ordering::Acquire), before + 5);
         });
+    }
+
+    #[test]
+    fn conveyor_vector_envs_have_17_entries_and_do_not_depend_on_the_thread_count() {
+        use crate::gym::testing::{bits, interval, small_conveyor};
+        use crate::gym::SCHEDULE_BELT_OBS_DIM;
+        use crate::scenario::ScenarioId;
+        use crate::task::{Split, TaskName};
+        let cfg = small_conveyor();
+        let conveyor = ScenarioSource::Task(TaskName::Conveyor, Split::Train);
+        let run = |threads: usize| -> Vec<u64> {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut env =
+                    VectorEnv::schedule(&cfg, &[conveyor; 11], &interval(200), Autoreset::SameStep)
+                        .unwrap();
+                assert_eq!(env.obs_dim(), SCHEDULE_BELT_OBS_DIM);
+                let seeds: Vec<Option<u64>> = (0..11).map(Some).collect();
+                env.reset(&seeds, None).unwrap();
+                let mut digest = Vec::new();
+                for k in 0..60 {
+                    let actions: Vec<[f64; 2]> = (0..11)
+                        .map(|i| [0.5 + 0.1 * ((i + k) % 10) as f64, 1.0])
+                        .collect();
+                    for o in env.step(&actions).unwrap() {
+                        digest.push(o.reward.to_bits());
+                        if let Some(f) = &o.final_observation {
+                            assert_eq!(f.len(), SCHEDULE_BELT_OBS_DIM);
+                            digest.extend(bits(f));
+                        }
+                    }
+                    for obs in env.observations() {
+                        assert_eq!(obs.len(), SCHEDULE_BELT_OBS_DIM);
+                        digest.extend(bits(obs));
+                    }
+                }
+                digest
+            })
+        };
+        assert_eq!(run(1), run(2));
+        // Conveyor and static sub-envs together would observe different lengths: refused.
+        let mixed = [conveyor, ScenarioSource::Fixed(ScenarioId::Train)];
+        let err = VectorEnv::schedule(&cfg, &mixed, &interval(200), Autoreset::SameStep)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(
+            err.contains("sub-env 1") && err.contains("\"train\" (a 13-entry observation)"),
+            "{err}"
+        );
     }
 }
