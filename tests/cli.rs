@@ -3,41 +3,16 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::{files_in, gfsclik, ok, stderr, stdout};
 use gfsclik_env::config::Config;
 use gfsclik_env::genome::Genome;
 use serde_json::Value;
 use std::fs;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
 const HEADER: &str = "t,q1,q2,q3,dq1,dq2,dq3,tau1,tau2,tau3,xd,yd,x,y,kp,kd";
-
-fn gfsclik(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gfsclik"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .unwrap()
-}
-
-fn stdout(out: &Output) -> String {
-    String::from_utf8(out.stdout.clone()).unwrap()
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8(out.stderr.clone()).unwrap()
-}
-
-/// Runs a command that must succeed and returns its stdout.
-fn ok(args: &[&str], cwd: &Path) -> String {
-    let out = gfsclik(args, cwd);
-    assert!(
-        out.status.success(),
-        "gfsclik {args:?} failed:\n{}",
-        stderr(&out)
-    );
-    stdout(&out)
-}
 
 /// Runs `simulate ... --json` and parses its output.
 fn simulate_json(args: &[&str], cwd: &Path) -> Value {
@@ -60,15 +35,6 @@ fn assert_rel(a: f64, b: f64, tol: f64, what: &str) {
         "{what}: {a} vs {b} (relative difference {})",
         (a - b).abs() / scale
     );
-}
-
-fn files_in(dir: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    v.sort();
-    v
 }
 
 #[test]

@@ -3,37 +3,14 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::{fails, gfsclik, ok, read_json, records, study_dir, write_study};
 use serde_json::Value;
 use std::fs;
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn gfsclik(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gfsclik"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .unwrap()
-}
-
-fn ok(args: &[&str], cwd: &Path) -> String {
-    let out = gfsclik(args, cwd);
-    assert!(
-        out.status.success(),
-        "gfsclik {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-fn fails(args: &[&str], cwd: &Path) -> String {
-    let out = gfsclik(args, cwd);
-    assert_eq!(out.status.code(), Some(1), "gfsclik {args:?} should fail");
-    let err = String::from_utf8(out.stderr).unwrap();
-    assert!(!err.contains("panicked"), "{err}");
-    err
-}
 
 const STUDY: &str = r#"
 name = "tiny"
@@ -57,20 +34,6 @@ id = "pycma"
 kind = "python"
 factory = "gfsclik.bench.optimizers:PyCma"
 "#;
-
-fn study_dir(text: &str) -> tempfile::TempDir {
-    let dir = tempfile::tempdir().unwrap();
-    fs::write(dir.path().join("study.toml"), text).unwrap();
-    dir
-}
-
-fn records(dir: &Path) -> Vec<Value> {
-    fs::read_to_string(dir.join("runs.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect()
-}
 
 #[test]
 fn runs_plugins_writes_the_board_and_resumes() {
@@ -109,8 +72,7 @@ fn runs_plugins_writes_the_board_and_resumes() {
             best.to_bits()
         );
     }
-    let board: Value =
-        serde_json::from_str(&fs::read_to_string(res.join("leaderboard.json")).unwrap()).unwrap();
+    let board = read_json(&res.join("leaderboard.json"));
     assert_eq!(board["rows"].as_array().unwrap().len(), 3);
     assert_eq!(board["rows"][0]["runs"], 2);
     assert_eq!(board["rows"][2]["missing_seeds"], serde_json::json!([1, 2]));
@@ -497,8 +459,7 @@ config = { batch_size = 4 }
     // The training set's J is the curve's best (the best genome, re-evaluated).
     let best = payload["curve"].as_array().unwrap().last().unwrap()[1].clone();
     assert_eq!(payload["evaluation"]["train_set"]["mean_fitness"], best);
-    let board: Value =
-        serde_json::from_str(&fs::read_to_string(res.join("leaderboard.json")).unwrap()).unwrap();
+    let board = read_json(&res.join("leaderboard.json"));
     let tasks: Vec<_> = board["rows"]
         .as_array()
         .unwrap()
@@ -580,7 +541,7 @@ config = { batch_size = 4 }
     assert!(before
         .iter()
         .all(|r| r["evaluation"].get("zero_shot").is_none()));
-    fs::write(old.path().join("study.toml"), &with).unwrap();
+    write_study(old.path(), &with);
     let out = gfsclik(
         &["bench", "--config", "study.toml", "--no-progress"],
         old.path(),
@@ -609,8 +570,7 @@ config = { batch_size = 4 }
     assert!(!String::from_utf8_lossy(&again.stderr).contains("completed"));
 
     let res = old.path().join("results");
-    let board: Value =
-        serde_json::from_str(&fs::read_to_string(res.join("leaderboard.json")).unwrap()).unwrap();
+    let board = read_json(&res.join("leaderboard.json"));
     assert_eq!(board["zero_shot"]["task"], "conveyor");
     assert_eq!(board["zero_shot"]["heldout_count"], 3);
     assert_eq!(

@@ -3,49 +3,11 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::{fails, files_in, ok, read_json};
 use gfsclik_env::genome::Genome;
-use serde_json::Value;
 use std::fs;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn gfsclik(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gfsclik"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .unwrap()
-}
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8(out.stderr.clone()).unwrap()
-}
-
-fn ok(args: &[&str], cwd: &Path) -> String {
-    let out = gfsclik(args, cwd);
-    assert!(
-        out.status.success(),
-        "gfsclik {args:?} failed:\n{}",
-        stderr(&out)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-/// Runs a command that must fail; returns its stderr.
-fn fails(args: &[&str], cwd: &Path) -> String {
-    let out = gfsclik(args, cwd);
-    assert!(!out.status.success(), "gfsclik {args:?} succeeded");
-    stderr(&out)
-}
-
-fn files_in(dir: &Path) -> Vec<PathBuf> {
-    let mut v: Vec<PathBuf> = fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    v.sort();
-    v
-}
 
 fn count_prefix(text: &str, prefix: &str) -> usize {
     text.lines()
@@ -117,9 +79,7 @@ fn export_json_and_samples_with_a_config() {
     let g = Genome::from_json(&genome).unwrap();
     assert_eq!(Genome::from_json(&copy).unwrap(), g);
     // Samples beside the FLL: our FIS on a 5×5 grid, bit for bit.
-    let samples: Value =
-        serde_json::from_str(&fs::read_to_string(dir.path().join("g.samples.json")).unwrap())
-            .unwrap();
+    let samples = read_json(&dir.path().join("g.samples.json"));
     assert_eq!(samples["format"], "gfsclik-fis-samples");
     let rows: Vec<[f64; 4]> = serde_json::from_value(samples["rows"].clone()).unwrap();
     assert_eq!(rows.len(), 25);

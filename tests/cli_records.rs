@@ -5,45 +5,13 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::{fails, gfsclik, ok, plugin, random_c_source, read_json, root, text};
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn gfsclik(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gfsclik"))
-        .args(args)
-        .current_dir(cwd)
-        .env_remove("GFSCLIK_PLUGIN_PATH")
-        .output()
-        .unwrap()
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn ok(args: &[&str], cwd: &Path) -> String {
-    let out = gfsclik(args, cwd);
-    assert!(
-        out.status.success(),
-        "gfsclik {args:?} failed:\n{}",
-        text(&out.stderr)
-    );
-    text(&out.stdout)
-}
-
-fn fails(args: &[&str], cwd: &Path) -> String {
-    let out = gfsclik(args, cwd);
-    assert_eq!(out.status.code(), Some(1), "gfsclik {args:?} should fail");
-    let err = text(&out.stderr);
-    assert!(!err.contains("panicked"), "{err}");
-    err
-}
 
 /// A copy of the committed board's record file and board in a fresh directory.
 fn board_copy() -> tempfile::TempDir {
@@ -303,10 +271,8 @@ fn reproduce_replaces_its_output_set_whole() {
     ] {
         assert!(!out.join(f).exists(), "{f} of the first run is still there");
     }
-    let report: serde_json::Value =
-        serde_json::from_str(&fs::read_to_string(out.join("reproduce.json")).unwrap()).unwrap();
-    let result: serde_json::Value =
-        serde_json::from_str(&fs::read_to_string(out.join("train/result.json")).unwrap()).unwrap();
+    let report = read_json(&out.join("reproduce.json"));
+    let result = read_json(&out.join("train/result.json"));
     assert_eq!(report["seed"], 2);
     assert_eq!(result["seed"], 2);
     assert_eq!(report["ga"]["best_fitness"], result["best_fitness"]);
@@ -331,34 +297,16 @@ fn reproduce_replaces_its_output_set_whole() {
 #[cfg(unix)]
 #[test]
 fn a_plugin_that_crashes_in_destroy_loses_no_train_result() {
-    let found = Command::new("cc")
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !found {
-        eprintln!("SKIPPED: no C compiler `cc` on PATH");
+    if !plugin::cc_available("a_plugin_that_crashes_in_destroy_loses_no_train_result") {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
-    let api = root().join("optimizers/api");
-    let lib = tmp.path().join("librandom_c_abort.so");
-    let built = Command::new("cc")
-        .args([
-            "-std=c11",
-            "-shared",
-            "-fPIC",
-            "-O1",
-            "-DRANDOM_C_ABORT_IN_DESTROY",
-            "-I",
-        ])
-        .arg(api.join("include"))
-        .arg("-o")
-        .arg(&lib)
-        .arg(api.join("tests/c_plugin/random_c.c"))
-        .arg("-lm")
-        .output()
-        .unwrap();
-    assert!(built.status.success(), "{}", text(&built.stderr));
+    let lib = plugin::build_c(
+        &random_c_source(),
+        "random_c_abort",
+        &["-DRANDOM_C_ABORT_IN_DESTROY"],
+        tmp.path(),
+    );
     let out = tmp.path().join("o");
     let run = gfsclik(
         &[
@@ -375,8 +323,7 @@ fn a_plugin_that_crashes_in_destroy_loses_no_train_result() {
     );
     // The process dies in `destroy` (abort), after writing every file.
     assert!(!run.status.success());
-    let result: serde_json::Value =
-        serde_json::from_str(&fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    let result = read_json(&out.join("result.json"));
     assert_eq!(result["evaluations"], 8, "{result}");
     assert!(out.join("best_genome.json").exists() && out.join("log.jsonl").exists());
 }

@@ -5,12 +5,15 @@
 // Numbers printed by one command are compared with those of another: bit-identical by contract.
 #![allow(clippy::float_cmp)]
 
+mod common;
+
+use common::{fails, ok, read_json, text};
 use gfsclik_env::config::Config;
 use gfsclik_env::task::TaskName;
 use serde_json::Value;
 use std::fs;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
 /// Small sets, so that every test builds them in well under a second.
 const SMALL: &str = "\
@@ -46,40 +49,8 @@ train_count = 2
 heldout_count = 2
 ";
 
-fn gfsclik(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_gfsclik"))
-        .args(args)
-        .current_dir(cwd)
-        .env_remove("GFSCLIK_PLUGIN_PATH")
-        .output()
-        .unwrap()
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn ok(args: &[&str], cwd: &Path) -> String {
-    let out = gfsclik(args, cwd);
-    assert!(
-        out.status.success(),
-        "gfsclik {args:?} failed:\n{}",
-        text(&out.stderr)
-    );
-    text(&out.stdout)
-}
-
 fn json(args: &[&str], cwd: &Path) -> Value {
     serde_json::from_str(&ok(args, cwd)).unwrap()
-}
-
-/// Runs a command that must fail and returns its stderr (never a panic).
-fn fails(args: &[&str], cwd: &Path) -> String {
-    let out = gfsclik(args, cwd);
-    assert!(!out.status.success(), "{args:?} succeeded");
-    let err = text(&out.stderr);
-    assert!(!err.contains("panicked"), "{args:?}: {err}");
-    err
 }
 
 /// A temporary directory holding `small.toml` (the sets above) and the neutral genome.
@@ -423,8 +394,7 @@ fn train_on_a_task_counts_episodes_and_records_the_task() {
     ] {
         assert!(out.contains(needle), "no `{needle}` in:\n{out}");
     }
-    let r: Value =
-        serde_json::from_str(&fs::read_to_string(p.join("run/result.json")).unwrap()).unwrap();
+    let r = read_json(&p.join("run/result.json"));
     assert_eq!(r["task"], "paths");
     assert_eq!(
         r["task_hash"],

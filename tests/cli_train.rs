@@ -5,43 +5,13 @@
 // Bit-identical results are the contract under test.
 #![allow(clippy::float_cmp)]
 
+mod common;
+
+use common::{gfsclik, gfsclik_env, ok, read_json, text};
 use serde_json::Value;
 use std::fs;
 use std::path::Path;
 use std::process::{Command, Output};
-
-fn gfsclik_env(args: &[&str], cwd: &Path, env: &[(&str, &str)]) -> Output {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_gfsclik"));
-    cmd.args(args)
-        .current_dir(cwd)
-        .env_remove("GFSCLIK_PLUGIN_PATH");
-    for (k, v) in env {
-        cmd.env(k, v);
-    }
-    cmd.output().unwrap()
-}
-
-fn gfsclik(args: &[&str], cwd: &Path) -> Output {
-    gfsclik_env(args, cwd, &[])
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn ok(args: &[&str], cwd: &Path) -> String {
-    let out = gfsclik(args, cwd);
-    assert!(
-        out.status.success(),
-        "gfsclik {args:?} failed:\n{}",
-        text(&out.stderr)
-    );
-    text(&out.stdout)
-}
-
-fn read_json(path: &Path) -> Value {
-    serde_json::from_str(&fs::read_to_string(path).unwrap()).unwrap()
-}
 
 /// result.json without its timing, which is the only part allowed to differ between runs.
 fn deterministic_result(dir: &Path) -> Value {

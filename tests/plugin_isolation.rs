@@ -7,74 +7,14 @@
 
 #![allow(clippy::unwrap_used)]
 
+mod common;
+
+use common::{gfsclik_env, plugin, random_c_source, read_json, text, write_study};
 use serde_json::Value;
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 use std::time::{Duration, Instant};
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn cc_available(test: &str) -> bool {
-    let found = Command::new("cc")
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !found {
-        eprintln!("SKIPPED {test}: no C compiler `cc` on PATH");
-    }
-    found
-}
-
-/// Compiles `tests/c_plugin/<source>.c` into `<dir>/lib<stem>.so` with extra `cc` arguments.
-fn build_c(source: &str, stem: &str, extra: &[&str], dir: &Path) -> PathBuf {
-    let out = dir.join(format!("lib{stem}.{}", std::env::consts::DLL_EXTENSION));
-    let o = Command::new("cc")
-        .args([
-            "-std=c11", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC", "-O1",
-        ])
-        .arg("-I")
-        .arg(root().join("optimizers/api/include"))
-        .args(extra)
-        .arg("-o")
-        .arg(&out)
-        .arg(root().join("tests/c_plugin").join(format!("{source}.c")))
-        .arg("-lm")
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "cc {source}.c: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    out
-}
-
-fn gfsclik(args: &[&str], cwd: &Path, env: &[(&str, &str)]) -> Output {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_gfsclik"));
-    cmd.args(args)
-        .current_dir(cwd)
-        .env_remove("GFSCLIK_PLUGIN_PATH");
-    for (k, v) in env {
-        cmd.env(k, v);
-    }
-    cmd.output().unwrap()
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-/// The lines of `runs.jsonl`, as JSON.
-fn lines(dir: &Path) -> Vec<Value> {
-    fs::read_to_string(dir.join("runs.jsonl"))
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect()
-}
 
 const BUNDLED_STUDY: &str = r#"
 name = "bundled"
@@ -91,18 +31,29 @@ config = { population_size = 10 }
 id = "random"
 "#;
 
+/// The name the well-behaved build of `random_c.c` gets.
+const GOOD_C: &str = "-DPLUGIN_NAME=\"good_c\"";
+
+/// Builds the C random search (`random_c.c`, in the variant `defines` choose) into
+/// `<dir>/lib<stem>.so`.
+fn build_random_c(stem: &str, defines: &[&str], dir: &Path) -> PathBuf {
+    plugin::build_c(&random_c_source(), stem, defines, dir)
+}
+
 #[test]
 fn a_broken_library_on_the_search_path_does_not_touch_bundled_optimizers() {
-    if !cc_available("a_broken_library_on_the_search_path_does_not_touch_bundled_optimizers") {
+    if !plugin::cc_available(
+        "a_broken_library_on_the_search_path_does_not_touch_bundled_optimizers",
+    ) {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
     let plugins = tmp.path().join("plugins");
     fs::create_dir(&plugins).unwrap();
-    build_c("abort_on_load", "abort_on_load", &[], &plugins);
+    plugin::build_c_plugin("abort_on_load", "abort_on_load", &[], &plugins);
     let env = [("GFSCLIK_PLUGIN_PATH", plugins.to_str().unwrap())];
     // `train` of a bundled optimizer loads nothing from the path.
-    let o = gfsclik(
+    let o = gfsclik_env(
         &[
             "train",
             "--optimizer",
@@ -119,29 +70,29 @@ fn a_broken_library_on_the_search_path_does_not_touch_bundled_optimizers() {
     assert!(o.status.success(), "train: {}", text(&o.stderr));
     assert!(tmp.path().join("run/result.json").exists());
     // Neither does a study of bundled entries (loading, every run, the board).
-    fs::write(tmp.path().join("study.toml"), BUNDLED_STUDY).unwrap();
-    let o = gfsclik(
+    write_study(tmp.path(), BUNDLED_STUDY);
+    let o = gfsclik_env(
         &["bench", "--config", "study.toml", "--no-progress"],
         tmp.path(),
         &env,
     );
     assert!(o.status.success(), "bench: {}", text(&o.stderr));
-    assert_eq!(lines(&tmp.path().join("results")).len(), 2);
+    assert_eq!(common::records(&tmp.path().join("results")).len(), 2);
     // Listing the optimizers is what scans the path: there the library is loaded (and kills
     // the process, which is the library's doing).
-    let o = gfsclik(&["optimizers"], tmp.path(), &env);
+    let o = gfsclik_env(&["optimizers"], tmp.path(), &env);
     assert!(!o.status.success());
 }
 
 #[test]
 fn a_rebuilt_plugin_library_gets_new_run_keys() {
-    if !cc_available("a_rebuilt_plugin_library_gets_new_run_keys") {
+    if !plugin::cc_available("a_rebuilt_plugin_library_gets_new_run_keys") {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
     let lib = tmp.path().join("lib");
     fs::create_dir(&lib).unwrap();
-    build_c("misbehaving", "good_c", &["-DVARIANT=1"], &lib);
+    build_random_c("good_c", &[GOOD_C, "-DVARIANT=1"], &lib);
     let study = r#"
 name = "rebuilt"
 out = "results"
@@ -153,9 +104,9 @@ monte_carlo = 2
 id = "good"
 plugin = "lib/libgood_c.so"
 "#;
-    fs::write(tmp.path().join("study.toml"), study).unwrap();
+    write_study(tmp.path(), study);
     let bench = || {
-        let o = gfsclik(
+        let o = gfsclik_env(
             &["bench", "--config", "study.toml", "--no-progress"],
             tmp.path(),
             &[],
@@ -168,13 +119,13 @@ plugin = "lib/libgood_c.so"
     // The same library again: resumed, nothing runs.
     let (again, _) = bench();
     assert!(again.contains("0 run(s) done now"), "{again}");
-    let first_key = lines(&tmp.path().join("results"))[0]["run_key"].clone();
+    let first_key = common::records(&tmp.path().join("results"))[0]["run_key"].clone();
     // Rebuilt at the same path with other code: a new run, the old record is foreign.
-    build_c("misbehaving", "good_c", &["-DVARIANT=2"], &lib);
+    build_random_c("good_c", &[GOOD_C, "-DVARIANT=2"], &lib);
     let (rebuilt, err) = bench();
     assert!(rebuilt.contains("1 run(s) done now"), "{rebuilt}");
     assert!(err.contains("belong to no run of this study"), "{err}");
-    let records = lines(&tmp.path().join("results"));
+    let records = common::records(&tmp.path().join("results"));
     assert_eq!(records.len(), 2);
     assert_eq!(records[0]["run_key"], first_key);
     assert_ne!(records[1]["run_key"], first_key);
@@ -182,27 +133,24 @@ plugin = "lib/libgood_c.so"
 
 #[test]
 fn failing_hanging_and_aborting_plugin_runs_cost_only_themselves() {
-    if !cc_available("failing_hanging_and_aborting_plugin_runs_cost_only_themselves") {
+    if !plugin::cc_available("failing_hanging_and_aborting_plugin_runs_cost_only_themselves") {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
     let lib = tmp.path().join("lib");
     fs::create_dir(&lib).unwrap();
-    build_c("misbehaving", "good_c", &[], &lib);
-    build_c(
-        "misbehaving",
+    build_random_c("good_c", &[GOOD_C, "-DVARIANT=1"], &lib);
+    build_random_c(
         "hang_c",
         &["-DPLUGIN_NAME=\"hang_c\"", "-DHANG_IN_ASK"],
         &lib,
     );
-    build_c(
-        "misbehaving",
+    build_random_c(
         "abort_c",
         &["-DPLUGIN_NAME=\"abort_c\"", "-DABORT_IN_ASK"],
         &lib,
     );
-    build_c(
-        "misbehaving",
+    build_random_c(
         "null_status_c",
         &["-DPLUGIN_NAME=\"null_status_c\"", "-DNULL_STATUS"],
         &lib,
@@ -237,12 +185,12 @@ plugin = "lib/libnull_status_c.so"
 [[optimizers]]
 id = "random"
 "#;
-    fs::write(tmp.path().join("study.toml"), study).unwrap();
+    write_study(tmp.path(), study);
     let bench = |args: &[&str]| {
         let mut all = vec!["bench", "--config", "study.toml", "--no-progress"];
         all.extend_from_slice(args);
         let started = Instant::now();
-        let o = gfsclik(&all, tmp.path(), &[]);
+        let o = gfsclik_env(&all, tmp.path(), &[]);
         (o, started.elapsed())
     };
     let (o, took) = bench(&["--run-timeout", "10"]);
@@ -256,7 +204,7 @@ id = "random"
     );
     assert!(!err.contains("panicked"), "{err}");
     let res = tmp.path().join("results");
-    let all = lines(&res);
+    let all = common::records(&res);
     let records: Vec<&Value> = all
         .iter()
         .filter(|l| l["schema"] == "gfsclik.study.run/2")
@@ -294,8 +242,7 @@ id = "random"
         assert_eq!(f["task"], "paper");
     }
     // The board is written, the failures shown.
-    let board: Value =
-        serde_json::from_str(&fs::read_to_string(res.join("leaderboard.json")).unwrap()).unwrap();
+    let board = read_json(&res.join("leaderboard.json"));
     let row = |id: &str| {
         board["rows"]
             .as_array()
@@ -326,7 +273,7 @@ id = "random"
         "{}",
         text(&o.stderr)
     );
-    let again = lines(&res);
+    let again = common::records(&res);
     assert_eq!(again.len(), 6);
     for (a, b) in records.iter().zip(again.iter()) {
         assert_eq!(a, &b, "a resumed study rewrote a record");
@@ -338,12 +285,11 @@ id = "random"
 
 #[test]
 fn train_says_which_plugin_call_has_not_returned_at_the_first_ctrl_c() {
-    if !cc_available("train_says_which_plugin_call_has_not_returned_at_the_first_ctrl_c") {
+    if !plugin::cc_available("train_says_which_plugin_call_has_not_returned_at_the_first_ctrl_c") {
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
-    let lib = build_c(
-        "misbehaving",
+    let lib = build_random_c(
         "hang_c",
         &["-DPLUGIN_NAME=\"hang_c\"", "-DHANG_IN_ASK"],
         tmp.path(),

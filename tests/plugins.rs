@@ -5,32 +5,17 @@
 
 #![allow(clippy::unwrap_used)]
 
-#[path = "../optimizers/api/tests/common/mod.rs"]
 mod common;
 
+use common::{gfsclik_env, plugin, read_json, text};
 use serde_json::Value;
 use std::fs;
 use std::path::Path;
-use std::process::{Command, Output};
-
-fn gfsclik(args: &[&str], cwd: &Path, env: &[(&str, &str)]) -> Output {
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_gfsclik"));
-    cmd.args(args)
-        .current_dir(cwd)
-        .env_remove("GFSCLIK_PLUGIN_PATH");
-    for (k, v) in env {
-        cmd.env(k, v);
-    }
-    cmd.output().unwrap()
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
+use std::process::Command;
 
 /// Runs `train` and returns result.json without timing and without the optimizer's source.
 fn train(optimizer: &str, out: &Path, env: &[(&str, &str)]) -> Value {
-    let o = gfsclik(
+    let o = gfsclik_env(
         &[
             "train",
             "--optimizer",
@@ -47,8 +32,7 @@ fn train(optimizer: &str, out: &Path, env: &[(&str, &str)]) -> Value {
         env,
     );
     assert!(o.status.success(), "{optimizer}: {}", text(&o.stderr));
-    let mut v: Value =
-        serde_json::from_str(&fs::read_to_string(out.join("result.json")).unwrap()).unwrap();
+    let mut v = read_json(&out.join("result.json"));
     let obj = v.as_object_mut().unwrap();
     obj.remove("timing");
     obj["optimizer"].as_object_mut().unwrap().remove("source");
@@ -63,7 +47,7 @@ fn loaded_cdylibs_match_the_bundled_optimizers() {
         ("gfsclik-cmaes", "cmaes"),
         ("gfsclik-random", "random"),
     ] {
-        let lib = common::build_plugin_cdylib(package, &["plugin"]);
+        let lib = plugin::build_plugin_cdylib(package, &["plugin"]);
         let bundled = train(name, &tmp.path().join(format!("{name}-bundled")), &[]);
         let loaded = train(
             lib.to_str().unwrap(),
@@ -86,7 +70,7 @@ fn loaded_cdylibs_match_the_bundled_optimizers() {
 #[test]
 fn example_plugin_loads_by_path_by_flag_and_from_the_search_path() {
     let tmp = tempfile::tempdir().unwrap();
-    let lib = common::hill_climb_cdylib();
+    let lib = plugin::hill_climb_cdylib();
     // By path.
     let a = train(lib.to_str().unwrap(), &tmp.path().join("a"), &[]);
     assert_eq!(a["optimizer"]["name"], "hill_climb");
@@ -98,7 +82,7 @@ fn example_plugin_loads_by_path_by_flag_and_from_the_search_path() {
     let env = [("GFSCLIK_PLUGIN_PATH", dir.to_str().unwrap())];
     let b = train("hill_climb", &tmp.path().join("b"), &env);
     assert_eq!(a, b);
-    let listing = gfsclik(&["optimizers"], tmp.path(), &env);
+    let listing = gfsclik_env(&["optimizers"], tmp.path(), &env);
     assert!(listing.status.success());
     let listing = text(&listing.stdout);
     assert!(
@@ -106,7 +90,7 @@ fn example_plugin_loads_by_path_by_flag_and_from_the_search_path() {
         "{listing}"
     );
     // With --plugin, for `optimizers`.
-    let o = gfsclik(
+    let o = gfsclik_env(
         &["optimizers", "--json", "--plugin", lib.to_str().unwrap()],
         tmp.path(),
         &[],
@@ -127,9 +111,9 @@ fn example_plugin_loads_by_path_by_flag_and_from_the_search_path() {
 fn a_plugin_built_without_the_entry_symbol_is_refused() {
     // The bundled crates built without their `plugin` feature have no entry symbol. Built into
     // a target directory of its own: the other tests build the same library with the feature.
-    let target = common::workspace_root().join("target/plugin-tests-no-entry");
+    let target = plugin::workspace_root().join("target/plugin-tests-no-entry");
     let status = Command::new(env!("CARGO"))
-        .current_dir(common::workspace_root())
+        .current_dir(plugin::workspace_root())
         .env("CARGO_TARGET_DIR", &target)
         .args([
             "build",
@@ -144,12 +128,12 @@ fn a_plugin_built_without_the_entry_symbol_is_refused() {
     assert!(status.success());
     let lib = target
         .join("debug")
-        .join(common::dylib_name("gfsclik_random"));
+        .join(plugin::dylib_name("gfsclik_random"));
     let tmp = tempfile::tempdir().unwrap();
     let copy = tmp.path().join("libno_entry.so");
     fs::copy(&lib, &copy).unwrap();
     let out = tmp.path().join("run");
-    let o = gfsclik(
+    let o = gfsclik_env(
         &[
             "train",
             "--optimizer",

@@ -1,12 +1,32 @@
 /* A trivial random-search optimizer plugin written in C against gfsclik_optimizer.h: each ask
  * draws `batch` uniform candidates (integer variables rounded); it finishes after `batches`
- * batches. Configuration: "" or "{}" (defaults) or {"batch": N} with N in 1..=1000. */
+ * batches. Configuration: "" or "{}" (defaults) or {"batch": N} with N in 1..=1000.
+ *
+ * The tests also build it in variants that misbehave on purpose (a study must record each as a
+ * failed run and go on; the host must survive each):
+ *   -DPLUGIN_NAME='"name"'           its name (default "random_c")
+ *   -DVARIANT=N                      a constant in its status, to rebuild the same library
+ *                                    differently
+ *   -DHANG_IN_ASK                    the first `ask` never returns (sleeps forever)
+ *   -DABORT_IN_ASK                   the first `ask` calls abort()
+ *   -DNULL_STATUS                    `status_json` returns NULL (a failure of the run)
+ *   -DRANDOM_C_ABORT_IN_DESTROY      `destroy` calls abort() */
+#ifdef HANG_IN_ASK
+#define _POSIX_C_SOURCE 200809L
+#endif
 #include "gfsclik_optimizer.h"
 
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#ifdef HANG_IN_ASK
+#include <unistd.h>
+#endif
+
+#ifndef PLUGIN_NAME
+#define PLUGIN_NAME "random_c"
+#endif
 
 enum { DEFAULT_BATCH = 4, BATCHES = 10 };
 
@@ -94,6 +114,12 @@ static int32_t ask(void *h, const double **out_values, size_t *out_count) {
         set_error("null argument");
         return GFSCLIK_STATUS_ERROR;
     }
+#ifdef HANG_IN_ASK
+    for (;;) sleep(1);
+#endif
+#ifdef ABORT_IN_ASK
+    abort();
+#endif
     if (r->asked >= BATCHES) {
         *out_values = r->buffer;
         *out_count = 0; /* finished */
@@ -133,11 +159,24 @@ static const char *status_json(void *h) {
         set_error("null handle");
         return NULL;
     }
+#ifdef NULL_STATUS
+    set_error("status_json fails on purpose");
+    return NULL;
+#endif
+#ifdef VARIANT
+    if (isfinite(r->best))
+        snprintf(r->status, sizeof r->status, "{\"batches\": %zu, \"best\": %.17g, \"variant\": %d}",
+                 r->asked, r->best, VARIANT);
+    else
+        snprintf(r->status, sizeof r->status, "{\"batches\": %zu, \"best\": null, \"variant\": %d}",
+                 r->asked, VARIANT);
+#else
     if (isfinite(r->best))
         snprintf(r->status, sizeof r->status, "{\"batches\": %zu, \"best\": %.17g}", r->asked,
                  r->best);
     else
         snprintf(r->status, sizeof r->status, "{\"batches\": %zu, \"best\": null}", r->asked);
+#endif
     return r->status;
 }
 
@@ -157,7 +196,7 @@ static const char *last_error(void) { return last_error_message; }
 
 static const GfsclikOptimizerVTable VTABLE = {
     GFSCLIK_OPTIMIZER_ABI_VERSION,
-    "random_c",
+    PLUGIN_NAME,
     "uniform random search, written in C",
     default_config,
     create,

@@ -1,6 +1,6 @@
 //! Helpers shared by the integration tests that load plugin libraries: building Rust plugin
-//! cdylibs with cargo and C plugins with `cc`. Each test file includes this with `mod common;`
-//! and uses what it needs.
+//! cdylibs with cargo and C plugins with `cc`. Each test file of this crate includes this with
+//! `mod common;`, the CLI's tests through their own `tests/common` (as `common::plugin`).
 
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
@@ -110,27 +110,35 @@ pub fn scratch_dir(name: &str) -> PathBuf {
     dir
 }
 
-/// Compile `tests/c_plugin/<source>.c` against `include/gfsclik_optimizer.h` into the shared
-/// library `<out_dir>/lib<stem>.so`, with extra `cc` arguments (e.g. `-DLIAR_NULL_NAME`).
+/// Compile `tests/c_plugin/<source>.c` of the including crate into the shared library
+/// `<out_dir>/lib<stem>.so` ([`build_c`]).
 pub fn build_c_plugin(source: &str, stem: &str, extra_args: &[&str], out_dir: &Path) -> PathBuf {
     let crate_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let path = crate_dir.join("tests/c_plugin").join(format!("{source}.c"));
+    build_c(&path, stem, extra_args, out_dir)
+}
+
+/// Compile the C file `source` against `optimizers/api/include/gfsclik_optimizer.h` into the
+/// shared library `<out_dir>/lib<stem>.so`, with extra `cc` arguments (e.g. `-DLIAR_NULL_NAME`).
+pub fn build_c(source: &Path, stem: &str, extra_args: &[&str], out_dir: &Path) -> PathBuf {
     let out = out_dir.join(dylib_name(stem));
     let output = Command::new("cc")
         .args([
             "-std=c11", "-Wall", "-Wextra", "-Werror", "-shared", "-fPIC", "-O1",
         ])
         .arg("-I")
-        .arg(crate_dir.join("include"))
+        .arg(workspace_root().join("optimizers/api/include"))
         .args(extra_args)
         .arg("-o")
         .arg(&out)
-        .arg(crate_dir.join("tests/c_plugin").join(format!("{source}.c")))
+        .arg(source)
         .arg("-lm")
         .output()
         .expect("run cc");
     assert!(
         output.status.success(),
-        "cc {source}.c failed:\n{}",
+        "cc {} failed:\n{}",
+        source.display(),
         String::from_utf8_lossy(&output.stderr)
     );
     out
