@@ -4,10 +4,10 @@
 //! whose episodes were run in Python, e.g. a per-step policy, against plain CLIK on a set: the
 //! study crate's `task::evaluate_set`, the evaluation every genome gets).
 //!
-//! A set costs one plain-CLIK episode per instance (more with rejections) to build, so the last
-//! [`MAX_CACHED_SETS`] sets built are kept (keyed by the whole config) in the module's one cache,
-//! [`sets`], which the envs share: an optimizer calling `evaluate_task` every generation builds
-//! its training set once.
+//! A set costs one plain-CLIK episode per instance (more with rejections) to build, so up to
+//! [`MAX_CACHED_SETS`] sets are kept (keyed by the whole config; the least recently used dropped
+//! first) in the module's one cache, [`sets`], which the envs share: an optimizer calling
+//! `evaluate_task` every generation builds its training set once.
 
 use crate::convert;
 use crate::errors::{Error, GfsClikError, Result};
@@ -146,7 +146,7 @@ fn tasks<'py>(py: Python<'py>, config: Option<&Bound<'py, PyAny>>) -> Result<Bou
 /// rayon's pool with the interpreter released; the means are summed in instance order, so the
 /// values do not depend on the thread count, and equal the mean of
 /// ``simulate(name, "gfs", g).fitness`` over the instance names of :func:`tasks`. The set is
-/// built on first use and kept (the last 8 sets built).
+/// built on first use and kept (up to 8 sets, the least recently used dropped first).
 ///
 /// Args:
 ///     genomes: an ``(n, 62)`` real array or a sequence of :class:`Genome` objects (or of

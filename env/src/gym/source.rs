@@ -34,8 +34,8 @@ pub const MAX_SHARED_SETS: usize = 8;
 /// sets its per-reset overrides ask for, and the Python module keeps the sets its calls build.
 ///
 /// Sets are keyed by the config they were built under (its JSON text, so a hit means settings
-/// equal to the bit), the task and the split. The last `capacity` sets are kept, the oldest
-/// dropped first; an env holds its own set, so dropping it from the cache never takes it from
+/// equal to the bit), the task and the split. At most `capacity` sets are kept, the least
+/// recently used dropped first; an env holds its own set, so dropping it from the cache never takes it from
 /// the env. Clones share one cache, which may be used from several threads: a set is built
 /// outside the lock, so two threads may both build one (identically) and the first kept wins.
 #[derive(Debug, Clone)]
@@ -46,7 +46,7 @@ pub struct SharedSets {
 #[derive(Debug)]
 struct Kept {
     capacity: usize,
-    /// (config JSON, set), oldest first.
+    /// (config JSON, set), the least recently used first.
     sets: VecDeque<(String, Arc<TaskSet>)>,
 }
 
@@ -146,12 +146,17 @@ impl SharedSets {
         self.len() == 0
     }
 
+    /// The kept set, moved to the back of the queue (the most recently used).
     fn find(&self, key: &str, task: TaskName, split: Split) -> Option<Arc<TaskSet>> {
-        self.lock()
+        let mut kept = self.lock();
+        let i = kept
             .sets
             .iter()
-            .find(|(k, s)| s.task == task && s.split == split && k == key)
-            .map(|(_, s)| Arc::clone(s))
+            .position(|(k, s)| s.task == task && s.split == split && k == key)?;
+        let entry = kept.sets.remove(i)?;
+        let set = Arc::clone(&entry.1);
+        kept.sets.push_back(entry);
+        Some(set)
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, Kept> {
@@ -441,7 +446,7 @@ mod tests {
     }
 
     #[test]
-    fn shared_sets_key_by_config_keep_the_last_built_and_are_shared_by_clones() {
+    fn shared_sets_key_by_config_drop_the_least_recently_used_and_are_shared_by_clones() {
         let cfg = small_tasks();
         let mut other = cfg.clone();
         other.tasks.paths.sizes.train_count = 2;
@@ -457,17 +462,15 @@ mod tests {
         assert!(sets.get(&other, paths.0, paths.1).is_none());
         let b = sets.get_or_build(&other, paths.0, paths.1).unwrap();
         assert_eq!((a.len(), b.len()), (5, 2));
-        // A clone is the same cache; a third set drops the oldest.
+        // A clone is the same cache; a third set drops the least recently used, `b` (`a` was
+        // used after it was built).
+        assert!(Arc::ptr_eq(&a, &sets.get(&cfg, paths.0, paths.1).unwrap()));
         let clone = sets.clone();
         let c = clone
             .get_or_build(&cfg, TaskName::Paper, Split::Heldout)
             .unwrap();
         assert_eq!(sets.len(), 2);
-        assert!(sets.get(&cfg, paths.0, paths.1).is_none());
-        assert!(Arc::ptr_eq(
-            &b,
-            &sets.get(&other, paths.0, paths.1).unwrap()
-        ));
+        assert!(sets.get(&other, paths.0, paths.1).is_none());
         assert!(Arc::ptr_eq(
             &c,
             &sets.get(&cfg, TaskName::Paper, Split::Heldout).unwrap()
@@ -488,8 +491,7 @@ mod tests {
         assert!(std::ptr::eq(env.task_set().unwrap(), &*c));
         env.reset_from(Some(1), Some(ScenarioSource::Task(paths.0, paths.1)))
             .unwrap();
-        let kept = sets.get(&cfg, paths.0, paths.1).unwrap();
-        assert_eq!(kept.names(), a.names());
+        assert!(Arc::ptr_eq(&a, &sets.get(&cfg, paths.0, paths.1).unwrap()));
         assert!(env.scenario().unwrap().name.starts_with("paths/train:"));
     }
 }
