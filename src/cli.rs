@@ -219,12 +219,14 @@ gravity torque), an unknown payload and link-mass errors
   disturbed       as paths, with an impulse (2-10 N) and a step (0.5-2 N) force on the end \
 effector and a control delay of 1-3 steps
   (noisy, saturated and disturbed: held out also `heldout-ood`, 200 instances drawn outside the \
-training ranges; their candidates are never filtered on plain CLIK's result)
+training ranges)
 
 Generated instances (every task but paper) are drawn from the Monte Carlo path family \
 (`monte_carlo` in the config) with their own seeded streams (`tasks.seed`), disjoint from every \
-other set's; a candidate is kept only when plain CLIK keeps every limit on it, so the listing \
-gives the candidates drawn and the rejection rate. Instance i of a set is the scenario \
+other set's. A candidate is refused only on geometric grounds no controller changes (its path \
+leaves the workspace annulus, its chord is too short, or no start pose keeps the joint margin), \
+never on a controller's result, so plain CLIK's violations count like any controller's; the \
+listing gives the candidates drawn and the rejection rate. Instance i of a set is the scenario \
 `<task>/<split>:<i>` (see `gfsclik scenarios --help`).
 
 For each task: its parameters (config keys; change them in a --config file, e.g. \

@@ -154,13 +154,11 @@ fn tasks_lists_every_task_with_its_sets() {
             assert!(s["clik_mean_fitness"].as_f64().unwrap() > 0.0);
             assert!(s["first"].is_string() && s["last"].is_string());
             let split = key.replace('_', "-");
+            // Plain CLIK's violations are counted, never filtered away.
+            assert!(s["clik_violations"].as_u64().unwrap() <= n, "{task}/{key}");
             if task.has_ood() {
-                // Never filtered on plain CLIK: one candidate per instance.
-                assert_eq!(attempts, n, "{task}/{key}");
                 assert_eq!(s["first"], format!("{task}/{split}:0"));
             } else if task != TaskName::Paper {
-                // Generated sets are baseline-clean.
-                assert_eq!(s["clik_violations"], 0, "{task}/{key}");
                 assert_eq!(s["first"], format!("{task}/{key}:0"));
             }
         }

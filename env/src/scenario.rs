@@ -427,20 +427,36 @@ pub fn monte_carlo(arm: &ArmParams, cfg: &MonteCarloConfig, index: usize) -> Res
     cfg.validate_for(arm)?;
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     rng.set_stream(index as u64);
-    draw(arm, cfg, &mut rng, format!("mc:{index}"))
+    draw(
+        arm,
+        cfg,
+        &mut rng,
+        format!("mc:{index}"),
+        MONTE_CARLO_DRAWS,
+        &mut 0,
+    )
 }
+
+/// Most candidates [`monte_carlo`] draws for one scenario before it gives up.
+pub const MONTE_CARLO_DRAWS: usize = 10_000;
 
 /// Draws one scenario of the Monte Carlo family from `rng` (the generator of [`monte_carlo`],
 /// whose settings `cfg` must already be valid for `arm`); the task sets of [`crate::task`] draw
-/// theirs from their own streams with it.
+/// theirs from their own streams with it. A candidate is refused only on geometric grounds no
+/// controller changes (a chord shorter than `min_chord_m`, a path leaving `path_radius_m`, no
+/// start pose `joint_margin_rad` inside the joint limits); at most `cap` candidates are drawn,
+/// each counted in `drawn`.
 pub(crate) fn draw(
     arm: &ArmParams,
     cfg: &MonteCarloConfig,
     rng: &mut ChaCha8Rng,
     name: String,
+    cap: usize,
+    drawn: &mut usize,
 ) -> Result<Scenario> {
     let point = |rng: &mut ChaCha8Rng| polar_point(rng, cfg.radius_m, cfg.angle_rad);
-    for _attempt in 0..10_000 {
+    for _attempt in 0..cap {
+        *drawn += 1;
         let pick = point(rng);
         let place = point(rng);
         let chord = place - pick;
@@ -482,8 +498,9 @@ pub(crate) fn draw(
     Err(EnvError::InvalidParameter {
         name: "monte_carlo".into(),
         value: format!("{cfg:?}"),
-        expected: "settings under which reachable trajectories exist (none found in 10000 draws)"
-            .into(),
+        expected: format!(
+            "settings under which reachable trajectories exist (none found in {cap} draws for `{name}`)"
+        ),
     })
 }
 
@@ -540,16 +557,20 @@ fn polar_point(rng: &mut ChaCha8Rng, radius_m: [f64; 2], angle_rad: [f64; 2]) ->
 /// where it picks and where it comes to rest) are Monte Carlo pick and place points at least
 /// `min_chord_m` from the belt points they join; the whole reference must stay within
 /// `path_radius_m` of the base, and the start pose is the Monte Carlo one, near the first
-/// point.
+/// point. Candidates are refused on geometric grounds only, as [`draw`]'s, at most `cap`, each
+/// counted in `drawn`.
 pub(crate) fn draw_conveyor(
     arm: &ArmParams,
     cfg: &MonteCarloConfig,
     belt: &crate::task::ConveyorTask,
     rng: &mut ChaCha8Rng,
     name: String,
+    cap: usize,
+    drawn: &mut usize,
 ) -> Result<Scenario> {
     let range = |rng: &mut ChaCha8Rng, r: [f64; 2]| rng.gen_range(r[0]..=r[1]);
-    for _attempt in 0..CONVEYOR_DRAWS {
+    for _attempt in 0..cap {
+        *drawn += 1;
         let moving = if rng.gen_bool(belt.place_fraction) {
             BeltEnd::Place
         } else {
@@ -616,14 +637,11 @@ pub(crate) fn draw_conveyor(
             pair(belt.duration_s)
         ),
         expected: format!(
-            "settings under which a conveyor motion stays within `monte_carlo.path_radius_m` = {} of the base (none in {CONVEYOR_DRAWS} draws): a faster belt, a longer ride or a longer motion carries the reference further out (lower `speed_mps`, `dwell_s` or `duration_s`)",
+            "settings under which a conveyor motion stays within `monte_carlo.path_radius_m` = {} of the base (none in {cap} draws, `tasks.max_attempts`): a faster belt, a longer ride or a longer motion carries the reference further out (lower `speed_mps`, `dwell_s` or `duration_s`)",
             pair(cfg.path_radius_m)
         ),
     })
 }
-
-/// Candidates [`draw_conveyor`] draws before it gives up on the settings.
-pub const CONVEYOR_DRAWS: usize = 10_000;
 
 #[cfg(test)]
 mod tests {

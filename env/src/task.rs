@@ -18,8 +18,7 @@
 //! `test` (its path carries no drawn effects), and each has a third set, `heldout-ood`
 //! (`<task>/heldout-ood:<i>`), of the same size, drawn from the `ood` ranges outside the
 //! training ranges: `heldout` measures interpolation, `heldout-ood` extrapolation. Their
-//! instances are not filtered on plain CLIK's result (see [`TaskName::has_ood`] and
-//! `effect_instance`).
+//! instances are drawn by the same rule as every generated set (below).
 //!
 //! A `conveyor` instance meets a point moving on a straight belt with matched position and
 //! velocity ([`crate::trajectory::Belt`]): the object is picked from the belt and placed at a
@@ -34,11 +33,16 @@
 //! trajectories (seed `monte_carlo.seed`, streams below 2³²) are never drawn again. An instance
 //! does not depend on how many others are drawn, nor in what order, nor on the thread count.
 //!
-//! For the first four generated tasks, a benchmark whose baseline fails on its instances mostly measures unavoidable penalties (34 of
-//! the paper's 200 `mc:i` make plain CLIK leave a joint limit), so a generated instance is kept
-//! only when plain CLIK (the hand-tuned gains) incurs no penalty on it; otherwise the next
-//! candidate of the same stream is drawn, up to [`TasksConfig::max_attempts`] per instance.
-//! [`TaskSet::attempts`] counts the candidates, so the rejection rate is measured, not assumed.
+//! No generated set depends on a controller: a candidate is refused only on geometric grounds
+//! that no gain schedule can change — its path leaves the workspace annulus
+//! (`monte_carlo.path_radius_m`), its chord is shorter than `min_chord_m`, or no start pose keeps
+//! `joint_margin_rad` from every joint limit — and the next candidate of the same stream is
+//! drawn, up to [`TasksConfig::max_attempts`] per instance ([`GENERATION_RULE`]).
+//! [`TaskSet::attempts`] counts the candidates, so the refusal rate is measured (`gfsclik
+//! tasks`), not assumed. Plain CLIK's own violations on the instances count like any
+//! controller's. (Until [`GENERATION_RULE`] `geometric/1`, `paths`, `paths-accurate`, `payload`
+//! and `conveyor` also refused an instance on which plain CLIK broke a limit: the sets then
+//! favoured the baseline, and changed with its gains.)
 
 use crate::config::Config;
 use crate::control::{ConstantScheduler, FuzzyScheduler};
@@ -987,7 +991,19 @@ pub struct TaskDefinition {
     /// The `disturbed` task's settings, as `conveyor`'s. `None` for the other tasks.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub disturbed: Option<DisturbedTask>,
+    /// The generation rule of `paths`, `paths-accurate`, `payload` and `conveyor`
+    /// ([`GENERATION_RULE`]; `None` for the other tasks, whose rule never changed), so that
+    /// their hashes changed when plain CLIK's result stopped filtering their instances.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rule: Option<&'static str>,
 }
+
+/// The generation rule of the sets of `paths`, `paths-accurate`, `payload` and `conveyor`, part
+/// of their [`TaskDefinition`]: a candidate is refused on geometric grounds only (a path leaving
+/// the workspace annulus, a chord too short, no start pose inside the joint limits by
+/// `joint_margin_rad`), never on a controller's result. (Until this rule, an instance was also
+/// refused when plain CLIK broke a limit on it.)
+pub const GENERATION_RULE: &str = "geometric/1";
 
 /// The number of instances of a task's split under `cfg` (0 for a `heldout-ood` split of a
 /// task without one).
@@ -1044,6 +1060,11 @@ pub fn definition(cfg: &Config, task: TaskName) -> TaskDefinition {
         noisy: (task == TaskName::Noisy).then(|| cfg.tasks.noisy.clone()),
         saturated: (task == TaskName::Saturated).then(|| cfg.tasks.saturated.clone()),
         disturbed: (task == TaskName::Disturbed).then(|| cfg.tasks.disturbed.clone()),
+        rule: matches!(
+            task,
+            TaskName::Paths | TaskName::PathsAccurate | TaskName::Payload | TaskName::Conveyor
+        )
+        .then_some(GENERATION_RULE),
     }
 }
 
@@ -1060,7 +1081,7 @@ pub struct Instance {
 /// candidate of its first training instance (what building the set does first): settings under
 /// which no drawn motion stays reachable (a fast belt, a long ride or motion) are refused here,
 /// naming them, rather than when the set is built. Cheap when the settings are good (the first
-/// draws succeed); [`crate::scenario::CONVEYOR_DRAWS`] draws when they are not.
+/// draws succeed); `tasks.max_attempts` draws when they are not.
 pub fn check_conveyor(cfg: &Config) -> Result<()> {
     cfg.validate()?;
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.tasks.seed);
@@ -1071,6 +1092,8 @@ pub fn check_conveyor(cfg: &Config) -> Result<()> {
         &cfg.tasks.conveyor,
         &mut rng,
         "conveyor/train:0".into(),
+        cfg.tasks.max_attempts,
+        &mut 0,
     )
     .map(|_| ())
 }
@@ -1389,45 +1412,38 @@ fn generate(cfg: &Config, task: TaskName, split: Split, index: usize) -> Result<
     }
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.tasks.seed);
     rng.set_stream((task.stream_code(split) << 32) | index as u64);
-    for attempt in 1..=cfg.tasks.max_attempts {
-        let mut scenario = if task == TaskName::Conveyor {
-            let belt = &cfg.tasks.conveyor;
-            scenario::draw_conveyor(&cfg.arm, &cfg.monte_carlo, belt, &mut rng, name.clone())?
-        } else {
-            scenario::draw(&cfg.arm, &cfg.monte_carlo, &mut rng, name.clone())?
+    let cap = cfg.tasks.max_attempts;
+    let mut drawn = 0;
+    let mut scenario = if task == TaskName::Conveyor {
+        let belt = &cfg.tasks.conveyor;
+        scenario::draw_conveyor(
+            &cfg.arm,
+            &cfg.monte_carlo,
+            belt,
+            &mut rng,
+            name,
+            cap,
+            &mut drawn,
+        )?
+    } else {
+        scenario::draw(&cfg.arm, &cfg.monte_carlo, &mut rng, name, cap, &mut drawn)?
+    };
+    if task == TaskName::Payload {
+        let p = &cfg.tasks.payload;
+        let e = p.mass_error;
+        scenario.plant = PlantMismatch {
+            payload_kg: rng.gen_range(p.payload_kg[0]..=p.payload_kg[1]),
+            mass_scale: [0; 3].map(|_| rng.gen_range(1.0 - e..=1.0 + e)),
         };
-        if task == TaskName::Payload {
-            let p = &cfg.tasks.payload;
-            let e = p.mass_error;
-            scenario.plant = PlantMismatch {
-                payload_kg: rng.gen_range(p.payload_kg[0]..=p.payload_kg[1]),
-                mass_scale: [0; 3].map(|_| rng.gen_range(1.0 - e..=1.0 + e)),
-            };
-        }
-        let inst = baseline(cfg, &scenario)?;
-        if inst.clik.joint_limit_violated || inst.clik.tracking_limit_exceeded {
-            continue;
-        }
-        if task == TaskName::PathsAccurate {
-            scenario.rmse_limit_m = Some(cfg.tasks.paths_accurate.rmse_ratio * inst.clik.rmse);
-            return Ok((baseline(cfg, &scenario)?, attempt));
-        }
-        return Ok((inst, attempt));
     }
-    Err(EnvError::InvalidParameter {
-        name: format!("tasks (instance {name})"),
-        value: format!("{} candidates", cfg.tasks.max_attempts),
-        expected: "settings under which plain CLIK keeps every limit on some candidate (raise tasks.max_attempts or widen monte_carlo's ranges)".into(),
-    })
+    Ok((rules(scenario)?, drawn))
 }
 
 /// Instance `index` of a task with effects ([`TaskName::has_ood`]): a path of the `paths`
 /// family drawn from the instance's stream, then its effects from the same stream, from the
-/// task's `ranges` (`train`, `heldout`) or `ood` (`heldout-ood`). No candidate is refused: the
-/// generator's only refusals are geometric (a path leaving the workspace, a start pose within
-/// `joint_margin_rad` of a limit: `monte_carlo`'s rules, which no gain schedule changes), so
-/// the set counts one attempt per instance, and plain CLIK's violations on it are counted,
-/// not filtered away.
+/// task's `ranges` (`train`, `heldout`) or `ood` (`heldout-ood`). The path's candidates are
+/// refused on geometric grounds only ([`GENERATION_RULE`], counted in the attempts), and plain
+/// CLIK's violations on it are counted, not filtered away.
 fn effect_instance(
     cfg: &Config,
     task: TaskName,
@@ -1437,7 +1453,9 @@ fn effect_instance(
 ) -> Result<(Instance, usize)> {
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.tasks.seed);
     rng.set_stream((task.stream_code(split) << 32) | index as u64);
-    let mut scenario = scenario::draw(&cfg.arm, &cfg.monte_carlo, &mut rng, name)?;
+    let mut drawn = 0;
+    let cap = cfg.tasks.max_attempts;
+    let mut scenario = scenario::draw(&cfg.arm, &cfg.monte_carlo, &mut rng, name, cap, &mut drawn)?;
     let ood = split == Split::HeldoutOod;
     let t = &cfg.tasks;
     match task {
@@ -1464,7 +1482,7 @@ fn effect_instance(
         _ => unreachable!("only the tasks with effects"),
     }
     scenario.validate()?;
-    Ok((baseline(cfg, &scenario)?, 1))
+    Ok((baseline(cfg, &scenario)?, drawn))
 }
 
 #[cfg(test)]
@@ -1505,8 +1523,12 @@ mod tests {
     }
 
     #[test]
-    fn sets_are_seeded_disjoint_and_baseline_clean() {
+    fn sets_are_seeded_disjoint_and_independent_of_the_controller() {
         let cfg = small();
+        // Other gains for plain CLIK: the same instances (the paths, start poses and plants),
+        // since no candidate is refused on a controller's result.
+        let mut other_gains = cfg.clone();
+        other_gains.controller.kp0 = 50.0;
         let mut seen: Vec<Vec<[f64; 2]>> = Vec::new();
         for task in [TaskName::Paths, TaskName::PathsAccurate, TaskName::Payload] {
             for split in [Split::Train, Split::Heldout] {
@@ -1515,13 +1537,17 @@ mod tests {
                 assert_eq!(waypoints(&a), waypoints(&b), "{task}/{split} is not seeded");
                 assert_eq!(a.len(), instance_count(&cfg, task, split));
                 assert!(a.attempts >= a.len());
-                for inst in &a.instances {
-                    // Plain CLIK keeps every limit on every generated instance.
-                    let c = inst.clik;
-                    assert!(
-                        !c.joint_limit_violated && !c.tracking_limit_exceeded,
-                        "{task}/{split}"
+                let c = TaskSet::build(&other_gains, task, split).unwrap();
+                assert_eq!(c.attempts, a.attempts, "{task}/{split}");
+                for (x, y) in a.instances.iter().zip(&c.instances) {
+                    let (x, y) = (x.prepared.scenario(), y.prepared.scenario());
+                    assert_eq!(
+                        (&x.trajectory, x.q0_rad, &x.plant),
+                        (&y.trajectory, y.q0_rad, &y.plant),
+                        "{task}/{split}: the gains changed an instance"
                     );
+                }
+                for inst in &a.instances {
                     if !inst
                         .prepared
                         .scenario()
@@ -1780,7 +1806,7 @@ mod tests {
     }
 
     #[test]
-    fn conveyor_sets_are_seeded_disjoint_and_baseline_clean() {
+    fn conveyor_sets_are_seeded_and_disjoint() {
         use crate::trajectory::BeltEnd;
         let cfg = conveyor_cfg();
         let mut seen: Vec<Vec<[f64; 2]>> = Vec::new();
@@ -1793,8 +1819,6 @@ mod tests {
             for (x, y) in a.instances.iter().zip(&b.instances) {
                 assert_eq!(x.prepared.scenario(), y.prepared.scenario(), "not seeded");
                 assert_eq!(x.clik, y.clik);
-                let c = x.clik;
-                assert!(!c.joint_limit_violated && !c.tracking_limit_exceeded);
                 let belt = belt_of(x);
                 let t = &cfg.tasks.conveyor;
                 assert!((t.speed_mps[0]..=t.speed_mps[1]).contains(&belt.speed_mps));

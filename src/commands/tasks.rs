@@ -294,10 +294,10 @@ pub fn run(args: &TasksArgs) -> Result<String> {
          A set's fitness is the mean J over its instances; one evaluation on N instances costs N \
          episodes.\n\
          Generated instances come from the `monte_carlo` path family with their own streams; a \
-         candidate of `paths`,\n`paths-accurate`, `payload` and `conveyor` is kept only when \
-         plain CLIK keeps every limit on it (rejected = candidates\ndrawn − instances); `noisy`, \
-         `saturated` and `disturbed` keep every candidate and add a `heldout-ood` set drawn\n\
-         outside their training ranges (`ranges` draws the training and held-out sets, `ood` \
+         candidate is refused only on\ngeometric grounds (its path leaves the workspace, its \
+         chord is too short, no start pose keeps the joint margin;\nrejected = candidates drawn \
+         − instances), never on plain CLIK's result; `noisy`, `saturated` and `disturbed`\nadd \
+         a `heldout-ood` set drawn outside their training ranges (`ranges` draws the training and held-out sets, `ood` \
          the other).\n",
     );
     for t in &list {

@@ -9,7 +9,8 @@ use crate::objective::Objective;
 use crate::optimizers;
 use crate::progress::Progress;
 use crate::record::{
-    EpisodeMetrics, Evaluation, RecordFile, RunRecord, Solution, Timing, RECORD_SCHEMA,
+    EpisodeMetrics, Evaluation, InstanceResults, RecordFile, RunInstances, RunRecord, Solution,
+    Timing, RECORD_SCHEMA,
 };
 use crate::spec::{plugin_reference, Entry, RunTarget, Study};
 use crate::task::{evaluate_set, SetEvaluation};
@@ -100,7 +101,10 @@ impl<'a> Evaluator<'a> {
         let (train_runs, heldout_runs) = (run(&train), run(&heldout));
         progress.finish(&format!("{} instances", heldout.len()));
         let mut evaluation = self.evaluation(target, train_runs, heldout_runs)?;
-        evaluation.zero_shot = self.zero_shot(target, genome, progress)?;
+        if let Some((eval, instances)) = self.zero_shot(target, genome, progress)? {
+            evaluation.zero_shot = Some(eval);
+            evaluation.instances.zero_shot = Some(instances);
+        }
         Ok(evaluation)
     }
 
@@ -120,20 +124,21 @@ impl<'a> Evaluator<'a> {
     }
 
     /// A genome trained on `target`, without retraining, on the held-out set of the study's
-    /// `zero_shot` task against plain CLIK (None when [`Self::zero_shot_set`] is).
+    /// `zero_shot` task against plain CLIK, with its results instance by instance (None when
+    /// [`Self::zero_shot_set`] is).
     pub fn zero_shot(
         &self,
         target: &RunTarget,
         genome: &Genome,
         progress: &dyn Progress,
-    ) -> Result<Option<SetEvaluation>> {
+    ) -> Result<Option<(SetEvaluation, InstanceResults)>> {
         let Some(set) = self.zero_shot_set(target)? else {
             return Ok(None);
         };
         progress.begin(&format!("zero-shot to {}", set.task), set.len() as u64);
-        let (_, evaluation) = crate::task::evaluate_genome(&set, genome)?;
+        let (runs, evaluation) = crate::task::evaluate_genome(&set, genome)?;
         progress.finish(&format!("{} instances", set.len()));
-        Ok(Some(evaluation))
+        Ok(Some((evaluation, InstanceResults::of(&runs))))
     }
 
     /// The evaluation of a solution from its episodes on every instance of the target's
@@ -179,6 +184,11 @@ impl<'a> Evaluator<'a> {
             train_set: train_eval,
             heldout: heldout_eval,
             zero_shot: None,
+            instances: RunInstances {
+                train_set: InstanceResults::of(&train),
+                heldout: InstanceResults::of(&heldout),
+                zero_shot: None,
+            },
         })
     }
 }
@@ -275,7 +285,10 @@ impl Study {
             })?;
             let start = Instant::now();
             let mut record = record.clone();
-            record.evaluation.zero_shot = evaluator.zero_shot(&p.target, &genome, progress)?;
+            let zero_shot = evaluator.zero_shot(&p.target, &genome, progress)?;
+            let (eval, instances) = zero_shot.unzip();
+            record.evaluation.zero_shot = eval;
+            record.evaluation.instances.zero_shot = instances;
             record.timing.evaluation_s += start.elapsed().as_secs_f64();
             updated.push(record);
         }

@@ -8,9 +8,12 @@
 
 use crate::error::{Result, StudyError};
 use crate::execute::Evaluator;
-use crate::record::{EpisodeMetrics, MonteCarloWins, RecordFile, RunRecord};
+use crate::record::{EpisodeMetrics, InstanceResults, MonteCarloWins, RecordFile, RunRecord};
 use crate::spec::{Entry, RunTarget, Study};
-use crate::stats::{rank_sum, RankSum, Summary};
+use crate::stats::{
+    half_splits, improvement_estimate, iqm, iqm_estimate, kendall_tau, mean, mean_estimate,
+    rank_sum, stratified_bootstrap, Estimate, RankSum, Summary, BOOTSTRAP_REPS, BOOTSTRAP_SEED,
+};
 use crate::task::SetEvaluation;
 use gfsclik_env::task::TaskName;
 use serde::{Deserialize, Serialize};
@@ -18,7 +21,7 @@ use serde_json::Value;
 use std::path::Path;
 
 /// The `schema` of `leaderboard.json`.
-pub const LEADERBOARD_SCHEMA: &str = "gfsclik.leaderboard/2";
+pub const LEADERBOARD_SCHEMA: &str = "gfsclik.leaderboard/3";
 /// Points of the median anytime curve.
 const CURVE_POINTS: u64 = 50;
 
@@ -64,6 +67,145 @@ pub struct SeedResult {
     /// … the instances on which it incurred a penalty there.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub zero_shot_violations: Option<usize>,
+    /// Its held-out instances scored against plain CLIK's ([`RunScore`]).
+    pub score: RunScore,
+}
+
+/// One run's held-out results against plain CLIK's, instance by instance (docs/STUDIES.md, *The
+/// statistics*): feasibility and performance apart.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct RunScore {
+    /// Share of the instances on which the solution broke a limit.
+    pub violation_rate: f64,
+    /// `violation_rate` − plain CLIK's on the same instances (< 0: fewer violations).
+    pub violation_diff: f64,
+    /// Instances on which neither the solution nor plain CLIK broke a limit.
+    pub clean_count: usize,
+    /// Geometric mean over the clean instances of effort / plain CLIK's effort (None without a
+    /// clean instance).
+    pub clean_effort_ratio: Option<f64>,
+    /// … of RMSE / plain CLIK's RMSE.
+    pub clean_rmse_ratio: Option<f64>,
+    /// Share of the instances won against plain CLIK: the solution keeps every limit and plain
+    /// CLIK does not, or both keep them and its effort is lower.
+    pub win_rate: f64,
+    /// Share lost: the mirror of a win.
+    pub loss_rate: f64,
+}
+
+impl RunScore {
+    /// `solution` against `clik` on the same instances, in the same order.
+    ///
+    /// # Errors
+    /// When the two do not hold the same number of instances (≥ 1).
+    pub fn of(solution: &InstanceResults, clik: &InstanceResults) -> Result<Self> {
+        let n = solution.len();
+        if n == 0 || clik.len() != n {
+            return Err(StudyError::invalid(format!(
+                "{n} instance results against plain CLIK's {}: expected the same set (≥ 1 instance)",
+                clik.len()
+            )));
+        }
+        let (mut wins, mut losses) = (0usize, 0usize);
+        let (mut log_effort, mut log_rmse, mut clean) = (0.0, 0.0, 0usize);
+        let ln_ratio = |a: f64, b: f64| crate::task::ratio(a, b).max(f64::MIN_POSITIVE).ln();
+        for i in 0..n {
+            let (sv, cv) = (solution.violated(i), clik.violated(i));
+            let (se, ce) = (solution.effort[i], clik.effort[i]);
+            match (sv, cv) {
+                (false, true) => wins += 1,
+                (true, false) => losses += 1,
+                (false, false) => {
+                    clean += 1;
+                    log_effort += ln_ratio(se, ce);
+                    log_rmse += ln_ratio(solution.rmse[i], clik.rmse[i]);
+                    if se < ce {
+                        wins += 1;
+                    } else if se > ce {
+                        losses += 1;
+                    }
+                }
+                (true, true) => {}
+            }
+        }
+        let rate = |k: usize| k as f64 / n as f64;
+        let geo = |sum: f64| (clean > 0).then(|| (sum / clean as f64).exp());
+        Ok(Self {
+            violation_rate: rate(solution.violations()),
+            violation_diff: rate(solution.violations()) - rate(clik.violations()),
+            clean_count: clean,
+            clean_effort_ratio: geo(log_effort),
+            clean_rmse_ratio: geo(log_rmse),
+            win_rate: rate(wins),
+            loss_rate: rate(losses),
+        })
+    }
+}
+
+/// An entry's place in a task's ranking ([`Ranking`]): a shared rank `best`–`worst` when
+/// intervals overlap.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Placed {
+    /// Entry id (`plain CLIK` for the baseline's row).
+    pub id: String,
+    /// 1 + the entries strictly better than it.
+    pub best: usize,
+    /// The entries ranked − the entries strictly worse than it.
+    pub worst: usize,
+    /// Whether plain CLIK is strictly better than it.
+    pub worse_than_clik: bool,
+    /// Its violation-rate difference to plain CLIK (mean over runs, 95 % interval).
+    pub violation_diff: Estimate,
+    /// Its clean effort ratio (IQM over runs, 95 % interval).
+    pub clean_effort: Estimate,
+}
+
+/// The stability of a task's ranking over seed halves.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Stability {
+    /// Splits of the seeds into two halves, each unordered split once
+    /// ([`crate::stats::half_splits`]).
+    pub splits: usize,
+    /// Mean over the splits of Kendall's τ-b between the two halves' orderings (by point
+    /// estimate) of the ranked entries and plain CLIK.
+    pub tau: f64,
+    /// Strict orderings of the ranking (pairs A ≻ B).
+    pub strict: usize,
+    /// Mean over the splits of the strict orderings that hold in both halves' point orderings.
+    pub strict_held: f64,
+}
+
+/// One task's ranking (one run target), listed by point estimate.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Ranking {
+    /// The target (as in [`Row::scenario`]).
+    pub scenario: String,
+    /// Ranked entries with every run finished, and plain CLIK.
+    pub placed: Vec<Placed>,
+    /// Its stability over seed halves (None with fewer than 2 seeds).
+    pub stability: Option<Stability>,
+}
+
+/// One entry over all tasks ([`Leaderboard::aggregate`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Aggregate {
+    /// Entry id.
+    pub id: String,
+    /// Tasks (run targets) it counts.
+    pub targets: usize,
+    /// IQM over task × run of the clean effort ratio to plain CLIK (plain CLIK = 1), with the
+    /// 95 % interval of a bootstrap stratified by task.
+    pub clean_effort: Estimate,
+    /// Its violation-rate difference to plain CLIK, mean over task × run (bootstrap stratified
+    /// by task).
+    pub violation_diff: Estimate,
+}
+
+/// A seed for the bootstrap of one statistic of one row, from its names: the same row keeps its
+/// intervals when entries are added or reordered.
+fn bootstrap_seed(parts: &[&str]) -> u64 {
+    let h = crate::spec::fnv1a64(parts.join("\u{1f}").as_bytes());
+    u64::from_str_radix(&h, 16).unwrap_or(0) ^ BOOTSTRAP_SEED
 }
 
 /// A seed of a row whose run failed.
@@ -145,6 +287,21 @@ pub struct Row {
     pub zero_shot_violations: Option<Summary>,
     /// Rank-sum test of `heldout_j` against the reference entry's.
     pub rank_sum: Option<RankSum>,
+    /// Violation rate on the held-out set: mean over runs, 95 % bootstrap interval.
+    pub violation_rate: Option<Estimate>,
+    /// Its difference to plain CLIK's on the same instances: mean over runs, 95 % interval.
+    pub violation_diff: Option<Estimate>,
+    /// Clean effort ratio ([`RunScore::clean_effort_ratio`]): IQM over runs, 95 % interval.
+    pub clean_effort: Option<Estimate>,
+    /// Clean RMSE ratio: IQM over runs, 95 % interval.
+    pub clean_rmse: Option<Estimate>,
+    /// Instance win rate against plain CLIK: mean over runs, 95 % interval.
+    pub win_rate: Option<Estimate>,
+    /// Probability that a run's clean effort ratio is below plain CLIK's (1), with its
+    /// interval.
+    pub improvement_over_clik: Option<Estimate>,
+    /// Probability that a run's clean effort ratio is below a run's of the reference entry.
+    pub improvement_over_reference: Option<Estimate>,
     /// Median anytime curve.
     pub anytime: Vec<AnytimePoint>,
     /// Per seed.
@@ -162,18 +319,26 @@ pub struct Baseline {
     pub train_count: usize,
     /// Instances of the held-out set.
     pub heldout_count: usize,
-    /// Candidates drawn to generate the held-out set (rejection: plain CLIK keeps every limit
-    /// on a generated instance).
+    /// Candidates drawn to generate the held-out set (refusals on geometric grounds only,
+    /// [`gfsclik_env::task::GENERATION_RULE`]).
     pub heldout_attempts: usize,
     /// Mean J on the training set.
     pub train_j: f64,
     /// Mean J on the held-out set.
     pub heldout_j: f64,
-    /// Held-out instances on which plain CLIK incurs a penalty (0 on generated sets).
+    /// Held-out instances on which plain CLIK incurs a penalty.
     pub heldout_violations: usize,
     /// On the testing path (None on a task without it: `conveyor`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub test: Option<EpisodeMetrics>,
+    /// The hash of the task's definition ([`crate::task::definition_hash`]): the records of
+    /// the same hash were scored on these instances.
+    pub task_hash: String,
+    /// Plain CLIK instance by instance on the training set (in set order): once per task
+    /// definition, the other side of every per-instance comparison of the board.
+    pub train_instances: InstanceResults,
+    /// … on the held-out set.
+    pub heldout_instances: InstanceResults,
 }
 
 /// The whole board.
@@ -221,6 +386,10 @@ pub struct Leaderboard {
     pub reported: Value,
     /// One row per entry and run target, in study order.
     pub rows: Vec<Row>,
+    /// One ranking per run target, in study order ([`RANKING_RULE`]).
+    pub rankings: Vec<Ranking>,
+    /// Every entry over all run targets, in study order (entries with every run finished).
+    pub aggregate: Vec<Aggregate>,
 }
 
 impl Leaderboard {
@@ -284,7 +453,13 @@ fn summary(records: &[&RunRecord], f: impl Fn(&RunRecord) -> Option<f64>) -> Opt
     }
 }
 
-fn row(study: &Study, entry: &Entry, target: &RunTarget, file: &RecordFile) -> Result<Row> {
+fn row(
+    study: &Study,
+    entry: &Entry,
+    target: &RunTarget,
+    file: &RecordFile,
+    clik: &InstanceResults,
+) -> Result<Row> {
     let mut records = Vec::new();
     let mut missing = Vec::new();
     let mut failed = Vec::new();
@@ -311,6 +486,22 @@ fn row(study: &Study, entry: &Entry, target: &RunTarget, file: &RecordFile) -> R
     let zero =
         |f: fn(&SetEvaluation) -> f64| move |r: &RunRecord| r.zero_shot_on(study.zero_shot).map(f);
     let [_, heldout_ids] = study.instance_ids(target);
+    let scores = records
+        .iter()
+        .map(|r| {
+            RunScore::of(&r.evaluation.instances.heldout, clik).map_err(|e| {
+                e.context(format!(
+                    "the held-out results of run {} ({} on {target} with seed {}) do not match plain CLIK's set",
+                    r.run_key, r.optimizer, r.seed
+                ))
+            })
+        })
+        .collect::<Result<Vec<RunScore>>>()?;
+    let name = target.to_string();
+    let seed = |what: &str| bootstrap_seed(&[&entry.id, &name, what]);
+    let column = |f: fn(&RunScore) -> f64| scores.iter().map(f).collect::<Vec<f64>>();
+    let clean = |f: fn(&RunScore) -> Option<f64>| scores.iter().filter_map(f).collect::<Vec<f64>>();
+    let clean_effort = clean(|s| s.clean_effort_ratio);
     Ok(Row {
         id: entry.id.clone(),
         kind: entry.kind().name().to_string(),
@@ -341,10 +532,18 @@ fn row(study: &Study, entry: &Entry, target: &RunTarget, file: &RecordFile) -> R
         episodes: summary(&records, |r| Some(r.episodes as f64)),
         wall_s: summary(&records, |r| Some(r.timing.wall_s)),
         rank_sum: None,
+        violation_rate: mean_estimate(&column(|s| s.violation_rate), seed("violation_rate")),
+        violation_diff: mean_estimate(&column(|s| s.violation_diff), seed("violation_diff")),
+        clean_effort: iqm_estimate(&clean_effort, seed("clean_effort")),
+        clean_rmse: iqm_estimate(&clean(|s| s.clean_rmse_ratio), seed("clean_rmse")),
+        win_rate: mean_estimate(&column(|s| s.win_rate), seed("win_rate")),
+        improvement_over_clik: improvement_estimate(&clean_effort, &[1.0], seed("over_clik")),
+        improvement_over_reference: None,
         anytime: anytime(&records, study.budget),
         seeds: records
             .iter()
-            .map(|r| {
+            .zip(&scores)
+            .map(|(r, &score)| {
                 let h = &r.evaluation.heldout;
                 SeedResult {
                     seed: r.seed,
@@ -358,6 +557,7 @@ fn row(study: &Study, entry: &Entry, target: &RunTarget, file: &RecordFile) -> R
                     mc_rmse_better: r.evaluation.monte_carlo.map(|m| m.rmse_better),
                     zero_shot_j: r.zero_shot_on(study.zero_shot).map(|z| z.mean_fitness),
                     zero_shot_violations: r.zero_shot_on(study.zero_shot).map(|z| z.violations),
+                    score,
                 }
             })
             .collect(),
@@ -399,7 +599,16 @@ fn baseline(study: &Study, evaluator: &Evaluator<'_>, target: &RunTarget) -> Res
             .filter(|i| i.clik.joint_limit_violated || i.clik.tracking_limit_exceeded)
             .count(),
         test: test.map(|t| t.clik.into()),
+        task_hash: study.task_hash(target.task)?,
+        train_instances: clik_instances(&train),
+        heldout_instances: clik_instances(&heldout),
     })
+}
+
+/// Plain CLIK's results instance by instance on `set`.
+pub fn clik_instances(set: &gfsclik_env::task::TaskSet) -> InstanceResults {
+    let runs: Vec<EpisodeMetrics> = set.instances.iter().map(|i| i.clik.into()).collect();
+    InstanceResults::of(&runs)
 }
 
 /// Builds the board from the records in the study's output directory.
@@ -410,11 +619,13 @@ pub fn build(
     provenance: Provenance,
 ) -> Result<Leaderboard> {
     let targets = study.targets();
-    let rows = rows(study, file)?;
     let plain_clik = targets
         .iter()
         .map(|target| baseline(study, evaluator, target))
         .collect::<Result<Vec<_>>>()?;
+    let rows = rows(study, file, &plain_clik)?;
+    let rankings = rankings(study, &rows);
+    let aggregate = aggregate(study, &rows);
     let zero_shot = study
         .zero_shot
         .map(|task| {
@@ -450,37 +661,268 @@ pub fn build(
         zero_shot,
         reported: crate::paper::leaderboard_json(),
         rows,
+        rankings,
+        aggregate,
     })
 }
 
-/// The board's rows (one per entry and run target, in study order, with their rank-sum tests)
-/// from the records: the part of the board the records determine.
-fn rows(study: &Study, file: &RecordFile) -> Result<Vec<Row>> {
+/// The board's rows (one per entry and run target, in study order, with their rank-sum tests
+/// and probabilities of improvement over the reference entry) from the records and plain CLIK's
+/// per-instance results (`baselines`, one per target, in study order): the part of the board
+/// the records determine.
+fn rows(study: &Study, file: &RecordFile, baselines: &[Baseline]) -> Result<Vec<Row>> {
     let targets = study.targets();
     let mut rows = Vec::new();
     for entry in &study.entries {
         for target in &targets {
-            rows.push(row(study, entry, target, file)?);
+            let name = target.to_string();
+            let Some(clik) = baselines.iter().find(|b| b.scenario == name) else {
+                return Err(StudyError::invalid(format!(
+                    "the board has no plain CLIK results on {name}"
+                )));
+            };
+            rows.push(row(study, entry, target, file, &clik.heldout_instances)?);
         }
     }
     if let Some(reference) = &study.reference {
         for target in &targets {
             let name = target.to_string();
-            let reference_j: Vec<f64> = rows
+            let reference_row = rows
                 .iter()
-                .find(|r| &r.id == reference && r.scenario == name)
+                .find(|r| &r.id == reference && r.scenario == name);
+            let reference_j: Vec<f64> = reference_row
                 .map(|r| r.seeds.iter().map(|s| s.heldout_j).collect())
                 .unwrap_or_default();
+            let reference_effort: Vec<f64> = reference_row.map(clean_efforts).unwrap_or_default();
             for r in rows
                 .iter_mut()
                 .filter(|r| &r.id != reference && r.scenario == name)
             {
                 let x: Vec<f64> = r.seeds.iter().map(|s| s.heldout_j).collect();
                 r.rank_sum = rank_sum(&x, &reference_j);
+                r.improvement_over_reference = improvement_estimate(
+                    &clean_efforts(r),
+                    &reference_effort,
+                    bootstrap_seed(&[&r.id, &name, "over_reference"]),
+                );
             }
         }
     }
     Ok(rows)
+}
+
+/// The clean effort ratios of a row's runs (those with a clean instance).
+fn clean_efforts(row: &Row) -> Vec<f64> {
+    row.seeds
+        .iter()
+        .filter_map(|s| s.score.clean_effort_ratio)
+        .collect()
+}
+
+/// The ranking rule of the board, stated at its top.
+pub const RANKING_RULE: &str = "Feasibility first, then performance. An entry A is strictly better than B when A's 95 % interval of the violation-rate difference to plain CLIK lies wholly below B's; or, when those two intervals overlap, when A's 95 % interval of the clean effort ratio (IQM over runs) lies wholly below B's. An entry's rank is 1 + the number of entries strictly better than it; when intervals overlap it shares a range of ranks, down to the number of entries ranked − the number strictly worse (\"2–4\"). Plain CLIK is ranked as an entry (violation difference 0, clean effort ratio 1, both exact); entries strictly worse than it are marked ✗. Rows are listed by point estimate (violation difference, then clean effort ratio).";
+
+/// What a ranking compares of one entry: (violation difference, clean effort ratio).
+type Key = (Estimate, Estimate);
+
+/// Whether `a` is strictly better than `b` under [`RANKING_RULE`].
+fn better(a: &Key, b: &Key) -> bool {
+    if a.0.hi < b.0.lo {
+        return true;
+    }
+    a.0.overlaps(&b.0) && a.1.hi < b.1.lo
+}
+
+/// The point order of [`RANKING_RULE`]: violation difference, then clean effort ratio.
+fn point_order(a: (f64, f64), b: (f64, f64)) -> std::cmp::Ordering {
+    a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1))
+}
+
+/// Each entry's rank range (best, worst) under [`RANKING_RULE`].
+fn rank_ranges(keys: &[Key]) -> Vec<(usize, usize)> {
+    let n = keys.len();
+    (0..n)
+        .map(|i| {
+            let above = (0..n).filter(|&j| better(&keys[j], &keys[i])).count();
+            let below = (0..n).filter(|&j| better(&keys[i], &keys[j])).count();
+            (1 + above, n - below)
+        })
+        .collect()
+}
+
+/// Mid-ranks of `keys` under [`point_order`] (equal keys share their mean rank).
+fn point_ranks(keys: &[(f64, f64)]) -> Vec<f64> {
+    keys.iter()
+        .map(|&k| {
+            let below = keys.iter().filter(|&&o| point_order(o, k).is_lt()).count();
+            let equal = keys.iter().filter(|&&o| point_order(o, k).is_eq()).count();
+            below as f64 + (equal as f64 + 1.0) / 2.0
+        })
+        .collect()
+}
+
+/// Each run target's ranking, of the entries with every run finished and plain CLIK.
+fn rankings(study: &Study, rows: &[Row]) -> Vec<Ranking> {
+    study
+        .targets()
+        .iter()
+        .map(|target| {
+            let name = target.to_string();
+            let mut ids = vec!["plain CLIK".to_string()];
+            let mut keys: Vec<Key> = vec![(Estimate::exact(0.0), Estimate::exact(1.0))];
+            // Per entry, each seed's (violation difference, clean effort ratio), in seed order.
+            let mut per_seed: Vec<Vec<(f64, Option<f64>)>> = vec![Vec::new()];
+            for r in rows.iter().filter(|r| r.scenario == name) {
+                if !r.missing_seeds.is_empty() {
+                    continue;
+                }
+                let (Some(v), Some(e)) = (r.violation_diff, r.clean_effort) else {
+                    continue;
+                };
+                ids.push(r.id.clone());
+                keys.push((v, e));
+                per_seed.push(
+                    r.seeds
+                        .iter()
+                        .map(|s| (s.score.violation_diff, s.score.clean_effort_ratio))
+                        .collect(),
+                );
+            }
+            let mut placed: Vec<Placed> = rank_ranges(&keys)
+                .into_iter()
+                .enumerate()
+                .map(|(i, (best, worst))| Placed {
+                    id: ids[i].clone(),
+                    best,
+                    worst,
+                    worse_than_clik: i > 0 && better(&keys[0], &keys[i]),
+                    violation_diff: keys[i].0,
+                    clean_effort: keys[i].1,
+                })
+                .collect();
+            let stability = stability(&keys, &per_seed, study.seeds.len());
+            placed.sort_by(|a, b| {
+                point_order(
+                    (a.violation_diff.value, a.clean_effort.value),
+                    (b.violation_diff.value, b.clean_effort.value),
+                )
+            });
+            Ranking {
+                scenario: name,
+                placed,
+                stability,
+            }
+        })
+        .collect()
+}
+
+/// The split-half stability of a ranking: for every split of the seeds into halves, each
+/// half's point order of the entries (plain CLIK first, constant), Kendall's τ-b between the
+/// two, and the strict orderings of the full ranking that both halves keep.
+fn stability(
+    keys: &[Key],
+    per_seed: &[Vec<(f64, Option<f64>)>],
+    seeds: usize,
+) -> Option<Stability> {
+    let splits = half_splits(seeds);
+    if splits.is_empty() || keys.len() < 2 {
+        return None;
+    }
+    let n = keys.len();
+    let strict: Vec<(usize, usize)> = (0..n)
+        .flat_map(|a| (0..n).map(move |b| (a, b)))
+        .filter(|&(a, b)| a != b && better(&keys[a], &keys[b]))
+        .collect();
+    let half_keys = |half: &dyn Fn(usize) -> bool| -> Vec<(f64, f64)> {
+        (0..n)
+            .map(|i| {
+                if i == 0 {
+                    return (0.0, 1.0);
+                }
+                let seeds: Vec<&(f64, Option<f64>)> = per_seed[i]
+                    .iter()
+                    .enumerate()
+                    .filter(|(k, _)| half(*k))
+                    .map(|(_, s)| s)
+                    .collect();
+                let v: Vec<f64> = seeds.iter().map(|s| s.0).collect();
+                let e: Vec<f64> = seeds.iter().filter_map(|s| s.1).collect();
+                (
+                    mean(&v).unwrap_or(f64::INFINITY),
+                    iqm(&e).unwrap_or(f64::INFINITY),
+                )
+            })
+            .collect()
+    };
+    let (mut tau_sum, mut taus, mut held_sum) = (0.0, 0usize, 0usize);
+    for split in &splits {
+        let a = half_keys(&|k| split.contains(&k));
+        let b = half_keys(&|k| !split.contains(&k));
+        if let Some(t) = kendall_tau(&point_ranks(&a), &point_ranks(&b)) {
+            tau_sum += t;
+            taus += 1;
+        }
+        held_sum += strict
+            .iter()
+            .filter(|&&(x, y)| point_order(a[x], a[y]).is_lt() && point_order(b[x], b[y]).is_lt())
+            .count();
+    }
+    Some(Stability {
+        splits: splits.len(),
+        tau: if taus > 0 {
+            tau_sum / taus as f64
+        } else {
+            f64::NAN
+        },
+        strict: strict.len(),
+        strict_held: held_sum as f64 / splits.len() as f64,
+    })
+}
+
+/// Every entry over all run targets: the IQM over task × run of its clean effort ratio, and the
+/// mean of its violation-rate difference, each with the interval of a bootstrap stratified by
+/// task (entries with every run of every target finished).
+fn aggregate(study: &Study, rows: &[Row]) -> Vec<Aggregate> {
+    study
+        .entries
+        .iter()
+        .filter_map(|entry| {
+            let mine: Vec<&Row> = rows.iter().filter(|r| r.id == entry.id).collect();
+            if mine.is_empty() || mine.iter().any(|r| !r.missing_seeds.is_empty()) {
+                return None;
+            }
+            let effort: Vec<Vec<f64>> = mine.iter().map(|r| clean_efforts(r)).collect();
+            let viol: Vec<Vec<f64>> = mine
+                .iter()
+                .map(|r| r.seeds.iter().map(|s| s.score.violation_diff).collect())
+                .collect();
+            let pooled =
+                |f: fn(&[f64]) -> Option<f64>| move |strata: &[Vec<f64>]| f(&strata.concat());
+            // Targets without a clean instance in any run count no effort stratum.
+            let e_slices: Vec<&[f64]> = effort
+                .iter()
+                .filter(|s| !s.is_empty())
+                .map(Vec::as_slice)
+                .collect();
+            let v_slices: Vec<&[f64]> = viol.iter().map(Vec::as_slice).collect();
+            Some(Aggregate {
+                id: entry.id.clone(),
+                targets: mine.len(),
+                clean_effort: stratified_bootstrap(
+                    &e_slices,
+                    pooled(iqm),
+                    BOOTSTRAP_REPS,
+                    bootstrap_seed(&[&entry.id, "all", "clean_effort"]),
+                )?,
+                violation_diff: stratified_bootstrap(
+                    &v_slices,
+                    pooled(mean),
+                    BOOTSTRAP_REPS,
+                    bootstrap_seed(&[&entry.id, "all", "violation_diff"]),
+                )?,
+            })
+        })
+        .collect()
 }
 
 /// File names inside the output directory.
@@ -572,7 +1014,16 @@ pub fn check(study: &Study) -> Result<String> {
                 first.seed
             ));
         } else {
-            let given = serde_json::to_value(rows(study, &file)?)?;
+            for b in &board.plain_clik {
+                let now = study.task_hash(b.task)?;
+                if b.task_hash != now {
+                    problems.push(format!(
+                        "plain CLIK's results on {} are of task hash {}: the study gives {now}",
+                        b.scenario, b.task_hash
+                    ));
+                }
+            }
+            let given = serde_json::to_value(rows(study, &file, &board.plain_clik)?)?;
             let shown = serde_json::to_value(&board.rows)?;
             if given != shown {
                 let differing = match (given.as_array(), shown.as_array()) {
@@ -619,4 +1070,69 @@ pub fn check(study: &Study) -> Result<String> {
         ));
     }
     Ok(text)
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used, clippy::float_cmp)]
+    use super::*;
+
+    fn results(effort: &[f64], limits: &str) -> InstanceResults {
+        InstanceResults {
+            effort: effort.to_vec(),
+            rmse: effort.iter().map(|e| e / 100.0).collect(),
+            limits: limits.into(),
+        }
+    }
+
+    #[test]
+    fn a_run_is_scored_for_feasibility_and_performance_apart() {
+        let clik = results(&[10.0, 10.0, 10.0, 10.0, 10.0], "..j.t");
+        // Instance 0: lower effort (a win); 1: it breaks a limit plain CLIK keeps (a loss);
+        // 2: it keeps the limit plain CLIK breaks (a win); 3: higher effort (a loss); 4: both
+        // break one (neither).
+        let sol = results(&[8.0, 5.0, 12.0, 12.5, 1.0], ".j..b");
+        let s = RunScore::of(&sol, &clik).unwrap();
+        assert_eq!(s.violation_rate, 0.4);
+        assert!((s.violation_diff - 0.0).abs() < 1e-15);
+        assert_eq!(s.clean_count, 2);
+        let geo = (0.8f64 * 1.25).sqrt();
+        assert!((s.clean_effort_ratio.unwrap() - geo).abs() < 1e-15);
+        assert!((s.clean_rmse_ratio.unwrap() - geo).abs() < 1e-12);
+        assert_eq!((s.win_rate, s.loss_rate), (0.4, 0.4));
+        // No clean instance: no performance ratio, the feasibility still scored.
+        let s = RunScore::of(&results(&[1.0], "j"), &results(&[2.0], ".")).unwrap();
+        assert_eq!((s.clean_effort_ratio, s.violation_diff), (None, 1.0));
+        let e = RunScore::of(&results(&[1.0], "."), &clik).unwrap_err();
+        assert!(e
+            .to_string()
+            .contains("1 instance results against plain CLIK's 5"));
+    }
+
+    #[test]
+    fn overlapping_intervals_share_ranks_and_feasibility_comes_first() {
+        let e = |value: f64, lo: f64, hi: f64| Estimate { value, lo, hi };
+        let keys: Vec<Key> = vec![
+            // plain CLIK
+            (Estimate::exact(0.0), Estimate::exact(1.0)),
+            // fewer violations, whatever its effort: strictly better than every other
+            (e(-0.2, -0.3, -0.1), e(1.2, 1.1, 1.3)),
+            // same feasibility as plain CLIK, effort wholly below 1: better than plain CLIK
+            (e(0.0, -0.05, 0.05), e(0.9, 0.85, 0.95)),
+            // overlaps the previous on both: shares its ranks; overlaps plain CLIK's effort
+            (e(0.01, -0.04, 0.06), e(0.96, 0.9, 1.01)),
+            // more violations: strictly worse than all but none
+            (e(0.3, 0.2, 0.4), e(0.5, 0.4, 0.6)),
+        ];
+        assert!(better(&keys[1], &keys[2]) && better(&keys[2], &keys[0]));
+        assert!(!better(&keys[3], &keys[2]) && !better(&keys[2], &keys[3]));
+        assert!(better(&keys[0], &keys[4]) && !better(&keys[4], &keys[1]));
+        assert_eq!(
+            rank_ranges(&keys),
+            vec![(3, 4), (1, 1), (2, 3), (2, 4), (5, 5)]
+        );
+        // Point ranks: violation difference first, equal keys share their mid-rank.
+        let pts = [(0.0, 1.0), (0.0, 0.9), (-0.1, 2.0), (0.0, 1.0)];
+        assert_eq!(point_ranks(&pts), vec![3.5, 2.0, 1.0, 3.5]);
+    }
 }

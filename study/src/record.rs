@@ -13,7 +13,7 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 /// The `schema` of every record.
-pub const RECORD_SCHEMA: &str = "gfsclik.study.run/2";
+pub const RECORD_SCHEMA: &str = "gfsclik.study.run/3";
 
 /// The `schema` of a failed run's line in `runs.jsonl` ([`FailedRun`]).
 pub const FAILURE_SCHEMA: &str = "gfsclik.study.failed/1";
@@ -127,6 +127,109 @@ impl From<&EpisodeResult> for EpisodeMetrics {
     }
 }
 
+/// A controller's results instance by instance on one set, in the set's order, as columns: what
+/// every statistic of the board is computed from (docs/STUDIES.md), so that a new statistic
+/// needs no run again. Plain CLIK's, once per task definition, are in the board data
+/// ([`crate::leaderboard::Baseline`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InstanceResults {
+    /// Effort ∫τᵀτ dt per instance.
+    pub effort: Vec<f64>,
+    /// Tracking RMSE (m) per instance.
+    pub rmse: Vec<f64>,
+    /// The limit broken per instance, one character each: `.` none, `j` a joint limit, `t` a
+    /// tracking limit (the tracking-error limit, the relative RMSE limit of `paths-accurate`, or
+    /// a divergence), `b` both.
+    pub limits: String,
+}
+
+impl InstanceResults {
+    /// The columns of `runs`, in order.
+    pub fn of(runs: &[EpisodeMetrics]) -> Self {
+        Self {
+            effort: runs.iter().map(|m| m.effort).collect(),
+            rmse: runs.iter().map(|m| m.rmse).collect(),
+            limits: runs
+                .iter()
+                .map(
+                    |m| match (m.joint_limit_violated, m.tracking_limit_exceeded) {
+                        (false, false) => '.',
+                        (true, false) => 'j',
+                        (false, true) => 't',
+                        (true, true) => 'b',
+                    },
+                )
+                .collect(),
+        }
+    }
+
+    /// Instances.
+    pub fn len(&self) -> usize {
+        self.effort.len()
+    }
+
+    /// Whether there is no instance.
+    pub fn is_empty(&self) -> bool {
+        self.effort.is_empty()
+    }
+
+    /// Whether instance `i` broke a limit (any penalty of eq. 15).
+    pub fn violated(&self, i: usize) -> bool {
+        self.limits.as_bytes().get(i).is_some_and(|&c| c != b'.')
+    }
+
+    /// Instances that broke a limit.
+    pub fn violations(&self) -> usize {
+        self.limits.bytes().filter(|&c| c != b'.').count()
+    }
+
+    /// Checks that the columns hold `count` instances each, the numbers finite and
+    /// non-negative, the limits among `.jtb`; `what` names the columns in the error.
+    pub fn check(&self, what: &str, count: usize) -> Result<()> {
+        for (name, n) in [
+            ("effort", self.effort.len()),
+            ("rmse", self.rmse.len()),
+            ("limits", self.limits.chars().count()),
+        ] {
+            if n != count {
+                bail!("`{what}.{name}` has {n} entries: expected one per instance of the set ({count})");
+            }
+        }
+        for (name, column) in [("effort", &self.effort), ("rmse", &self.rmse)] {
+            if let Some((i, v)) = column
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !(v.is_finite() && **v >= 0.0))
+            {
+                bail!("`{what}.{name}[{i}]` = {v}: expected a finite number >= 0");
+            }
+        }
+        if let Some((i, c)) = self
+            .limits
+            .chars()
+            .enumerate()
+            .find(|(_, c)| !matches!(c, '.' | 'j' | 't' | 'b'))
+        {
+            bail!("`{what}.limits` has {c:?} at instance {i}: expected `.`, `j`, `t` or `b`");
+        }
+        Ok(())
+    }
+}
+
+/// A run's solution instance by instance on each set it was scored on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunInstances {
+    /// On the training set.
+    pub train_set: InstanceResults,
+    /// On the held-out set.
+    pub heldout: InstanceResults,
+    /// On the zero-shot set (present exactly when `evaluation.zero_shot` is).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub zero_shot: Option<InstanceResults>,
+}
+
 /// What a run produced: `{"kind": "genome", "genome_raw": [...]}` or `{"kind": "policy",
 /// "algorithm": …, "env": …, "decision_interval_steps": …, "path": …}`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -209,6 +312,8 @@ pub struct Evaluation {
     /// for a policy, on the `zero_shot` task itself and in a study without one).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub zero_shot: Option<SetEvaluation>,
+    /// The solution's results instance by instance on those sets (record schema 3).
+    pub instances: RunInstances,
 }
 
 /// Wall-clock figures: the only part of a record that differs between identical runs.
@@ -354,6 +459,37 @@ impl RunRecord {
                     e.mean_fitness
                 );
             }
+        }
+        let inst = &self.evaluation.instances;
+        for (name, e, i) in [
+            (
+                "train_set",
+                &self.evaluation.train_set,
+                Some(&inst.train_set),
+            ),
+            ("heldout", &self.evaluation.heldout, Some(&inst.heldout)),
+            (
+                "zero_shot",
+                self.evaluation
+                    .zero_shot
+                    .as_ref()
+                    .unwrap_or(&self.evaluation.heldout),
+                inst.zero_shot.as_ref(),
+            ),
+        ] {
+            let Some(i) = i else { continue };
+            let what = format!("evaluation.instances.{name}");
+            i.check(&what, e.count)?;
+            if i.violations() != e.violations {
+                bail!(
+                    "`{what}.limits` has {} instances with a broken limit: expected `evaluation.{name}.violations` = {}",
+                    i.violations(),
+                    e.violations
+                );
+            }
+        }
+        if self.evaluation.zero_shot.is_some() != inst.zero_shot.is_some() {
+            bail!("`evaluation.instances.zero_shot` must be present exactly when `evaluation.zero_shot` is");
         }
         if let Some(z) = &self.evaluation.zero_shot {
             if z.task == self.task || z.split != Split::Heldout {
@@ -601,8 +737,16 @@ fn parse_lines(text: &str, path: &Path) -> Result<Parsed> {
             Ok(record) => record,
             // Only a line that is not a record is looked at again, as a failed run.
             Err(e) => {
-                let is_failure = serde_json::from_str::<SchemaOf>(line)
-                    .is_ok_and(|s| s.schema == FAILURE_SCHEMA);
+                let schema = serde_json::from_str::<SchemaOf>(line).map(|s| s.schema);
+                if let Ok(old) = schema.as_ref() {
+                    if old.starts_with("gfsclik.study.run/") && old != RECORD_SCHEMA {
+                        bail!(
+                            "{} is a record of schema {old:?}: expected {RECORD_SCHEMA:?}, which keeps every instance's results (written by an older gfsclik: run the study again into a new output directory, or regenerate it; the file was left unchanged)",
+                            at()
+                        );
+                    }
+                }
+                let is_failure = schema.is_ok_and(|s| s == FAILURE_SCHEMA);
                 if !is_failure {
                     return Err(StudyError::from(e).context(format!(
                         "{} is not a run record (truncated or not written by gfsclik? the file was left unchanged)",
@@ -660,11 +804,117 @@ mod tests {
     #![allow(clippy::unwrap_used)]
     use super::*;
 
-    /// A record of the committed board.
+    /// A record of the committed board, brought to this schema when it predates it (per-instance
+    /// results made up to match its counts), so the tests hold before and after the board is
+    /// regenerated.
     fn committed_record() -> RunRecord {
         let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../leaderboard/runs.jsonl");
         let text = std::fs::read_to_string(path).unwrap();
-        serde_json::from_str(text.lines().next().unwrap()).unwrap()
+        let mut v: Value = serde_json::from_str(text.lines().next().unwrap()).unwrap();
+        if v["schema"] != RECORD_SCHEMA {
+            v["schema"] = RECORD_SCHEMA.into();
+            let made_up = |e: &Value| {
+                let (n, k) = (
+                    e["count"].as_u64().unwrap(),
+                    e["violations"].as_u64().unwrap(),
+                );
+                let limits: String = (0..n).map(|i| if i < k { 'j' } else { '.' }).collect();
+                serde_json::json!({"effort": vec![1.0; n as usize], "rmse": vec![0.01; n as usize], "limits": limits})
+            };
+            let ev = &v["evaluation"];
+            let mut inst = serde_json::json!({
+                "train_set": made_up(&ev["train_set"]),
+                "heldout": made_up(&ev["heldout"]),
+            });
+            if ev.get("zero_shot").is_some() {
+                inst["zero_shot"] = made_up(&ev["zero_shot"]);
+            }
+            v["evaluation"]["instances"] = inst;
+        }
+        serde_json::from_value(v).unwrap()
+    }
+
+    #[test]
+    fn per_instance_results_are_checked_against_the_set_and_older_schemas_named() {
+        let record = committed_record();
+        record.check().unwrap();
+        let n = record.evaluation.heldout.count;
+        // A column of the wrong length, a bad number, an unknown limit, a count that disagrees.
+        let mut short = record.clone();
+        short.evaluation.instances.heldout.effort.pop();
+        let e = short.check().unwrap_err().to_string();
+        assert!(
+            e.contains("`evaluation.instances.heldout.effort` has")
+                && e.contains(&format!("({n})")),
+            "{e}"
+        );
+        let mut nan = record.clone();
+        nan.evaluation.instances.heldout.rmse[3] = f64::NAN;
+        let e = nan.check().unwrap_err().to_string();
+        assert!(e.contains("rmse[3]` = NaN"), "{e}");
+        let mut odd = record.clone();
+        odd.evaluation
+            .instances
+            .heldout
+            .limits
+            .replace_range(0..1, "x");
+        let e = odd.check().unwrap_err().to_string();
+        assert!(e.contains("'x' at instance 0"), "{e}");
+        let mut miscount = record.clone();
+        let flipped = if miscount
+            .evaluation
+            .instances
+            .heldout
+            .limits
+            .starts_with('.')
+        {
+            "t"
+        } else {
+            "."
+        };
+        miscount
+            .evaluation
+            .instances
+            .heldout
+            .limits
+            .replace_range(0..1, flipped);
+        let e = miscount.check().unwrap_err().to_string();
+        assert!(
+            e.contains("expected `evaluation.heldout.violations`"),
+            "{e}"
+        );
+        // The columns of episodes.
+        let m = |joint, tracking| EpisodeMetrics {
+            fitness: 1.0,
+            effort: 2.0,
+            rmse: 0.5,
+            joint_limit_violated: joint,
+            tracking_limit_exceeded: tracking,
+        };
+        let c = InstanceResults::of(&[
+            m(false, false),
+            m(true, false),
+            m(false, true),
+            m(true, true),
+        ]);
+        assert_eq!(c.limits, ".jtb");
+        assert_eq!((c.len(), c.violations()), (4, 3));
+        assert!(!c.violated(0) && c.violated(3) && !c.violated(4));
+        // A record of the schema before per-instance results is refused by its schema.
+        let dir = tempfile::tempdir().unwrap();
+        let mut old = serde_json::to_value(&record).unwrap();
+        old["schema"] = "gfsclik.study.run/2".into();
+        old["evaluation"]
+            .as_object_mut()
+            .unwrap()
+            .remove("instances");
+        std::fs::write(dir.path().join(RecordFile::NAME), format!("{old}\n")).unwrap();
+        let e = RecordFile::open(dir.path()).unwrap_err().chain();
+        assert!(
+            e.contains("line 1 is a record of schema \"gfsclik.study.run/2\"")
+                && e.contains(RECORD_SCHEMA),
+            "{e}"
+        );
     }
 
     #[test]

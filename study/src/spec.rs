@@ -1276,23 +1276,22 @@ mod tests {
 
     #[test]
     fn only_the_conveyor_schedule_runs_change_key_with_the_belt_observation() {
-        // The keys before the schedule env had the belt's entries (computed by the code of
-        // then): every run but the per-step one on the conveyor keeps its key.
-        let before = [
-            ("sched", "paths", "41eabb8e3cb83267"),
-            ("sched", "conveyor", "b5f1574f8b156c2f"),
-            ("genome", "paths", "0b7002191e7f1167"),
-            ("genome", "conveyor", "68d67894e8382dfb"),
+        // When the schedule env gained the belt's entries (3b435bb), every run but the per-step
+        // one on the conveyor kept its key (checked then against the keys computed by the code
+        // before it). The generated sets' rule `geometric/1` changed every task hash of `paths`
+        // and `conveyor`, so these are the keys since: pinned, so that the next change of a run
+        // key is seen.
+        let now = [
+            ("sched", "paths", "5c3e2d0fc92eea4d"),
+            ("sched", "conveyor", "0ab73affce21ae20"),
+            ("genome", "paths", "25c3739aaaf5c94d"),
+            ("genome", "conveyor", "72db07bb346d46d6"),
         ];
         let keys = observation_keys();
-        assert_eq!(keys.len(), before.len());
-        for ((optimizer, task, key), (o, t, old)) in keys.iter().zip(before) {
+        assert_eq!(keys.len(), now.len());
+        for ((optimizer, task, key), (o, t, pinned)) in keys.iter().zip(now) {
             assert_eq!((optimizer.as_str(), task.to_string().as_str()), (o, t));
-            if (o, t) == ("sched", "conveyor") {
-                assert_ne!(key, old, "{o} on {t}");
-            } else {
-                assert_eq!(key, old, "{o} on {t}");
-            }
+            assert_eq!(key, pinned, "{o} on {t}");
         }
         let s = study("");
         let sched = Entry::parse(

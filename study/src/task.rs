@@ -186,7 +186,9 @@ mod tests {
         assert!((e.mean_fitness / e.clik_mean_fitness - 1.0).abs() < 1e-9);
         assert!((e.median_effort_ratio - 1.0).abs() < 1e-9);
         assert!((e.median_rmse_ratio - 1.0).abs() < 1e-9);
-        assert_eq!((e.violations, e.clik_violations), (0, 0));
+        // Plain CLIK's own violations (the sets are not filtered on them) are matched.
+        assert_eq!(e.violations, e.clik_violations);
+        assert_eq!((e.effort_lower, e.rmse_better), (0, 0));
     }
 
     #[test]

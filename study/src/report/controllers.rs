@@ -278,6 +278,11 @@ mod tests {
                 train_set: set(train_j),
                 heldout: set(train_j),
                 zero_shot: None,
+                instances: crate::record::RunInstances {
+                    train_set: crate::record::InstanceResults::of(&[m]),
+                    heldout: crate::record::InstanceResults::of(&[m]),
+                    zero_shot: None,
+                },
             },
             extra: Value::Null,
             timing: Timing {

@@ -10,13 +10,14 @@ pub mod plot;
 use crate::error::Result;
 use crate::files;
 use crate::leaderboard::{
-    regenerate_command, Baseline, Leaderboard, Provenance, Row, JSON_NAME, MD_NAME,
+    regenerate_command, Baseline, Leaderboard, Provenance, Ranking, Row, JSON_NAME, MD_NAME,
+    RANKING_RULE,
 };
 use crate::paper::{
     PAPER_MC_COUNT, PAPER_MC_EFFORT_LOWER, PAPER_MC_RMSE_BETTER, PAPER_TEST_GFS, PAPER_TRAIN_GFS,
 };
 use crate::spec::Study;
-use crate::stats::Summary;
+use crate::stats::{Estimate, Summary};
 pub use crate::text::num;
 use gfsclik_env::task::TaskName;
 use plot::{render_convergence, ConvergencePlotInput, PlotFormat};
@@ -72,6 +73,127 @@ fn wins(s: &Option<Summary>, count: usize) -> String {
     s.map_or("–".into(), |s| {
         format!("{}/{count} [{}–{}]", num(s.median), num(s.min), num(s.max))
     })
+}
+
+/// An estimate with its interval, `digits` decimals (a share as percent with `pct`).
+fn est(e: &Option<Estimate>, digits: usize, pct: bool) -> String {
+    let k = if pct { 100.0 } else { 1.0 };
+    let unit = if pct { " %" } else { "" };
+    e.map_or("–".into(), |e| {
+        format!(
+            "{:.digits$}{unit} [{:.digits$} – {:.digits$}]",
+            k * e.value,
+            k * e.lo,
+            k * e.hi
+        )
+    })
+}
+
+/// A rank range: `3`, or `2–4` when shared.
+fn rank_text(best: usize, worst: usize) -> String {
+    if best == worst {
+        best.to_string()
+    } else {
+        format!("{best}–{worst}")
+    }
+}
+
+/// The ranked table of one run target (plain CLIK a row; ✗ marks the rows strictly worse than
+/// it), then its stability line.
+fn ranking_table(board: &Leaderboard, ranking: &Ranking) -> String {
+    let mut md = String::from("| rank | optimizer | runs | violation rate | Δ violations vs plain CLIK | clean effort ratio (IQM) | clean RMSE ratio (IQM) | instance win rate | P(better than plain CLIK) | P(better than reference) |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    let clik = board
+        .plain_clik
+        .iter()
+        .find(|c| c.scenario == ranking.scenario);
+    for p in &ranking.placed {
+        let rank = rank_text(p.best, p.worst);
+        let Some(r) = board
+            .rows
+            .iter()
+            .find(|r| r.id == p.id && r.scenario == ranking.scenario)
+        else {
+            let rate = clik.map_or("–".into(), |c| {
+                format!(
+                    "{:.1} %",
+                    100.0 * c.heldout_violations as f64 / c.heldout_count.max(1) as f64
+                )
+            });
+            md.push_str(&format!(
+                "| {rank} | plain CLIK (hand-tuned gains, measured) | – | {rate} | 0 | 1 | 1 | – | – | – |\n"
+            ));
+            continue;
+        };
+        let mark = if p.worse_than_clik { " ✗" } else { "" };
+        let reference = if board.reference.as_deref() == Some(r.id.as_str()) {
+            "reference".to_string()
+        } else {
+            est(&r.improvement_over_reference, 2, false)
+        };
+        md.push_str(&format!(
+            "| {rank}{mark} | **{}** | {} | {} | {} | {} | {} | {} | {} | {reference} |\n",
+            r.id,
+            r.runs,
+            est(&r.violation_rate, 1, true),
+            est(&r.violation_diff, 1, true),
+            est(&r.clean_effort, 4, false),
+            est(&r.clean_rmse, 3, false),
+            est(&r.win_rate, 1, true),
+            est(&r.improvement_over_clik, 2, false),
+        ));
+    }
+    let unranked: Vec<&Row> = board
+        .rows
+        .iter()
+        .filter(|r| r.scenario == ranking.scenario)
+        .filter(|r| !ranking.placed.iter().any(|p| p.id == r.id))
+        .collect();
+    for r in unranked {
+        md.push_str(&format!(
+            "| – | **{}** (not ranked: {}/{} runs) | {} | – | – | – | – | – | – | – |\n",
+            r.id,
+            r.runs,
+            r.runs + r.missing_seeds.len(),
+            r.runs
+        ));
+    }
+    md.push('\n');
+    match &ranking.stability {
+        Some(st) => md.push_str(&format!(
+            "Stability over seed halves ({} splits of the {} seeds): Kendall's τ between the two halves' orderings {:.2} on average; {} strict orderings, of which {:.1} hold in both halves on average.\n\n",
+            st.splits,
+            board.seeds.len(),
+            st.tau,
+            st.strict,
+            st.strict_held
+        )),
+        None => md.push_str("Stability over seed halves: needs at least 2 seeds.\n\n"),
+    }
+    md
+}
+
+/// The all-task aggregate section.
+fn aggregate_section(board: &Leaderboard) -> String {
+    if board.aggregate.is_empty() {
+        return String::new();
+    }
+    let mut md = format!(
+        "## All tasks\n\nPer entry over every task × run ({} targets): the IQM of the clean effort ratio to plain CLIK (plain CLIK = 1; the per-instance oracle of `gfsclik tasks --headroom` is not yet the 1 of this scale) and the mean violation-rate difference, each with the 95 % interval of a bootstrap stratified by task.\n\n| optimizer | targets | clean effort ratio (IQM) | Δ violations vs plain CLIK |\n|---|---|---|---|\n",
+        board.plain_clik.len()
+    );
+    let mut rows: Vec<_> = board.aggregate.iter().collect();
+    rows.sort_by(|a, b| a.clean_effort.value.total_cmp(&b.clean_effort.value));
+    for a in rows {
+        md.push_str(&format!(
+            "| **{}** | {} | {} | {} |\n",
+            a.id,
+            a.targets,
+            est(&Some(a.clean_effort), 4, false),
+            est(&Some(a.violation_diff), 1, true),
+        ));
+    }
+    md.push_str("\nAn entry beats plain CLIK over all tasks only where its effort interval lies wholly below 1 and its violation interval does not lie wholly above 0.\n\n");
+    md
 }
 
 fn ratio(s: &Option<Summary>) -> String {
@@ -155,6 +277,7 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
         board.budget,
         board.reference.as_deref().unwrap_or("–"),
     ));
+    md.push_str(&format!("**Ranking rule.** {RANKING_RULE} The statistics (docs/STUDIES.md, *The statistics*): a run's violation rate is the share of held-out instances with any penalty; its clean effort (RMSE) ratio is the geometric mean, over the instances on which neither it nor plain CLIK breaks a limit, of its effort (RMSE) over plain CLIK's; intervals are 95 % percentile intervals of a seeded bootstrap over runs ({} resamples). Held-out J (eq. 15) stays the training fitness; its penalties dominate it, so it is not what the board ranks.\n\n", crate::stats::BOOTSTRAP_REPS));
     md.push_str(&findings::block(board));
     md.push('\n');
     md.push_str(&format!(
@@ -190,19 +313,24 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
                 )
             } else {
                 format!(
-                    ", generated from {} candidates ({rejected} rejected because plain CLIK left a limit on them){}",
+                    ", generated from {} candidates ({rejected} refused on geometric grounds: a path leaving the workspace or no start pose inside the joint limits); plain CLIK leaves a limit on {} of them{}",
                     clik.heldout_attempts,
+                    clik.heldout_violations,
                     if clik.test.is_some() { ", plus the paper's testing path" } else { "" }
                 )
             }
         ));
+        if let Some(ranking) = board.rankings.iter().find(|r| &r.scenario == scenario) {
+            md.push_str(&ranking_table(board, ranking));
+        }
+        md.push_str("Details (medians over seeds [IQR]; held-out J is listed, not ranked):\n\n");
         // The zero-shot column, on the sections of the tasks other than the `zero_shot` one.
         let zero = board.zero_shot.as_ref().filter(|z| z.task != clik.task);
         let (zero_head, zero_rule) = match zero {
             Some(z) => (format!(" zero-shot J on `{}` |", z.task), "---|"),
             None => (String::new(), ""),
         };
-        md.push_str(&format!("| rank | optimizer | runs | held-out J | train J | effort ratio | RMSE ratio | effort lower | RMSE better | violations | test J |{zero_head} wall (s) | p vs reference |\n|---|---|---|---|---|---|---|---|---|---|---|{zero_rule}---|---|\n"));
+        md.push_str(&format!("| by J | optimizer | runs | held-out J | train J | effort ratio | RMSE ratio | effort lower | RMSE better | violations | test J |{zero_head} wall (s) | p vs reference |\n|---|---|---|---|---|---|---|---|---|---|---|{zero_rule}---|---|\n"));
         let n = clik.heldout_count;
         md.push_str(&format!(
             "| – | plain CLIK (hand-tuned gains, measured) | – | {} | {} | 1 | 1 | – | – | {}/{n} | {} |{} – | – |\n",
@@ -274,6 +402,7 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
             "![Held-out effort and RMSE ratios to plain CLIK, one point per run](pareto-{stem}.svg) ![Median best training J against episodes on `{scenario}`](convergence-{stem}.svg)\n\n"
         ));
     }
+    md.push_str(&aggregate_section(board));
     if let Some(z) = &board.zero_shot {
         md.push_str(&zero_shot_section(board, z));
     }
