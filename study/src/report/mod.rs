@@ -113,12 +113,13 @@ fn ranking_table(board: &Leaderboard, ranking: &Ranking) -> String {
             .iter()
             .find(|r| r.id == p.id && r.scenario == ranking.scenario)
         else {
-            let rate = clik.map_or("–".into(), |c| {
-                format!(
-                    "{:.1} %",
-                    100.0 * c.heldout_violations as f64 / c.heldout_count.max(1) as f64
-                )
-            });
+            // Plain CLIK is deterministic: its rate's interval is the Wilson interval over the
+            // instances drawn.
+            let rate = est(
+                &clik.and_then(|c| crate::stats::wilson(c.heldout_violations, c.heldout_count)),
+                1,
+                true,
+            );
             md.push_str(&format!(
                 "| {rank} | plain CLIK (hand-tuned gains, measured) | – | {rate} | 0 | 1 | 1 | – | – | – |\n"
             ));

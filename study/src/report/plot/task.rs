@@ -285,16 +285,34 @@ pub struct ParetoPlotInput<'a> {
     pub series: &'a [ParetoSeries<'a>],
 }
 
-const PARETO_COLOURS: [RGBColor; 8] = [
-    C_BLUE,
-    C_ORANGE,
-    C_BOTH,
-    C_PURPLE,
-    C_NEITHER,
+/// Twelve distinct colours (tab10, then navy and olive-brown): one per entry of the committed
+/// board; the markers ([`PARETO_MARKERS`]) cycle with another period, so no two of its twelve
+/// entries share both, and a grey print still tells neighbours apart.
+const PARETO_COLOURS: [RGBColor; 12] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
     RGBColor(140, 86, 75),
     RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
     RGBColor(23, 190, 207),
+    RGBColor(31, 31, 120),
+    RGBColor(120, 90, 20),
 ];
+
+/// The markers of the Pareto figure: circle, triangle, cross, diamond, in turn.
+const PARETO_MARKERS: usize = 4;
+
+/// Entry `i`'s colour and marker in the Pareto figure.
+pub fn pareto_style(i: usize) -> (RGBColor, usize) {
+    (
+        PARETO_COLOURS[i % PARETO_COLOURS.len()],
+        (i + i / PARETO_COLOURS.len()) % PARETO_MARKERS,
+    )
+}
 
 /// Renders the Pareto figure: one point per run, one colour per entry, plain CLIK at (1, 1).
 /// Fails, naming the entry, on no points or a non-finite or negative ratio.
@@ -372,13 +390,42 @@ where
         if s.points.is_empty() {
             continue;
         }
-        let colour = PARETO_COLOURS[i % PARETO_COLOURS.len()];
-        chart
-            .draw_series(s.points.iter().map(|&(e, r)| {
-                Circle::new((xa.clamp(e), ya.clamp(r)), 8, colour.mix(0.75).filled())
-            }))?
-            .label(format!("{} ({} runs)", s.label, s.points.len()))
-            .legend(move |(x, y)| Circle::new((x + 10, y), 7, colour.filled()));
+        let (colour, marker) = pareto_style(i);
+        let label = format!("{} ({} runs)", s.label, s.points.len());
+        let at = s
+            .points
+            .iter()
+            .map(|&(e, r)| (xa.clamp(e), ya.clamp(r)))
+            .collect::<Vec<_>>();
+        let style = colour.mix(0.8).filled();
+        let solid = colour.filled();
+        let edge = colour.stroke_width(3);
+        match marker {
+            0 => chart
+                .draw_series(at.iter().map(|&p| Circle::new(p, 8, style)))?
+                .label(label)
+                .legend(move |(x, y)| Circle::new((x + 10, y), 7, solid)),
+            1 => chart
+                .draw_series(at.iter().map(|&p| TriangleMarker::new(p, 10, style)))?
+                .label(label)
+                .legend(move |(x, y)| TriangleMarker::new((x + 10, y), 9, solid)),
+            2 => chart
+                .draw_series(at.iter().map(|&p| Cross::new(p, 8, edge)))?
+                .label(label)
+                .legend(move |(x, y)| Cross::new((x + 10, y), 7, edge)),
+            _ => chart
+                .draw_series(at.iter().map(|&p| {
+                    EmptyElement::at(p)
+                        + Polygon::new(vec![(0, -10), (10, 0), (0, 10), (-10, 0)], style)
+                }))?
+                .label(label)
+                .legend(move |(x, y)| {
+                    Polygon::new(
+                        vec![(x + 10, y - 8), (x + 18, y), (x + 10, y + 8), (x + 2, y)],
+                        solid,
+                    )
+                }),
+        };
     }
     chart
         .draw_series(std::iter::once(
