@@ -55,6 +55,10 @@ def board(tmp_path_factory: pytest.TempPathFactory) -> dict:
     return b
 
 
+# rliable 1.2 hands arch its `random_state`, which arch 7 deprecates (the intervals are the same).
+_RLIABLE_SEEDING = pytest.mark.filterwarnings("ignore:random_state is deprecated:FutureWarning")
+
+
 def _score(sol: dict, clik: dict) -> dict:
     """A run's held-out score, written from the formulas of docs/STUDIES.md."""
     n = len(sol["effort"])
@@ -113,6 +117,7 @@ def test_each_run_is_scored_from_its_per_instance_results(board: dict) -> None:
     assert seen == 2 * 2 * 6
 
 
+@_RLIABLE_SEEDING
 def test_iqm_intervals_and_improvement_match_rliable(board: dict) -> None:
     rows = _rows(board)
     for row in board["rows"]:
@@ -145,6 +150,7 @@ def test_iqm_intervals_and_improvement_match_rliable(board: dict) -> None:
             assert row["improvement_over_reference"] is None
 
 
+@_RLIABLE_SEEDING
 def test_the_all_task_aggregate_is_rliables_stratified_bootstrap(board: dict) -> None:
     for agg in board["aggregate"]:
         mine = [r for r in board["rows"] if r["id"] == agg["id"]]

@@ -400,7 +400,7 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
         md.push('\n');
         let stem = figure_stem(board, scenario, clik.task);
         md.push_str(&format!(
-            "![Held-out effort and RMSE ratios to plain CLIK, one point per run](pareto-{stem}.svg) ![Median best training J against episodes on `{scenario}`](convergence-{stem}.svg)\n\n"
+            "![Clean effort ratio per ranked entry: IQM, 95 % interval, runs](intervals-{stem}.svg) ![Held-out effort and RMSE ratios to plain CLIK, one point per run](pareto-{stem}.svg) ![Median best training J against episodes on `{scenario}`](convergence-{stem}.svg)\n\n"
         ));
     }
     md.push_str(&aggregate_section(board));
@@ -595,6 +595,56 @@ pub fn pareto_figure(
     .map(Some)
 }
 
+/// The interval figure of one run target in `format`: its ranked entries, best first, each with
+/// its clean effort IQM, 95 % interval and runs (None without a ranked entry).
+pub fn interval_figure(
+    board: &Leaderboard,
+    clik: &Baseline,
+    format: PlotFormat,
+) -> Result<Option<Vec<u8>>> {
+    let Some(ranking) = board.rankings.iter().find(|r| r.scenario == clik.scenario) else {
+        return Ok(None);
+    };
+    let mut runs: Vec<(String, (f64, f64, f64), Vec<f64>)> = Vec::new();
+    for p in &ranking.placed {
+        let Some(r) = board
+            .rows
+            .iter()
+            .find(|r| r.id == p.id && r.scenario == clik.scenario)
+        else {
+            continue;
+        };
+        let e = p.clean_effort;
+        runs.push((
+            format!("{} ({})", r.id, rank_text(p.best, p.worst)),
+            (e.lo, e.value, e.hi),
+            r.seeds
+                .iter()
+                .filter_map(|s| s.score.clean_effort_ratio)
+                .collect(),
+        ));
+    }
+    if runs.is_empty() {
+        return Ok(None);
+    }
+    let rows: Vec<plot::IntervalRow<'_>> = runs
+        .iter()
+        .map(|(label, estimate, v)| plot::IntervalRow {
+            label: label.clone(),
+            estimate: *estimate,
+            runs: v,
+        })
+        .collect();
+    plot::render_intervals(
+        format,
+        &plot::IntervalPlotInput {
+            target: &clik.scenario,
+            rows: &rows,
+        },
+    )
+    .map(Some)
+}
+
 /// Writes the board's files into the study's output directory, atomically together:
 /// `leaderboard.json`, `LEADERBOARD.md`, each run target's convergence figure and the
 /// controller sheets (`controllers/<entry>.png`, see [`controllers::board_sheets`]).
@@ -622,6 +672,9 @@ pub fn write(study: &Study, board: &Leaderboard) -> Result<()> {
             }
             if let Some(bytes) = pareto_figure(board, clik, format)? {
                 files_out.push((study.out.join(format!("pareto-{stem}.{ext}")), bytes));
+            }
+            if let Some(bytes) = interval_figure(board, clik, format)? {
+                files_out.push((study.out.join(format!("intervals-{stem}.{ext}")), bytes));
             }
         }
     }

@@ -22,6 +22,7 @@ mod axis;
 mod comparison;
 mod controller;
 mod convergence;
+mod intervals;
 mod monte_carlo;
 mod task;
 
@@ -31,6 +32,7 @@ pub use controller::{
     ControllerData, ControllerPlotInput, OperatingPoints, RuleCell, Surface, SURFACE_POINTS,
 };
 pub use convergence::{render_convergence, ConvergencePlotInput};
+pub use intervals::{render_intervals, IntervalPlotInput, IntervalRow};
 pub use monte_carlo::{render_monte_carlo, MonteCarloPlotInput};
 pub use task::{render_pareto, render_task, ParetoPlotInput, ParetoSeries, TaskPlotInput};
 
