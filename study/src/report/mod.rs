@@ -605,7 +605,7 @@ pub fn interval_figure(
     let Some(ranking) = board.rankings.iter().find(|r| r.scenario == clik.scenario) else {
         return Ok(None);
     };
-    let mut runs: Vec<(String, (f64, f64, f64), Vec<f64>)> = Vec::new();
+    let mut rows: Vec<plot::IntervalRow> = Vec::new();
     for p in &ranking.placed {
         let Some(r) = board
             .rows
@@ -615,26 +615,19 @@ pub fn interval_figure(
             continue;
         };
         let e = p.clean_effort;
-        runs.push((
-            format!("{} ({})", r.id, rank_text(p.best, p.worst)),
-            (e.lo, e.value, e.hi),
-            r.seeds
+        rows.push(plot::IntervalRow {
+            label: format!("{} ({})", r.id, rank_text(p.best, p.worst)),
+            estimate: (e.lo, e.value, e.hi),
+            runs: r
+                .seeds
                 .iter()
                 .filter_map(|s| s.score.clean_effort_ratio)
                 .collect(),
-        ));
+        });
     }
-    if runs.is_empty() {
+    if rows.is_empty() {
         return Ok(None);
     }
-    let rows: Vec<plot::IntervalRow<'_>> = runs
-        .iter()
-        .map(|(label, estimate, v)| plot::IntervalRow {
-            label: label.clone(),
-            estimate: *estimate,
-            runs: v,
-        })
-        .collect();
     plot::render_intervals(
         format,
         &plot::IntervalPlotInput {

@@ -11,13 +11,13 @@ const SIZE: (u32, u32) = (1500, 900);
 
 /// One entry of the interval figure.
 #[derive(Debug)]
-pub struct IntervalRow<'a> {
+pub struct IntervalRow {
     /// The entry's id (and its rank).
     pub label: String,
     /// (lower end, IQM, upper end) of its clean effort ratio.
     pub estimate: (f64, f64, f64),
     /// Each run's clean effort ratio.
-    pub runs: &'a [f64],
+    pub runs: Vec<f64>,
 }
 
 /// What the interval figure of a task shows.
@@ -26,7 +26,7 @@ pub struct IntervalPlotInput<'a> {
     /// The run target (`paths/train`, `train`, …).
     pub target: &'a str,
     /// The ranked entries, best first.
-    pub rows: &'a [IntervalRow<'a>],
+    pub rows: &'a [IntervalRow],
 }
 
 /// Renders the interval figure. Fails, naming the entry, on a non-finite or non-positive value.
@@ -39,7 +39,7 @@ pub fn render_intervals(format: PlotFormat, input: &IntervalPlotInput<'_>) -> Re
     }
     for r in input.rows {
         let (lo, v, hi) = r.estimate;
-        for x in [lo, v, hi].iter().chain(r.runs) {
+        for x in [lo, v, hi].iter().chain(&r.runs) {
             if !(x.is_finite() && *x > 0.0) {
                 bail!(
                     "cannot plot the interval figure of {}: entry `{}` has the ratio {}; ratios must be finite and > 0",
