@@ -132,7 +132,8 @@ def test_task_evaluation_of_a_genomes_metrics_is_its_set_evaluation():
     assert e["mean_fitness"] == pytest.approx(e["clik_mean_fitness"], rel=1e-9)
     assert e["median_effort_ratio"] == pytest.approx(1.0, rel=1e-9)
     assert e["median_rmse_ratio"] == pytest.approx(1.0, rel=1e-9)
-    assert e["violations"] == e["clik_violations"] == 0
+    # Plain CLIK's own violations are not filtered out of the sets: the neutral genome matches them.
+    assert e["violations"] == e["clik_violations"]
     assert set(e) == {
         "task", "split", "count", "mean_fitness", "clik_mean_fitness", "median_effort_ratio",
         "median_rmse_ratio", "effort_lower", "rmse_better", "fitness_better", "violations",
