@@ -400,7 +400,7 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
         md.push('\n');
         let stem = figure_stem(board, scenario, clik.task);
         md.push_str(&format!(
-            "![Clean effort ratio per ranked entry: IQM, 95 % interval, runs](intervals-{stem}.svg) ![Held-out effort and RMSE ratios to plain CLIK, one point per run](pareto-{stem}.svg) ![Median best training J against episodes on `{scenario}`](convergence-{stem}.svg)\n\n"
+            "![Clean effort ratio per ranked entry: IQM, 95 % interval, runs](intervals-{stem}.svg) ![Performance profile over the held-out instances](profile-{stem}.svg) ![Held-out effort and RMSE ratios to plain CLIK, one point per run](pareto-{stem}.svg) ![Median best training J against episodes on `{scenario}`](convergence-{stem}.svg)\n\n"
         ));
     }
     md.push_str(&aggregate_section(board));
@@ -638,6 +638,64 @@ pub fn interval_figure(
     .map(Some)
 }
 
+/// The performance profile of one run target in `format`, from the records of its rows' runs
+/// and plain CLIK's per-instance results (None without a finished run).
+pub fn profile_figure(
+    study: &Study,
+    file: &crate::record::RecordFile,
+    clik: &Baseline,
+    format: PlotFormat,
+) -> Result<Option<Vec<u8>>> {
+    let base = &clik.heldout_instances;
+    let mut curves = Vec::new();
+    for entry in &study.entries {
+        let Some(target) = study
+            .targets()
+            .into_iter()
+            .find(|t| t.to_string() == clik.scenario)
+        else {
+            continue;
+        };
+        let mut ratios = Vec::new();
+        let mut pairs = 0;
+        for &seed in &study.seeds {
+            let Some(r) = file.get(&study.run_key(entry, &target, seed)?) else {
+                continue;
+            };
+            let sol = &r.evaluation.instances.heldout;
+            if sol.len() != base.len() {
+                continue;
+            }
+            pairs += sol.len();
+            ratios.extend(
+                (0..sol.len())
+                    .filter(|&i| !sol.violated(i))
+                    .map(|i| crate::task::ratio(sol.effort[i], base.effort[i])),
+            );
+        }
+        if pairs > 0 {
+            curves.push(plot::ProfileCurve {
+                label: entry.id.clone(),
+                feasible_ratios: ratios,
+                pairs,
+            });
+        }
+    }
+    if curves.is_empty() {
+        return Ok(None);
+    }
+    let feasible = (0..base.len()).filter(|&i| !base.violated(i)).count();
+    plot::render_profile(
+        format,
+        &plot::ProfilePlotInput {
+            target: &clik.scenario,
+            curves: &curves,
+            clik_feasible: feasible as f64 / base.len().max(1) as f64,
+        },
+    )
+    .map(Some)
+}
+
 /// Writes the board's files into the study's output directory, atomically together:
 /// `leaderboard.json`, `LEADERBOARD.md`, each run target's convergence figure and the
 /// controller sheets (`controllers/<entry>.png`, see [`controllers::board_sheets`]).
@@ -646,7 +704,8 @@ pub fn write(study: &Study, board: &Leaderboard) -> Result<()> {
     let mut json = serde_json::to_string_pretty(board)?;
     json.push('\n');
     let mut md = markdown(board, &regenerate);
-    let sheets = controllers::board_sheets(study, &study.open_records()?)?;
+    let records = study.open_records()?;
+    let sheets = controllers::board_sheets(study, &records)?;
     md.push_str(&controllers::sheets_markdown(&sheets));
     if !sheets.is_empty() {
         let dir = study.out.join(controllers::CONTROLLERS_DIR);
@@ -668,6 +727,9 @@ pub fn write(study: &Study, board: &Leaderboard) -> Result<()> {
             }
             if let Some(bytes) = interval_figure(board, clik, format)? {
                 files_out.push((study.out.join(format!("intervals-{stem}.{ext}")), bytes));
+            }
+            if let Some(bytes) = profile_figure(study, &records, clik, format)? {
+                files_out.push((study.out.join(format!("profile-{stem}.{ext}")), bytes));
             }
         }
     }

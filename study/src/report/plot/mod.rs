@@ -24,6 +24,7 @@ mod controller;
 mod convergence;
 mod intervals;
 mod monte_carlo;
+mod profile;
 mod task;
 
 pub use comparison::{render_comparison, ComparisonPlotInput};
@@ -34,6 +35,7 @@ pub use controller::{
 pub use convergence::{render_convergence, ConvergencePlotInput};
 pub use intervals::{render_intervals, IntervalPlotInput, IntervalRow};
 pub use monte_carlo::{render_monte_carlo, MonteCarloPlotInput};
+pub use profile::{render_profile, ProfileCurve, ProfilePlotInput};
 pub use task::{render_pareto, render_task, ParetoPlotInput, ParetoSeries, TaskPlotInput};
 
 /// DejaVu Sans (see study/assets/fonts/DejaVu-LICENSE.txt), embedded so the figure needs no system font.
