@@ -939,17 +939,19 @@ pub fn regenerate_command(study: &Study) -> String {
 pub fn read(dir: &Path) -> Result<Leaderboard> {
     let path = dir.join(JSON_NAME);
     let text = crate::files::read_capped(&path, "leaderboard", crate::files::MAX_RECORDS_BYTES)?;
-    let board: Leaderboard = serde_json::from_str(&text).map_err(|e| {
+    let not_a_board = |e: serde_json::Error| {
         StudyError::from(e).context(format!("`{}` is not a leaderboard", path.display()))
-    })?;
-    if board.schema != LEADERBOARD_SCHEMA {
+    };
+    // The schema first, so that a board of another layout is named by its schema.
+    let value: Value = serde_json::from_str(&text).map_err(not_a_board)?;
+    let schema = value.get("schema").and_then(Value::as_str).unwrap_or("");
+    if schema != LEADERBOARD_SCHEMA {
         return Err(StudyError::invalid(format!(
-            "`{}` has schema {:?}: expected {LEADERBOARD_SCHEMA:?}",
+            "`{}` has schema {schema:?}: expected {LEADERBOARD_SCHEMA:?} (a board of another gfsclik version: regenerate it)",
             path.display(),
-            board.schema
         )));
     }
-    Ok(board)
+    serde_json::from_value(value).map_err(not_a_board)
 }
 
 /// Fails unless the board in the study's output directory was made by this code (env and

@@ -125,7 +125,9 @@ fn conveyor_settings_that_would_fail_when_the_set_is_built_are_refused_at_load()
     ] {
         let e = refused(&conveyor_study(settings));
         assert!(
-            e.contains("`tasks.conveyor`") && e.contains(needle) && e.contains("100 draws, `tasks.max_attempts`"),
+            e.contains("`tasks.conveyor`")
+                && e.contains(needle)
+                && e.contains("100 draws, `tasks.max_attempts`"),
             "{settings}: {e}"
         );
     }
