@@ -88,7 +88,11 @@ fn runs_plugins_writes_the_board_and_resumes() {
     let recs = records(&res);
     assert_eq!(recs.len(), 4);
     for r in &recs {
-        assert_eq!(r["schema"], "gfsclik.study.run/2");
+        assert_eq!(r["schema"], "gfsclik.study.run/3");
+        // Every held-out instance's result is kept.
+        let inst = &r["evaluation"]["instances"]["heldout"];
+        assert_eq!(inst["effort"].as_array().unwrap().len(), 5);
+        assert_eq!(inst["limits"].as_str().unwrap().len(), 5);
         assert_eq!(r["task"], "paper");
         // The paper task holds out `test` and the 4 Monte Carlo trajectories.
         assert_eq!(r["evaluation"]["heldout"]["count"], 5);
@@ -490,7 +494,8 @@ config = { batch_size = 4 }
     let held = &payload["evaluation"]["heldout"];
     assert_eq!(held["count"], 4);
     assert_eq!(held["task"], "payload");
-    assert_eq!(held["clik_violations"], 0);
+    // Plain CLIK's violations are counted (the sets are not filtered on them).
+    assert!(held["clik_violations"].as_u64().unwrap() <= 4);
     assert!(payload["evaluation"].get("train").is_none());
     assert!(payload["evaluation"]["monte_carlo"].is_null());
     assert_ne!(paper["task_hash"], payload["task_hash"]);
