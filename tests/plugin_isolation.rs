@@ -259,7 +259,7 @@ id = "random"
     let all = lines(&res);
     let records: Vec<&Value> = all
         .iter()
-        .filter(|l| l["schema"] == "gfsclik.study.run/2")
+        .filter(|l| l["schema"] == gfsclik_study::record::RECORD_SCHEMA)
         .collect();
     let failures: Vec<&Value> = all
         .iter()

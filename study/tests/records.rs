@@ -91,7 +91,7 @@ fn check_refuses_a_missing_emptied_truncated_or_foreign_schema_record_file() {
     );
     // A line of another schema.
     let mut other = original.clone();
-    other[4] = other[4].replace("gfsclik.study.run/2", "gfsclik.study.run/1");
+    other[4] = other[4].replace(gfsclik_study::record::RECORD_SCHEMA, "gfsclik.study.run/1");
     write_lines(dir.path(), &other);
     let e = check_error(&study);
     assert!(
