@@ -154,6 +154,8 @@ pub struct Placed {
     pub worst: usize,
     /// Whether plain CLIK is strictly better than it.
     pub worse_than_clik: bool,
+    /// Whether it is strictly better than plain CLIK.
+    pub better_than_clik: bool,
     /// Its violation-rate difference to plain CLIK (mean over runs, 95 % interval).
     pub violation_diff: Estimate,
     /// Its clean effort ratio (IQM over runs, 95 % interval).
@@ -796,6 +798,7 @@ fn rankings(study: &Study, rows: &[Row]) -> Vec<Ranking> {
                     best,
                     worst,
                     worse_than_clik: i > 0 && better(&keys[0], &keys[i]),
+                    better_than_clik: i > 0 && better(&keys[i], &keys[0]),
                     violation_diff: keys[i].0,
                     clean_effort: keys[i].1,
                 })
