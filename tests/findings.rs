@@ -34,36 +34,54 @@ fn the_board_and_readme_show_the_findings_of_the_committed_board() {
 }
 
 #[test]
-fn findings_say_when_an_entry_beats_plain_clik_on_every_seed() {
+fn findings_name_the_entries_strictly_better_than_plain_clik() {
     let mut board: Leaderboard =
         serde_json::from_str(&read("leaderboard/leaderboard.json")).unwrap();
+    let scenario = board.plain_clik[1].scenario.clone();
     let task = board.plain_clik[1].task;
-    let text = findings::block(&board);
-    let line = text
-        .lines()
-        .find(|l| l.contains(&format!("**`{task}`**")))
+    let line_of = |b: &Leaderboard| {
+        findings::block(b)
+            .lines()
+            .find(|l| l.contains(&format!("**`{task}`**")))
+            .unwrap()
+            .to_string()
+    };
+    let ranking = board
+        .rankings
+        .iter_mut()
+        .find(|r| r.scenario == scenario)
         .unwrap();
-    let row = board.rows.iter_mut().find(|r| r.task == task).unwrap();
-    let id = row.id.clone();
-    for s in &mut row.seeds {
-        s.heldout_effort_ratio = 0.9;
-        s.heldout_rmse_ratio = 0.95;
-        s.heldout_violations = 0;
+    for p in &mut ranking.placed {
+        p.better_than_clik = false;
     }
-    let changed = findings::block(&board);
-    let new_line = changed
-        .lines()
-        .find(|l| l.contains(&format!("**`{task}`**")))
-        .unwrap();
-    assert_ne!(line, new_line);
+    let id = ranking
+        .placed
+        .iter()
+        .find(|p| p.id != "plain CLIK")
+        .unwrap()
+        .id
+        .clone();
+    let none = line_of(&board);
     assert!(
-        new_line.contains(&format!("on every seed: `{id}`")),
-        "{new_line}"
+        none.contains("No entry is strictly better than plain CLIK"),
+        "{none}"
     );
+    let ranking = board
+        .rankings
+        .iter_mut()
+        .find(|r| r.scenario == scenario)
+        .unwrap();
+    ranking
+        .placed
+        .iter_mut()
+        .find(|p| p.id == id)
+        .unwrap()
+        .better_than_clik = true;
+    let one = line_of(&board);
     assert!(
-        new_line.contains(&format!(
-            "Largest effort saving: `{id}`, effort ratio 0.9000 "
+        one.contains(&format!(
+            "Strictly better than plain CLIK (feasibility, then performance): `{id}` (Δ violations "
         )),
-        "{new_line}"
+        "{one}"
     );
 }
