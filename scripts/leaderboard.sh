@@ -2,7 +2,7 @@
 # Regenerates the committed benchmark leaderboard (leaderboard/LEADERBOARD.md, leaderboard.json,
 # its figures and runs.jsonl) from studies/leaderboard.toml: every optimizer — the Rust GA,
 # CMA-ES and random search, pycma, Nevergrad, Optuna's TPE and CMA-ES samplers and
-# stable-baselines3 agents on both environments — on the five benchmark tasks, 5 seeds × 2000
+# stable-baselines3 agents on both environments — on the five benchmark tasks, 10 seeds × 2000
 # closed-loop episodes. Sets up .venv/ first (as the test command does). Resumable: a killed run
 # continues where it stopped. Then copies the board's findings block (the few generated lines at
 # the top of LEADERBOARD.md) into README.md, where a test checks it against leaderboard.json.
