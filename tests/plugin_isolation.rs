@@ -207,7 +207,7 @@ id = "random"
     let all = common::records(&res);
     let records: Vec<&Value> = all
         .iter()
-        .filter(|l| l["schema"] == "gfsclik.study.run/2")
+        .filter(|l| l["schema"] == gfsclik_study::record::RECORD_SCHEMA)
         .collect();
     let failures: Vec<&Value> = all
         .iter()

@@ -10,13 +10,14 @@ pub mod plot;
 use crate::error::Result;
 use crate::files;
 use crate::leaderboard::{
-    regenerate_command, Baseline, Leaderboard, Provenance, Row, JSON_NAME, MD_NAME,
+    regenerate_command, Baseline, Leaderboard, Provenance, Ranking, Row, JSON_NAME, MD_NAME,
+    RANKING_RULE,
 };
 use crate::paper::{
     PAPER_MC_COUNT, PAPER_MC_EFFORT_LOWER, PAPER_MC_RMSE_BETTER, PAPER_TEST_GFS, PAPER_TRAIN_GFS,
 };
 use crate::spec::Study;
-use crate::stats::Summary;
+use crate::stats::{Estimate, Summary};
 pub use crate::text::num;
 use gfsclik_env::task::TaskName;
 use plot::{render_convergence, ConvergencePlotInput, PlotFormat};
@@ -72,6 +73,128 @@ fn wins(s: &Option<Summary>, count: usize) -> String {
     s.map_or("–".into(), |s| {
         format!("{}/{count} [{}–{}]", num(s.median), num(s.min), num(s.max))
     })
+}
+
+/// An estimate with its interval, `digits` decimals (a share as percent with `pct`).
+fn est(e: &Option<Estimate>, digits: usize, pct: bool) -> String {
+    let k = if pct { 100.0 } else { 1.0 };
+    let unit = if pct { " %" } else { "" };
+    e.map_or("–".into(), |e| {
+        format!(
+            "{:.digits$}{unit} [{:.digits$} – {:.digits$}]",
+            k * e.value,
+            k * e.lo,
+            k * e.hi
+        )
+    })
+}
+
+/// A rank range: `3`, or `2–4` when shared.
+fn rank_text(best: usize, worst: usize) -> String {
+    if best == worst {
+        best.to_string()
+    } else {
+        format!("{best}–{worst}")
+    }
+}
+
+/// The ranked table of one run target (plain CLIK a row; ✗ marks the rows strictly worse than
+/// it), then its stability line.
+fn ranking_table(board: &Leaderboard, ranking: &Ranking) -> String {
+    let mut md = String::from("| rank | optimizer | runs | violation rate | Δ violations vs plain CLIK | clean effort ratio (IQM) | clean RMSE ratio (IQM) | instance win rate | P(better than plain CLIK) | P(better than reference) |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    let clik = board
+        .plain_clik
+        .iter()
+        .find(|c| c.scenario == ranking.scenario);
+    for p in &ranking.placed {
+        let rank = rank_text(p.best, p.worst);
+        let Some(r) = board
+            .rows
+            .iter()
+            .find(|r| r.id == p.id && r.scenario == ranking.scenario)
+        else {
+            // Plain CLIK is deterministic: its rate's interval is the Wilson interval over the
+            // instances drawn.
+            let rate = est(
+                &clik.and_then(|c| crate::stats::wilson(c.heldout_violations, c.heldout_count)),
+                1,
+                true,
+            );
+            md.push_str(&format!(
+                "| {rank} | plain CLIK (hand-tuned gains, measured) | – | {rate} | 0 | 1 | 1 | – | – | – |\n"
+            ));
+            continue;
+        };
+        let mark = if p.worse_than_clik { " ✗" } else { "" };
+        let reference = if board.reference.as_deref() == Some(r.id.as_str()) {
+            "reference".to_string()
+        } else {
+            est(&r.improvement_over_reference, 2, false)
+        };
+        md.push_str(&format!(
+            "| {rank}{mark} | **{}** | {} | {} | {} | {} | {} | {} | {} | {reference} |\n",
+            r.id,
+            r.runs,
+            est(&r.violation_rate, 1, true),
+            est(&r.violation_diff, 1, true),
+            est(&r.clean_effort, 4, false),
+            est(&r.clean_rmse, 3, false),
+            est(&r.win_rate, 1, true),
+            est(&r.improvement_over_clik, 2, false),
+        ));
+    }
+    let unranked: Vec<&Row> = board
+        .rows
+        .iter()
+        .filter(|r| r.scenario == ranking.scenario)
+        .filter(|r| !ranking.placed.iter().any(|p| p.id == r.id))
+        .collect();
+    for r in unranked {
+        md.push_str(&format!(
+            "| – | **{}** (not ranked: {}/{} runs) | {} | – | – | – | – | – | – | – |\n",
+            r.id,
+            r.runs,
+            r.runs + r.missing_seeds.len(),
+            r.runs
+        ));
+    }
+    md.push('\n');
+    match &ranking.stability {
+        Some(st) => md.push_str(&format!(
+            "Stability over seed halves ({} splits of the {} seeds): Kendall's τ between the two halves' orderings {:.2} on average; {} strict orderings, of which {:.1} hold in both halves on average.\n\n",
+            st.splits,
+            board.seeds.len(),
+            st.tau,
+            st.strict,
+            st.strict_held
+        )),
+        None => md.push_str("Stability over seed halves: needs at least 2 seeds.\n\n"),
+    }
+    md
+}
+
+/// The all-task aggregate section.
+fn aggregate_section(board: &Leaderboard) -> String {
+    if board.aggregate.is_empty() {
+        return String::new();
+    }
+    let mut md = format!(
+        "## All tasks\n\nPer entry over every task × run ({} targets): the IQM of the clean effort ratio to plain CLIK (plain CLIK = 1; the per-instance oracle of `gfsclik tasks --headroom` is not yet the 1 of this scale) and the mean violation-rate difference, each with the 95 % interval of a bootstrap stratified by task.\n\n| optimizer | targets | clean effort ratio (IQM) | Δ violations vs plain CLIK |\n|---|---|---|---|\n",
+        board.plain_clik.len()
+    );
+    let mut rows: Vec<_> = board.aggregate.iter().collect();
+    rows.sort_by(|a, b| a.clean_effort.value.total_cmp(&b.clean_effort.value));
+    for a in rows {
+        md.push_str(&format!(
+            "| **{}** | {} | {} | {} |\n",
+            a.id,
+            a.targets,
+            est(&Some(a.clean_effort), 4, false),
+            est(&Some(a.violation_diff), 1, true),
+        ));
+    }
+    md.push_str("\nAn entry beats plain CLIK over all tasks only where its effort interval lies wholly below 1 and its violation interval does not lie wholly above 0.\n\n");
+    md
 }
 
 fn ratio(s: &Option<Summary>) -> String {
@@ -151,10 +274,11 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
         md.push_str(&format!("{}\n\n", board.description));
     }
     md.push_str(&format!(
-        "Every optimizer gets the same fitness (J of eq. 15; on a task's set, the mean J over its instances), the same budget of **{} closed-loop episodes** per run (one evaluation on an N-instance set costs N) and the same {n_seeds} seeds; each run trains on its task's training set, and its solution is then scored against plain CLIK on the task's **held-out** set, which the board ranks on. Medians over seeds, with the interquartile range in brackets; the rank-sum p-value tests the solution's held-out J against `{}`. Generated by `{regenerate}`; do not edit by hand.\n\n",
+        "Every optimizer gets the same fitness (J of eq. 15; on a task's set, the mean J over its instances), the same budget of **{} closed-loop episodes** per run (one evaluation on an N-instance set costs N) and the same {n_seeds} seeds; each run trains on its task's training set, and its solution is then scored against plain CLIK instance by instance on the task's **held-out** set, which the board ranks on: each task's ranked table gives the statistics below with their 95 % intervals; its details table gives medians over seeds with the interquartile range in brackets, and the rank-sum p-value there tests the solution's held-out J against `{}`. Generated by `{regenerate}`; do not edit by hand.\n\n",
         board.budget,
         board.reference.as_deref().unwrap_or("–"),
     ));
+    md.push_str(&format!("**Ranking rule.** {RANKING_RULE} The statistics (docs/STUDIES.md, *The statistics*): a run's violation rate is the share of held-out instances with any penalty; its clean effort (RMSE) ratio is the geometric mean, over the instances on which neither it nor plain CLIK breaks a limit, of its effort (RMSE) over plain CLIK's; intervals are 95 % percentile intervals of a seeded bootstrap over runs ({} resamples). Held-out J (eq. 15) stays the training fitness; its penalties dominate it, so it is not what the board ranks.\n\n", crate::stats::BOOTSTRAP_REPS));
     md.push_str(&findings::block(board));
     md.push('\n');
     md.push_str(&format!(
@@ -190,19 +314,24 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
                 )
             } else {
                 format!(
-                    ", generated from {} candidates ({rejected} rejected because plain CLIK left a limit on them){}",
+                    ", generated from {} candidates ({rejected} refused on geometric grounds: a path leaving the workspace or no start pose inside the joint limits); plain CLIK leaves a limit on {} of them{}",
                     clik.heldout_attempts,
+                    clik.heldout_violations,
                     if clik.test.is_some() { ", plus the paper's testing path" } else { "" }
                 )
             }
         ));
+        if let Some(ranking) = board.rankings.iter().find(|r| &r.scenario == scenario) {
+            md.push_str(&ranking_table(board, ranking));
+        }
+        md.push_str("Details (medians over seeds [IQR]; held-out J is listed, not ranked):\n\n");
         // The zero-shot column, on the sections of the tasks other than the `zero_shot` one.
         let zero = board.zero_shot.as_ref().filter(|z| z.task != clik.task);
         let (zero_head, zero_rule) = match zero {
             Some(z) => (format!(" zero-shot J on `{}` |", z.task), "---|"),
             None => (String::new(), ""),
         };
-        md.push_str(&format!("| rank | optimizer | runs | held-out J | train J | effort ratio | RMSE ratio | effort lower | RMSE better | violations | test J |{zero_head} wall (s) | p vs reference |\n|---|---|---|---|---|---|---|---|---|---|---|{zero_rule}---|---|\n"));
+        md.push_str(&format!("| by J | optimizer | runs | held-out J | train J | effort ratio | RMSE ratio | effort lower | RMSE better | violations | test J |{zero_head} wall (s) | p vs reference |\n|---|---|---|---|---|---|---|---|---|---|---|{zero_rule}---|---|\n"));
         let n = clik.heldout_count;
         md.push_str(&format!(
             "| – | plain CLIK (hand-tuned gains, measured) | – | {} | {} | 1 | 1 | – | – | {}/{n} | {} |{} – | – |\n",
@@ -271,9 +400,10 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
         md.push('\n');
         let stem = figure_stem(board, scenario, clik.task);
         md.push_str(&format!(
-            "![Held-out effort and RMSE ratios to plain CLIK, one point per run](pareto-{stem}.svg) ![Median best training J against episodes on `{scenario}`](convergence-{stem}.svg)\n\n"
+            "![Clean effort ratio per ranked entry: IQM, 95 % interval, runs](intervals-{stem}.svg) ![Performance profile over the held-out instances](profile-{stem}.svg) ![Held-out effort and RMSE ratios to plain CLIK, one point per run](pareto-{stem}.svg) ![Median best training J against episodes on `{scenario}`](convergence-{stem}.svg)\n\n"
         ));
     }
+    md.push_str(&aggregate_section(board));
     if let Some(z) = &board.zero_shot {
         md.push_str(&zero_shot_section(board, z));
     }
@@ -465,6 +595,107 @@ pub fn pareto_figure(
     .map(Some)
 }
 
+/// The interval figure of one run target in `format`: its ranked entries, best first, each with
+/// its clean effort IQM, 95 % interval and runs (None without a ranked entry).
+pub fn interval_figure(
+    board: &Leaderboard,
+    clik: &Baseline,
+    format: PlotFormat,
+) -> Result<Option<Vec<u8>>> {
+    let Some(ranking) = board.rankings.iter().find(|r| r.scenario == clik.scenario) else {
+        return Ok(None);
+    };
+    let mut rows: Vec<plot::IntervalRow> = Vec::new();
+    for p in &ranking.placed {
+        let Some(r) = board
+            .rows
+            .iter()
+            .find(|r| r.id == p.id && r.scenario == clik.scenario)
+        else {
+            continue;
+        };
+        let e = p.clean_effort;
+        rows.push(plot::IntervalRow {
+            label: format!("{} ({})", r.id, rank_text(p.best, p.worst)),
+            estimate: (e.lo, e.value, e.hi),
+            runs: r
+                .seeds
+                .iter()
+                .filter_map(|s| s.score.clean_effort_ratio)
+                .collect(),
+        });
+    }
+    if rows.is_empty() {
+        return Ok(None);
+    }
+    plot::render_intervals(
+        format,
+        &plot::IntervalPlotInput {
+            target: &clik.scenario,
+            rows: &rows,
+        },
+    )
+    .map(Some)
+}
+
+/// The performance profile of one run target in `format`, from the records of its rows' runs
+/// and plain CLIK's per-instance results (None without a finished run).
+pub fn profile_figure(
+    study: &Study,
+    file: &crate::record::RecordFile,
+    clik: &Baseline,
+    format: PlotFormat,
+) -> Result<Option<Vec<u8>>> {
+    let base = &clik.heldout_instances;
+    let mut curves = Vec::new();
+    for entry in &study.entries {
+        let Some(target) = study
+            .targets()
+            .into_iter()
+            .find(|t| t.to_string() == clik.scenario)
+        else {
+            continue;
+        };
+        let mut ratios = Vec::new();
+        let mut pairs = 0;
+        for &seed in &study.seeds {
+            let Some(r) = file.get(&study.run_key(entry, &target, seed)?) else {
+                continue;
+            };
+            let sol = &r.evaluation.instances.heldout;
+            if sol.len() != base.len() {
+                continue;
+            }
+            pairs += sol.len();
+            ratios.extend(
+                (0..sol.len())
+                    .filter(|&i| !sol.violated(i))
+                    .map(|i| crate::task::ratio(sol.effort[i], base.effort[i])),
+            );
+        }
+        if pairs > 0 {
+            curves.push(plot::ProfileCurve {
+                label: entry.id.clone(),
+                feasible_ratios: ratios,
+                pairs,
+            });
+        }
+    }
+    if curves.is_empty() {
+        return Ok(None);
+    }
+    let feasible = (0..base.len()).filter(|&i| !base.violated(i)).count();
+    plot::render_profile(
+        format,
+        &plot::ProfilePlotInput {
+            target: &clik.scenario,
+            curves: &curves,
+            clik_feasible: feasible as f64 / base.len().max(1) as f64,
+        },
+    )
+    .map(Some)
+}
+
 /// Writes the board's files into the study's output directory, atomically together:
 /// `leaderboard.json`, `LEADERBOARD.md`, each run target's convergence figure and the
 /// controller sheets (`controllers/<entry>.png`, see [`controllers::board_sheets`]).
@@ -473,7 +704,8 @@ pub fn write(study: &Study, board: &Leaderboard) -> Result<()> {
     let mut json = serde_json::to_string_pretty(board)?;
     json.push('\n');
     let mut md = markdown(board, &regenerate);
-    let sheets = controllers::board_sheets(study, &study.open_records()?)?;
+    let records = study.open_records()?;
+    let sheets = controllers::board_sheets(study, &records)?;
     md.push_str(&controllers::sheets_markdown(&sheets));
     if !sheets.is_empty() {
         let dir = study.out.join(controllers::CONTROLLERS_DIR);
@@ -492,6 +724,12 @@ pub fn write(study: &Study, board: &Leaderboard) -> Result<()> {
             }
             if let Some(bytes) = pareto_figure(board, clik, format)? {
                 files_out.push((study.out.join(format!("pareto-{stem}.{ext}")), bytes));
+            }
+            if let Some(bytes) = interval_figure(board, clik, format)? {
+                files_out.push((study.out.join(format!("intervals-{stem}.{ext}")), bytes));
+            }
+            if let Some(bytes) = profile_figure(study, &records, clik, format)? {
+                files_out.push((study.out.join(format!("profile-{stem}.{ext}")), bytes));
             }
         }
     }

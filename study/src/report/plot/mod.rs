@@ -22,7 +22,9 @@ mod axis;
 mod comparison;
 mod controller;
 mod convergence;
+mod intervals;
 mod monte_carlo;
+mod profile;
 mod task;
 
 pub use comparison::{render_comparison, ComparisonPlotInput};
@@ -31,7 +33,9 @@ pub use controller::{
     ControllerData, ControllerPlotInput, OperatingPoints, RuleCell, Surface, SURFACE_POINTS,
 };
 pub use convergence::{render_convergence, ConvergencePlotInput};
+pub use intervals::{render_intervals, IntervalPlotInput, IntervalRow};
 pub use monte_carlo::{render_monte_carlo, MonteCarloPlotInput};
+pub use profile::{render_profile, ProfileCurve, ProfilePlotInput};
 pub use task::{render_pareto, render_task, ParetoPlotInput, ParetoSeries, TaskPlotInput};
 
 /// DejaVu Sans (see study/assets/fonts/DejaVu-LICENSE.txt), embedded so the figure needs no system font.
