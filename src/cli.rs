@@ -247,23 +247,33 @@ Examples:
   gfsclik config > my.toml
   gfsclik simulate --scenario train --controller clik --config my.toml";
 
-/// Which gain scheduler drives CLIK.
+/// Which gain scheduler drives CLIK (the study crate's one rule:
+/// `gfsclik_study::controller::Controller`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Controller {
     /// Plain CLIK: the hand-tuned gains K_p⁰, K_d⁰ at every step.
     Clik,
     /// The genetic fuzzy system: K_p = s·u₁·K_p⁰, K_d = s·u₂·K_d⁰ from two FIS (genome), s =
-    /// `scheduler.gain_scale` (default 2).
+    /// `scheduler.gain_scale` (default 2); without `--genome`, the neutral genome.
     Gfs,
+    /// The genetic fuzzy system with the neutral genome (the hand-tuned gains through the FIS).
+    Neutral,
 }
 
 impl Controller {
+    /// The rule behind the name.
+    pub fn rule(self) -> gfsclik_study::controller::Controller {
+        use gfsclik_study::controller::Controller as Rule;
+        match self {
+            Self::Clik => Rule::Clik,
+            Self::Gfs => Rule::Gfs,
+            Self::Neutral => Rule::Neutral,
+        }
+    }
+
     /// The name used on the command line and in reports.
     pub fn name(self) -> &'static str {
-        match self {
-            Self::Clik => "clik",
-            Self::Gfs => "gfs",
-        }
+        self.rule().name()
     }
 }
 
@@ -276,13 +286,14 @@ pub struct SimulateArgs {
     #[arg(long, value_name = "ID", value_parser = parse_scenario)]
     pub scenario: ScenarioId,
 
-    /// Gain scheduler: `clik` (hand-tuned gains) or `gfs` (fuzzy gain scheduling from a genome).
+    /// Gain scheduler: `clik` (hand-tuned gains), `gfs` (fuzzy gain scheduling from a genome) or
+    /// `neutral` (gfs with the neutral genome).
     #[arg(long, value_enum, value_name = "NAME")]
     pub controller: Controller,
 
     /// Genome JSON file for `--controller gfs`. Without it, gfs uses the neutral genome (all
     /// membership functions symmetric, every rule "M"), which gives exactly the hand-tuned gains.
-    /// Not allowed with `--controller clik`.
+    /// Not allowed with `--controller clik` or `neutral`.
     #[arg(long, value_name = "FILE")]
     pub genome: Option<PathBuf>,
 

@@ -70,6 +70,21 @@ fn simulate_prints_a_metrics_table() {
 }
 
 #[test]
+fn neutral_is_gfs_without_a_genome_as_in_python() {
+    let dir = tempfile::tempdir().unwrap();
+    let gfs = simulate_json(&["--scenario", "test", "--controller", "gfs"], dir.path());
+    let neutral = simulate_json(
+        &["--scenario", "test", "--controller", "neutral"],
+        dir.path(),
+    );
+    assert_eq!(neutral["controller"], "neutral");
+    assert_eq!(neutral["genome"], "neutral");
+    for key in ["effort", "rmse", "fitness"] {
+        assert_eq!(gfs[key], neutral[key], "{key}");
+    }
+}
+
+#[test]
 fn simulate_json_has_every_key() {
     let dir = tempfile::tempdir().unwrap();
     let v = simulate_json(&["--scenario", "test", "--controller", "gfs"], dir.path());
@@ -312,7 +327,18 @@ fn bad_input_fails_cleanly_and_writes_nothing() {
                 "--genome",
                 "malformed.json",
             ],
-            needles: &["--genome", "--controller gfs"],
+            needles: &["--genome", "controller `clik`", "only applies to `gfs`"],
+        },
+        Bad {
+            args: &[
+                "--scenario",
+                "train",
+                "--controller",
+                "neutral",
+                "--genome",
+                "malformed.json",
+            ],
+            needles: &["--genome", "controller `neutral`", "only applies to `gfs`"],
         },
         Bad {
             args: &[

@@ -957,8 +957,9 @@ fn trace_array<'py>(py: Python<'py>, rows: &[TraceRow]) -> Result<Bound<'py, PyA
 ///     scenario: ``"train"``, ``"test"`` or ``"mc:<index>"`` (Monte Carlo index below
 ///         ``monte_carlo.count``).
 ///     controller: ``"clik"`` (plain CLIK, the hand-tuned gains), ``"gfs"`` (fuzzy gain
-///         scheduling by ``genome``, required) or ``"neutral"`` (gfs with the neutral genome,
-///         which equals plain CLIK up to rounding).
+///         scheduling by ``genome``; without one, the neutral genome) or ``"neutral"`` (gfs with
+///         the neutral genome, which equals plain CLIK up to rounding). The same rule as
+///         ``gfsclik simulate --controller``.
 ///     genome: a :class:`Genome`, for ``controller="gfs"`` only.
 ///     config: ``None``, a dict of config sections, or a ``.toml``/``.json`` path.
 ///     trace: record the per-step trace (``result.trace``).
@@ -967,8 +968,8 @@ fn trace_array<'py>(py: Python<'py>, rows: &[TraceRow]) -> Result<Bound<'py, PyA
 ///     SimulationResult: the metrics and the trace.
 ///
 /// Raises:
-///     ConfigError: unknown scenario or controller, a genome given for ``clik`` or missing for
-///         ``gfs``, a bad config. GenomeError: ``genome`` is not a Genome.
+///     ConfigError: unknown scenario or controller, a genome given for ``clik`` or
+///         ``neutral``, a bad config. GenomeError: ``genome`` is not a Genome.
 #[pyfunction]
 #[pyo3(
     signature = (scenario, controller=NameArg::of("clik"), genome=None, config=None, trace=true),
@@ -982,9 +983,11 @@ fn simulate(
     config: Option<&Bound<'_, PyAny>>,
     trace: bool,
 ) -> Result<PySimulationResult> {
-    const CONTROLLERS: &str = "`clik`, `gfs` (with a genome) or `neutral`";
-    let controller = controller.get("controller", CONTROLLERS)?.to_string();
-    let genome = match genome {
+    use gfsclik_study::controller::{Controller, CONTROLLER_NAMES};
+    let controller = controller.get("controller", CONTROLLER_NAMES)?.to_string();
+    let rule = Controller::parse(&controller)
+        .ok_or_else(|| arg_error("controller", format!("is {controller:?}"), CONTROLLER_NAMES))?;
+    let given = match genome {
         Some(g) if !g.is_none() => Some(
             g.cast::<PyGenome>()
                 .map_err(|_| {
@@ -1000,31 +1003,10 @@ fn simulate(
         ),
         _ => None,
     };
-    let genome =
-        match (controller.as_str(), genome) {
-            ("clik", None) => None,
-            ("clik", Some(_)) | ("neutral", Some(_)) => return Err(arg_error(
-                "genome",
-                format!("was given with controller={controller:?}"),
-                "a genome only with controller=\"gfs\" (clik and neutral use the hand-tuned gains)",
-            )),
-            ("gfs", Some(g)) => Some(g),
-            ("gfs", None) => {
-                return Err(arg_error(
-                    "genome",
-                    "is missing for controller=\"gfs\"",
-                    "a gfsclik.Genome (or controller=\"neutral\" for the neutral genome)",
-                ))
-            }
-            ("neutral", None) => Some(Genome::neutral()),
-            (other, _) => {
-                return Err(arg_error(
-                    "controller",
-                    format!("is {other:?}"),
-                    CONTROLLERS,
-                ))
-            }
-        };
+    // The one rule of every front end (`gfsclik simulate --controller` too).
+    let genome = rule
+        .genome(given)
+        .map_err(|why| arg_error("genome", why, "no genome, or controller=\"gfs\""))?;
     let cfg = load_config(config)?;
     let prepared = prepare(&cfg, &scenario)?;
     let gain_scale = cfg.scheduler.gain_scale;

@@ -422,6 +422,9 @@ def test_neutral_equals_plain_clik_up_to_rounding():
     neutral = gfsclik.simulate("test", "neutral", trace=False)
     assert neutral.controller == "neutral"
     assert neutral.fitness == pytest.approx(clik.fitness, rel=1e-9)
+    # One rule with `gfsclik simulate`: gfs without a genome is the neutral genome.
+    gfs = gfsclik.simulate("test", "gfs", trace=False)
+    assert gfs.fitness == neutral.fitness and gfs.effort == neutral.effort
 
 
 def test_violations_and_penalties_are_reported(cli, tmp_path):
@@ -453,11 +456,15 @@ def test_violations_and_penalties_are_reported(cli, tmp_path):
         ({"scenario": 3}, gfsclik.ConfigError, "`scenario`: is a int"),
         ({"scenario": "train", "controller": "pid"}, gfsclik.ConfigError, "`controller`: is \"pid\""),
         ({"scenario": "train", "controller": None}, gfsclik.ConfigError, "`controller`: is a NoneType"),
-        ({"scenario": "train", "controller": "gfs"}, gfsclik.ConfigError, "missing"),
         (
             {"scenario": "train", "controller": "clik", "genome": Genome.neutral()},
             gfsclik.ConfigError,
-            "only with controller=\"gfs\"",
+            "was given with controller `clik`: a genome only applies to `gfs`",
+        ),
+        (
+            {"scenario": "train", "controller": "neutral", "genome": Genome.neutral()},
+            gfsclik.ConfigError,
+            "was given with controller `neutral`",
         ),
         ({"scenario": "train", "controller": "gfs", "genome": [3.0] * 62}, gfsclik.GenomeError, "is a list"),
         ({"scenario": "train", "config": {"simulation": {"dt_s": -1}}}, gfsclik.ConfigError, "simulation.dt_s"),

@@ -1,6 +1,6 @@
 //! `gfsclik simulate`: one episode, its metrics, and optionally its trace and figure.
 
-use crate::cli::{Controller, SimulateArgs};
+use crate::cli::SimulateArgs;
 use crate::files;
 use crate::plot::{self, PlotFormat, PlotInput};
 use crate::report::{num, Table};
@@ -18,14 +18,15 @@ use std::path::Path;
 pub fn run(args: &SimulateArgs) -> Result<String> {
     // Everything that can be checked without simulating is checked first, so that a bad
     // argument fails fast and nothing is written.
-    if args.controller == Controller::Clik {
-        if let Some(g) = &args.genome {
-            bail!(
-                "--genome `{}` was given with --controller clik: a genome only applies to \
-                 --controller gfs (plain CLIK uses the hand-tuned gains)",
-                g.display()
-            );
-        }
+    let rule = args.controller.rule();
+    if let (Some(g), false) = (&args.genome, rule.takes_genome()) {
+        bail!(
+            "--genome `{}` {}",
+            g.display(),
+            rule.genome(Some(Genome::neutral()))
+                .err()
+                .unwrap_or_default()
+        );
     }
     let plot_format = match &args.plot {
         Some(p) => {
@@ -46,10 +47,14 @@ pub fn run(args: &SimulateArgs) -> Result<String> {
         }
     }
     let cfg = files::load_config(args.config.as_deref())?;
-    let genome = match (args.controller, &args.genome) {
-        (Controller::Gfs, Some(path)) => Some(files::load_genome(path)?),
-        (Controller::Gfs, None) => Some(Genome::neutral()),
-        (Controller::Clik, _) => None,
+    let given = args.genome.as_deref().map(files::load_genome).transpose()?;
+    let genome = rule
+        .genome(given)
+        .map_err(|why| anyhow::anyhow!("--genome {why}"))?;
+    let genome_label = match (genome.is_some(), &args.genome) {
+        (false, _) => None,
+        (true, None) => Some("neutral".to_string()),
+        (true, Some(p)) => Some(p.display().to_string()),
     };
     // The error names the scenario and the accepted range.
     let scenario = args.scenario.build(&cfg)?;
@@ -66,12 +71,6 @@ pub fn run(args: &SimulateArgs) -> Result<String> {
         None => episode::run(&prepared, &mut ConstantScheduler, record),
     };
     let rows = result.trace.take().unwrap_or_default();
-
-    let genome_label = match (args.controller, &args.genome) {
-        (Controller::Clik, _) => None,
-        (Controller::Gfs, None) => Some("neutral".to_string()),
-        (Controller::Gfs, Some(p)) => Some(p.display().to_string()),
-    };
 
     // Render every output in memory, then write them all atomically.
     let csv = args.trace.as_ref().map(|_| trace::to_csv(&rows));
@@ -104,13 +103,7 @@ pub fn run(args: &SimulateArgs) -> Result<String> {
         text.push('\n');
         Ok(text)
     } else {
-        Ok(table_report(
-            args,
-            &cfg,
-            &result,
-            genome_label.as_deref(),
-            rows.len(),
-        ))
+        Ok(table_report(args, &cfg, &result, rows.len()))
     }
 }
 
@@ -142,23 +135,12 @@ fn json_report(
 }
 
 /// The human-readable table.
-fn table_report(
-    args: &SimulateArgs,
-    cfg: &Config,
-    r: &EpisodeResult,
-    genome: Option<&str>,
-    trace_rows: usize,
-) -> String {
+fn table_report(args: &SimulateArgs, cfg: &Config, r: &EpisodeResult, trace_rows: usize) -> String {
     let f = &cfg.fitness;
     let mut t = Table::default();
     t.row("scenario", &r.scenario);
-    let controller = match genome {
-        None => "clik (hand-tuned gains)".to_string(),
-        Some("neutral") if args.genome.is_none() => {
-            "gfs (neutral genome: the hand-tuned gains)".to_string()
-        }
-        Some(g) => format!("gfs (genome `{g}`)"),
-    };
+    let source = args.genome.as_ref().map(|p| p.display().to_string());
+    let controller = args.controller.rule().describe(source.as_deref());
     t.row("controller", &controller);
     t.row(
         "steps",

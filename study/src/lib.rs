@@ -15,6 +15,7 @@
 //! feature `report`.
 
 pub mod comparison;
+pub mod controller;
 pub mod error;
 pub mod execute;
 pub mod files;
