@@ -31,14 +31,7 @@ enum ChildOutcome {
 /// Runs one planned run in this process (the plugin entry's optimizer driven by the study):
 /// a bundled optimizer's run, or, in the process of an isolated run, a plugin library's.
 fn run_here(study: &Study, evaluator: &Evaluator<'_>, p: &PlannedRun, bars: &Bars) -> RunEnd {
-    match study.execute_run(evaluator, p, None, bars, &STOP) {
-        Ok(Some(record)) => RunEnd::Done {
-            record: Box::new(record),
-            files: Vec::new(),
-        },
-        Ok(None) => RunEnd::Interrupted,
-        Err(e) => RunEnd::Failed(e.chain()),
-    }
+    RunEnd::of(study.execute_run(evaluator, p, None, bars, &STOP))
 }
 
 /// `--run-one KEY --run-output FILE`: the process of an isolated run. Runs the planned run

@@ -62,6 +62,21 @@ pub enum RunEnd {
     Interrupted,
 }
 
+impl RunEnd {
+    /// How a run executed here ended, from [`Study::execute_run`]'s result: its record (no
+    /// files), an interrupt (`Ok(None)`), or its error as a failure.
+    pub fn of(result: Result<Option<RunRecord>>) -> Self {
+        match result {
+            Ok(Some(record)) => Self::Done {
+                record: Box::new(record),
+                files: Vec::new(),
+            },
+            Ok(None) => Self::Interrupted,
+            Err(e) => Self::Failed(e.chain()),
+        }
+    }
+}
+
 /// One run that ended.
 #[derive(Debug)]
 pub struct Finished {
@@ -136,20 +151,13 @@ impl Executor for InProcess<'_> {
             return Ok(None);
         };
         let started = Instant::now();
-        let end = match self.study.execute_run(
+        let end = RunEnd::of(self.study.execute_run(
             self.evaluator,
             &run,
             self.foreign,
             self.progress,
             self.stop,
-        ) {
-            Ok(Some(record)) => RunEnd::Done {
-                record: Box::new(record),
-                files: Vec::new(),
-            },
-            Ok(None) => RunEnd::Interrupted,
-            Err(e) => RunEnd::Failed(e.chain()),
-        };
+        ));
         Ok(Some(Finished {
             run_key: run.run_key,
             end,
