@@ -213,54 +213,80 @@ pub fn figure_stem(board: &Leaderboard, row_scenario: &str, task: TaskName) -> S
     }
 }
 
-/// The short text board `gfsclik bench` and `python -m gfsclik.bench` print: per run target,
-/// ranked by held-out J as the board.
+/// The board for a terminal: per run target, its ranking (the ranked table of
+/// `LEADERBOARD.md` in short: rank, runs, violation rate, clean effort ratio, probability of
+/// improvement over plain CLIK; ✗ marks rows worse than plain CLIK), entries not ranked yet
+/// with their runs, then the stability line.
 pub fn board_text(board: &Leaderboard) -> String {
     let mut out = String::new();
-    for clik in &board.plain_clik {
-        out.push_str(&format!(
-            "{:<16} {:>5}  {:>12}  {:>10}  {:>12}  {:>8}\n",
-            format!("on {}", clik.scenario),
+    let line = |rank: &str, id: &str, runs: &str, rate: &str, effort: &str, p: &str| {
+        format!("{rank:<7} {id:<16} {runs:>5}  {rate:<26} {effort:<30} {p}\n")
+    };
+    for ranking in &board.rankings {
+        out.push_str(&format!("on {}\n", ranking.scenario));
+        out.push_str(&line(
+            "rank",
+            "optimizer",
             "runs",
-            "held-out J",
-            "IQR",
-            "train J",
-            "p vs ref"
+            "violation rate",
+            "clean effort ratio (IQM)",
+            "P(better than plain CLIK)",
         ));
-        out.push_str(&format!(
-            "{:<16} {:>5}  {:>12}  {:>10}  {:>12}  {:>8}\n",
-            "plain CLIK",
-            "-",
-            num(clik.heldout_j),
-            "-",
-            num(clik.train_j),
-            "-"
-        ));
-        let mut rows: Vec<_> = board
+        let clik = board
+            .plain_clik
+            .iter()
+            .find(|c| c.scenario == ranking.scenario);
+        for p in &ranking.placed {
+            let mut rank = rank_text(p.best, p.worst);
+            match board
+                .rows
+                .iter()
+                .find(|r| r.id == p.id && r.scenario == ranking.scenario)
+            {
+                None => {
+                    let rate = est(
+                        &clik.and_then(|c| {
+                            crate::stats::wilson(c.heldout_violations, c.heldout_count)
+                        }),
+                        1,
+                        true,
+                    );
+                    out.push_str(&line(&rank, "plain CLIK", "-", &rate, "1", "-"));
+                }
+                Some(r) => {
+                    if p.worse_than_clik {
+                        rank.push_str(" ✗");
+                    }
+                    out.push_str(&line(
+                        &rank,
+                        &r.id,
+                        &r.runs.to_string(),
+                        &est(&r.violation_rate, 1, true),
+                        &est(&r.clean_effort, 4, false),
+                        &est(&r.improvement_over_clik, 2, false),
+                    ));
+                }
+            }
+        }
+        for r in board
             .rows
             .iter()
-            .filter(|r| r.scenario == clik.scenario && r.task == clik.task)
-            .collect();
-        rows.sort_by(|a, b| {
-            let key = |r: &Row| r.heldout_j.map_or(f64::INFINITY, |s| s.median);
-            key(a).total_cmp(&key(b))
-        });
-        for r in rows {
-            let (med, iqr) = r
-                .heldout_j
-                .map_or(("-".into(), "-".into()), |s| (num(s.median), num(s.iqr())));
+            .filter(|r| r.scenario == ranking.scenario)
+            .filter(|r| !ranking.placed.iter().any(|p| p.id == r.id))
+        {
+            let runs = format!("{}/{}", r.runs, r.runs + r.missing_seeds.len());
+            out.push_str(&line("-", &r.id, &runs, "(not ranked yet)", "", ""));
+        }
+        if let Some(st) = &ranking.stability {
             out.push_str(&format!(
-                "{:<16} {:>5}  {:>12}  {:>10}  {:>12}  {:>8}\n",
-                r.id,
-                format!("{}/{}", r.runs, r.runs + r.missing_seeds.len()),
-                med,
-                iqr,
-                r.train_j.map_or("-".into(), |s| num(s.median)),
-                r.rank_sum
-                    .as_ref()
-                    .map_or("-".into(), |t| format!("{:.3}", t.p_value)),
+                "stability over seed halves: Kendall tau {:.2}; {} strict orderings, {:.1} hold in both halves\n",
+                st.tau, st.strict, st.strict_held
             ));
         }
+        out.push('\n');
+    }
+    if !board.rankings.is_empty() {
+        out.push_str(&format!("Ranking rule: {RANKING_RULE}\n"));
     }
     out
 }
@@ -407,7 +433,7 @@ pub fn markdown(board: &Leaderboard, regenerate: &str) -> String {
     if let Some(z) = &board.zero_shot {
         md.push_str(&zero_shot_section(board, z));
     }
-    md.push_str("Columns: *held-out J* is the mean J of each run's solution over the held-out set (for an RL agent on the per-step env, its final deterministic policy; for everything else the best genome found): the rank. *train J* is its mean J over the training set (J on the training scenario for `paper`). *effort ratio* and *RMSE ratio* are the medians over the held-out instances of the solution's effort and RMSE divided by plain CLIK's on the same instance (below 1 is better). *effort lower*, *RMSE better* and *violations* count the held-out instances on which the solution's effort (RMSE) is lower than plain CLIK's, or on which it incurred a penalty, as median [min–max] over seeds. *test J* is J on the paper's testing path (in every held-out set). *wall* is the optimization's wall time on the machine that made the board (not comparable across machines). `leaderboard.json` has every number, the quartiles, the anytime curves, each seed's results and, for `paper`, the Monte Carlo wins; `runs.jsonl` has every run's record with its solution.\n\n");
+    md.push_str("Columns of the details tables: *by J* orders the rows by median held-out J, which is listed, not ranked (the ranked tables rank). *held-out J* is the mean J of each run's solution over the held-out set (for an ask/tell optimizer the best genome it found; for an RL agent on the per-step env its final deterministic policy; for one on the genome env its final deterministic genome, on `paper` the action of its best episode). *train J* is its mean J over the training set (J on the training scenario for `paper`). *effort ratio* and *RMSE ratio* are the medians over the held-out instances of the solution's effort and RMSE divided by plain CLIK's on the same instance (below 1 is better). *effort lower*, *RMSE better* and *violations* count the held-out instances on which the solution's effort (RMSE) is lower than plain CLIK's, or on which it incurred a penalty, as median [min–max] over seeds. *test J* is J on the paper's testing path (in every held-out set). *wall* is the optimization's wall time on the machine that made the board (not comparable across machines). `leaderboard.json` has every number, the quartiles, the anytime curves, each seed's results and, for `paper`, the Monte Carlo wins; `runs.jsonl` has every run's record with its solution.\n\n");
     let missing: Vec<&Row> = board
         .rows
         .iter()

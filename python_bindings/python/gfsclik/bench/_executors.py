@@ -198,23 +198,33 @@ def pool(
                 for p in runs
                 if p["kind"] != "plugin"
             }
+            remaining = dict(futures)
             try:
                 for p in runs:
                     if p["kind"] == "plugin":
                         yield execute(core, entries[p["optimizer"]], p, settings, False)
-                for fut in cf.as_completed(futures):
-                    p = futures[fut]
-                    try:
-                        yield fut.result()
-                    except (KeyboardInterrupt, ConfigError):
-                        raise
-                    except Exception as e:  # noqa: BLE001 - e.g. a worker process that died
-                        yield (p["run_key"], "failed", _first_line(e), {}, 0.0)
+                        # The workers' runs finished meanwhile are recorded now, not after
+                        # every plugin run: an interrupt loses none of them.
+                        for fut in [f for f in remaining if f.done()]:
+                            yield _worker_end(fut, remaining.pop(fut))
+                for fut in cf.as_completed(remaining):
+                    yield _worker_end(fut, remaining[fut])
             finally:
                 for fut in futures:
                     fut.cancel()
 
     return executor
+
+
+def _worker_end(fut: Any, planned: Mapping[str, Any]) -> Ended:
+    """How a worker's run ended: its result, or a failed run when the worker raised (e.g. a
+    worker process that died); an interrupt or a ``ConfigError`` stops the study."""
+    try:
+        return fut.result()  # type: ignore[no-any-return]
+    except (KeyboardInterrupt, ConfigError):
+        raise
+    except Exception as e:  # noqa: BLE001
+        return (planned["run_key"], "failed", _first_line(e), {}, 0.0)
 
 
 def _import_ray() -> Any:
