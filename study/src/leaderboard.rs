@@ -177,7 +177,7 @@ pub struct Stability {
     pub strict_held: f64,
 }
 
-/// One task's ranking (one run target), listed by point estimate.
+/// One task's ranking (one run target), listed by rank range, then point estimate.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Ranking {
     /// The target (as in [`Row::scenario`]).
@@ -722,7 +722,7 @@ fn clean_efforts(row: &Row) -> Vec<f64> {
 }
 
 /// The ranking rule of the board, stated at its top.
-pub const RANKING_RULE: &str = "Feasibility first, then performance. An entry A is strictly better than B when A's 95 % interval of the violation-rate difference to plain CLIK lies wholly below B's; or, when those two intervals overlap, when A's 95 % interval of the clean effort ratio (IQM over runs) lies wholly below B's. An entry's rank is 1 + the number of entries strictly better than it; when intervals overlap it shares a range of ranks, down to the number of entries ranked − the number strictly worse (\"2–4\"). Plain CLIK is ranked as an entry (violation difference 0, clean effort ratio 1, both exact); entries strictly worse than it are marked ✗. Rows are listed by point estimate (violation difference, then clean effort ratio).";
+pub const RANKING_RULE: &str = "Feasibility first, then performance. An entry A is strictly better than B when A's 95 % interval of the violation-rate difference to plain CLIK lies wholly below B's; or, when those two intervals overlap, when A's 95 % interval of the clean effort ratio (IQM over runs) lies wholly below B's. An entry's rank is 1 + the number of entries strictly better than it; when intervals overlap it shares a range of ranks, down to the number of entries ranked − the number strictly worse (\"2–4\"). Plain CLIK is ranked as an entry (violation difference 0, clean effort ratio 1, both exact); entries strictly worse than it are marked ✗. Rows are listed by rank range (its best rank, then its worst), then by point estimate (violation difference, then clean effort ratio).";
 
 /// What a ranking compares of one entry: (violation difference, clean effort ratio).
 type Key = (Estimate, Estimate);
@@ -805,10 +805,12 @@ fn rankings(study: &Study, rows: &[Row]) -> Vec<Ranking> {
                 .collect();
             let stability = stability(&keys, &per_seed, study.seeds.len());
             placed.sort_by(|a, b| {
-                point_order(
-                    (a.violation_diff.value, a.clean_effort.value),
-                    (b.violation_diff.value, b.clean_effort.value),
-                )
+                (a.best, a.worst).cmp(&(b.best, b.worst)).then_with(|| {
+                    point_order(
+                        (a.violation_diff.value, a.clean_effort.value),
+                        (b.violation_diff.value, b.clean_effort.value),
+                    )
+                })
             });
             Ranking {
                 scenario: name,

@@ -219,8 +219,8 @@ pub fn figure_stem(board: &Leaderboard, row_scenario: &str, task: TaskName) -> S
 /// with their runs, then the stability line.
 pub fn board_text(board: &Leaderboard) -> String {
     let mut out = String::new();
-    let line = |rank: &str, id: &str, runs: &str, rate: &str, effort: &str, p: &str| {
-        format!("{rank:<7} {id:<16} {runs:>5}  {rate:<26} {effort:<30} {p}\n")
+    let line = |rank: &str, id: &str, runs: &str, rate: &str, diff: &str, effort: &str, p: &str| {
+        format!("{rank:<7} {id:<16} {runs:>5}  {rate:<22} {diff:<22} {effort:<30} {p}\n")
     };
     for ranking in &board.rankings {
         out.push_str(&format!("on {}\n", ranking.scenario));
@@ -229,6 +229,7 @@ pub fn board_text(board: &Leaderboard) -> String {
             "optimizer",
             "runs",
             "violation rate",
+            "Δ violations",
             "clean effort ratio (IQM)",
             "P(better than plain CLIK)",
         ));
@@ -251,7 +252,7 @@ pub fn board_text(board: &Leaderboard) -> String {
                         1,
                         true,
                     );
-                    out.push_str(&line(&rank, "plain CLIK", "-", &rate, "1", "-"));
+                    out.push_str(&line(&rank, "plain CLIK", "-", &rate, "0", "1", "-"));
                 }
                 Some(r) => {
                     if p.worse_than_clik {
@@ -262,6 +263,7 @@ pub fn board_text(board: &Leaderboard) -> String {
                         &r.id,
                         &r.runs.to_string(),
                         &est(&r.violation_rate, 1, true),
+                        &est(&r.violation_diff, 1, true),
                         &est(&r.clean_effort, 4, false),
                         &est(&r.improvement_over_clik, 2, false),
                     ));
@@ -275,7 +277,7 @@ pub fn board_text(board: &Leaderboard) -> String {
             .filter(|r| !ranking.placed.iter().any(|p| p.id == r.id))
         {
             let runs = format!("{}/{}", r.runs, r.runs + r.missing_seeds.len());
-            out.push_str(&line("-", &r.id, &runs, "(not ranked yet)", "", ""));
+            out.push_str(&line("-", &r.id, &runs, "(not ranked yet)", "", "", ""));
         }
         if let Some(st) = &ranking.stability {
             out.push_str(&format!(
