@@ -56,7 +56,7 @@ fn task_line(board: &Leaderboard, clik: &Baseline) -> String {
             format!(
                 "`{}` (Δ violations {}, clean effort ratio {})",
                 p.id,
-                est(&p.violation_diff, 1, true),
+                est(&p.violation_diff, 2, true),
                 est(&p.clean_effort, 4, false)
             )
         })

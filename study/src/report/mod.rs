@@ -136,7 +136,7 @@ fn ranking_table(board: &Leaderboard, ranking: &Ranking) -> String {
             r.id,
             r.runs,
             est(&r.violation_rate, 1, true),
-            est(&r.violation_diff, 1, true),
+            est(&r.violation_diff, 2, true),
             est(&r.clean_effort, 4, false),
             est(&r.clean_rmse, 3, false),
             est(&r.win_rate, 1, true),
@@ -263,7 +263,7 @@ pub fn board_text(board: &Leaderboard) -> String {
                         &r.id,
                         &r.runs.to_string(),
                         &est(&r.violation_rate, 1, true),
-                        &est(&r.violation_diff, 1, true),
+                        &est(&r.violation_diff, 2, true),
                         &est(&r.clean_effort, 4, false),
                         &est(&r.improvement_over_clik, 2, false),
                     ));
