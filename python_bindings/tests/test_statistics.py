@@ -6,7 +6,6 @@ over all tasks, stratified by task) and the probability of improvement with rlia
 import itertools
 import json
 import math
-import pathlib
 from typing import Dict, List, Optional
 
 import numpy as np
@@ -180,21 +179,20 @@ def test_the_split_half_tau_is_scipys(board: dict) -> None:
         order = ["plain CLIK"] + [r["id"] for r in board["rows"] if r["id"] in ranked and r["scenario"] == ranking["scenario"]]
         n = len(board["seeds"])
         taus: List[float] = []
+        def keys(half: List[int], order: List[str] = order, target: str = ranking["scenario"]) -> List[tuple]:
+            out = []
+            for entry in order:
+                if entry == "plain CLIK":
+                    out.append((0.0, 1.0))
+                    continue
+                seeds = [rows[f"{entry}@{target}"]["seeds"][k]["score"] for k in half]
+                e = [s["clean_effort_ratio"] for s in seeds if s["clean_effort_ratio"] is not None]
+                out.append((float(np.mean([s["violation_diff"] for s in seeds])), float(stats.trim_mean(e, 0.25))))
+            return out
+
         for first in itertools.combinations(range(n), n // 2):
             if n % 2 == 0 and 0 not in first:
                 continue
-
-            def keys(half: List[int]) -> List[tuple]:
-                out = []
-                for entry in order:
-                    if entry == "plain CLIK":
-                        out.append((0.0, 1.0))
-                        continue
-                    seeds = [rows[f"{entry}@{ranking['scenario']}"]["seeds"][k]["score"] for k in half]
-                    e = [s["clean_effort_ratio"] for s in seeds if s["clean_effort_ratio"] is not None]
-                    out.append((float(np.mean([s["violation_diff"] for s in seeds])), float(stats.trim_mean(e, 0.25))))
-                return out
-
             a = keys(list(first))
             b = keys([k for k in range(n) if k not in first])
             rank = lambda ks: stats.rankdata([sorted(ks).index(k) + 0.5 * (sorted(ks).count(k) - 1) for k in ks])  # noqa: E731
@@ -204,6 +202,8 @@ def test_the_split_half_tau_is_scipys(board: dict) -> None:
         st = ranking["stability"]
         assert st["splits"] == math.comb(n, n // 2) // (2 if n % 2 == 0 else 1)
         assert st["tau"] == pytest.approx(float(np.mean(taus)), rel=1e-9, abs=1e-12)
-        # Shared ranks are ranges that contain the point order's position.
-        for pos, p in enumerate(ranking["placed"], start=1):
+        # Shared ranks are ranges within the entries ranked, listed by range.
+        for p in ranking["placed"]:
             assert 1 <= p["best"] <= p["worst"] <= len(ids)
+        ranges = [(p["best"], p["worst"]) for p in ranking["placed"]]
+        assert ranges == sorted(ranges)
