@@ -5,8 +5,8 @@
 //! copied into the repository's README by `scripts/leaderboard.sh` (a test checks both copies
 //! against `leaderboard.json`), so nobody writes them by hand.
 
+use super::format::estimate as est;
 use crate::leaderboard::{Baseline, Leaderboard};
-use crate::stats::Estimate;
 
 /// The id of plain CLIK's row in a ranking.
 const CLIK: &str = "plain CLIK";
@@ -16,18 +16,6 @@ pub const BEGIN: &str =
     "<!-- findings: generated from leaderboard.json with the board; do not edit -->";
 /// The line that closes it.
 pub const END: &str = "<!-- end of findings -->";
-
-/// An estimate as `v [lo – hi]` with `digits` decimals (as percent with `pct`).
-fn est(e: &Estimate, digits: usize, pct: bool) -> String {
-    let k = if pct { 100.0 } else { 1.0 };
-    let unit = if pct { " %" } else { "" };
-    format!(
-        "{:.digits$}{unit} [{:.digits$} – {:.digits$}]",
-        k * e.value,
-        k * e.lo,
-        k * e.hi
-    )
-}
 
 /// The line of one task: plain CLIK's violations, the entries strictly better and worse than
 /// it under the ranking rule (with the intervals that make them so), and the stability.
