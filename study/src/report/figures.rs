@@ -61,7 +61,7 @@ pub fn convergence_figure(
 }
 
 /// The Pareto figure of one run target in `format`: per run the median held-out effort and
-/// RMSE ratios to plain CLIK, one colour per entry (None without runs).
+/// RMSE ratios to plain CLIK, a distinct colour and marker per entry (None without runs).
 pub fn pareto_figure(
     board: &Leaderboard,
     clik: &Baseline,
