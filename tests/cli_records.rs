@@ -52,8 +52,14 @@ fn check_reads_the_records_of_the_committed_board() {
     );
     fs::write(copy.path().join("runs.jsonl"), "").unwrap();
     let err = fails(&args, &root());
+    let planned = fs::read_to_string(root().join("leaderboard").join("runs.jsonl"))
+        .unwrap()
+        .lines()
+        .count();
     assert!(
-        err.contains("300 of the 300 planned runs have no record"),
+        err.contains(&format!(
+            "{planned} of the {planned} planned runs have no record"
+        )),
         "{err}"
     );
 }
@@ -84,8 +90,9 @@ fn resume_and_report_only_refuse_a_merged_record_file_naming_the_lines() {
         }
         args.extend_from_slice(extra);
         let err = fails(&args, &root());
+        let second = original.lines().count() + 1;
         assert!(
-            err.contains("line 301 holds a second record of run")
+            err.contains(&format!("line {second} holds a second record of run"))
                 && err.contains("first on line 1"),
             "{extra:?}: {err}"
         );

@@ -76,7 +76,10 @@ fn check_refuses_a_missing_emptied_truncated_or_foreign_schema_record_file() {
     write_lines(dir.path(), &original[..original.len() - 1]);
     let e = check_error(&study);
     assert!(
-        e.contains("1 of the 300 planned runs have no record"),
+        e.contains(&format!(
+            "1 of the {} planned runs have no record",
+            original.len()
+        )),
         "{e}"
     );
     // Truncated mid-line.
