@@ -1,5 +1,6 @@
-"""The Python runner's text board reads exactly like `gfsclik bench`'s: one number formatter
-(the study crate's `text::num`, reached as `gfsclik._core.format_number`)."""
+"""The Python runner's text board reads exactly like `gfsclik bench`'s (one renderer, the study
+crate's `report::board_text`), and one number formatter (the study crate's `text::num`,
+reached as `gfsclik._core.format_number`)."""
 
 from __future__ import annotations
 
@@ -47,5 +48,7 @@ def test_python_and_cli_boards_print_the_same_text(tmp_path: pathlib.Path, cli: 
         capture_output=True, text=True, check=True,
     ).stdout
     board = python.split("\n\n")[0]
-    assert "e15" in board and "e+15" not in board, board
+    # Every run pays a penalty on every instance: no clean instance, so no ranking, and the
+    # board says why.
+    assert "not ranked: no instance that neither it nor plain CLIK violates" in board, board
     assert rust.startswith(board), f"--- rust\n{rust}\n--- python\n{python}\n{run.stdout}"

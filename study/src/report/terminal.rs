@@ -10,7 +10,7 @@ use crate::leaderboard::{Leaderboard, RANKING_RULE};
 pub fn board_text(board: &Leaderboard) -> String {
     let mut out = String::new();
     let line = |rank: &str, id: &str, runs: &str, rate: &str, diff: &str, effort: &str, p: &str| {
-        format!("{rank:<7} {id:<16} {runs:>5}  {rate:<22} {diff:<22} {effort:<30} {p}\n")
+        format!("{rank:<7} {id:<16} {runs:>5}  {rate:<22} {diff:<24} {effort:<30} {p}\n")
     };
     for ranking in &board.rankings {
         out.push_str(&format!("on {}\n", ranking.scenario));
@@ -67,7 +67,12 @@ pub fn board_text(board: &Leaderboard) -> String {
             .filter(|r| !ranking.placed.iter().any(|p| p.id == r.id))
         {
             let runs = format!("{}/{}", r.runs, r.runs + r.missing_seeds.len());
-            out.push_str(&line("-", &r.id, &runs, "(not ranked yet)", "", "", ""));
+            let why = if r.missing_seeds.is_empty() {
+                "(not ranked: no instance that neither it nor plain CLIK violates)"
+            } else {
+                "(not ranked yet: runs missing)"
+            };
+            out.push_str(&line("-", &r.id, &runs, why, "", "", ""));
         }
         if let Some(st) = &ranking.stability {
             out.push_str(&format!(
