@@ -355,6 +355,102 @@ fn a_killed_study_keeps_whole_records_and_resumes() {
     assert!(stray.len() <= 1, "{stray:?}");
 }
 
+/// Records without their wall-clock figures (the only part that differs between identical
+/// runs), by run key.
+fn records_by_key(dir: &Path) -> std::collections::BTreeMap<String, Value> {
+    records(dir)
+        .into_iter()
+        .map(|mut r| {
+            r.as_object_mut().unwrap().remove("timing");
+            (r["run_key"].as_str().unwrap().to_string(), r)
+        })
+        .collect()
+}
+
+#[test]
+fn killed_ten_times_at_seeded_random_points_a_study_resumes_to_the_uninterrupted_records() {
+    let study = STUDY
+        .replace("budget = 30", "budget = 60")
+        .replace("monte_carlo = 4", "monte_carlo = 0");
+    let args = [
+        "bench",
+        "--config",
+        "study.toml",
+        "--no-progress",
+        "--only",
+        "ga",
+        "--only",
+        "random",
+    ];
+    // The uninterrupted run, and when its last record appeared (the board is drawn after).
+    let whole = study_dir(&study);
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gfsclik"))
+        .args(args)
+        .current_dir(whole.path())
+        .env_remove("GFSCLIK_PLUGIN_PATH")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let lines = |dir: &Path| {
+        fs::read_to_string(dir.join("results").join("runs.jsonl")).map_or(0, |t| t.lines().count())
+    };
+    let start = Instant::now();
+    while lines(whole.path()) < 4 && start.elapsed() < Duration::from_secs(300) {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let runs_time = start.elapsed();
+    assert!(child.wait().unwrap().success());
+    let expected = records_by_key(&whole.path().join("results"));
+    assert_eq!(expected.len(), 4);
+
+    // Ten SIGKILLs at points drawn from a fixed seed (splitmix64) over the time the runs took
+    // (start-up, a run, a record's rewrite, the board's files), each on the folder the previous
+    // one left; then a resume to the end.
+    let dir = study_dir(&study);
+    let mut state: u64 = 7;
+    let mut kept = Vec::new();
+    for _ in 0..10 {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        let u = (z ^ (z >> 31)) as f64 / u64::MAX as f64;
+        let mut child = Command::new(env!("CARGO_BIN_EXE_gfsclik"))
+            .args(args)
+            .current_dir(dir.path())
+            .env_remove("GFSCLIK_PLUGIN_PATH")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(runs_time.mul_f64(u));
+        child.kill().unwrap(); // SIGKILL
+        child.wait().unwrap();
+        let path = dir.path().join("results").join("runs.jsonl");
+        if path.exists() {
+            // Every line whole and every record one of the uninterrupted run's.
+            let now = records_by_key(&dir.path().join("results"));
+            for (key, r) in &now {
+                assert_eq!(Some(r), expected.get(key), "run {key} after a kill");
+            }
+            kept.push(now.len());
+        }
+    }
+    let out = gfsclik(&args, dir.path());
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(
+        records_by_key(&dir.path().join("results")),
+        expected,
+        "records after the kills ({kept:?} kept) and a resume"
+    );
+    eprintln!("uninterrupted runs {runs_time:?}; records kept after each kill: {kept:?}");
+}
+
 #[test]
 fn help_explains_the_study_file() {
     let out = ok(&["bench", "--help"], Path::new("."));

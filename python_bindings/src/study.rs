@@ -154,6 +154,18 @@ impl study::Runner for PyRunner<'_> {
     }
 }
 
+/// `repr(value)`, cut to 120 characters (a record's JSON is long), for a message.
+fn short_repr(value: &Bound<'_, PyAny>) -> String {
+    let text = value.repr().map_or_else(
+        |_| "an object without a repr".to_string(),
+        |r| r.to_string(),
+    );
+    match text.char_indices().nth(120) {
+        Some((i, _)) => format!("{}…", &text[..i]),
+        None => text,
+    }
+}
+
 /// An executor written in Python: `executor(runs)` with `runs` the pending runs (as `plan()`
 /// lists them) returns an iterator of `(run_key, "done", record_json, files, seconds)` or
 /// `(run_key, "failed", message, {}, seconds)` tuples, one per run as it ends (`files`: paths
@@ -177,13 +189,13 @@ impl PyExecutor<'_> {
         &self,
         item: &Bound<'_, PyAny>,
     ) -> PyResult<Result<study::Finished, gfsclik_study::StudyError>> {
-        let (run_key, how, payload, files, seconds): (
-            String,
-            String,
-            String,
-            Bound<'_, pyo3::types::PyDict>,
-            f64,
-        ) = item.extract()?;
+        type Item<'a> = (String, String, String, Bound<'a, pyo3::types::PyDict>, f64);
+        let Ok((run_key, how, payload, files, seconds)) = item.extract::<Item<'_>>() else {
+            return Ok(Err(gfsclik_study::StudyError::invalid(format!(
+                "the study's executor yielded {}: expected a tuple (run_key, \"done\" or \"failed\", the record's JSON or the error, {{path: bytes}}, seconds)",
+                short_repr(item)
+            ))));
+        };
         let end = match how.as_str() {
             "done" => {
                 let record: RunRecord = match serde_json::from_str(&payload) {
@@ -196,9 +208,19 @@ impl PyExecutor<'_> {
                 };
                 let mut made = Vec::new();
                 for (path, bytes) in files.iter() {
+                    let (Ok(path), Ok(bytes)) = (
+                        path.extract::<String>(),
+                        bytes.cast::<pyo3::types::PyBytes>(),
+                    ) else {
+                        return Ok(Err(gfsclik_study::StudyError::invalid(format!(
+                            "the executor's files of run {run_key} hold {}: {}: expected a path (str) and its bytes",
+                            short_repr(&path),
+                            short_repr(&bytes)
+                        ))));
+                    };
                     made.push(study::RunFile {
-                        path: PathBuf::from(path.extract::<String>()?),
-                        bytes: bytes.cast::<pyo3::types::PyBytes>()?.as_bytes().to_vec(),
+                        path: PathBuf::from(path),
+                        bytes: bytes.as_bytes().to_vec(),
                     });
                 }
                 study::RunEnd::Done {

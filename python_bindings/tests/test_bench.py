@@ -184,6 +184,66 @@ def test_python_runs_are_deterministic_and_equal_the_cli_on_plugins(
     assert "identical: 2 records" in compare_studies(path, tmp_path / "c", tmp_path / "d")
 
 
+def test_killed_ten_times_at_seeded_random_points_a_study_resumes_to_the_same_records(
+    tmp_path: pathlib.Path,
+) -> None:
+    # `python -m gfsclik.bench --jobs 2` (plugin runs here, the others in worker processes)
+    # killed with SIGKILL, with its workers (its process group), at ten points drawn from a
+    # fixed seed over the time an uninterrupted run took to the records still missing, each on
+    # the folder the last one left; then
+    # a resume: every line whole after every kill, and the records those of the uninterrupted
+    # run (timing aside).
+    import os
+    import signal
+    import time
+
+    path = _study(tmp_path, budget=48)
+    args = [sys.executable, "-m", "gfsclik.bench", "--config", str(path), "--no-progress",
+            "--jobs", "2", "--only", "ga", "--only", "local"]
+    here = str(pathlib.Path(__file__).parent)  # `local`'s factory is this module's
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [here, os.environ.get("PYTHONPATH")]))}
+
+    def strip(out: pathlib.Path) -> dict:
+        recs = _records(out) if (out / "runs.jsonl").exists() else []
+        return {r["run_key"]: {k: v for k, v in r.items() if k != "timing"} for r in recs}
+
+    # The uninterrupted run, and when its last record appeared (the board is drawn after).
+    start = time.perf_counter()
+    whole = subprocess.Popen([*args, "--out", "whole"], cwd=tmp_path, env=env,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    first = None
+    while len(strip(tmp_path / "whole")) < 4 and time.perf_counter() - start < 300:
+        if first is None and strip(tmp_path / "whole"):
+            first = time.perf_counter() - start
+        time.sleep(0.005)
+    length = time.perf_counter() - start
+    first = length if first is None else first
+    _, err = whole.communicate()
+    assert whole.returncode == 0, err
+    expected = strip(tmp_path / "whole")
+    assert len(expected) == 4
+    rng = np.random.default_rng(2026)
+    kept = []
+    for u in rng.uniform(0.0, 1.0, size=10):
+        child = subprocess.Popen([*args, "--out", "killed"], cwd=tmp_path, env=env,
+                                 start_new_session=True, stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL)
+        # Up to the time the runs still missing took (start-up included).
+        left = 4 - len(strip(tmp_path / "killed"))
+        time.sleep(u * (first + (length - first) * left / 4))
+        os.killpg(child.pid, signal.SIGKILL)
+        child.wait()
+        now = strip(tmp_path / "killed")
+        assert all(expected[k] == r for k, r in now.items())
+        kept.append(len(now))
+    resumed = subprocess.run([*args, "--out", "killed"], cwd=tmp_path, env=env,
+                             capture_output=True, text=True)
+    assert resumed.returncode == 0, resumed.stderr
+    assert strip(tmp_path / "killed") == expected, kept
+    print(f"uninterrupted: {first:.1f} s to the first record, {length:.1f} s to the last; "
+          f"records kept after each kill: {kept}")
+
+
 def test_zero_shot_completes_the_records_of_every_genome_runner(tmp_path: pathlib.Path) -> None:
     # A study made without `zero_shot`, then given it: the Python runner completes the records
     # of every genome run (plugin, python and sb3 genome-env entries) in place and trains

@@ -228,6 +228,20 @@ def test_records_made_elsewhere_are_checked_before_the_loop_appends_them(tmp_pat
         with pytest.raises(StudyError, match="expected a path relative to the output directory"):
             core.run(escaping)
     assert not (tmp_path / "o" / "runs.jsonl").exists()
+    # What an executor yields that is not a run's end is named, and nothing is written.
+    key = plan[0]["run_key"]
+    for item, match in [
+        ("not a tuple", r"yielded 'not a tuple': expected a tuple \(run_key, \"done\" or"),
+        ((key, "done"), r"yielded \('[0-9a-f]{16}', 'done'\): expected a tuple"),
+        ((key, "finished", text, {}, 0.0), r'ended "finished": expected "done" or "failed"'),
+        ((key, "done", text, {"a.zip": "text"}, 0.0),
+         r"files of run [0-9a-f]{16} hold 'a.zip': 'text': expected a path \(str\) and its bytes"),
+    ]:
+        def yielding(runs: List[Dict[str, Any]], item: Any = item) -> Iterator[Any]:
+            yield item
+        with pytest.raises(StudyError, match=match):
+            core.run(yielding)
+    assert not (tmp_path / "o" / "runs.jsonl").exists()
     assert core.run(handing_back(text))["ran"] == 1
     assert [p["done"] for p in core.plan()] == [True, False]
     # The worker's record equals the one the serial runner makes (the resumed study adds the
