@@ -5,11 +5,11 @@
 
 mod common;
 
-use common::{fails, gfsclik, ok, read_json, records, study_dir, write_study};
+use common::{command, fails, gfsclik, ok, read_json, records, study_dir, write_study};
 use serde_json::Value;
 use std::fs;
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 const STUDY: &str = r#"
@@ -301,20 +301,21 @@ fn a_killed_study_keeps_whole_records_and_resumes() {
             .replace("budget = 30", "budget = 200")
             .replace("monte_carlo = 4", "monte_carlo = 0"),
     );
-    let mut child = Command::new(env!("CARGO_BIN_EXE_gfsclik"))
-        .args([
+    let mut child = command(
+        &[
             "bench",
             "--config",
             "study.toml",
             "--no-progress",
             "--only",
             "random",
-        ])
-        .current_dir(dir.path())
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+        ],
+        dir.path(),
+    )
+    .stdout(Stdio::null())
+    .stderr(Stdio::null())
+    .spawn()
+    .unwrap();
     let path = dir.path().join("results").join("runs.jsonl");
     let start = Instant::now();
     loop {
@@ -384,14 +385,14 @@ fn killed_ten_times_at_seeded_random_points_a_study_resumes_to_the_uninterrupted
     ];
     // The uninterrupted run, and when its last record appeared (the board is drawn after).
     let whole = study_dir(&study);
-    let mut child = Command::new(env!("CARGO_BIN_EXE_gfsclik"))
-        .args(args)
-        .current_dir(whole.path())
-        .env_remove("GFSCLIK_PLUGIN_PATH")
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let quiet = |dir: &Path| {
+        command(&args, dir)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap()
+    };
+    let mut child = quiet(whole.path());
     let lines = |dir: &Path| {
         fs::read_to_string(dir.join("results").join("runs.jsonl")).map_or(0, |t| t.lines().count())
     };
@@ -416,14 +417,7 @@ fn killed_ten_times_at_seeded_random_points_a_study_resumes_to_the_uninterrupted
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
         z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
         let u = (z ^ (z >> 31)) as f64 / u64::MAX as f64;
-        let mut child = Command::new(env!("CARGO_BIN_EXE_gfsclik"))
-            .args(args)
-            .current_dir(dir.path())
-            .env_remove("GFSCLIK_PLUGIN_PATH")
-            .stdout(Stdio::null())
-            .stderr(Stdio::null())
-            .spawn()
-            .unwrap();
+        let mut child = quiet(dir.path());
         std::thread::sleep(runs_time.mul_f64(u));
         child.kill().unwrap(); // SIGKILL
         child.wait().unwrap();

@@ -7,7 +7,7 @@
 
 mod common;
 
-use common::{fails, gfsclik, ok, plugin, random_c_source, read_json, root, text};
+use common::{command, fails, gfsclik, ok, plugin, random_c_source, read_json, root, text};
 use std::fs;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
@@ -172,9 +172,7 @@ fn a_fifo_given_as_a_document_is_refused_at_once() {
         &["bench", "--config", "f.toml", "--check"][..],
         &["config", "--config", "f.toml"][..],
     ] {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_gfsclik"))
-            .args(args)
-            .current_dir(dir.path())
+        let mut child = command(args, dir.path())
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()

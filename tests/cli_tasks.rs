@@ -13,7 +13,6 @@ use gfsclik_env::task::TaskName;
 use serde_json::Value;
 use std::fs;
 use std::path::Path;
-use std::process::Command;
 
 /// Small sets, so that every test builds them in well under a second.
 const SMALL: &str = "\
@@ -673,12 +672,7 @@ fn every_command_refuses_a_thread_count_past_the_bound() {
     ];
     for value in ["300", "100000", "many"] {
         for args in commands {
-            let out = Command::new(env!("CARGO_BIN_EXE_gfsclik"))
-                .args(args)
-                .current_dir(dir.path())
-                .env("RAYON_NUM_THREADS", value)
-                .output()
-                .unwrap();
+            let out = common::gfsclik_env(args, dir.path(), &[("RAYON_NUM_THREADS", value)]);
             assert!(!out.status.success(), "{args:?} with {value} threads ran");
             assert_eq!(
                 text(&out.stderr).trim(),
@@ -689,12 +683,11 @@ fn every_command_refuses_a_thread_count_past_the_bound() {
     }
     // Inside the bound (and rayon's default, 0) every command runs as before.
     for value in ["256", "1", "0", ""] {
-        let out = Command::new(env!("CARGO_BIN_EXE_gfsclik"))
-            .args(["tasks", "--config", "small.toml"])
-            .current_dir(dir.path())
-            .env("RAYON_NUM_THREADS", value)
-            .output()
-            .unwrap();
+        let out = common::gfsclik_env(
+            &["tasks", "--config", "small.toml"],
+            dir.path(),
+            &[("RAYON_NUM_THREADS", value)],
+        );
         assert!(out.status.success(), "{value}: {}", text(&out.stderr));
     }
 }

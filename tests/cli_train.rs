@@ -410,8 +410,8 @@ fn reproduce_end_to_end_with_a_tiny_budget() {
 fn ctrl_c_leaves_a_valid_partial_result() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path().join("run");
-    let child = Command::new(env!("CARGO_BIN_EXE_gfsclik"))
-        .args([
+    let child = common::command(
+        &[
             "train",
             "--optimizer",
             "random",
@@ -421,12 +421,13 @@ fn ctrl_c_leaves_a_valid_partial_result() {
             dir.to_str().unwrap(),
             "--no-progress",
             "--json",
-        ])
-        .env_remove("GFSCLIK_PLUGIN_PATH")
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+        ],
+        tmp.path(),
+    )
+    .stdout(std::process::Stdio::piped())
+    .stderr(std::process::Stdio::piped())
+    .spawn()
+    .unwrap();
     let partial = dir.join("log.jsonl.partial");
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
     while fs::read_to_string(&partial)

@@ -294,8 +294,8 @@ fn train_says_which_plugin_call_has_not_returned_at_the_first_ctrl_c() {
         &["-DPLUGIN_NAME=\"hang_c\"", "-DHANG_IN_ASK"],
         tmp.path(),
     );
-    let child = Command::new(env!("CARGO_BIN_EXE_gfsclik"))
-        .args([
+    let child = common::command(
+        &[
             "train",
             "--optimizer",
             lib.to_str().unwrap(),
@@ -304,13 +304,13 @@ fn train_says_which_plugin_call_has_not_returned_at_the_first_ctrl_c() {
             "--out",
             "run",
             "--no-progress",
-        ])
-        .current_dir(tmp.path())
-        .env_remove("GFSCLIK_PLUGIN_PATH")
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+        ],
+        tmp.path(),
+    )
+    .stdout(std::process::Stdio::piped())
+    .stderr(std::process::Stdio::piped())
+    .spawn()
+    .unwrap();
     std::thread::sleep(Duration::from_secs(3));
     let signal = |name: &str| {
         let status = Command::new("kill")

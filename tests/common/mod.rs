@@ -17,13 +17,20 @@ pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-/// Runs `gfsclik args` in `cwd` with the variables `env` set, without the caller's
-/// `GFSCLIK_PLUGIN_PATH` (a test sets it when it means to).
-pub fn gfsclik_env(args: &[&str], cwd: &Path, env: &[(&str, &str)]) -> Output {
+/// The command `gfsclik args` in `cwd`, without the caller's `GFSCLIK_PLUGIN_PATH` (a test
+/// sets it when it means to): for a test that spawns it (to signal or kill it) instead of
+/// waiting for its output.
+pub fn command(args: &[&str], cwd: &Path) -> Command {
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_gfsclik"));
     cmd.args(args)
         .current_dir(cwd)
         .env_remove("GFSCLIK_PLUGIN_PATH");
+    cmd
+}
+
+/// Runs `gfsclik args` in `cwd` with the variables `env` set ([`command`]).
+pub fn gfsclik_env(args: &[&str], cwd: &Path, env: &[(&str, &str)]) -> Output {
+    let mut cmd = command(args, cwd);
     for (k, v) in env {
         cmd.env(k, v);
     }
