@@ -190,6 +190,24 @@ def test_a_broken_copy_of_a_real_document_fails() -> None:
         assert [o.status for o in outs] == (["passed", "not run"] if ok else ["failed", "not run"])
 
 
+def test_the_zero_shot_table_of_reproduction_is_the_committed_boards() -> None:
+    """docs/REPRODUCTION.md's zero-shot table is what ``scripts/zero_shot.py`` makes of the
+    committed board, row for row (a regenerated board without the section rewritten fails)."""
+    import subprocess
+    import sys
+
+    out = subprocess.run(
+        [sys.executable, "scripts/zero_shot.py", "leaderboard/leaderboard.json",
+         "leaderboard/runs.jsonl"],
+        cwd=REPO, capture_output=True, text=True, check=True,
+    ).stdout
+    rows = [line for line in out.splitlines() if line.startswith("| ")]
+    assert len(rows) >= 6, out
+    text = (REPO / "docs/REPRODUCTION.md").read_text(encoding="utf-8")
+    for line in rows:
+        assert line in text, f"docs/REPRODUCTION.md lacks the board's row {line!r}"
+
+
 @pytest.mark.parametrize(
     "text, message",
     [
