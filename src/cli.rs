@@ -612,6 +612,11 @@ pub struct BenchArgs {
     /// Internal: where --run-one writes its outcome.
     #[arg(long, hide = true, value_name = "FILE", requires = "run_one")]
     pub run_output: Option<PathBuf>,
+
+    /// Internal: only load the study and exit (how its plugin libraries' loading is checked
+    /// in a process of its own before the study runs).
+    #[arg(long, hide = true, conflicts_with = "run_one")]
+    pub probe_load: bool,
 }
 
 /// Arguments of `gfsclik train`.

@@ -332,3 +332,103 @@ fn train_says_which_plugin_call_has_not_returned_at_the_first_ctrl_c() {
     assert!(!err.contains("finishing the current generation"), "{err}");
     assert!(!tmp.path().join("run/result.json").exists());
 }
+
+#[test]
+fn a_bundled_optimizers_run_past_the_time_limit_fails_alone() {
+    // Bundled optimizers run in the host (their code is the binary's); the per-run time limit
+    // holds for them too: the run stops before its next batch and is recorded as failed, the
+    // next run goes on, the board is written, the exit status counts the failures.
+    let tmp = tempfile::tempdir().unwrap();
+    write_study(
+        tmp.path(),
+        &BUNDLED_STUDY
+            .replace("budget = 20", "budget = 1000000")
+            .replace("seeds = 1", "seeds = 2"),
+    );
+    let started = Instant::now();
+    let o = gfsclik_env(
+        &[
+            "bench",
+            "--config",
+            "study.toml",
+            "--no-progress",
+            "--only",
+            "ga",
+            "--run-timeout",
+            "1",
+        ],
+        tmp.path(),
+        &[],
+    );
+    let took = started.elapsed();
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    // A million episodes would take about an hour: each run ended at its limit.
+    assert!(took < Duration::from_secs(60), "took {took:?}");
+    let lines = common::records(&tmp.path().join("results"));
+    assert_eq!(lines.len(), 2, "{lines:?}");
+    for (line, seed) in lines.iter().zip([1, 2]) {
+        assert_eq!(line["schema"], "gfsclik.study.failed/1");
+        assert_eq!(line["optimizer"], "ga");
+        assert_eq!(line["seed"], seed);
+        let error = line["error"].as_str().unwrap();
+        assert!(error.contains("per-run time limit of 1 s"), "{error}");
+    }
+    assert!(tmp.path().join("results/leaderboard.json").exists());
+}
+
+#[test]
+fn a_library_whose_create_aborts_or_hangs_is_refused_at_load_without_taking_the_study_down() {
+    // Loading a study creates each entry's optimizer to check its configuration; a library
+    // whose `create` aborts or never returns does so in the process that checks the study
+    // first, and the study is refused with the cause: no panic, no hang, no records.
+    if !plugin::cc_available(
+        "a_library_whose_create_aborts_or_hangs_is_refused_at_load_without_taking_the_study_down",
+    ) {
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let lib = tmp.path().join("lib");
+    fs::create_dir(&lib).unwrap();
+    build_random_c(
+        "abort_create_c",
+        &["-DPLUGIN_NAME=\"abort_create_c\"", "-DABORT_IN_CREATE"],
+        &lib,
+    );
+    build_random_c(
+        "hang_create_c",
+        &["-DPLUGIN_NAME=\"hang_create_c\"", "-DHANG_IN_CREATE"],
+        &lib,
+    );
+    for (stem, says) in [
+        ("abort_create_c", "SIGABRT"),
+        ("hang_create_c", "did not finish within 3 s"),
+    ] {
+        write_study(
+            tmp.path(),
+            &format!(
+                "{BUNDLED_STUDY}\n[[optimizers]]\nid = \"bad\"\nplugin = \"lib/lib{stem}.so\"\n"
+            ),
+        );
+        let started = Instant::now();
+        let o = gfsclik_env(
+            &[
+                "bench",
+                "--config",
+                "study.toml",
+                "--no-progress",
+                "--run-timeout",
+                "3",
+            ],
+            tmp.path(),
+            &[],
+        );
+        let err = text(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{stem}: {err}");
+        assert!(err.contains(says), "{stem}: {err}");
+        assert!(err.contains("its `create`"), "{stem}: {err}");
+        assert!(!err.contains("panicked"), "{stem}: {err}");
+        assert!(started.elapsed() < Duration::from_secs(60), "{stem}");
+        assert!(!tmp.path().join("results/runs.jsonl").exists(), "{stem}");
+    }
+}

@@ -15,7 +15,7 @@ use gfsclik_study::{
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 use std::process::{Command, Stdio};
-use std::sync::atomic::Ordering;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// What the process of an isolated run writes to `--run-output` (one JSON object).
@@ -28,10 +28,71 @@ enum ChildOutcome {
     Error(String),
 }
 
-/// Runs one planned run in this process (the plugin entry's optimizer driven by the study):
-/// a bundled optimizer's run, or, in the process of an isolated run, a plugin library's.
-fn run_here(study: &Study, evaluator: &Evaluator<'_>, p: &PlannedRun, bars: &Bars) -> RunEnd {
-    RunEnd::of(study.execute_run(evaluator, p, None, bars, &STOP))
+/// Runs one planned run in this process (the plugin entry's optimizer driven by the study,
+/// stopped before a batch when `stop` is raised): a bundled optimizer's run
+/// ([`run_here_limited`]), or, in the process of an isolated run, a plugin library's.
+fn run_here(
+    study: &Study,
+    evaluator: &Evaluator<'_>,
+    p: &PlannedRun,
+    bars: &Bars,
+    stop: &AtomicBool,
+) -> RunEnd {
+    RunEnd::of(study.execute_run(evaluator, p, None, bars, stop))
+}
+
+/// Why a run past the per-run time limit failed (both ways of executing a run say it alike).
+fn over_limit(timeout: Duration) -> String {
+    format!(
+        "the run exceeded the per-run time limit of {} s (--run-timeout; docs/LIMITS.md): it was ended",
+        timeout.as_secs()
+    )
+}
+
+/// Runs a bundled optimizer's run in this process under the per-run time limit: a watcher
+/// raises the run's own stop flag at the limit (or at Ctrl-C), which the driver checks before
+/// every batch of candidates (a bundled optimizer's calls return within their documented
+/// cost: docs/LIMITS.md), and a run that reached the limit fails, whatever phase it was in.
+fn run_here_limited(
+    study: &Study,
+    evaluator: &Evaluator<'_>,
+    p: &PlannedRun,
+    bars: &Bars,
+    timeout: Duration,
+) -> RunEnd {
+    let stop = AtomicBool::new(false);
+    let expired = AtomicBool::new(false);
+    let (done, finished) = std::sync::mpsc::channel::<()>();
+    let (stop_ref, expired_ref) = (&stop, &expired);
+    let end = std::thread::scope(|s| {
+        s.spawn(move || {
+            let started = Instant::now();
+            loop {
+                if STOP.load(Ordering::SeqCst) {
+                    stop_ref.store(true, Ordering::SeqCst);
+                    return;
+                }
+                let left = timeout.saturating_sub(started.elapsed());
+                if left.is_zero() {
+                    expired_ref.store(true, Ordering::SeqCst);
+                    stop_ref.store(true, Ordering::SeqCst);
+                    return;
+                }
+                // Woken at once when the run ends (the sender is dropped).
+                match finished.recv_timeout(left.min(Duration::from_millis(20))) {
+                    Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
+                    _ => return,
+                }
+            }
+        });
+        let end = run_here(study, evaluator, p, bars, &stop);
+        drop(done);
+        end
+    });
+    if expired.load(Ordering::SeqCst) && !STOP.load(Ordering::SeqCst) {
+        return RunEnd::Failed(over_limit(timeout));
+    }
+    end
 }
 
 /// `--run-one KEY --run-output FILE`: the process of an isolated run. Runs the planned run
@@ -47,7 +108,7 @@ fn run_one(args: &BenchArgs, study: &Study, key: &str, output: &Path) -> Result<
     };
     let evaluator = Evaluator::new(study);
     let bars = Bars::new(!args.no_progress);
-    let outcome = match run_here(study, &evaluator, p, &bars) {
+    let outcome = match run_here(study, &evaluator, p, &bars, &STOP) {
         RunEnd::Done { record, .. } => ChildOutcome::Record(record),
         RunEnd::Failed(error) => ChildOutcome::Error(error),
         RunEnd::Interrupted => {
@@ -141,10 +202,7 @@ fn run_isolated(
         .transpose();
     let _ = std::fs::remove_file(&output);
     let Some(status) = status else {
-        return Ok(RunEnd::Failed(format!(
-            "the run exceeded the per-run time limit of {} s (--run-timeout; docs/LIMITS.md): its process was ended",
-            timeout.as_secs()
-        )));
+        return Ok(RunEnd::Failed(over_limit(timeout)));
     };
     if status.code() == Some(130) || STOP.load(Ordering::SeqCst) {
         return Ok(RunEnd::Interrupted);
@@ -186,8 +244,9 @@ fn run_isolated(
     }
 }
 
-/// Where `gfsclik bench` executes a run: a bundled optimizer's in this process, a plugin
-/// library's in a process of its own ([`run_isolated`]), one after the other.
+/// Where `gfsclik bench` executes a run: a bundled optimizer's in this process
+/// ([`run_here_limited`]), a plugin library's in a process of its own ([`run_isolated`]), one
+/// after the other, each under the per-run time limit.
 struct CliExecutor<'a> {
     args: &'a BenchArgs,
     study: &'a Study,
@@ -233,7 +292,7 @@ impl Executor for CliExecutor<'_> {
             run_isolated(self.args, self.study, &p, self.timeout)
                 .map_err(|e| study::StudyError::invalid(format!("{e:#}")))?
         } else {
-            run_here(self.study, self.evaluator, &p, self.bars)
+            run_here_limited(self.study, self.evaluator, &p, self.bars, self.timeout)
         };
         Ok(Some(Finished {
             run_key: p.run_key,
@@ -243,8 +302,82 @@ impl Executor for CliExecutor<'_> {
     }
 }
 
-/// Loads the study with `--out` applied.
-fn load(args: &BenchArgs) -> Result<Study> {
+/// Loads the study once in a process of its own (this binary with the hidden
+/// `--probe-load`) before this process does. Loading opens the plugin libraries the study
+/// names (and, for a name that is not bundled, every library on `GFSCLIK_PLUGIN_PATH`) and
+/// creates each entry's optimizer to check its configuration: a library whose initializer or
+/// `create` aborts, crashes or never returns ends that process, and the study is refused with
+/// the cause, instead of taking this one down. An ordinary load error is left to this
+/// process's own load, which reports it.
+fn probe_load(args: &BenchArgs, run_timeout: Duration) -> Result<()> {
+    use std::io::Read;
+    use std::os::unix::process::ExitStatusExt;
+    let exe = std::env::current_exe().context("cannot find this program to check the study")?;
+    let mut child = Command::new(exe)
+        .arg("bench")
+        .arg("--config")
+        .arg(&args.config)
+        .arg("--probe-load")
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .context("cannot start the process that checks the study")?;
+    // Its messages (a crashing library's last words), at most 4 KiB kept; read as they come so
+    // that a full pipe never blocks it.
+    let mut pipe = child.stderr.take().context("no stderr pipe (a bug)")?;
+    let reader = std::thread::spawn(move || {
+        let (mut kept, mut buf) = (Vec::new(), [0u8; 4096]);
+        while let Ok(n @ 1..) = pipe.read(&mut buf) {
+            let room = 4096usize.saturating_sub(kept.len());
+            kept.extend_from_slice(&buf[..n.min(room)]);
+        }
+        String::from_utf8_lossy(&kept).trim().to_string()
+    });
+    // The per-run limit when it is shorter (a study whose runs may take 5 s may load in 5).
+    let limit = run_timeout.min(Duration::from_secs(gfsclik_study::limits::LOAD_TIMEOUT_S));
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child
+            .try_wait()
+            .context("cannot wait for the study check")?
+        {
+            break Some(status);
+        }
+        if started.elapsed() >= limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    let said = reader.join().unwrap_or_default();
+    let said = if said.is_empty() {
+        String::new()
+    } else {
+        format!("; it said: {said}")
+    };
+    let libraries = "a plugin library it names (or, for an optimizer name that is not bundled,                      one on GFSCLIK_PLUGIN_PATH)";
+    match status {
+        None => bail!(
+            "loading `{}` did not finish within {} s (docs/LIMITS.md): {libraries} never              returned from its initializer or its `create`{said}",
+            args.config.display(),
+            limit.as_secs()
+        ),
+        Some(status) => match status.signal() {
+            Some(signal) => bail!(
+                "loading `{}` crashed the process that checks it ({}): {libraries} aborted or                  crashed in its initializer or its `create`{said}",
+                args.config.display(),
+                signal_name(signal)
+            ),
+            None => Ok(()),
+        },
+    }
+}
+
+/// Loads the study with `--out` applied (checked first by [`probe_load`]).
+fn load(args: &BenchArgs, run_timeout: Duration) -> Result<Study> {
+    probe_load(args, run_timeout)?;
     let mut study = Study::load(&args.config)?;
     for warning in &study.warnings {
         eprintln!("warning: {warning}");
@@ -270,6 +403,10 @@ fn load(args: &BenchArgs) -> Result<Study> {
 
 /// Runs the command and returns what goes to stdout.
 pub fn run(args: &BenchArgs) -> Result<String> {
+    if args.probe_load {
+        Study::load(&args.config)?;
+        return Ok(String::new());
+    }
     if let (Some(key), Some(output)) = (&args.run_one, &args.run_output) {
         let mut study = Study::load(&args.config)?;
         if let Some(out) = &args.out {
@@ -277,14 +414,14 @@ pub fn run(args: &BenchArgs) -> Result<String> {
         }
         return run_one(args, &study, key, output);
     }
-    let study = load(args)?;
-    if args.check {
-        return Ok(leaderboard::check(&study)?);
-    }
     let timeout = Duration::from_secs(match args.run_timeout {
         Some(s) => check_run_timeout("--run-timeout", i128::from(s))?,
         None => DEFAULT_RUN_TIMEOUT_S,
     });
+    let study = load(args, timeout)?;
+    if args.check {
+        return Ok(leaderboard::check(&study)?);
+    }
     std::fs::create_dir_all(&study.out)
         .with_context(|| format!("cannot create output directory `{}`", study.out.display()))?;
     // One writer per output directory, until this function returns.

@@ -22,6 +22,12 @@ pub const MAX_THREADS: usize = 256;
 /// recorded as failed.
 pub const DEFAULT_RUN_TIMEOUT_S: u64 = 4 * 3600;
 
+/// The longest `gfsclik bench` waits for the loading of a study in the process that checks it
+/// first (2 min): loading opens the plugin libraries the study names and creates each entry's
+/// optimizer; a library whose initializer or `create` never returns is refused past it.
+/// Loading the committed leaderboard's study takes well under a second.
+pub const LOAD_TIMEOUT_S: u64 = 120;
+
 /// The longest per-run time limit `--run-timeout` accepts (30 days; a typo guard).
 pub const MAX_RUN_TIMEOUT_S: u64 = 30 * 24 * 3600;
 

@@ -8,10 +8,12 @@
  *   -DVARIANT=N                      a constant in its status, to rebuild the same library
  *                                    differently
  *   -DHANG_IN_ASK                    the first `ask` never returns (sleeps forever)
+ *   -DHANG_IN_CREATE                 `create` never returns (sleeps forever)
+ *   -DABORT_IN_CREATE                `create` calls abort()
  *   -DABORT_IN_ASK                   the first `ask` calls abort()
  *   -DNULL_STATUS                    `status_json` returns NULL (a failure of the run)
  *   -DRANDOM_C_ABORT_IN_DESTROY      `destroy` calls abort() */
-#ifdef HANG_IN_ASK
+#if defined(HANG_IN_ASK) || defined(HANG_IN_CREATE)
 #define _POSIX_C_SOURCE 200809L
 #endif
 #include "gfsclik_optimizer.h"
@@ -20,7 +22,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#ifdef HANG_IN_ASK
+#if defined(HANG_IN_ASK) || defined(HANG_IN_CREATE)
 #include <unistd.h>
 #endif
 
@@ -79,6 +81,12 @@ static int32_t create(const GfsclikVariable *vars, size_t n, uint64_t seed,
         return GFSCLIK_STATUS_ERROR;
     }
     *out = NULL;
+#ifdef HANG_IN_CREATE
+    for (;;) sleep(1);
+#endif
+#ifdef ABORT_IN_CREATE
+    abort();
+#endif
     if (!parse_config(config_json, &batch)) return GFSCLIK_STATUS_INVALID_CONFIG;
     if (n == 0) {
         set_error("empty search space");
