@@ -62,21 +62,6 @@ fn run_one(args: &BenchArgs, study: &Study, key: &str, output: &Path) -> Result<
     Ok(String::new())
 }
 
-/// The name of a signal that ends a crashed run's process.
-fn signal_name(signal: i32) -> String {
-    let name = match signal {
-        4 => "SIGILL",
-        6 => "SIGABRT",
-        7 => "SIGBUS",
-        8 => "SIGFPE",
-        9 => "SIGKILL",
-        11 => "SIGSEGV",
-        15 => "SIGTERM",
-        _ => return format!("signal {signal}"),
-    };
-    format!("signal {signal} ({name})")
-}
-
 /// Runs one planned run of a plugin library in a process of its own (this binary with the
 /// hidden `--run-one`), so that the plugin's abort, segfault or endless loop ends that run
 /// only: a crash, an exit without an outcome, or a run still going after `timeout` is a
@@ -141,9 +126,8 @@ fn run_isolated(
         .transpose();
     let _ = std::fs::remove_file(&output);
     let Some(status) = status else {
-        return Ok(RunEnd::Failed(format!(
-            "the run exceeded the per-run time limit of {} s (--run-timeout; docs/LIMITS.md): its process was ended",
-            timeout.as_secs()
+        return Ok(RunEnd::Failed(study::run::time_limit_failure(
+            timeout.as_secs(),
         )));
     };
     if status.code() == Some(130) || STOP.load(Ordering::SeqCst) {
@@ -151,13 +135,7 @@ fn run_isolated(
     }
     let failed_process = || {
         use std::os::unix::process::ExitStatusExt;
-        match (status.signal(), status.code()) {
-            (Some(signal), _) => format!("the run's process was killed by {}", signal_name(signal)),
-            (None, Some(code)) => {
-                format!("the run's process exited with status {code} without an outcome")
-            }
-            (None, None) => "the run's process ended without an outcome".to_string(),
-        }
+        study::run::process_failure(status.signal(), status.code())
     };
     let text = match written {
         Ok(Some(text)) if status.success() => text,

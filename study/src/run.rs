@@ -77,6 +77,44 @@ impl RunEnd {
     }
 }
 
+/// The failure of a run executed in a process of its own (a plugin library's run in `gfsclik
+/// bench` and `python -m gfsclik.bench`) that was still running at the per-run time limit of
+/// `limit_s` seconds (`--run-timeout`, [`crate::limits::DEFAULT_RUN_TIMEOUT_S`]) and was ended:
+/// the words both front ends record.
+pub fn time_limit_failure(limit_s: u64) -> String {
+    format!(
+        "the run exceeded the per-run time limit of {limit_s} s (--run-timeout; docs/LIMITS.md): its process was ended"
+    )
+}
+
+/// The failure of a run executed in a process of its own whose process ended without an
+/// outcome: killed by `signal`, or exited with status `code` (either may be unknown): the words
+/// both front ends record (`the run's process was killed by signal 6 (SIGABRT)`).
+pub fn process_failure(signal: Option<i32>, code: Option<i32>) -> String {
+    match (signal, code) {
+        (Some(signal), _) => format!("the run's process was killed by {}", signal_name(signal)),
+        (None, Some(code)) => {
+            format!("the run's process exited with status {code} without an outcome")
+        }
+        (None, None) => "the run's process ended without an outcome".to_string(),
+    }
+}
+
+/// The name of a signal that ends a crashed run's process: `signal 6 (SIGABRT)`.
+fn signal_name(signal: i32) -> String {
+    let name = match signal {
+        4 => "SIGILL",
+        6 => "SIGABRT",
+        7 => "SIGBUS",
+        8 => "SIGFPE",
+        9 => "SIGKILL",
+        11 => "SIGSEGV",
+        15 => "SIGTERM",
+        _ => return format!("signal {signal}"),
+    };
+    format!("signal {signal} ({name})")
+}
+
 /// One run that ended.
 #[derive(Debug)]
 pub struct Finished {
