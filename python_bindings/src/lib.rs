@@ -32,6 +32,14 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
         .map_err(|e| errors::ConfigError::new_err(e.chain()))?;
     m.add("MAX_THREADS", gfsclik_study::limits::MAX_THREADS)?;
     m.add("MAX_BUDGET", gfsclik_study::limits::MAX_BUDGET)?;
+    m.add(
+        "DEFAULT_RUN_TIMEOUT_S",
+        gfsclik_study::limits::DEFAULT_RUN_TIMEOUT_S,
+    )?;
+    m.add(
+        "MAX_RUN_TIMEOUT_S",
+        gfsclik_study::limits::MAX_RUN_TIMEOUT_S,
+    )?;
     m.add_function(wrap_pyfunction!(convert::check_integer, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("ENV_VERSION", gfsclik_env::ENV_VERSION)?;

@@ -95,6 +95,7 @@ fn entry_json(e: &study::Entry) -> Result<Value, gfsclik_study::StudyError> {
         "effective_config": e.effective_config,
         "spec": serde_json::to_value(&e.spec)?,
         "num_cpus": e.num_cpus,
+        "plugin_identity": e.plugin_identity,
     }))
 }
 
@@ -378,7 +379,9 @@ impl StudyCore {
     /// `effective_config`, and `spec`: the entry typed and checked by the study crate, every
     /// default filled in (a plugin's `plugin`; an SB3 entry's `reward`, `policy`,
     /// `hyperparameters`, `n_envs`; a Python entry's `config`), and `num_cpus` (CPUs one run
-    /// asks a cluster for).
+    /// asks a cluster for), and `plugin_identity`: for a plugin loaded from a library file its
+    /// name, ABI version and content hash (such a run executes in a process of its own), `None`
+    /// for a bundled optimizer and the other kinds.
     fn entries<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let list = PyList::empty(py);
         for e in &self.study.entries {
@@ -671,6 +674,23 @@ fn run_done_line(done: usize, total: usize, what: &str, run_s: f64, elapsed_s: f
     gfsclik_study::progress::run_done_line(done, total, what, run_s, elapsed_s)
 }
 
+/// The failure recorded for a run executed in a process of its own (a plugin library's) that
+/// was still running at the per-run time limit of `limit_s` seconds and was ended
+/// (`study::run::time_limit_failure`, the words of `gfsclik bench`).
+#[pyfunction]
+fn time_limit_failure(limit_s: u64) -> String {
+    study::run::time_limit_failure(limit_s)
+}
+
+/// The failure recorded for a run executed in a process of its own whose process ended without
+/// an outcome: killed by `signal`, or exited with status `code` (`study::run::process_failure`,
+/// the words of `gfsclik bench`).
+#[pyfunction]
+#[pyo3(signature = (signal=None, code=None))]
+fn process_failure(signal: Option<i32>, code: Option<i32>) -> String {
+    study::run::process_failure(signal, code)
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<StudyCore>()?;
     m.add_function(wrap_pyfunction!(board_text, m)?)?;
@@ -678,6 +698,8 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(rank_sum, m)?)?;
     m.add_function(wrap_pyfunction!(format_number, m)?)?;
     m.add_function(wrap_pyfunction!(run_done_line, m)?)?;
+    m.add_function(wrap_pyfunction!(time_limit_failure, m)?)?;
+    m.add_function(wrap_pyfunction!(process_failure, m)?)?;
     m.add(
         "STUDY_FILE_EXAMPLE",
         gfsclik_study::spec::STUDY_FILE_EXAMPLE,

@@ -14,6 +14,8 @@ GENOME_LEN: int
 OPTIMIZER_ABI_VERSION: int
 MAX_THREADS: int
 MAX_BUDGET: int
+DEFAULT_RUN_TIMEOUT_S: int
+MAX_RUN_TIMEOUT_S: int
 
 def check_integer(
     name: str, value: Any, lo: int, hi: int, error: Optional[type[GfsClikError]] = None
@@ -145,6 +147,8 @@ MAX_EVALUATION_BATCH: int
 STUDY_FILE_EXAMPLE: str
 
 def run_done_line(done: int, total: int, what: str, run_s: float, elapsed_s: float) -> str: ...
+def time_limit_failure(limit_s: int) -> str: ...
+def process_failure(signal: Optional[int] = None, code: Optional[int] = None) -> str: ...
 
 def read_document(path: Union[str, os.PathLike[str]], what: str = "config") -> str: ...
 
