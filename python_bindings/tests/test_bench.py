@@ -24,6 +24,8 @@ from gfsclik.bench import (
     run_study,
 )
 
+import c_plugins
+
 STUDY = """
 name = "pytiny"
 out = "results"
@@ -362,6 +364,187 @@ def test_a_failing_run_is_recorded_and_the_study_goes_on(tmp_path: pathlib.Path,
     plan = StudyCore(str(path), str(out)).plan()
     pending = [p["optimizer"] for p in plan if not p["done"] and p["optimizer"] in ("ga", "broken")]
     assert pending == ["broken", "broken"]
+
+
+ISOLATION = """
+name = "isolation"
+out = "results"
+seeds = 1
+budget = 20
+monte_carlo = 2
+
+[[optimizers]]
+id = "ga"
+config = { population_size = 10 }
+
+[[optimizers]]
+id = "hang"
+plugin = "lib/libhang_c.so"
+
+[[optimizers]]
+id = "good"
+plugin = "lib/libgood_c.so"
+
+[[optimizers]]
+id = "abort"
+plugin = "lib/libabort_c.so"
+
+[[optimizers]]
+id = "local"
+kind = "python"
+factory = "test_bench:LocalSearch"
+"""
+
+
+def _isolation_study(tmp_path: pathlib.Path) -> pathlib.Path:
+    """ISOLATION with its three C plugin libraries: a good one, one whose first `ask` never
+    returns, one whose first `ask` aborts."""
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    for stem, define in [("good_c", None), ("hang_c", "-DHANG_IN_ASK"),
+                         ("abort_c", "-DABORT_IN_ASK")]:
+        defines = [f'-DPLUGIN_NAME="{stem}"'] + ([define] if define else [])
+        c_plugins.build("random_c", lib, stem=stem, defines=defines)
+    path = tmp_path / "study.toml"
+    path.write_text(ISOLATION)
+    return path
+
+
+def _bench(tmp_path: pathlib.Path, *args: str, **popen: Any) -> Any:
+    """`python -m gfsclik.bench ARGS` in tmp_path, with this directory importable (`local`'s
+    factory is this module's): a running process when `popen` is given, else its result."""
+    import os
+
+    here = str(pathlib.Path(__file__).parent)
+    env = {**os.environ,
+           "PYTHONPATH": os.pathsep.join(filter(None, [here, os.environ.get("PYTHONPATH")]))}
+    cmd = [sys.executable, "-m", "gfsclik.bench", *args]
+    if popen:
+        return subprocess.Popen(cmd, cwd=tmp_path, env=env, text=True, **popen)
+    return subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=600)
+
+
+def test_a_plugin_library_that_aborts_or_hangs_costs_only_its_run(tmp_path: pathlib.Path) -> None:
+    # As in `gfsclik bench`: each run of a plugin library executes in a process of its own, so
+    # an abort kills that process only and a hang is ended at the per-run time limit; both are
+    # failure lines in the CLI's words, the other runs are recorded (the same records whatever
+    # --jobs), the board is written, the exit status is non-zero.
+    import time
+
+    path = _isolation_study(tmp_path)
+    strip = lambda r: {k: v for k, v in r.items() if k != "timing"}  # noqa: E731
+    outs = {}
+    for jobs in ("1", "2"):
+        started = time.perf_counter()
+        res = _bench(tmp_path, "--config", str(path), "--no-progress", "--jobs", jobs,
+                     "--run-timeout", "5", "--out", f"jobs{jobs}")
+        took = time.perf_counter() - started
+        assert res.returncode == 1, res.stderr
+        assert took < 120, took
+        assert "2 run(s) failed" in res.stderr and "Traceback" not in res.stderr, res.stderr
+        out = tmp_path / f"jobs{jobs}"
+        lines = _records(out)
+        records = [strip(x) for x in lines if not x["schema"].startswith("gfsclik.study.failed/")]
+        failures = {x["optimizer"]: x for x in lines if x["schema"] == "gfsclik.study.failed/1"}
+        assert sorted(r["optimizer"] for r in records) == ["ga", "good", "local"]
+        assert sorted(failures) == ["abort", "hang"]
+        assert failures["hang"]["error"] == (
+            "the run exceeded the per-run time limit of 5 s (--run-timeout; docs/LIMITS.md): "
+            "its process was ended"
+        )
+        assert failures["abort"]["error"] == "the run's process was killed by signal 6 (SIGABRT)"
+        assert all(f["seed"] == 1 and f["task"] == "paper" for f in failures.values())
+        board = json.loads((out / "leaderboard.json").read_text())
+        rows = {r["id"]: r for r in board["rows"]}
+        assert rows["good"]["runs"] == 1 and "failed" not in rows["good"]
+        assert rows["abort"]["runs"] == 0 and rows["abort"]["failed"][0]["seed"] == 1
+        assert "**Failed runs** (2" in (out / "LEADERBOARD.md").read_text()
+        outs[jobs] = sorted(records, key=lambda r: r["run_key"])
+    assert outs["1"] == outs["2"]
+
+
+def test_ctrl_c_during_an_isolated_run_ends_it_unrecorded(tmp_path: pathlib.Path) -> None:
+    # SIGINT to the study process alone (not its group) while a plugin library's run hangs in
+    # its own process: the study stops promptly (status 130, the board written), that process
+    # is killed, the hanging run is not recorded, and no process of the study is left. A study
+    # process killed outright (SIGKILL) takes the run's process along too.
+    import os
+    import signal
+    import time
+
+    path = _isolation_study(tmp_path)
+
+    def kill(group: int) -> None:
+        try:
+            os.killpg(group, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+
+    def hanging(out: str) -> "subprocess.Popen[str]":
+        """The study of `ga` then `hang`, once `ga` is recorded and `hang` is in its `ask`."""
+        child = _bench(tmp_path, "--config", str(path), "--no-progress", "--only", "ga",
+                       "--only", "hang", "--out", out, start_new_session=True,
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        try:
+            deadline = time.perf_counter() + 120
+            while not ((tmp_path / out / "runs.jsonl").exists() and _records(tmp_path / out)):
+                assert time.perf_counter() < deadline and child.poll() is None
+                time.sleep(0.05)
+            time.sleep(3)
+            assert child.poll() is None
+        except BaseException:
+            kill(child.pid)
+            raise
+        return child
+
+    def gone(group: int) -> None:
+        deadline = time.perf_counter() + 10
+        while True:
+            try:
+                os.killpg(group, 0)
+            except ProcessLookupError:
+                return
+            assert time.perf_counter() < deadline, "a process of the study is left"
+            time.sleep(0.1)
+
+    child = hanging("out")
+    try:
+        stopped = time.perf_counter()
+        child.send_signal(signal.SIGINT)
+        _, err = child.communicate(timeout=30)
+        assert time.perf_counter() - stopped < 10
+        assert child.returncode == 130, err
+        assert "interrupted" in err and "Traceback" not in err, err
+        assert [r["optimizer"] for r in _records(tmp_path / "out")] == ["ga"]
+        assert (tmp_path / "out" / "leaderboard.json").is_file()
+        gone(child.pid)
+    finally:
+        kill(child.pid)
+    child = hanging("killed")
+    try:
+        child.kill()
+        child.communicate(timeout=30)
+        gone(child.pid)
+    finally:
+        kill(child.pid)
+
+
+def test_a_bad_run_timeout_is_named_with_its_range(tmp_path: pathlib.Path) -> None:
+    path = _study(tmp_path)
+    for bad, shown in [("0", "= 0"), ("abc", "= 'abc'"), ("2592001", "= 2592001"),
+                       ("-5", "= -5")]:
+        res = _bench(tmp_path, "--config", str(path), "--run-timeout", bad)
+        assert res.returncode == 2, res.stderr
+        assert f"`--run-timeout` {shown}" in res.stderr, res.stderr
+        assert "expected an integer in 1..=2592000" in res.stderr and "Traceback" not in res.stderr
+    assert not (tmp_path / "results").exists()  # refused before anything ran
+    with pytest.raises(gfsclik.StudyError, match=r"`run_timeout` = 0: expected an integer in 1\.\.="):
+        run_study(path, run_timeout=0, progress=False)
+    # The bounds are the CLI's (`gfsclik_study::limits`), shown in the help.
+    assert (gfsclik._core.DEFAULT_RUN_TIMEOUT_S, gfsclik._core.MAX_RUN_TIMEOUT_S) == (
+        4 * 3600, 30 * 24 * 3600)
+    assert "default 14400" in _bench(tmp_path, "--help").stdout
 
 
 @pytest.mark.parametrize("seed", range(6))

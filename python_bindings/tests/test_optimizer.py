@@ -15,10 +15,10 @@ import pytest
 import gfsclik
 from gfsclik import OptimizerError, PluginError
 
+import c_plugins
+
 REPO = pathlib.Path(__file__).resolve().parents[2]
 TARGET = pathlib.Path(os.environ.get("CARGO_TARGET_DIR", REPO / "target"))
-C_PLUGINS = REPO / "optimizers" / "api" / "tests" / "c_plugin"
-C_INCLUDE = REPO / "optimizers" / "api" / "include"
 
 
 def sphere(x: np.ndarray) -> float:
@@ -48,21 +48,6 @@ def hill_climb() -> pathlib.Path:
     path = TARGET / "release" / "examples" / "libhill_climb.so"
     assert path.is_file(), path
     return path
-
-
-def build_c_plugin(source: str, out_dir: pathlib.Path) -> pathlib.Path:
-    """Compile optimizers/api/tests/c_plugin/<source>.c into <out_dir>/lib<source>.so."""
-    cc = shutil.which("cc")
-    if cc is None:
-        pytest.skip("no C compiler `cc` on PATH")
-    lib = out_dir / f"lib{source}.so"
-    out = subprocess.run(
-        [cc, "-std=c11", "-shared", "-fPIC", "-O1", "-I", str(C_INCLUDE), "-o", str(lib),
-         str(C_PLUGINS / f"{source}.c"), "-lm"],
-        capture_output=True, text=True,
-    )
-    assert out.returncode == 0, out.stderr
-    return lib
 
 
 # --- discovery and the genome space -----------------------------------------------------------
@@ -340,18 +325,18 @@ def test_non_library_and_missing_files_are_plugin_errors(tmp_path):
 
 
 def test_wrong_abi_and_entryless_libraries_are_plugin_errors(tmp_path):
-    bad = build_c_plugin("bad_version", tmp_path)
+    bad = c_plugins.build("bad_version", tmp_path)
     with pytest.raises(PluginError, match="ABI version mismatch: the plugin has ABI version 999") as e:
         gfsclik.Optimizer(str(bad), [(-1, 1)])
     assert str(bad) in str(e.value)
-    no_entry = build_c_plugin("no_entry", tmp_path)
+    no_entry = c_plugins.build("no_entry", tmp_path)
     with pytest.raises(PluginError, match="lacks the entry symbol") as e:
         gfsclik.Optimizer(str(no_entry), [(-1, 1)])
     assert str(no_entry) in str(e.value)
 
 
 def test_c_plugin_runs(tmp_path):
-    lib = build_c_plugin("random_c", tmp_path)
+    lib = c_plugins.build("random_c", tmp_path)
     opt = gfsclik.Optimizer(str(lib), [(-1, 1)] * 2, seed=3)
     assert opt.name == "random_c"
     r = gfsclik.run(opt, sphere, 500, progress=False)

@@ -26,6 +26,7 @@ from gfsclik._core import StudyCore
 from gfsclik.bench import compare_studies, run_study
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+import c_plugins  # noqa: E402
 from ray_cluster import LocalCluster, RayStartError  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[2]
@@ -171,6 +172,45 @@ def test_a_bad_entry_found_on_a_worker_stops_the_study_as_it_does_serially(
     assert "Traceback" not in stderr, stderr[-3000:]
     lines = (out / "runs.jsonl").read_text().splitlines() if (out / "runs.jsonl").exists() else []
     assert all(json.loads(line)["optimizer"] == "ga" for line in lines)
+
+
+def test_a_plugin_library_that_aborts_or_hangs_costs_only_its_run_on_ray(
+    cluster: LocalCluster, tmp_path: Path
+) -> None:
+    # As serially (test_bench.py): on its worker a plugin library's run executes in a process
+    # of its own, under --run-timeout counted from its start there. The abort and the hang are
+    # failed runs in the CLI's words at once (not dead workers that Ray retries), the others are
+    # recorded as a serial run records them, the board is written, the exit status is 1.
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    entries: List[Dict[str, Any]] = [{"id": "ga", "kind": "plugin", "plugin": "ga"}]
+    for stem, define in [("good_c", None), ("hang_c", "-DHANG_IN_ASK"),
+                         ("abort_c", "-DABORT_IN_ASK")]:
+        defines = [f'-DPLUGIN_NAME="{stem}"'] + ([define] if define else [])
+        built = c_plugins.build("random_c", lib, stem=stem, defines=defines)
+        entries.append({"id": stem[:-2], "kind": "plugin", "plugin": str(built)})
+    study = _write_study(tmp_path / "isolation.toml", entries)
+    out = tmp_path / "ray-isolation"
+    rc, stdout, stderr = _wait(
+        cluster.bench("--config", str(study), "--out", str(out), "--run-timeout", "5")
+    )
+    assert rc == 1, stderr[-3000:]
+    assert "4 run(s) failed" in stderr and "Traceback" not in stderr, stderr[-3000:]
+    lines = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    failed = [x for x in lines if x["schema"] == "gfsclik.study.failed/1"]
+    assert sorted((f["optimizer"], f["error"]) for f in failed) == [
+        ("abort", "the run's process was killed by signal 6 (SIGABRT)")] * 2 + [
+        ("hang", "the run exceeded the per-run time limit of 5 s (--run-timeout; "
+                 "docs/LIMITS.md): its process was ended")] * 2
+    run_study(study, out=tmp_path / "serial", only=["ga", "good"], progress=False)
+    strip = lambda r: {k: v for k, v in r.items() if k != "timing"}  # noqa: E731
+    records = sorted((strip(x) for x in lines if x not in failed), key=lambda r: r["run_key"])
+    serial_records = sorted(
+        (strip(json.loads(line)) for line in (tmp_path / "serial" / "runs.jsonl").read_text()
+         .splitlines()), key=lambda r: r["run_key"])
+    assert sorted(r["optimizer"] for r in records) == ["ga", "ga", "good", "good"]
+    assert records == serial_records
+    assert (out / "leaderboard.json").is_file()
 
 
 def test_without_ray_the_backend_says_how_to_install_it(

@@ -5,10 +5,16 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import List, Optional
+from typing import Any, List, Optional
 
 from gfsclik import _core
-from gfsclik._core import GfsClikError
+from gfsclik._core import (
+    DEFAULT_RUN_TIMEOUT_S,
+    MAX_RUN_TIMEOUT_S,
+    GfsClikError,
+    StudyError,
+    check_integer,
+)
 
 from ._executors import StudyRunsFailed
 from ._study import StudyInterrupted, check_study, compare_studies, run_study
@@ -24,14 +30,18 @@ agent's final deterministic policy) is scored against plain CLIK on the task's h
 
 This runs every entry: `plugin` entries (GA, CMA-ES, random search, plugin libraries; the same
 code and results as `gfsclik bench`), `sb3` entries (stable-baselines3 agents) and `python`
-entries (Python ask/tell optimizers such as pycma)."""
+entries (Python ask/tell optimizers such as pycma). As in `gfsclik bench`, each run of a plugin
+library executes in a process of its own, under the per-run time limit (--run-timeout)."""
 
 _OUTPUT = """\
 output directory (the study's `out`, or --out):
   runs.jsonl        one JSON record per finished run (entry, effective config, seed, env and
                     fitness versions, anytime curve, best genome or policy, evaluation, wall
                     time); rewritten atomically after each run. A killed study resumes where it
-                    stopped: finished runs (found by key) are not redone.
+                    stopped: finished runs (found by key) are not redone. A run that fails (an
+                    error, a plugin library's crash, or the per-run time limit, --run-timeout)
+                    is a failure line there: the other runs go on, the board shows it, the exit
+                    status is 1, and the next run of the command retries it.
   leaderboard.json  every metric: median and quartiles over seeds, rank-sum test against the
                     reference entry, anytime curves, per-seed results
   LEADERBOARD.md    the board with provenance (env/fitness version, config hash, commit)
@@ -96,6 +106,13 @@ def _parser() -> argparse.ArgumentParser:
         "results do not depend on it)",
     )
     p.add_argument(
+        "--run-timeout", metavar="SECONDS",
+        help="the per-run time limit of a plugin library's run, which executes in a process of "
+        "its own: a run still going after this many seconds is ended and recorded as failed "
+        f"(default {DEFAULT_RUN_TIMEOUT_S}, 4 h; at most {MAX_RUN_TIMEOUT_S}, 30 days; "
+        "docs/LIMITS.md)",
+    )
+    p.add_argument(
         "--backend", choices=("local", "ray"), default="local",
         help="where the runs execute: `local` (this process, and --jobs workers) or `ray` (one "
         "Ray task per run on a Ray cluster; needs `pip install 'gfsclik[ray]'`). Results do "
@@ -130,8 +147,25 @@ def _board_text(board: dict) -> str:  # type: ignore[type-arg]
     return _core.board_text(json.dumps(board))
 
 
+def _run_timeout(text: Optional[str]) -> Optional[int]:
+    """``--run-timeout`` checked by the package's one integer rule (the range of ``gfsclik
+    bench --run-timeout``); ``None`` when it is not given."""
+    if text is None:
+        return None
+    value: Any = text
+    try:
+        value = int(text)
+    except ValueError:
+        pass  # named as given
+    try:
+        return check_integer("--run-timeout", value, 1, MAX_RUN_TIMEOUT_S, StudyError)
+    except StudyError as e:
+        _parser().error(str(e))
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     args = _parser().parse_args(argv)
+    run_timeout = _run_timeout(args.run_timeout)
     try:
         if args.check:
             if args.only or args.report_only or args.compare:
@@ -166,6 +200,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                 jobs=args.jobs,
                 backend=args.backend,
                 ray=ray_options,
+                run_timeout=run_timeout,
             )
         except StudyInterrupted as e:
             sys.stdout.write(_board_text(e.board))

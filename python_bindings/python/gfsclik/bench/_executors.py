@@ -4,10 +4,17 @@ study crate's (``StudyCore.run``, the same ``Study::run_pending`` as ``gfsclik b
 executor here only decides *where* each run executes:
 
 - :func:`serial`: one after the other, in this process;
-- :func:`pool` (``--jobs N``): ``sb3``/``python`` runs in N worker processes, plugin runs in
-  this process meanwhile;
+- :func:`pool` (``--jobs N``): ``sb3``/``python`` runs in N worker processes, plugin runs
+  started from this process meanwhile;
 - :func:`ray` (``--backend ray``): every run a Ray task on a cluster; a worker that dies is
   retried by Ray (``max_retries`` times).
+
+Whichever the executor, a run of a plugin library (a ``plugin`` entry whose plugin is a library
+file: :func:`isolated_entry`) executes in a process of its own (:func:`isolated`), as in
+``gfsclik bench``: the library's abort, segfault or endless loop ends that process only, and a
+run still going at the per-run time limit (``--run-timeout``) is ended; either is a failed run.
+A bundled optimizer's runs (``ga``, ``cmaes``, ``random``: this package's own code) stay where
+the executor puts them.
 
 Wherever it executes, a run is :func:`execute`: ``StudyCore.execute_run`` trains it with its
 entry's runner (plugin entries in Rust, the others by :func:`gfsclik.bench._runners.train`) and
@@ -26,19 +33,38 @@ Ray is optional (``pip install 'gfsclik[ray]'``) and imported only by :func:`ray
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
+import signal
 import tempfile
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Tuple
 
-from gfsclik._core import MAX_THREADS, ConfigError, StudyCore, StudyError
+from gfsclik._core import (
+    MAX_THREADS,
+    ConfigError,
+    StudyCore,
+    StudyError,
+    process_failure,
+    time_limit_failure,
+)
 
 from . import _runners
 from ._progress import describe, say
 
-__all__ = ["RayOptions", "StudyRunsFailed", "execute", "pool", "ray", "serial"]
+__all__ = [
+    "RayOptions",
+    "StudyRunsFailed",
+    "execute",
+    "isolated",
+    "isolated_entry",
+    "pool",
+    "ray",
+    "serial",
+]
 
 #: What an executor yields per run: ``(run_key, "done", record_json, files, seconds)`` or
 #: ``(run_key, "failed", message, {}, seconds)``.
@@ -133,18 +159,141 @@ def execute(
     return (run["run_key"], "done", record, files, time.perf_counter() - started)
 
 
+def isolated_entry(entry: Mapping[str, Any]) -> bool:
+    """Whether the runs of ``entry`` (an element of ``StudyCore.entries()``) execute in a
+    process of their own: those of a ``plugin`` entry whose plugin is a library file, which
+    has a ``plugin_identity`` (the rule of ``gfsclik bench``). A bundled optimizer has none."""
+    return entry.get("plugin_identity") is not None
+
+
+def isolated(
+    study: Tuple[str, str],
+    entry: Mapping[str, Any],
+    run: Mapping[str, Any],
+    settings: Mapping[str, Any],
+    run_timeout_s: int,
+    progress: bool,
+) -> Ended:
+    """One run of a plugin library in a process of its own (multiprocessing ``spawn``), which
+    executes it as a worker does (:func:`run_remote`'s :func:`execute`, on a core made from
+    ``study``, the study file's absolute path and text) and sends back how it ended. So the
+    library's abort, segfault or endless loop ends that process only: a child killed by a
+    signal, ending without an outcome, or still running after ``run_timeout_s`` seconds (then
+    killed) is a ``"failed"`` tuple in the words of ``gfsclik bench``
+    (``_core.process_failure``, ``_core.time_limit_failure``). Ctrl-C here kills the child and
+    propagates (the run is not recorded); so does a ``ConfigError`` the child raised.
+    """
+    ctx = multiprocessing.get_context("spawn")
+    receive, send = ctx.Pipe(duplex=False)
+    child = ctx.Process(
+        target=_isolated_child,
+        args=(send, os.getpid(), *study, dict(entry), dict(run), dict(settings), progress),
+        name=f"gfsclik-run {describe(run)}",
+        daemon=True,
+    )
+    began = time.perf_counter()
+    outcome: Optional[Tuple[str, Any]] = None
+    unreadable: Optional[BaseException] = None
+    try:
+        child.start()
+        send.close()
+        # The pipe is ready when the child has sent its outcome, or has ended (closing it).
+        if receive.poll(run_timeout_s):
+            try:
+                outcome = receive.recv()
+            except EOFError:
+                pass
+            except Exception as e:  # noqa: BLE001 - a torn message fails the run only
+                unreadable = e
+            child.join(max(0.0, began + run_timeout_s - time.perf_counter()))
+        timed_out = child.exitcode is None
+    finally:
+        send.close()
+        if child.pid is not None:
+            if child.exitcode is None:
+                child.kill()
+            child.join()
+        receive.close()
+    seconds = time.perf_counter() - began
+    if timed_out:
+        return (run["run_key"], "failed", time_limit_failure(run_timeout_s), {}, seconds)
+    code = child.exitcode
+    if outcome is not None and code == 0:
+        how, payload = outcome
+        if how == "config_error":
+            raise ConfigError(payload)
+        key, how, message, files, _ = payload
+        return (key, how, message, files, seconds)
+    killed_by = -code if code is not None and code < 0 else None
+    why = process_failure(killed_by, None if killed_by is not None else code)
+    if unreadable is not None:
+        why = f"{why}: it sent an unreadable outcome ({_first_line(unreadable)})"
+    return (run["run_key"], "failed", why, {}, seconds)
+
+
+def _isolated_child(
+    send: Any,
+    parent: int,
+    study_path: str,
+    study_text: str,
+    entry: Dict[str, Any],
+    run: Dict[str, Any],
+    settings: Dict[str, Any],
+    progress: bool,
+) -> None:
+    """The process of an :func:`isolated` run: executes it and sends ``("ended", tuple)`` or
+    ``("config_error", message)`` to its parent."""
+    # Ctrl-C is the study's: its process ends this one, and the run is not recorded.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A study process that is killed takes this one along (a hanging plugin would keep it).
+    threading.Thread(target=_end_with_parent, args=(parent,), daemon=True).start()
+    try:
+        ended = execute(_core_of(study_path, study_text), entry, run, settings, progress)
+    except ConfigError as e:
+        send.send(("config_error", str(e)))
+    else:
+        send.send(("ended", ended))
+    send.close()
+
+
+def _end_with_parent(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(1.0)
+    os._exit(1)
+
+
+def _start_here(
+    core: StudyCore,
+    study: Tuple[str, str],
+    entry: Mapping[str, Any],
+    run: Mapping[str, Any],
+    settings: Mapping[str, Any],
+    run_timeout_s: int,
+    progress: bool,
+) -> Ended:
+    """A run started from this process: a plugin library's in a process of its own
+    (:func:`isolated`), any other here (:func:`execute`)."""
+    if isolated_entry(entry):
+        return isolated(study, entry, run, settings, run_timeout_s, progress)
+    return execute(core, entry, run, settings, progress)
+
+
 def serial(
     core: StudyCore,
     entries: Mapping[str, Mapping[str, Any]],
     settings: Mapping[str, Any],
     progress: bool,
+    run_timeout_s: int,
 ) -> Executor:
-    """Every run in this process, one after the other."""
+    """Every run from this process, one after the other (a plugin library's each in a process
+    of its own)."""
 
     def executor(runs: List[Dict[str, Any]]) -> Iterator[Ended]:
+        study = _study_text(core)
         for i, p in enumerate(runs):
             say(progress, f"[{i + 1}/{len(runs)}] {describe(p)}")
-            yield execute(core, entries[p["optimizer"]], p, settings, progress)
+            entry = entries[p["optimizer"]]
+            yield _start_here(core, study, entry, p, settings, run_timeout_s, progress)
 
     return executor
 
@@ -153,20 +302,28 @@ def serial(
 _WORKER_CORES: Dict[Tuple[str, str], StudyCore] = {}
 
 
+def _core_of(study_path: str, study_text: str) -> StudyCore:
+    key = (study_path, study_text)
+    core = _WORKER_CORES.get(key)
+    if core is None:
+        core = _WORKER_CORES[key] = StudyCore.from_text(study_path, study_text)
+    return core
+
+
 def run_remote(
     study_path: str,
     study_text: str,
     entry: Mapping[str, Any],
     run: Mapping[str, Any],
     settings: Mapping[str, Any],
+    run_timeout_s: int,
 ) -> Ended:
     """:func:`execute` on a worker (a ``--jobs`` process or a Ray task), which needs only the
-    installed package: the study comes as its file's text."""
-    key = (study_path, study_text)
-    core = _WORKER_CORES.get(key)
-    if core is None:
-        core = _WORKER_CORES[key] = StudyCore.from_text(study_path, study_text)
-    return execute(core, entry, run, settings, False)
+    installed package: the study comes as its file's text. A plugin library's run executes in
+    a process of its own there too (:func:`isolated`, under ``run_timeout_s``)."""
+    if isolated_entry(entry):
+        return isolated((study_path, study_text), entry, run, settings, run_timeout_s, False)
+    return execute(_core_of(study_path, study_text), entry, run, settings, False)
 
 
 def _study_text(core: StudyCore) -> Tuple[str, str]:
@@ -180,20 +337,21 @@ def pool(
     entries: Mapping[str, Mapping[str, Any]],
     settings: Mapping[str, Any],
     jobs: int,
+    run_timeout_s: int,
 ) -> Executor:
     """``sb3``/``python`` runs in ``jobs`` worker processes (SB3 agents use one thread each),
-    plugin runs in this process while they train."""
+    plugin runs started from this process while they train (a bundled optimizer's here, a
+    plugin library's each in a process of its own)."""
 
     def executor(runs: List[Dict[str, Any]]) -> Iterator[Ended]:
         import concurrent.futures as cf
-        import multiprocessing
 
-        study_path, study_text = _study_text(core)
+        study = _study_text(core)
         ctx = multiprocessing.get_context("spawn")
         with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as workers:
             futures = {
                 workers.submit(
-                    run_remote, study_path, study_text, entries[p["optimizer"]], p, settings
+                    run_remote, *study, entries[p["optimizer"]], p, settings, run_timeout_s
                 ): p
                 for p in runs
                 if p["kind"] != "plugin"
@@ -202,7 +360,8 @@ def pool(
             try:
                 for p in runs:
                     if p["kind"] == "plugin":
-                        yield execute(core, entries[p["optimizer"]], p, settings, False)
+                        entry = entries[p["optimizer"]]
+                        yield _start_here(core, study, entry, p, settings, run_timeout_s, False)
                         # The workers' runs finished meanwhile are recorded now, not after
                         # every plugin run: an interrupt loses none of them.
                         for fut in [f for f in remaining if f.done()]:
@@ -245,9 +404,12 @@ def ray(
     settings: Mapping[str, Any],
     options: RayOptions,
     progress: bool,
+    run_timeout_s: int,
 ) -> Executor:
-    """Every run one Ray task (``num_cpus`` of its entry, Rust's thread pool sized to match).
-    A run's time is seen from here: since its submission."""
+    """Every run one Ray task (``num_cpus`` of its entry, Rust's thread pool sized to match); a
+    plugin library's run executes in a process of its own on its worker (:func:`run_remote`),
+    so its time limit counts from its start there, not from its submission. A run's time is
+    seen from here: since its submission."""
     ray_module = _import_ray()
     retries = options.max_retries
     if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
@@ -276,7 +438,9 @@ def ray(
                     name=f"gfsclik-run {p['optimizer']} seed {p['seed']}",
                     # The thread bound of every entry point (num_cpus may ask for more CPUs).
                     runtime_env={"env_vars": {"RAYON_NUM_THREADS": str(min(n, MAX_THREADS))}},
-                ).remote(study_path, study_text, entries[p["optimizer"]], p, settings)
+                ).remote(
+                    study_path, study_text, entries[p["optimizer"]], p, settings, run_timeout_s
+                )
                 pending[ref] = p
             submitted = time.perf_counter()
             cpus = ray_module.cluster_resources().get("CPU", 0)

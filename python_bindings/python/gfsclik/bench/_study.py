@@ -12,7 +12,13 @@ import os
 import sys
 from typing import Any, Dict, Optional, Sequence
 
-from gfsclik._core import StudyCore, StudyError
+from gfsclik._core import (
+    DEFAULT_RUN_TIMEOUT_S,
+    MAX_RUN_TIMEOUT_S,
+    StudyCore,
+    StudyError,
+    check_integer,
+)
 
 from . import _executors
 from ._executors import RayOptions, StudyRunsFailed
@@ -38,6 +44,7 @@ def run_study(
     jobs: int = 1,
     backend: str = "local",
     ray: Optional[RayOptions] = None,
+    run_timeout: Optional[int] = None,
 ) -> Dict[str, Any]:
     """Runs every unfinished run of the study file ``config`` and writes its leaderboard.
 
@@ -51,12 +58,18 @@ def run_study(
             whose stderr is a log still shows how far it is.
         save_policies: save each RL agent on the per-step env to ``<out>/policies/``.
         jobs: runs of ``sb3``/``python`` entries trained and evaluated at once, each in its own
-            process (SB3 agents use one thread each; plugin runs stay in this process, which
-            alone writes the records). Results do not depend on it.
+            process (SB3 agents use one thread each; plugin runs are started from this
+            process, which alone writes the records). Results do not depend on it.
         backend: ``"local"`` (this process and ``jobs`` workers) or ``"ray"``: every run is a
             Ray task on the cluster of ``ray`` (:class:`RayOptions`; default: a local Ray
             instance), this process alone writing the records; results do not depend on it.
         ray: the Ray backend's cluster address, retries and runtime environment.
+        run_timeout: the per-run time limit in seconds of a plugin library's run (default
+            ``DEFAULT_RUN_TIMEOUT_S``, 4 h; 1..=``MAX_RUN_TIMEOUT_S``; docs/LIMITS.md), as
+            ``gfsclik bench --run-timeout``. Every such run executes in a process of its own
+            (on Ray, on its worker); a crash of that process, or a run still going at the limit
+            (its process is then killed), is a failed run. A bundled optimizer's runs execute
+            where the executor puts them.
 
     Returns:
         The leaderboard (the content of ``leaderboard.json``).
@@ -65,8 +78,9 @@ def run_study(
         StudyError: a bad study file, a corrupt record file.
         ConfigError: a bad ``sb3`` or ``python`` entry (found when its first run starts).
         StudyInterrupted: Ctrl-C; finished runs are kept and the board is written.
-        StudyRunsFailed: runs that failed (their runner or evaluation raised, or, on Ray,
-            their worker kept dying after Ray's retries); each is a failure line of
+        StudyRunsFailed: runs that failed (their runner or evaluation raised, a plugin
+            library's process crashed or exceeded ``run_timeout``, or, on Ray, their worker
+            kept dying after Ray's retries); each is a failure line of
             ``runs.jsonl``, retried on resume; the others are recorded and the board is
             written.
     """
@@ -84,12 +98,16 @@ def run_study(
         )
     if ray is not None and backend != "ray":
         raise StudyError(f"Ray options {ray!r} given with backend {backend!r}: expected \"ray\"")
+    run_timeout_s = DEFAULT_RUN_TIMEOUT_S
+    if run_timeout is not None:
+        run_timeout_s = check_integer("run_timeout", run_timeout, 1, MAX_RUN_TIMEOUT_S, StudyError)
     core = StudyCore(os.fspath(config), None if out is None else os.fspath(out))
     # One writer per output directory (`<out>/.lock`): a second bench on it is refused.
     core.acquire_lock()
     try:
         return _run_locked(
-            core, only, report_only, progress, run_lines, save_policies, jobs, backend, ray
+            core, only, report_only, progress, run_lines, save_policies, jobs, backend, ray,
+            run_timeout_s,
         )
     finally:
         core.release_lock()
@@ -103,12 +121,14 @@ def _executor(
     jobs: int,
     backend: str,
     ray: Optional[RayOptions],
+    run_timeout_s: int,
 ) -> _executors.Executor:
     if backend == "ray":
-        return _executors.ray(core, entries, settings, ray or RayOptions(), progress)
+        options = ray or RayOptions()
+        return _executors.ray(core, entries, settings, options, progress, run_timeout_s)
     if jobs > 1:
-        return _executors.pool(core, entries, settings, jobs)
-    return _executors.serial(core, entries, settings, progress)
+        return _executors.pool(core, entries, settings, jobs, run_timeout_s)
+    return _executors.serial(core, entries, settings, progress, run_timeout_s)
 
 
 def _run_locked(
@@ -121,6 +141,7 @@ def _run_locked(
     jobs: int,
     backend: str,
     ray: Optional[RayOptions],
+    run_timeout_s: int,
 ) -> Dict[str, Any]:
     """The body of :func:`run_study`, holding the output directory's lock."""
     entries = {e["id"]: e for e in core.entries()}
@@ -153,7 +174,9 @@ def _run_locked(
                     progress or run_lines,
                     f"completed {completed} record(s) with their zero-shot evaluation",
                 )
-            executor = _executor(core, entries, settings, progress, jobs, backend, ray)
+            executor = _executor(
+                core, entries, settings, progress, jobs, backend, ray, run_timeout_s
+            )
             result = core.run(executor, list(only), lambda line: say(run_lines, line))
         except KeyboardInterrupt:
             result["interrupted"] = True
