@@ -41,14 +41,6 @@ fn run_here(
     RunEnd::of(study.execute_run(evaluator, p, None, bars, stop))
 }
 
-/// Why a run past the per-run time limit failed (both ways of executing a run say it alike).
-fn over_limit(timeout: Duration) -> String {
-    format!(
-        "the run exceeded the per-run time limit of {} s (--run-timeout; docs/LIMITS.md): it was ended",
-        timeout.as_secs()
-    )
-}
-
 /// Runs a bundled optimizer's run in this process under the per-run time limit: a watcher
 /// raises the run's own stop flag at the limit (or at Ctrl-C), which the driver checks before
 /// every batch of candidates (a bundled optimizer's calls return within their documented
@@ -90,7 +82,7 @@ fn run_here_limited(
         end
     });
     if expired.load(Ordering::SeqCst) && !STOP.load(Ordering::SeqCst) {
-        return RunEnd::Failed(over_limit(timeout));
+        return RunEnd::Failed(study::run::time_limit_stop(timeout.as_secs()));
     }
     end
 }
@@ -121,21 +113,6 @@ fn run_one(args: &BenchArgs, study: &Study, key: &str, output: &Path) -> Result<
     let text = serde_json::to_string(&outcome)?;
     gfsclik_study::files::write_all_atomic(&[(output, text.as_bytes())])?;
     Ok(String::new())
-}
-
-/// The name of a signal that ends a crashed run's process.
-fn signal_name(signal: i32) -> String {
-    let name = match signal {
-        4 => "SIGILL",
-        6 => "SIGABRT",
-        7 => "SIGBUS",
-        8 => "SIGFPE",
-        9 => "SIGKILL",
-        11 => "SIGSEGV",
-        15 => "SIGTERM",
-        _ => return format!("signal {signal}"),
-    };
-    format!("signal {signal} ({name})")
 }
 
 /// Runs one planned run of a plugin library in a process of its own (this binary with the
@@ -202,20 +179,16 @@ fn run_isolated(
         .transpose();
     let _ = std::fs::remove_file(&output);
     let Some(status) = status else {
-        return Ok(RunEnd::Failed(over_limit(timeout)));
+        return Ok(RunEnd::Failed(study::run::time_limit_failure(
+            timeout.as_secs(),
+        )));
     };
     if status.code() == Some(130) || STOP.load(Ordering::SeqCst) {
         return Ok(RunEnd::Interrupted);
     }
     let failed_process = || {
         use std::os::unix::process::ExitStatusExt;
-        match (status.signal(), status.code()) {
-            (Some(signal), _) => format!("the run's process was killed by {}", signal_name(signal)),
-            (None, Some(code)) => {
-                format!("the run's process exited with status {code} without an outcome")
-            }
-            (None, None) => "the run's process ended without an outcome".to_string(),
-        }
+        study::run::process_failure(status.signal(), status.code())
     };
     let text = match written {
         Ok(Some(text)) if status.success() => text,
@@ -368,7 +341,7 @@ fn probe_load(args: &BenchArgs, run_timeout: Duration) -> Result<()> {
             Some(signal) => bail!(
                 "loading `{}` crashed the process that checks it ({}): {libraries} aborted or                  crashed in its initializer or its `create`{said}",
                 args.config.display(),
-                signal_name(signal)
+                study::run::signal_name(signal)
             ),
             None => Ok(()),
         },

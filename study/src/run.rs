@@ -77,6 +77,54 @@ impl RunEnd {
     }
 }
 
+/// The failure of a run executed in a process of its own (a plugin library's run in `gfsclik
+/// bench` and `python -m gfsclik.bench`) that was still running at the per-run time limit of
+/// `limit_s` seconds (`--run-timeout`, [`crate::limits::DEFAULT_RUN_TIMEOUT_S`]) and was ended:
+/// the words both front ends record.
+pub fn time_limit_failure(limit_s: u64) -> String {
+    time_limit(limit_s, "its process was ended")
+}
+
+/// The failure of a run executed in the host (a bundled optimizer's in `gfsclik bench`) that
+/// reached the per-run time limit of `limit_s` seconds and was stopped before its next batch.
+pub fn time_limit_stop(limit_s: u64) -> String {
+    time_limit(limit_s, "it was stopped before its next batch")
+}
+
+fn time_limit(limit_s: u64, ended: &str) -> String {
+    format!(
+        "the run exceeded the per-run time limit of {limit_s} s (--run-timeout; docs/LIMITS.md): {ended}"
+    )
+}
+
+/// The failure of a run executed in a process of its own whose process ended without an
+/// outcome: killed by `signal`, or exited with status `code` (either may be unknown): the words
+/// both front ends record (`the run's process was killed by signal 6 (SIGABRT)`).
+pub fn process_failure(signal: Option<i32>, code: Option<i32>) -> String {
+    match (signal, code) {
+        (Some(signal), _) => format!("the run's process was killed by {}", signal_name(signal)),
+        (None, Some(code)) => {
+            format!("the run's process exited with status {code} without an outcome")
+        }
+        (None, None) => "the run's process ended without an outcome".to_string(),
+    }
+}
+
+/// The name of a signal that ends a crashed process: `signal 6 (SIGABRT)`.
+pub fn signal_name(signal: i32) -> String {
+    let name = match signal {
+        4 => "SIGILL",
+        6 => "SIGABRT",
+        7 => "SIGBUS",
+        8 => "SIGFPE",
+        9 => "SIGKILL",
+        11 => "SIGSEGV",
+        15 => "SIGTERM",
+        _ => return format!("signal {signal}"),
+    };
+    format!("signal {signal} ({name})")
+}
+
 /// One run that ended.
 #[derive(Debug)]
 pub struct Finished {
