@@ -104,6 +104,48 @@ fn resume_and_report_only_refuse_a_merged_record_file_naming_the_lines() {
     );
 }
 
+#[test]
+fn report_only_without_records_is_an_error_that_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    fs::write(dir.path().join("study.toml"), TINY.replace("SEEDS", "1")).unwrap();
+    let args = [
+        "bench",
+        "--config",
+        "study.toml",
+        "--report-only",
+        "--no-progress",
+    ];
+    // No output directory yet: refused, and none is made.
+    let err = fails(&args, dir.path());
+    assert!(
+        err.contains("results/runs.jsonl` is missing")
+            && err.contains("run the study first (the same command without --report-only)"),
+        "{err}"
+    );
+    assert!(!dir.path().join("results").exists(), "{err}");
+    // An output directory holding a board but no records: the board is left as it was.
+    let out = dir.path().join("results");
+    fs::create_dir(&out).unwrap();
+    fs::write(out.join("leaderboard.json"), "an older board").unwrap();
+    let err = fails(&args, dir.path());
+    assert!(err.contains("runs.jsonl` is missing"), "{err}");
+    assert_eq!(
+        common::files_in(&out),
+        vec![out.join("leaderboard.json")],
+        "{err}"
+    );
+    assert_eq!(
+        fs::read_to_string(out.join("leaderboard.json")).unwrap(),
+        "an older board"
+    );
+    // With the records the report is made.
+    ok(
+        &["bench", "--config", "study.toml", "--no-progress"],
+        dir.path(),
+    );
+    ok(&args, dir.path());
+}
+
 const TINY: &str = "name = \"tiny\"\nout = \"results\"\nseeds = SEEDS\nbudget = 12\nmonte_carlo = 2\n\n[[optimizers]]\nid = \"ga\"\nconfig = { population_size = 6 }\n";
 
 #[cfg(unix)]

@@ -402,6 +402,13 @@ impl StudyCore {
         Ok(list)
     }
 
+    /// Fails (StudyError) unless the output directory has a `runs.jsonl` (the study crate's
+    /// `Study::require_records`): what a report of the records alone (`run_study(...,
+    /// report_only=True)`, `--report-only`) checks before it creates or writes anything.
+    fn require_records(&self) -> PyResult<()> {
+        self.study.require_records().map_err(err)
+    }
+
     /// Records in `runs.jsonl` that belong to no run of this study.
     fn foreign_records(&self) -> PyResult<usize> {
         let file = self.study.open_records().map_err(err)?;

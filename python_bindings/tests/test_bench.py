@@ -296,6 +296,28 @@ def test_a_changed_study_makes_the_board_stale(tmp_path: pathlib.Path) -> None:
         check_study(path)
 
 
+def test_report_only_without_records_is_an_error_that_writes_nothing(
+    tmp_path: pathlib.Path,
+) -> None:
+    path = _study(tmp_path)
+    out = tmp_path / "results"
+    missing = r"results/runs.jsonl` is missing: .* run the study first \(the same command without --report-only\)"
+    with pytest.raises(gfsclik.StudyError, match=missing):
+        run_study(path, report_only=True, progress=False)
+    assert not out.exists()  # not even the output directory or its lock
+    # A board without records beside it is left as it was; the command line says the same.
+    out.mkdir()
+    (out / "leaderboard.json").write_text("an older board")
+    res = subprocess.run(
+        [sys.executable, "-m", "gfsclik.bench", "--config", str(path), "--report-only"],
+        capture_output=True, text=True,
+    )
+    assert res.returncode == 1 and "Traceback" not in res.stderr, res.stderr
+    assert "runs.jsonl` is missing" in res.stderr and res.stdout == "", res
+    assert sorted(p.name for p in out.iterdir()) == ["leaderboard.json"]
+    assert (out / "leaderboard.json").read_text() == "an older board"
+
+
 def test_the_command_line(tmp_path: pathlib.Path) -> None:
     run = lambda *a: subprocess.run(  # noqa: E731
         [sys.executable, "-m", "gfsclik.bench", *a], capture_output=True, text=True, cwd=tmp_path

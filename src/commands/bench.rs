@@ -285,6 +285,10 @@ pub fn run(args: &BenchArgs) -> Result<String> {
         Some(s) => check_run_timeout("--run-timeout", i128::from(s))?,
         None => DEFAULT_RUN_TIMEOUT_S,
     });
+    if args.report_only {
+        // Nothing to report from: an error, before the output directory is made or written.
+        study.require_records()?;
+    }
     std::fs::create_dir_all(&study.out)
         .with_context(|| format!("cannot create output directory `{}`", study.out.display()))?;
     // One writer per output directory, until this function returns.

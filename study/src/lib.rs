@@ -171,6 +171,22 @@ impl Study {
         Ok(file)
     }
 
+    /// Fails unless the output directory has a record file: what a report of the records
+    /// alone (`gfsclik bench --report-only`, `python -m gfsclik.bench --report-only`) checks
+    /// first, before it creates or writes anything, since without records it would write an
+    /// empty board. A record file without records (every run failed or none finished yet) is
+    /// reported as it is.
+    pub fn require_records(&self) -> Result<()> {
+        let path = self.out.join(RecordFile::NAME);
+        if path.symlink_metadata().is_err() {
+            return Err(StudyError::invalid(format!(
+                "`{}` is missing: --report-only rebuilds the board from the study's records, and there are none (a study not run yet, or another output directory?); run the study first (the same command without --report-only); nothing was written",
+                path.display()
+            )));
+        }
+        Ok(())
+    }
+
     /// Checks that `record` is the record of planned run `run` (of `entry`): the fields its run
     /// key stands for, as the study gives them (see [`check_records`]).
     pub fn check_record(&self, run: &PlannedRun, entry: &Entry, record: &RunRecord) -> Result<()> {

@@ -62,7 +62,8 @@ def run_study(
         The leaderboard (the content of ``leaderboard.json``).
 
     Raises:
-        StudyError: a bad study file, a corrupt record file.
+        StudyError: a bad study file, a corrupt record file; with ``report_only``, no record
+            file (nothing is written).
         ConfigError: a bad ``sb3`` or ``python`` entry (found when its first run starts).
         StudyInterrupted: Ctrl-C; finished runs are kept and the board is written.
         StudyRunsFailed: runs that failed (their runner or evaluation raised, or, on Ray,
@@ -85,6 +86,9 @@ def run_study(
     if ray is not None and backend != "ray":
         raise StudyError(f"Ray options {ray!r} given with backend {backend!r}: expected \"ray\"")
     core = StudyCore(os.fspath(config), None if out is None else os.fspath(out))
+    if report_only:
+        # Nothing to report from: an error, before the output directory is made or written.
+        core.require_records()
     # One writer per output directory (`<out>/.lock`): a second bench on it is refused.
     core.acquire_lock()
     try:
