@@ -317,7 +317,7 @@ impl Study {
         if !(output.wall_s.is_finite() && output.wall_s >= 0.0) {
             bail!(
                 "{run}: `wall_s` = {}: expected a finite number >= 0",
-                output.wall_s
+                gfsclik_env::error::fmt_num(output.wall_s)
             );
         }
         let start = Instant::now();

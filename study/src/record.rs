@@ -6,6 +6,7 @@ use crate::error::{bail, Result, ResultExt, StudyError};
 use crate::files;
 use crate::task::SetEvaluation;
 use gfsclik_env::episode::{EpisodeResult, EpisodeSummary};
+use gfsclik_env::error::fmt_num;
 use gfsclik_env::task::{Split, TaskName};
 use gfsclik_optimizer::StopReason;
 use serde::{Deserialize, Serialize, Serializer};
@@ -102,7 +103,9 @@ impl EpisodeMetrics {
             ("rmse", self.rmse),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(StudyError::value(name, v, "a finite number >= 0").context(what));
+                return Err(
+                    StudyError::value(name, fmt_num(v), "a finite number >= 0").context(what)
+                );
             }
         }
         Ok(())
@@ -202,7 +205,10 @@ impl InstanceResults {
                 .enumerate()
                 .find(|(_, v)| !(v.is_finite() && **v >= 0.0))
             {
-                bail!("`{what}.{name}[{i}]` = {v}: expected a finite number >= 0");
+                bail!(
+                    "`{what}.{name}[{i}]` = {}: expected a finite number >= 0",
+                    fmt_num(*v)
+                );
             }
         }
         if let Some((i, c)) = self
@@ -406,13 +412,17 @@ impl RunRecord {
         let mut last = (0u64, f64::INFINITY);
         for &(e, j) in &self.curve {
             if !(j.is_finite() && j >= 0.0) {
-                bail!("`curve` has J = {j} at {e} episodes: expected a finite number >= 0");
+                bail!(
+                    "`curve` has J = {} at {e} episodes: expected a finite number >= 0",
+                    fmt_num(j)
+                );
             }
             if e < last.0 || e > self.episodes || j > last.1 {
                 bail!(
-                    "`curve` point ({e}, {j}) after ({}, {}): expected episodes increasing up to {} and J not increasing",
+                    "`curve` point ({e}, {}) after ({}, {}): expected episodes increasing up to {} and J not increasing",
+                    fmt_num(j),
                     last.0,
-                    last.1,
+                    fmt_num(last.1),
                     self.episodes
                 );
             }
@@ -456,7 +466,7 @@ impl RunRecord {
             if !(e.mean_fitness.is_finite() && e.mean_fitness >= 0.0) {
                 bail!(
                     "`evaluation.{name}.mean_fitness` = {}: expected a finite number >= 0",
-                    e.mean_fitness
+                    fmt_num(e.mean_fitness)
                 );
             }
         }
@@ -503,7 +513,7 @@ impl RunRecord {
             if !(z.mean_fitness.is_finite() && z.mean_fitness >= 0.0) {
                 bail!(
                     "`evaluation.zero_shot.mean_fitness` = {}: expected a finite number >= 0",
-                    z.mean_fitness
+                    fmt_num(z.mean_fitness)
                 );
             }
         }
@@ -915,6 +925,64 @@ mod tests {
                 && e.contains(RECORD_SCHEMA),
             "{e}"
         );
+    }
+
+    #[test]
+    fn check_messages_print_huge_and_tiny_numbers_compactly() {
+        let record = committed_record();
+        let metrics = |effort| EpisodeMetrics {
+            fitness: 1.0,
+            effort,
+            rmse: 0.5,
+            joint_limit_violated: false,
+            tracking_limit_exceeded: false,
+        };
+        // Each edit puts `v` in a checked field; the message must show it as `{v}` reads in
+        // the compact format (`-1e300`, not 301 digits; `-1e-300`, not 300 zeros).
+        type Edit = Box<dyn Fn(&mut RunRecord, f64)>;
+        let edits: Vec<(Edit, &str)> = vec![
+            (
+                Box::new(|r: &mut RunRecord, v: f64| r.evaluation.instances.heldout.rmse[3] = v),
+                "`evaluation.instances.heldout.rmse[3]` = {v}: expected",
+            ),
+            (
+                Box::new(|r: &mut RunRecord, v: f64| r.curve[0].1 = v),
+                "`curve` has J = {v} at",
+            ),
+            (
+                Box::new(|r: &mut RunRecord, v: f64| r.evaluation.heldout.mean_fitness = v),
+                "`evaluation.heldout.mean_fitness` = {v}: expected",
+            ),
+            (
+                Box::new(|r: &mut RunRecord, v: f64| r.evaluation.train_set.mean_fitness = v),
+                "`evaluation.train_set.mean_fitness` = {v}: expected",
+            ),
+            (
+                Box::new(move |r: &mut RunRecord, v: f64| r.evaluation.test = Some(metrics(v))),
+                "`effort` = {v}: expected",
+            ),
+            // A J above the one before it: both points are named.
+            (
+                Box::new(|r: &mut RunRecord, v: f64| {
+                    r.curve = vec![(1, -v), (r.episodes, -2.0 * v)]
+                }),
+                "`curve` point (EPISODES, -2{v}) after (1, -{v}): expected",
+            ),
+        ];
+        for (edit, expected) in &edits {
+            for (v, shown) in [(-1e300, "-1e300"), (-1e-300, "-1e-300")] {
+                let mut bad = record.clone();
+                edit(&mut bad, v);
+                let e = bad.check().unwrap_err().chain();
+                let want = expected
+                    .replace("-2{v}", &shown.replacen("-1", "2", 1))
+                    .replace("-{v}", &shown.replacen('-', "", 1))
+                    .replace("{v}", shown)
+                    .replace("EPISODES", &record.episodes.to_string());
+                assert!(e.contains(&want), "expected {want:?} in: {e}");
+                assert!(!e.contains("0000000000") && e.len() < 300, "{e}");
+            }
+        }
     }
 
     #[test]
