@@ -99,6 +99,17 @@ pub fn fmt_num(v: f64) -> String {
     }
 }
 
+/// Formats a byte count for a message in GiB: one decimal, in scientific notation with three
+/// significant digits when huge (`7.2 GiB`, `4 GiB`, `4.98e15 GiB`).
+pub fn fmt_gib(bytes: f64) -> String {
+    let gib = bytes / f64::from(1u32 << 30);
+    if gib.abs() >= 1e9 {
+        format!("{gib:.2e} GiB")
+    } else {
+        format!("{} GiB", fmt_num((gib * 10.0).round() / 10.0))
+    }
+}
+
 /// Shorthand used across the crate.
 pub type Result<T, E = EnvError> = std::result::Result<T, E>;
 

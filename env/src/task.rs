@@ -48,7 +48,7 @@ use crate::config::Config;
 use crate::control::{ConstantScheduler, FuzzyScheduler};
 use crate::effects::{Effects, Push};
 use crate::episode::{self, EpisodeResult, EpisodeSummary, PreparedScenario};
-use crate::error::{check_range, fmt_num, EnvError, Result};
+use crate::error::{check_range, fmt_gib, fmt_num, EnvError, Result};
 use crate::genome::Genome;
 use crate::limits::check_count;
 use crate::scenario::{self, PlantMismatch, Scenario, ScenarioId};
@@ -1142,19 +1142,18 @@ pub fn check_set_bytes(
         .iter()
         .map(|id| longest_duration_s(cfg, id))
         .fold(0.0, f64::max);
-    let gib = |b: f64| fmt_num((b / f64::from(1u32 << 30) * 10.0).round() / 10.0);
     Err(EnvError::InvalidParameter {
         name: "simulation.dt_s".into(),
         value: format!(
-            "{} with episodes of up to {} s: the {} instances of the {task}/{split} set would take about {} GiB of references",
+            "{} with episodes of up to {} s: the {} instances of the {task}/{split} set would take about {} of references",
             fmt_num(cfg.simulation.dt_s),
             fmt_num(longest),
             ids.len(),
-            gib(bytes)
+            fmt_gib(bytes)
         ),
         expected: format!(
-            "a set within {} GiB (task::MAX_SET_BYTES, docs/LIMITS.md): a larger `simulation.dt_s`, shorter durations or fewer instances",
-            gib(MAX_SET_BYTES as f64)
+            "a set within {} (task::MAX_SET_BYTES, docs/LIMITS.md): a larger `simulation.dt_s`, shorter durations or fewer instances",
+            fmt_gib(MAX_SET_BYTES as f64)
         ),
     })
 }

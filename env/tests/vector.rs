@@ -489,6 +489,28 @@ fn the_number_of_envs_is_checked_before_anything_is_built() {
             "{text}"
         );
     }
+    // Past the cap, whatever the size: the memory it would take, compactly.
+    for (n, estimate) in [
+        (
+            1i128 << 64,
+            "18446744073709551616 (about 4.98e15 GiB at ~290 KB per sub-env)",
+        ),
+        (
+            1i128 << 31,
+            "2147483648 (about 580000 GiB at ~290 KB per sub-env)",
+        ),
+        (
+            1_000_000,
+            "1000000 (about 270.1 GiB at ~290 KB per sub-env)",
+        ),
+        (i128::MAX, "(about 4.60e34 GiB at ~290 KB per sub-env)"),
+    ] {
+        let text = check_num_envs(n).unwrap_err().to_string();
+        assert!(
+            text.contains(estimate) && text.ends_with("expected an integer in 1..=4096"),
+            "{text}"
+        );
+    }
     let mut built = 0;
     let too_many = vec![RANDOM; MAX_ENVS + 1];
     let err = VectorEnv::new(&too_many, Autoreset::NextStep, |s| {

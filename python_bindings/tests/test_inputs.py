@@ -180,7 +180,8 @@ TOO_BIG = str(2**64)
         (lambda: GfsClikScheduleVectorEnv(2, decision_interval=2**64), ConfigError,
          f"`decision_interval` = {TOO_BIG}: expected"),
         (lambda: GfsClikVectorEnv(num_envs=2**64), ConfigError,
-         f"`num_envs` = {TOO_BIG}: expected an integer in 1..=4096"),
+         rf"`num_envs` = {TOO_BIG} \(about 4.98e15 GiB at ~290 KB per sub-env\): expected an "
+         r"integer in 1\.\.=4096"),
         (lambda: GfsClikVectorEnv(num_envs=2**200), ConfigError,
          f"`num_envs` = {2**200}: expected an integer in 1..=4096"),
         (lambda: GfsClikVectorEnv(num_envs=2.0), ConfigError,

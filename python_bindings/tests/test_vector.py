@@ -179,6 +179,29 @@ def test_bad_construction_raises_config_error(kwargs: Dict[str, Any], needle: st
         GfsClikScheduleVectorEnv(**kwargs)
 
 
+@pytest.mark.parametrize(
+    "num_envs,estimate",
+    [
+        (2**64, "about 4.98e15 GiB"),
+        (2**31, "about 580000 GiB"),
+        (10**6, "about 270.1 GiB"),
+        (2**127 - 1, "about 4.60e34 GiB"),
+    ],
+)
+@pytest.mark.parametrize("env_id", ["GfsClik-v0", "GfsClikSchedule-v0"])
+def test_a_huge_num_envs_is_refused_with_its_memory_estimate_before_allocation(
+    env_id: str, num_envs: int, estimate: str
+) -> None:
+    # The count, the memory it would take and the bound, raised before any sub-env is built
+    # (a 2**64-sub-env allocation would never return; 10**6 would take the machine's memory).
+    match = rf"`num_envs` = {num_envs} \({estimate} at ~290 KB per sub-env\): expected an integer in 1\.\.=4096"
+    with pytest.raises(ConfigError, match=match):
+        gymnasium.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point")
+    core = GenomeVectorCore if env_id == "GfsClik-v0" else ScheduleVectorCore
+    with pytest.raises(ConfigError, match=match):
+        core(num_envs)
+
+
 def test_bad_genome_reward_raises_config_error() -> None:
     with pytest.raises(ConfigError, match="neg_log_j"):
         GfsClikVectorEnv(2, reward="-J")

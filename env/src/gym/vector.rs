@@ -24,7 +24,7 @@ use super::{
 };
 use crate::config::Config;
 use crate::episode::EpisodeResult;
-use crate::error::{EnvError, Result};
+use crate::error::{fmt_gib, EnvError, Result};
 use rayon::prelude::*;
 use std::fmt::Display;
 use std::str::FromStr;
@@ -47,19 +47,22 @@ pub const SUB_ENV_BYTES: usize = 290_000;
 /// per worker; it changes when work runs, never what it computes.
 pub const WARM_SPIN: Duration = Duration::from_micros(500);
 
-/// Checks a requested number of sub-envs against 1..=[`MAX_ENVS`], before anything is built.
+/// Checks a requested number of sub-envs against 1..=[`MAX_ENVS`], before anything is built. A
+/// count past the cap, whatever its size (`2**64` from Python too), is refused with the memory
+/// it would take at [`SUB_ENV_BYTES`] each.
 pub fn check_num_envs<T>(requested: T) -> Result<usize>
 where
-    T: TryInto<usize> + Display + Copy,
+    T: TryInto<i128> + Display + Copy,
 {
-    let n: Option<usize> = requested.try_into().ok();
-    n.filter(|n| (1..=MAX_ENVS).contains(n))
+    let n: Option<i128> = requested.try_into().ok();
+    n.filter(|n| (1..=MAX_ENVS as i128).contains(n))
+        .and_then(|n| usize::try_from(n).ok())
         .ok_or_else(|| EnvError::InvalidParameter {
             name: "num_envs".into(),
             value: match n {
-                Some(n) if n > MAX_ENVS => format!(
-                    "{requested} (about {:.1} GiB at ~{} KB per sub-env)",
-                    n as f64 * SUB_ENV_BYTES as f64 / f64::from(1u32 << 30),
+                Some(n) if n > MAX_ENVS as i128 => format!(
+                    "{requested} (about {} at ~{} KB per sub-env)",
+                    fmt_gib(n as f64 * SUB_ENV_BYTES as f64),
                     SUB_ENV_BYTES / 1000
                 ),
                 _ => requested.to_string(),
