@@ -1211,7 +1211,8 @@ impl TaskSet {
         Self::from_ids_until(cfg, task, split, ids, &AtomicBool::new(false))
     }
 
-    fn from_ids_until(
+    /// [`Self::from_ids`] that can be stopped, as [`Self::build_until`].
+    pub fn from_ids_until(
         cfg: &Config,
         task: TaskName,
         split: Split,
@@ -1258,11 +1259,27 @@ impl TaskSet {
 
     /// Every instance's episode under the fuzzy schedule of `genome`, in order, in parallel.
     pub fn run_genome(&self, genome: &Genome, record_trace: bool) -> Vec<EpisodeResult> {
+        self.run_genome_until(genome, record_trace, &AtomicBool::new(false))
+            .unwrap_or_default()
+    }
+
+    /// [`Self::run_genome`] that can be stopped: every episode first looks at `stop`, so `None`
+    /// is returned within about one episode per worker thread after it is raised. Unstopped,
+    /// the episodes are [`Self::run_genome`]'s.
+    pub fn run_genome_until(
+        &self,
+        genome: &Genome,
+        record_trace: bool,
+        stop: &AtomicBool,
+    ) -> Option<Vec<EpisodeResult>> {
         self.instances
             .par_iter()
             .map(|inst| {
+                if stop.load(Ordering::Relaxed) {
+                    return None;
+                }
                 let mut s = FuzzyScheduler::new(genome.clone(), self.gain_scale);
-                episode::run(&inst.prepared, &mut s, record_trace)
+                Some(episode::run(&inst.prepared, &mut s, record_trace))
             })
             .collect()
     }
@@ -1642,6 +1659,13 @@ mod tests {
             by_threads[0]
         );
         assert_eq!(set.fitness_of_until(&genomes, &AtomicBool::new(true)), None);
+        assert_eq!(
+            set.run_genome_until(&genomes[0], false, &never),
+            Some(set.run_genome(&genomes[0], false))
+        );
+        assert!(set
+            .run_genome_until(&genomes[0], false, &AtomicBool::new(true))
+            .is_none());
         let stopped = TaskSet::build_until(
             &cfg,
             TaskName::Payload,

@@ -31,6 +31,20 @@ fn progress_sink(progress: bool) -> Box<dyn Progress> {
     }
 }
 
+/// Runs `work(stop)` with the interpreter released, Ctrl-C raising `stop`
+/// ([`crate::signals::interruptible`]): a study error raises `StudyError`, a stop
+/// `KeyboardInterrupt` (or what the signal handler raises).
+fn stoppable<T: Send>(
+    py: Python<'_>,
+    work: impl FnOnce(&AtomicBool) -> Result<T, gfsclik_study::StudyError> + Send,
+) -> PyResult<T> {
+    crate::signals::interruptible(py, |stop| match work(stop) {
+        Err(e) if e.is_interrupted() => None,
+        other => Some(other),
+    })?
+    .map_err(err)
+}
+
 fn create_out(study: &Study) -> Result<(), gfsclik_study::StudyError> {
     std::fs::create_dir_all(&study.out)
         .map_err(|e| gfsclik_study::StudyError::io("create output directory", &study.out, e))
@@ -170,15 +184,27 @@ fn short_repr(value: &Bound<'_, PyAny>) -> String {
 /// lists them) returns an iterator of `(run_key, "done", record_json, files, seconds)` or
 /// `(run_key, "failed", message, {}, seconds)` tuples, one per run as it ends (`files`: paths
 /// relative to the output directory → bytes). `KeyboardInterrupt` from it stops the loop as an
-/// interrupt; any other exception is kept and re-raised once the loop has stopped.
-struct PyExecutor<'py> {
+/// interrupt; any other exception is kept and re-raised once the loop has stopped. Between
+/// runs the loop looks for signals, and for a `KeyboardInterrupt` the log raised
+/// (`interrupted`), before it asks for the next run.
+struct PyExecutor<'py, 'a> {
     py: Python<'py>,
     factory: Bound<'py, PyAny>,
     iter: Option<Bound<'py, pyo3::types::PyIterator>>,
     raised: Option<PyErr>,
+    interrupted: &'a std::cell::Cell<bool>,
 }
 
-impl PyExecutor<'_> {
+/// How [`study::Executor::next`] reports an interrupt: the loop stops, nothing more recorded.
+fn interrupt() -> study::Finished {
+    study::Finished {
+        run_key: String::new(),
+        end: study::RunEnd::Interrupted,
+        seconds: 0.0,
+    }
+}
+
+impl PyExecutor<'_, '_> {
     fn keep(&mut self, e: PyErr) -> gfsclik_study::StudyError {
         let message = e.value(self.py).to_string();
         self.raised = Some(e);
@@ -243,7 +269,7 @@ impl PyExecutor<'_> {
     }
 }
 
-impl study::Executor for PyExecutor<'_> {
+impl study::Executor for PyExecutor<'_, '_> {
     fn start(&mut self, runs: &[PlannedRun]) -> gfsclik_study::Result<()> {
         let list = PyList::empty(self.py);
         let made = (|| -> PyResult<Bound<'_, pyo3::types::PyIterator>> {
@@ -262,6 +288,17 @@ impl study::Executor for PyExecutor<'_> {
     }
 
     fn next(&mut self) -> gfsclik_study::Result<Option<study::Finished>> {
+        // A Ctrl-C that came while the loop recorded the last run stops it here, before the
+        // executor starts another.
+        if let Err(e) = self.py.check_signals() {
+            if !e.is_instance_of::<pyo3::exceptions::PyKeyboardInterrupt>(self.py) {
+                return Err(self.keep(e));
+            }
+            self.interrupted.set(true);
+        }
+        if self.interrupted.get() {
+            return Ok(Some(interrupt()));
+        }
         let Some(iter) = self.iter.as_mut() else {
             return Ok(None);
         };
@@ -272,11 +309,7 @@ impl study::Executor for PyExecutor<'_> {
         let item = match item {
             Ok(item) => item,
             Err(e) if e.is_instance_of::<pyo3::exceptions::PyKeyboardInterrupt>(self.py) => {
-                return Ok(Some(study::Finished {
-                    run_key: String::new(),
-                    end: study::RunEnd::Interrupted,
-                    seconds: 0.0,
-                }))
+                return Ok(Some(interrupt()))
             }
             Err(e) => return Err(self.keep(e)),
         };
@@ -416,11 +449,12 @@ impl StudyCore {
     }
 
     /// Executes planned run `run_key` and records nothing: its entry's runner trains it (a
-    /// plugin entry in Rust, the interpreter released and Ctrl-C seen within about an
-    /// episode; an `sb3` or `python` entry by `train(entry, run)`, which returns the run's
-    /// output as JSON text), then its solution is evaluated. Returns the record as JSON text:
-    /// the unit every executor of `python -m gfsclik.bench` runs, here or on a worker. What
-    /// `train` raises is raised as is.
+    /// plugin entry in Rust; an `sb3` or `python` entry by `train(entry, run)`, which returns
+    /// the run's output as JSON text), then its solution is evaluated. Every part in Rust runs
+    /// with the interpreter released and sees Ctrl-C within about an episode
+    /// (`KeyboardInterrupt`, nothing returned). Returns the record as JSON text: the unit
+    /// every executor of `python -m gfsclik.bench` runs, here or on a worker. What `train`
+    /// raises is raised as is.
     #[pyo3(signature = (run_key, train=None, progress=false))]
     fn execute_run(
         &self,
@@ -431,44 +465,54 @@ impl StudyCore {
     ) -> PyResult<String> {
         let (run, entry) = self.planned(run_key)?;
         let study = &self.study;
-        if entry.kind() == EntryKind::Plugin {
-            let record = crate::signals::interruptible(py, |stop| {
-                let evaluator = Evaluator::new(study);
-                let sink = progress_sink(progress);
-                match study.execute_run(&evaluator, &run, None, sink.as_ref(), stop) {
-                    Ok(None) => None,
-                    other => Some(other),
-                }
-            })?
-            .map_err(err)?
-            .ok_or_else(|| err(gfsclik_study::StudyError::Interrupted))?;
-            return serde_json::to_string(&record).map_err(|e| err(e.into()));
-        }
-        let Some(train) = train else {
-            return Err(StudyError::new_err(format!(
-                "run {run_key} is of a {} entry: expected its runner `train`",
-                run.kind.name()
-            )));
+        let output = if entry.kind() == EntryKind::Plugin {
+            None
+        } else {
+            let Some(train) = train else {
+                return Err(StudyError::new_err(format!(
+                    "run {run_key} is of a {} entry: expected its runner `train`",
+                    run.kind.name()
+                )));
+            };
+            // Python trains on this thread, where Ctrl-C raises in its code.
+            let raised = std::sync::Mutex::new(None);
+            let runner = PyRunner {
+                train: &train,
+                raised: &raised,
+            };
+            let sink = progress_sink(progress);
+            let never = AtomicBool::new(false);
+            let trained = study.train_run(
+                &Evaluator::new(study),
+                &run,
+                Some(&runner),
+                sink.as_ref(),
+                &never,
+            );
+            if let Some(e) = raised
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner)
+                .take()
+            {
+                return Err(e);
+            }
+            Some(
+                trained
+                    .map_err(err)?
+                    .ok_or_else(|| err(gfsclik_study::StudyError::Interrupted))?,
+            )
         };
-        let raised = std::sync::Mutex::new(None);
-        let runner = PyRunner {
-            train: &train,
-            raised: &raised,
-        };
-        let evaluator = Evaluator::new(study);
-        let sink = progress_sink(progress);
-        let stop = AtomicBool::new(false);
-        let result = study.execute_run(&evaluator, &run, Some(&runner), sink.as_ref(), &stop);
-        if let Some(e) = raised
-            .lock()
-            .unwrap_or_else(std::sync::PoisonError::into_inner)
-            .take()
-        {
-            return Err(e);
-        }
-        let record = result
-            .map_err(err)?
-            .ok_or_else(|| err(gfsclik_study::StudyError::Interrupted))?;
+        // The Rust part (a plugin's training, every evaluation), stopped by Ctrl-C.
+        let record = stoppable(py, |stop| {
+            let evaluator = Evaluator::until(study, stop);
+            let sink = progress_sink(progress);
+            match output {
+                None => study
+                    .execute_run(&evaluator, &run, None, sink.as_ref(), stop)?
+                    .ok_or(gfsclik_study::StudyError::Interrupted),
+                Some(output) => study.finish_planned_run(&evaluator, &run, output, sink.as_ref()),
+            }
+        })?;
         serde_json::to_string(&record).map_err(|e| err(e.into()))
     }
 
@@ -481,7 +525,10 @@ impl StudyCore {
     /// iterator of `(run_key, "done", record_json, files, seconds)` or `(run_key, "failed",
     /// message, {}, seconds)`, one per run as it ends (`files`: paths relative to the output
     /// directory → bytes, written atomically before the record). `KeyboardInterrupt` stops
-    /// the loop; any other exception is raised once it has stopped.
+    /// the loop; any other exception is raised once it has stopped. Ctrl-C stops it too,
+    /// wherever it comes: in the executor or the log, or while a run is recorded (the loop
+    /// looks for signals before it asks for the next run); a run is recorded whole or not at
+    /// all, and `interrupted` says so.
     ///
     /// Returns `{"ran": n, "interrupted": bool, "failed": [{"run_key", "optimizer",
     /// "scenario", "seed", "error"}, ...]}`. The board is not written (`report()`).
@@ -493,11 +540,13 @@ impl StudyCore {
         only: Vec<String>,
         log: Option<Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyAny>> {
+        let interrupted = std::cell::Cell::new(false);
         let mut ex = PyExecutor {
             py,
             factory: executor,
             iter: None,
             raised: None,
+            interrupted: &interrupted,
         };
         let mut log_error: Option<PyErr> = None;
         let result = self.writing(|| {
@@ -506,8 +555,15 @@ impl StudyCore {
             let todo = self.study.pending(&file, &selected)?;
             let mut line = |text: &str| {
                 if let Some(log) = &log {
-                    if let Err(e) = log.call1((text,)) {
-                        log_error.get_or_insert(e);
+                    match log.call1((text,)) {
+                        // Ctrl-C while the log ran: the loop stops before the next run.
+                        Err(e) if e.is_instance_of::<pyo3::exceptions::PyKeyboardInterrupt>(py) => {
+                            interrupted.set(true);
+                        }
+                        Err(e) => {
+                            log_error.get_or_insert(e);
+                        }
+                        Ok(_) => {}
                     }
                 }
             };
@@ -539,7 +595,9 @@ impl StudyCore {
     /// Completes the records of the entries `only` (every entry when empty) with the
     /// evaluation the study asks for and they lack (the `zero_shot` evaluation of a genome made
     /// before the study had `zero_shot`; `Study::complete_records`), in place and atomically.
-    /// Returns how many records were completed.
+    /// Returns how many records were completed. Ctrl-C stops it within about an episode
+    /// (`KeyboardInterrupt`); the file is rewritten atomically, so it is whole: as it was, or
+    /// completed.
     #[pyo3(signature = (only=Vec::new(), progress=false))]
     fn complete_records(
         &self,
@@ -547,9 +605,9 @@ impl StudyCore {
         only: Vec<String>,
         progress: bool,
     ) -> PyResult<usize> {
-        py.detach(|| {
+        stoppable(py, |stop| {
             self.writing(|| {
-                let evaluator = Evaluator::new(&self.study);
+                let evaluator = Evaluator::until(&self.study, stop);
                 let mut file = self.study.open_records()?;
                 let selected = |id: &str| only.is_empty() || only.iter().any(|o| o == id);
                 let sink = progress_sink(progress);
@@ -557,23 +615,23 @@ impl StudyCore {
                     .complete_records(&evaluator, &mut file, &selected, sink.as_ref())
             })
         })
-        .map_err(err)
     }
 
     /// Builds the leaderboard from the records, writes `leaderboard.json`, `LEADERBOARD.md` and
-    /// the figures atomically, and returns the board as JSON text.
+    /// the figures atomically, and returns the board as JSON text. Ctrl-C stops it within
+    /// about an episode (`KeyboardInterrupt`); the files are written together and atomically,
+    /// so they are as they were, or the new board.
     fn report(&self, py: Python<'_>) -> PyResult<String> {
         let study = &self.study;
-        py.detach(|| {
+        stoppable(py, |stop| {
             self.writing(|| {
                 let file = study.open_records()?;
-                let evaluator = Evaluator::new(study);
+                let evaluator = Evaluator::until(study, stop);
                 let board = leaderboard::build(study, &file, &evaluator, git_provenance(study))?;
                 board_report::write(study, &board)?;
                 Ok(serde_json::to_string(&board)?)
             })
         })
-        .map_err(err)
     }
 
     /// Takes the output directory's single-writer lock (creating the directory) and keeps it

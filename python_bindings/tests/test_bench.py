@@ -5,9 +5,13 @@ stop cleanly on Ctrl-C, and check their leaderboard; the rank-sum test matches s
 from __future__ import annotations
 
 import json
+import os
 import pathlib
+import signal
 import subprocess
 import sys
+import threading
+import time
 from typing import Any, List
 
 import numpy as np
@@ -19,6 +23,7 @@ from gfsclik._core import StudyCore, rank_sum
 from gfsclik.bench import (
     StudyInterrupted,
     StudyRunsFailed,
+    _executors,
     check_study,
     compare_studies,
     run_study,
@@ -284,6 +289,91 @@ def test_ctrl_c_keeps_finished_runs_and_resumes(tmp_path: pathlib.Path) -> None:
     assert info.value.board["rows"][0]["runs"] == 2
     assert "resume" in str(info.value)
     (tmp_path / "results" / "LEADERBOARD.md").read_text()  # the board was written
+
+
+# A `paths` held-out set of 10 000 instances: ~20 000 episodes to build and score it, tens of
+# seconds (what a Ctrl-C must not wait for).
+LONG_EVALUATION = """
+name = "long"
+out = "results"
+seeds = 1
+budget = 4
+tasks = ["paths"]
+
+[config]
+tasks.paths = { train_count = 2, heldout_count = 10000 }
+
+[[optimizers]]
+id = "local"
+kind = "python"
+factory = "test_bench:LocalSearch"
+"""
+
+
+def _ctrl_c_after(seconds: float) -> threading.Timer:
+    return threading.Timer(seconds, lambda: os.kill(os.getpid(), signal.SIGINT))
+
+
+@pytest.mark.parametrize("call", ["execute_run", "report"])
+def test_ctrl_c_stops_a_long_study_core_call_within_about_an_episode(
+    tmp_path: pathlib.Path, call: str
+) -> None:
+    path = tmp_path / "long.toml"
+    path.write_text(LONG_EVALUATION)
+    core = StudyCore(str(path))
+    (run,) = core.plan()
+    timer = _ctrl_c_after(0.5)
+    output = {
+        "episodes": 1, "stop_reason": "budget_exhausted", "curve": [[1, 1.0]], "wall_s": 0.0,
+        "solution": {"kind": "genome", "genome_raw": gfsclik.Genome.neutral().to_vector().tolist()},
+    }
+
+    def train(entry: Any, planned: Any) -> str:
+        # Trained at once: the Ctrl-C comes while Rust builds the sets and scores the genome.
+        timer.start()
+        return json.dumps(output)
+
+    started = time.perf_counter()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            if call == "execute_run":
+                core.execute_run(run["run_key"], train)
+            else:
+                timer.start()
+                core.report()
+        waited = time.perf_counter() - started - 0.5
+    finally:
+        timer.cancel()
+    assert waited < 5.0, f"{call} took {waited:.1f} s to see Ctrl-C"
+    # Nothing was written: no board, no record.
+    assert not (tmp_path / "results" / "leaderboard.json").exists()
+    assert not (tmp_path / "results" / "runs.jsonl").exists()
+
+
+def test_ctrl_c_in_the_log_of_the_study_loop_stops_it_before_the_next_run(
+    tmp_path: pathlib.Path,
+) -> None:
+    path = _study(tmp_path)
+    core = StudyCore(str(path))
+    entries = {e["id"]: e for e in core.entries()}
+    settings = {
+        "budget": core.budget, "config": json.loads(core.config_json), "save_policies": False,
+        "test_scenario": core.test_scenario, "monte_carlo_count": core.monte_carlo,
+    }
+    started: List[str] = []
+
+    def executor(runs: List[dict]) -> Any:
+        for p in runs:
+            started.append(p["run_key"])
+            yield _executors.execute(core, entries[p["optimizer"]], p, settings, False)
+
+    def log(line: str) -> None:
+        raise KeyboardInterrupt  # a Ctrl-C while the line of the first finished run is shown
+
+    result = core.run(executor, ["ga"], log)
+    # The first run is recorded whole; the second never starts.
+    assert result == {"ran": 1, "interrupted": True, "failed": []}
+    assert len(started) == 1 and len(_records(tmp_path / "results")) == 1
 
 
 def test_a_changed_study_makes_the_board_stale(tmp_path: pathlib.Path) -> None:

@@ -94,7 +94,8 @@ pub enum StudyError {
         /// Which run or file differs, and the first differing field.
         message: String,
     },
-    /// A plugin run was interrupted by the stop flag (interrupted runs are not recorded).
+    /// Work was stopped by its stop flag (Ctrl-C): a plugin run, or the evaluation of a run,
+    /// a record or a board (nothing of it is recorded or written).
     #[error("the run was interrupted")]
     Interrupted,
     /// Drawing a figure failed.
@@ -171,6 +172,12 @@ impl StudyError {
             next = e.source();
         }
         text
+    }
+
+    /// Whether the error is a stop on request ([`StudyError::Interrupted`], with or without
+    /// context), not a failure.
+    pub fn is_interrupted(&self) -> bool {
+        matches!(self.root(), Self::Interrupted)
     }
 
     /// The innermost error of the chain that is a [`StudyError`] (itself when it has no

@@ -4,7 +4,7 @@
 //! produced it.
 
 use crate::comparison::wins;
-use crate::error::{bail, Result, ResultExt};
+use crate::error::{bail, Result, ResultExt, StudyError};
 use crate::objective::Objective;
 use crate::optimizers;
 use crate::progress::Progress;
@@ -19,6 +19,7 @@ use crate::train::{execute, source_text, TrainSpec};
 use gfsclik_env::genome::Genome;
 use gfsclik_env::scenario::ScenarioId;
 use gfsclik_env::task::{Split, TaskSet};
+use gfsclik_env::EnvError;
 use gfsclik_optimizer::StopReason;
 use serde::Deserialize;
 use serde_json::{json, Value};
@@ -33,14 +34,28 @@ use std::time::Instant;
 pub struct Evaluator<'a> {
     study: &'a Study,
     sets: Mutex<HashMap<(RunTarget, Split), Arc<TaskSet>>>,
+    /// Looked at before every episode of a set's build and of a solution's evaluation.
+    stop: &'a AtomicBool,
 }
+
+/// The stop flag of an evaluator that is never stopped.
+static NEVER: AtomicBool = AtomicBool::new(false);
 
 impl<'a> Evaluator<'a> {
     /// An evaluator for `study`.
     pub fn new(study: &'a Study) -> Self {
+        Self::until(study, &NEVER)
+    }
+
+    /// An evaluator for `study` that `stop` stops: once it is raised, every set build and
+    /// evaluation fails with [`StudyError::Interrupted`] within about one
+    /// episode per worker thread (what the Python bindings give their calls at Ctrl-C).
+    /// Unstopped, its results are [`Self::new`]'s.
+    pub fn until(study: &'a Study, stop: &'a AtomicBool) -> Self {
         Self {
             study,
             sets: Mutex::new(HashMap::new()),
+            stop,
         }
     }
 
@@ -62,10 +77,19 @@ impl<'a> Evaluator<'a> {
                 Some(set) => set,
                 None => {
                     // Built outside the lock: two threads may both build it, identically.
-                    let set = Arc::new(
-                        TaskSet::from_ids(&self.study.config, target.task, split, &ids)
-                            .with_context(|| format!("cannot build the {split} set of {target}"))?,
-                    );
+                    let set = TaskSet::from_ids_until(
+                        &self.study.config,
+                        target.task,
+                        split,
+                        &ids,
+                        self.stop,
+                    )
+                    .map_err(|e| match e {
+                        EnvError::Stopped => StudyError::Interrupted,
+                        e => StudyError::from(e)
+                            .context(format!("cannot build the {split} set of {target}")),
+                    })?;
+                    let set = Arc::new(set);
                     self.lock().entry(key).or_insert(set).clone()
                 }
             };
@@ -91,14 +115,16 @@ impl<'a> Evaluator<'a> {
         progress: &dyn Progress,
     ) -> Result<Evaluation> {
         let [train, heldout] = self.sets(target)?;
-        let run = |set: &TaskSet| -> Vec<EpisodeMetrics> {
-            set.run_genome(genome, false)
+        let run = |set: &TaskSet| -> Result<Vec<EpisodeMetrics>> {
+            Ok(set
+                .run_genome_until(genome, false, self.stop)
+                .ok_or(StudyError::Interrupted)?
                 .iter()
                 .map(EpisodeMetrics::from)
-                .collect()
+                .collect())
         };
         progress.begin("held-out set (solution)", heldout.len() as u64);
-        let (train_runs, heldout_runs) = (run(&train), run(&heldout));
+        let (train_runs, heldout_runs) = (run(&train)?, run(&heldout)?);
         progress.finish(&format!("{} instances", heldout.len()));
         let mut evaluation = self.evaluation(target, train_runs, heldout_runs)?;
         if let Some((eval, instances)) = self.zero_shot(target, genome, progress)? {
@@ -136,7 +162,7 @@ impl<'a> Evaluator<'a> {
             return Ok(None);
         };
         progress.begin(&format!("zero-shot to {}", set.task), set.len() as u64);
-        let (runs, evaluation) = crate::task::evaluate_genome(&set, genome)?;
+        let (runs, evaluation) = crate::task::evaluate_genome_until(&set, genome, self.stop)?;
         progress.finish(&format!("{} instances", set.len()));
         Ok(Some((evaluation, InstanceResults::of(&runs))))
     }

@@ -64,7 +64,8 @@ pub enum RunEnd {
 
 impl RunEnd {
     /// How a run executed here ended, from [`Study::execute_run`]'s result: its record (no
-    /// files), an interrupt (`Ok(None)`), or its error as a failure.
+    /// files), an interrupt (`Ok(None)`, or an evaluation stopped by its evaluator's flag:
+    /// [`StudyError::is_interrupted`]), or its error as a failure.
     pub fn of(result: Result<Option<RunRecord>>) -> Self {
         match result {
             Ok(Some(record)) => Self::Done {
@@ -72,6 +73,7 @@ impl RunEnd {
                 files: Vec::new(),
             },
             Ok(None) => Self::Interrupted,
+            Err(e) if e.is_interrupted() => Self::Interrupted,
             Err(e) => Self::Failed(e.chain()),
         }
     }
@@ -180,9 +182,10 @@ fn check_run_file(run_key: &str, path: &Path) -> Result<()> {
 }
 
 impl Study {
-    /// One run from plan to record: `run`'s entry trained by its runner (plugin entries by
-    /// [`Study::train_plugin`], the others by `foreign`), its solution evaluated by
-    /// [`Study::finish_run`]. Records nothing. `Ok(None)` when interrupted.
+    /// One run from plan to record: `run`'s entry trained by its runner ([`Study::train_run`]),
+    /// its solution evaluated by [`Study::finish_run`]. Records nothing. `Ok(None)` when
+    /// interrupted (`stop`, during training); an evaluation stopped by the evaluator's flag is
+    /// [`StudyError::Interrupted`].
     pub fn execute_run(
         &self,
         evaluator: &Evaluator<'_>,
@@ -191,10 +194,29 @@ impl Study {
         progress: &dyn Progress,
         stop: &AtomicBool,
     ) -> Result<Option<RunRecord>> {
+        let Some(output) = self.train_run(evaluator, run, foreign, progress, stop)? else {
+            return Ok(None);
+        };
+        self.finish_planned_run(evaluator, run, output, progress)
+            .map(Some)
+    }
+
+    /// The first half of [`Study::execute_run`]: `run`'s entry trained by its runner (plugin
+    /// entries by [`Study::train_plugin`], the others by `foreign`). `Ok(None)` when
+    /// interrupted. Apart from the second half so that a front end can train on one thread
+    /// (the Python runners, on the interpreter's) and evaluate on another.
+    pub fn train_run(
+        &self,
+        evaluator: &Evaluator<'_>,
+        run: &PlannedRun,
+        foreign: Option<&dyn Runner>,
+        progress: &dyn Progress,
+        stop: &AtomicBool,
+    ) -> Result<Option<RunOutput>> {
         let entry = self
             .entry(&run.optimizer)
             .ok_or_else(|| StudyError::invalid("the plan names no entry (a bug)"))?;
-        let output = match (entry.kind(), foreign) {
+        Ok(match (entry.kind(), foreign) {
             (EntryKind::Plugin, _) => {
                 self.train_plugin(evaluator, entry, &run.target, run.seed, progress, stop)?
             }
@@ -204,12 +226,22 @@ impl Study {
                 entry.id,
                 kind.name()
             ),
-        };
-        let Some(output) = output else {
-            return Ok(None);
-        };
+        })
+    }
+
+    /// The second half of [`Study::execute_run`]: the output of `run`'s runner evaluated into
+    /// its record ([`Study::finish_run`]).
+    pub fn finish_planned_run(
+        &self,
+        evaluator: &Evaluator<'_>,
+        run: &PlannedRun,
+        output: RunOutput,
+        progress: &dyn Progress,
+    ) -> Result<RunRecord> {
+        let entry = self
+            .entry(&run.optimizer)
+            .ok_or_else(|| StudyError::invalid("the plan names no entry (a bug)"))?;
         self.finish_run(evaluator, entry, &run.target, run.seed, output, progress)
-            .map(Some)
     }
 
     /// Checks a record that an executor hands back (made in this process or elsewhere,

@@ -109,8 +109,19 @@ pub fn evaluate_genome(
     set: &TaskSet,
     genome: &Genome,
 ) -> Result<(Vec<EpisodeMetrics>, SetEvaluation)> {
+    evaluate_genome_until(set, genome, &std::sync::atomic::AtomicBool::new(false))
+}
+
+/// [`evaluate_genome`] that can be stopped: [`StudyError::Interrupted`](crate::StudyError)
+/// within about one episode per worker thread after `stop` is raised.
+pub fn evaluate_genome_until(
+    set: &TaskSet,
+    genome: &Genome,
+    stop: &std::sync::atomic::AtomicBool,
+) -> Result<(Vec<EpisodeMetrics>, SetEvaluation)> {
     let runs: Vec<EpisodeMetrics> = set
-        .run_genome(genome, false)
+        .run_genome_until(genome, false, stop)
+        .ok_or(crate::StudyError::Interrupted)?
         .iter()
         .map(EpisodeMetrics::from)
         .collect();

@@ -310,3 +310,40 @@ fn an_in_process_executor_without_a_foreign_runner_fails_other_kinds_by_name() {
     assert!(e.contains("`pycma` is a python entry"), "{e}");
     assert!(e.contains("python -m gfsclik.bench"), "{e}");
 }
+
+#[test]
+fn a_stopped_evaluator_interrupts_the_run_and_records_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = study(dir.path());
+    let (plan, record) = first_record(&s);
+    let never = AtomicBool::new(false);
+    let stopped = AtomicBool::new(true);
+    // Unstopped, `until` evaluates as `new` does (timing aside).
+    let same = s
+        .execute_run(
+            &Evaluator::until(&s, &never),
+            &plan[0],
+            None,
+            &Silent,
+            &never,
+        )
+        .unwrap()
+        .unwrap();
+    assert_eq!(same.without_timing(), record.without_timing());
+    // Stopped, the sets are not built and nothing is scored: an interrupt, not a failure.
+    let evaluator = Evaluator::until(&s, &stopped);
+    let result = s.execute_run(&evaluator, &plan[0], None, &Silent, &never);
+    let e = result.as_ref().unwrap_err();
+    assert!(e.is_interrupted(), "{}", e.chain());
+    assert!(matches!(RunEnd::of(result), RunEnd::Interrupted));
+    let target = plan[0].target;
+    assert!(evaluator.sets(&target).unwrap_err().is_interrupted());
+    // In the loop it stops the study with nothing recorded.
+    let mut file = RecordFile::open(dir.path()).unwrap();
+    let mut ex = InProcess::new(&s, &evaluator, None, &Silent, &never);
+    let report = s
+        .run_pending(&mut file, &plan, &mut ex, &mut |_| {})
+        .unwrap();
+    assert!(report.interrupted && report.ran == 0 && report.failed.is_empty());
+    assert!(!dir.path().join(RecordFile::NAME).exists());
+}
