@@ -48,7 +48,7 @@ use crate::config::Config;
 use crate::control::{ConstantScheduler, FuzzyScheduler};
 use crate::effects::{Effects, Push};
 use crate::episode::{self, EpisodeResult, EpisodeSummary, PreparedScenario};
-use crate::error::{check_range, fmt_num, EnvError, Result};
+use crate::error::{check_range, fmt_gib, fmt_num, EnvError, Result};
 use crate::genome::Genome;
 use crate::limits::check_count;
 use crate::scenario::{self, PlantMismatch, Scenario, ScenarioId};
@@ -1142,19 +1142,18 @@ pub fn check_set_bytes(
         .iter()
         .map(|id| longest_duration_s(cfg, id))
         .fold(0.0, f64::max);
-    let gib = |b: f64| fmt_num((b / f64::from(1u32 << 30) * 10.0).round() / 10.0);
     Err(EnvError::InvalidParameter {
         name: "simulation.dt_s".into(),
         value: format!(
-            "{} with episodes of up to {} s: the {} instances of the {task}/{split} set would take about {} GiB of references",
+            "{} with episodes of up to {} s: the {} instances of the {task}/{split} set would take about {} of references",
             fmt_num(cfg.simulation.dt_s),
             fmt_num(longest),
             ids.len(),
-            gib(bytes)
+            fmt_gib(bytes)
         ),
         expected: format!(
-            "a set within {} GiB (task::MAX_SET_BYTES, docs/LIMITS.md): a larger `simulation.dt_s`, shorter durations or fewer instances",
-            gib(MAX_SET_BYTES as f64)
+            "a set within {} (task::MAX_SET_BYTES, docs/LIMITS.md): a larger `simulation.dt_s`, shorter durations or fewer instances",
+            fmt_gib(MAX_SET_BYTES as f64)
         ),
     })
 }
@@ -1212,7 +1211,8 @@ impl TaskSet {
         Self::from_ids_until(cfg, task, split, ids, &AtomicBool::new(false))
     }
 
-    fn from_ids_until(
+    /// [`Self::from_ids`] that can be stopped, as [`Self::build_until`].
+    pub fn from_ids_until(
         cfg: &Config,
         task: TaskName,
         split: Split,
@@ -1259,11 +1259,27 @@ impl TaskSet {
 
     /// Every instance's episode under the fuzzy schedule of `genome`, in order, in parallel.
     pub fn run_genome(&self, genome: &Genome, record_trace: bool) -> Vec<EpisodeResult> {
+        self.run_genome_until(genome, record_trace, &AtomicBool::new(false))
+            .unwrap_or_default()
+    }
+
+    /// [`Self::run_genome`] that can be stopped: every episode first looks at `stop`, so `None`
+    /// is returned within about one episode per worker thread after it is raised. Unstopped,
+    /// the episodes are [`Self::run_genome`]'s.
+    pub fn run_genome_until(
+        &self,
+        genome: &Genome,
+        record_trace: bool,
+        stop: &AtomicBool,
+    ) -> Option<Vec<EpisodeResult>> {
         self.instances
             .par_iter()
             .map(|inst| {
+                if stop.load(Ordering::Relaxed) {
+                    return None;
+                }
                 let mut s = FuzzyScheduler::new(genome.clone(), self.gain_scale);
-                episode::run(&inst.prepared, &mut s, record_trace)
+                Some(episode::run(&inst.prepared, &mut s, record_trace))
             })
             .collect()
     }
@@ -1643,6 +1659,13 @@ mod tests {
             by_threads[0]
         );
         assert_eq!(set.fitness_of_until(&genomes, &AtomicBool::new(true)), None);
+        assert_eq!(
+            set.run_genome_until(&genomes[0], false, &never),
+            Some(set.run_genome(&genomes[0], false))
+        );
+        assert!(set
+            .run_genome_until(&genomes[0], false, &AtomicBool::new(true))
+            .is_none());
         let stopped = TaskSet::build_until(
             &cfg,
             TaskName::Payload,

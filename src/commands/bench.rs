@@ -395,6 +395,10 @@ pub fn run(args: &BenchArgs) -> Result<String> {
     if args.check {
         return Ok(leaderboard::check(&study)?);
     }
+    if args.report_only {
+        // Nothing to report from: an error, before the output directory is made or written.
+        study.require_records()?;
+    }
     std::fs::create_dir_all(&study.out)
         .with_context(|| format!("cannot create output directory `{}`", study.out.display()))?;
     // One writer per output directory, until this function returns.
