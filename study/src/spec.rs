@@ -580,13 +580,6 @@ impl Study {
                 "a non-empty list of task names (`paper`, `paths`, `paths-accurate`, `payload`, `conveyor`)",
             )),
         };
-        if let Some(w) = scenarios
-            .iter()
-            .enumerate()
-            .find(|(i, s)| scenarios[..*i].contains(s))
-        {
-            bail!("`scenarios` lists `{}` twice", w.1);
-        }
         let zero_shot = match non_empty(top.zero_shot, "zero_shot", what)? {
             None => None,
             Some(s) => {
